@@ -1,0 +1,280 @@
+//! `graphsim check`: validation and the structure the tree implies.
+
+use crate::EXIT_BAD_INPUT;
+use crate::input::load_model;
+use graphsim_core::diagnostic::render;
+use graphsim_core::{Diagnostic, Graph, Severity, SourceMap, VariableKind, check};
+use serde_json::{Value, json};
+use std::fmt::Write as _;
+use std::process::ExitCode;
+
+#[derive(Debug, clap::Args)]
+pub struct CheckArgs {
+    /// A model file, or the name of a built-in model (torque_converter, rotational_msd, rlc_network).
+    pub model: String,
+    /// Print one JSON object instead of the readable summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
+    let loaded = load_model(&args.model);
+    let mut diagnostics = loaded.diagnostics;
+    let graph = match &loaded.model {
+        Some(model) if !diagnostics.iter().any(Diagnostic::is_error) => {
+            let report = check(model);
+            diagnostics.extend(report.diagnostics);
+            report.graph
+        }
+        _ => None,
+    };
+    let valid = graph.is_some() && !diagnostics.iter().any(Diagnostic::is_error);
+    if args.json {
+        let out = json_report(
+            graph.as_ref().filter(|_| valid),
+            &diagnostics,
+            &loaded.source,
+        );
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        if let Some(graph) = graph.as_ref().filter(|_| valid) {
+            print!("{}", summary(graph));
+        }
+        let text = render(&diagnostics, Some(&loaded.source));
+        if !text.is_empty() {
+            eprint!("{text}");
+        }
+        let errors = diagnostics.iter().filter(|d| d.is_error()).count();
+        let warnings = diagnostics.len() - errors;
+        if errors > 0 {
+            eprintln!(
+                "{}: {errors} error(s), {warnings} warning(s); the model is not valid",
+                loaded.source.file.display()
+            );
+        }
+    }
+    Ok(if valid {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(EXIT_BAD_INPUT)
+    })
+}
+
+fn summary(graph: &Graph) -> String {
+    let model = &graph.model;
+    let mut s = String::new();
+    let _ = writeln!(s, "model {}: {}", model.name, model.description);
+    let mut used: Vec<&str> = graph.components.iter().map(|c| c.domain.as_str()).collect();
+    used.dedup();
+    let _ = writeln!(s, "\ndomains:");
+    for name in used {
+        let d = graph.domains.get(name).expect("checked");
+        let _ = writeln!(
+            s,
+            "  {:<14} through {} {} [{}], across {} {} [{}]",
+            d.name,
+            d.through.name,
+            d.through.symbol,
+            d.through.unit,
+            d.across.name,
+            d.across.symbol,
+            d.across.unit
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nnodes: {} in {} connected subgraph(s)",
+        model.nodes.len(),
+        graph.components.len()
+    );
+    for c in &graph.components {
+        let names: Vec<&str> = c
+            .nodes
+            .iter()
+            .map(|&n| model.nodes[n].name.as_str())
+            .collect();
+        let _ = writeln!(
+            s,
+            "  {:<14} datum {:<4} {}",
+            c.domain,
+            model.nodes[c.datum].name,
+            names.join(" ")
+        );
+    }
+    let _ = writeln!(s, "\nedges: {}", model.edges.len());
+    let _ = writeln!(
+        s,
+        "  {:<6} {:<22} {:<14} {:<10} {:<6} name",
+        "id", "type", "domain", "from->to", "tree"
+    );
+    for (e, edge) in model.edges.iter().enumerate() {
+        let place = if graph.tree.contains(e) {
+            "branch"
+        } else {
+            "chord"
+        };
+        let _ = writeln!(
+            s,
+            "  {:<6} {:<22} {:<14} {:<10} {:<6} {}",
+            edge.id,
+            edge.type_name,
+            graph.domain_of_edge(e).name,
+            format!("{}->{}", edge.from, edge.to),
+            place,
+            edge.name
+        );
+    }
+    let ids = |edges: &[usize]| {
+        edges
+            .iter()
+            .map(|&e| model.edges[e].id.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let origin = if graph.tree.pinned {
+        "pinned in the model file"
+    } else {
+        "normal tree, chosen automatically"
+    };
+    let _ = writeln!(
+        s,
+        "\ntree ({origin}), {} branches: {}",
+        graph.tree.branches.len(),
+        ids(&graph.tree.branches)
+    );
+    let _ = writeln!(
+        s,
+        "cotree, {} chords: {}",
+        graph.tree.chords.len(),
+        ids(&graph.tree.chords)
+    );
+    let states = graph.states();
+    let _ = writeln!(s, "\nstates the tree implies ({}):", states.len());
+    for st in &states {
+        let _ = writeln!(
+            s,
+            "  {:<10} {} variable of {} {}",
+            st.name,
+            st.variable.as_str(),
+            if st.variable == VariableKind::Across {
+                "branch"
+            } else {
+                "chord"
+            },
+            model.edges[st.edge].id
+        );
+    }
+    let modes = graph.modes();
+    if modes.len() > 1 {
+        let _ = writeln!(s, "\nmodes ({}):", modes.len());
+        for mode in &modes {
+            let names: Vec<String> = graph
+                .states_in(mode)
+                .into_iter()
+                .map(|st| st.name)
+                .collect();
+            let _ = writeln!(
+                s,
+                "  {:<30} {} states: {}",
+                mode.name(),
+                names.len(),
+                names.join(", ")
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\ncutset matrix {}x{} and circuit matrix {}x{} ({} and {} nonzeros)",
+        graph.matrices.cutset.rows.len(),
+        graph.matrices.cutset.columns,
+        graph.matrices.circuit.rows.len(),
+        graph.matrices.circuit.columns,
+        graph.matrices.cutset.nonzeros(),
+        graph.matrices.circuit.nonzeros()
+    );
+    s
+}
+
+fn json_report(graph: Option<&Graph>, diagnostics: &[Diagnostic], source: &SourceMap) -> Value {
+    let diagnostics: Vec<Value> = diagnostics
+        .iter()
+        .map(|d| {
+            let location = source.locate(d);
+            json!({
+                "severity": if d.severity == Severity::Error { "error" } else { "warning" },
+                "code": d.code,
+                "message": d.message,
+                "edges": d.edges,
+                "file": source.file.display().to_string(),
+                "line": location.as_ref().map(|l| l.line),
+                "column": location.as_ref().map(|l| l.column),
+                "help": d.help,
+            })
+        })
+        .collect();
+    let Some(graph) = graph else {
+        return json!({ "valid": false, "diagnostics": diagnostics });
+    };
+    let model = &graph.model;
+    let edges: Vec<Value> = model
+        .edges
+        .iter()
+        .enumerate()
+        .map(|(e, edge)| {
+            json!({
+                "id": edge.id,
+                "name": edge.name,
+                "type": edge.type_name,
+                "kind": graph.kinds[e],
+                "domain": graph.domain_of_edge(e).name,
+                "from": edge.from,
+                "to": edge.to,
+                "through": graph.edge_variable_name(e, VariableKind::Through),
+                "across": graph.edge_variable_name(e, VariableKind::Across),
+            })
+        })
+        .collect();
+    let ids = |edges: &[usize]| {
+        edges
+            .iter()
+            .map(|&e| model.edges[e].id.clone())
+            .collect::<Vec<_>>()
+    };
+    let rows = |m: &graphsim_core::SignedMatrix| {
+        (0..m.rows.len())
+            .map(|r| m.dense_row(r))
+            .collect::<Vec<_>>()
+    };
+    let states = |list: Vec<graphsim_core::State>| {
+        list.into_iter()
+            .map(|st| json!({ "name": st.name, "edge": model.edges[st.edge].id, "variable": st.variable }))
+            .collect::<Vec<_>>()
+    };
+    let modes: Vec<Value> = graph
+        .modes()
+        .iter()
+        .map(|mode| {
+            let elements: serde_json::Map<String, Value> =
+                mode.elements.iter().map(|(e, m)| (e.clone(), Value::from(m.clone()))).collect();
+            json!({ "name": mode.name(), "elements": elements, "states": states(graph.states_in(mode)) })
+        })
+        .collect();
+    json!({
+        "valid": true,
+        "model": model.name,
+        "nodes": model.nodes.iter().enumerate().map(|(n, node)| json!({
+            "name": node.name,
+            "domain": node.domain,
+            "datum": graph.components.iter().any(|c| c.datum == n),
+        })).collect::<Vec<_>>(),
+        "edges": edges,
+        "tree": ids(&graph.tree.branches),
+        "cotree": ids(&graph.tree.chords),
+        "tree_pinned": graph.tree.pinned,
+        "cutset_matrix": rows(&graph.matrices.cutset),
+        "circuit_matrix": rows(&graph.matrices.circuit),
+        "states": states(graph.states()),
+        "modes": modes,
+        "diagnostics": diagnostics,
+    })
+}

@@ -1,0 +1,25 @@
+//! Finding the model a command names: a file path, or the name of a built-in model.
+
+use graphsim_core::{Loaded, parse_model, read_model_file};
+use graphsim_generated::{BUILTIN_MODELS, builtin_model};
+use std::path::Path;
+
+/// Reads `name` as a file if one exists there, else as a built-in model's name.
+pub fn load_model(name: &str) -> Loaded {
+    let path = Path::new(name);
+    if path.exists() {
+        return read_model_file(path);
+    }
+    if let Some(builtin) = builtin_model(name) {
+        return parse_model(Path::new(builtin.path), builtin.source);
+    }
+    let mut loaded = read_model_file(path);
+    if let Some(d) = loaded.diagnostics.first_mut() {
+        let names: Vec<&str> = BUILTIN_MODELS.iter().map(|m| m.name).collect();
+        d.help = Some(format!(
+            "give a model file's path, or a built-in model: {}",
+            names.join(", ")
+        ));
+    }
+    loaded
+}

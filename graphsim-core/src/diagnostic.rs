@@ -1,0 +1,262 @@
+//! Diagnostics in graph terms, and where in a model file they point.
+//!
+//! Validation names places in the model ([`Place`]), not byte offsets, so that the
+//! same checks serve models from files and from the builder. A [`SourceMap`], made
+//! while reading a file, turns a place into file, line and column.
+
+use std::collections::HashMap;
+use std::fmt::{self, Write as _};
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Severity {
+    Warning,
+    Error,
+}
+
+/// A part of a model that a diagnostic can point at.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub enum Place {
+    /// The file as a whole (syntax errors carry their own span).
+    File,
+    Domain(usize),
+    Parameter(usize),
+    Input(usize),
+    Node(usize),
+    Edge(usize, EdgeField),
+    Transducer(usize, TransducerField),
+    Switch(usize),
+    /// A coefficient's expression; with a mode for a mode-dependent one.
+    Coefficient(usize, Option<String>),
+    Variable(usize),
+    Output(usize),
+    Tree,
+    TreeBranch(usize),
+    Scenario(usize, String),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum EdgeField {
+    Whole,
+    Id,
+    Type,
+    From,
+    To,
+    Value,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TransducerField {
+    Whole,
+    Type,
+    Edges,
+    Value,
+    Domains,
+}
+
+/// One finding about a model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Diagnostic {
+    pub severity: Severity,
+    /// A stable kebab-case name for the kind of problem, for tests and tools.
+    pub code: &'static str,
+    pub message: String,
+    /// The edges involved, by id.
+    pub edges: Vec<String>,
+    pub place: Option<Place>,
+    /// Byte offset inside the string value at `place` (an expression's bad token).
+    pub offset: Option<usize>,
+    /// An exact byte span in the file, when the reader knows it (TOML syntax errors).
+    pub span: Option<Range<usize>>,
+    pub help: Option<String>,
+}
+
+impl Diagnostic {
+    pub fn error(code: &'static str, message: impl Into<String>) -> Diagnostic {
+        Diagnostic {
+            severity: Severity::Error,
+            code,
+            message: message.into(),
+            edges: Vec::new(),
+            place: None,
+            offset: None,
+            span: None,
+            help: None,
+        }
+    }
+
+    pub fn warning(code: &'static str, message: impl Into<String>) -> Diagnostic {
+        Diagnostic {
+            severity: Severity::Warning,
+            ..Diagnostic::error(code, message)
+        }
+    }
+
+    pub fn at(mut self, place: Place) -> Diagnostic {
+        self.place = Some(place);
+        self
+    }
+
+    pub fn at_offset(mut self, offset: usize) -> Diagnostic {
+        self.offset = Some(offset);
+        self
+    }
+
+    pub fn edges<I, S>(mut self, ids: I) -> Diagnostic
+    where
+        I: IntoIterator<Item = S>,
+        S: Into<String>,
+    {
+        self.edges = ids.into_iter().map(Into::into).collect();
+        self
+    }
+
+    pub fn help(mut self, text: impl Into<String>) -> Diagnostic {
+        self.help = Some(text.into());
+        self
+    }
+
+    pub fn is_error(&self) -> bool {
+        self.severity == Severity::Error
+    }
+}
+
+/// Line and column (both from 1) in a file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Location {
+    pub file: PathBuf,
+    pub line: usize,
+    pub column: usize,
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}:{}", self.file.display(), self.line, self.column)
+    }
+}
+
+/// Where each place of a model stands in the file it was read from.
+#[derive(Debug, Clone, Default)]
+pub struct SourceMap {
+    pub file: PathBuf,
+    pub text: String,
+    spans: HashMap<Place, Range<usize>>,
+}
+
+impl SourceMap {
+    pub fn new(file: &Path, text: &str) -> SourceMap {
+        SourceMap {
+            file: file.to_owned(),
+            text: text.to_owned(),
+            spans: HashMap::new(),
+        }
+    }
+
+    pub fn insert(&mut self, place: Place, span: Range<usize>) {
+        self.spans.entry(place).or_insert(span);
+    }
+
+    /// The byte span of a diagnostic: its own, its place's (narrowed to the bad token of
+    /// an expression where that is known), or the place's whole entry.
+    pub fn span_of(&self, diagnostic: &Diagnostic) -> Option<Range<usize>> {
+        if let Some(span) = &diagnostic.span {
+            return Some(span.clone());
+        }
+        let place = diagnostic.place.as_ref()?;
+        let span = self
+            .spans
+            .get(place)
+            .or_else(|| self.spans.get(&whole(place)))?
+            .clone();
+        match diagnostic.offset {
+            Some(offset) => Some(self.inside_string(span, offset)),
+            None => Some(span),
+        }
+    }
+
+    /// A byte offset inside a TOML string value, mapped into the file where the value is a
+    /// plain one-line string; otherwise the start of the value.
+    fn inside_string(&self, span: Range<usize>, offset: usize) -> Range<usize> {
+        let raw = self.text.get(span.clone()).unwrap_or("");
+        let plain = raw.len() >= 2
+            && (raw.starts_with('"') || raw.starts_with('\''))
+            && !raw.starts_with("\"\"\"")
+            && !raw.starts_with("'''")
+            && !raw.contains('\\');
+        if plain && offset < raw.len() - 1 {
+            let start = span.start + 1 + offset;
+            start..start + 1
+        } else {
+            span.start..span.start + 1
+        }
+    }
+
+    pub fn location(&self, byte: usize) -> Location {
+        let before = &self.text[..byte.min(self.text.len())];
+        let line = before.matches('\n').count() + 1;
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        Location {
+            file: self.file.clone(),
+            line,
+            column: before[line_start..].chars().count() + 1,
+        }
+    }
+
+    pub fn locate(&self, diagnostic: &Diagnostic) -> Option<Location> {
+        self.span_of(diagnostic).map(|s| self.location(s.start))
+    }
+}
+
+fn whole(place: &Place) -> Place {
+    match place {
+        Place::Edge(i, _) => Place::Edge(*i, EdgeField::Whole),
+        Place::Transducer(i, _) => Place::Transducer(*i, TransducerField::Whole),
+        Place::Coefficient(i, Some(_)) => Place::Coefficient(*i, None),
+        Place::TreeBranch(_) => Place::Tree,
+        other => other.clone(),
+    }
+}
+
+/// Renders diagnostics the way a compiler does: severity, code and message, then the
+/// file, line and column with the source line and a caret, then the edges and a hint.
+pub fn render(diagnostics: &[Diagnostic], source: Option<&SourceMap>) -> String {
+    let mut out = String::new();
+    for d in diagnostics {
+        let label = match d.severity {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+        };
+        let _ = writeln!(out, "{label}[{}]: {}", d.code, d.message);
+        if let Some(map) = source
+            && let Some(span) = map.span_of(d)
+        {
+            let loc = map.location(span.start);
+            let _ = writeln!(out, "  --> {loc}");
+            if let Some(line) = map.text.lines().nth(loc.line - 1) {
+                let gutter = loc.line.to_string();
+                let width = map.text[span.clone()]
+                    .lines()
+                    .next()
+                    .map_or(1, |l| l.chars().count().max(1))
+                    .min(line.chars().count().saturating_sub(loc.column - 1).max(1));
+                let _ = writeln!(out, "{} |", " ".repeat(gutter.len()));
+                let _ = writeln!(out, "{gutter} | {line}");
+                let _ = writeln!(
+                    out,
+                    "{} | {}{}",
+                    " ".repeat(gutter.len()),
+                    " ".repeat(loc.column - 1),
+                    "^".repeat(width)
+                );
+            }
+        }
+        if !d.edges.is_empty() {
+            let _ = writeln!(out, "  = edges: {}", d.edges.join(", "));
+        }
+        if let Some(help) = &d.help {
+            let _ = writeln!(out, "  = help: {help}");
+        }
+    }
+    out
+}

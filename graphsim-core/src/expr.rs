@@ -1,0 +1,390 @@
+//! The surface syntax of expressions in model files, checked but not interpreted.
+//!
+//! Expressions are plain infix text: numbers, names, `+ - * / ^`, parentheses and the
+//! functions in [`FUNCTIONS`]. This module only checks that the text is well formed and
+//! lists the names it uses, so that validation can say "unknown parameter" with the
+//! offending name and column. What an expression means is the symbolic crate's business.
+
+use std::fmt;
+
+/// The functions an expression may call, each with one argument.
+pub const FUNCTIONS: &[&str] = &["sin", "cos", "tan", "exp", "log", "sqrt", "abs", "sign"];
+
+/// The name of time in every expression.
+pub const TIME: &str = "t";
+
+/// A name used in an expression, with its byte offset in the text.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NameUse {
+    pub name: String,
+    pub offset: usize,
+}
+
+/// A syntax error at a byte offset of the expression text.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SyntaxError {
+    pub offset: usize,
+    pub message: String,
+}
+
+impl fmt::Display for SyntaxError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} (at character {})", self.message, self.offset + 1)
+    }
+}
+
+/// Checks `text` and returns every name it uses (not the function names).
+pub fn names(text: &str) -> Result<Vec<NameUse>, SyntaxError> {
+    let tokens = tokenize(text)?;
+    let mut parser = Parser {
+        tokens: &tokens,
+        pos: 0,
+        end: text.len(),
+        names: Vec::new(),
+    };
+    parser.expression()?;
+    if let Some(token) = parser.peek() {
+        return Err(SyntaxError {
+            offset: token.offset,
+            message: format!("unexpected `{}` after a complete expression", token.text),
+        });
+    }
+    Ok(parser.names)
+}
+
+/// A comparison `lhs op rhs`, as used by stop conditions and guards.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Comparison<'a> {
+    pub lhs: &'a str,
+    pub op: ComparisonOp,
+    pub rhs: &'a str,
+    /// Byte offset of `rhs` in the original text.
+    pub rhs_offset: usize,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ComparisonOp {
+    GreaterEqual,
+    LessEqual,
+    Greater,
+    Less,
+}
+
+impl ComparisonOp {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ComparisonOp::GreaterEqual => ">=",
+            ComparisonOp::LessEqual => "<=",
+            ComparisonOp::Greater => ">",
+            ComparisonOp::Less => "<",
+        }
+    }
+}
+
+/// Splits `a >= b` (or `<=`, `>`, `<`) into its sides; both sides are checked with [`names`].
+pub fn comparison(text: &str) -> Result<(Comparison<'_>, Vec<NameUse>), SyntaxError> {
+    let ops = [
+        (">=", ComparisonOp::GreaterEqual),
+        ("<=", ComparisonOp::LessEqual),
+        (">", ComparisonOp::Greater),
+        ("<", ComparisonOp::Less),
+    ];
+    let found = ops
+        .iter()
+        .filter_map(|(s, op)| text.find(s).map(|at| (at, *s, *op)))
+        .min_by_key(|(at, s, _)| (*at, std::cmp::Reverse(s.len())));
+    let Some((at, symbol, op)) = found else {
+        return Err(SyntaxError {
+            offset: 0,
+            message: "expected a comparison such as `omega_s >= 80`".to_owned(),
+        });
+    };
+    let rhs_offset = at + symbol.len();
+    let (lhs, rhs) = (&text[..at], &text[rhs_offset..]);
+    if ops.iter().any(|(s, _)| rhs.contains(s)) {
+        return Err(SyntaxError {
+            offset: rhs_offset,
+            message: "only one comparison is allowed".to_owned(),
+        });
+    }
+    let mut used = names(lhs)?;
+    let shift = |mut e: SyntaxError| {
+        e.offset += rhs_offset;
+        e
+    };
+    used.extend(names(rhs).map_err(shift)?.into_iter().map(|mut n| {
+        n.offset += rhs_offset;
+        n
+    }));
+    Ok((
+        Comparison {
+            lhs,
+            op,
+            rhs,
+            rhs_offset,
+        },
+        used,
+    ))
+}
+
+/// True if `name` can be written in an expression as it is.
+pub fn is_identifier(name: &str) -> bool {
+    let mut chars = name.chars();
+    matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum TokenKind {
+    Number,
+    Name,
+    Operator,
+    Open,
+    Close,
+    Comma,
+}
+
+#[derive(Debug, Clone)]
+struct Token<'a> {
+    kind: TokenKind,
+    text: &'a str,
+    offset: usize,
+}
+
+fn tokenize(text: &str) -> Result<Vec<Token<'_>>, SyntaxError> {
+    let bytes = text.as_bytes();
+    let mut tokens = Vec::new();
+    let mut i = 0;
+    while i < bytes.len() {
+        let c = bytes[i];
+        let start = i;
+        let kind = if c.is_ascii_whitespace() {
+            i += 1;
+            continue;
+        } else if c.is_ascii_digit()
+            || (c == b'.' && bytes.get(i + 1).is_some_and(u8::is_ascii_digit))
+        {
+            while i < bytes.len() && (bytes[i].is_ascii_digit() || bytes[i] == b'.') {
+                i += 1;
+            }
+            if i < bytes.len() && (bytes[i] == b'e' || bytes[i] == b'E') {
+                let mut j = i + 1;
+                if j < bytes.len() && (bytes[j] == b'+' || bytes[j] == b'-') {
+                    j += 1;
+                }
+                if j < bytes.len() && bytes[j].is_ascii_digit() {
+                    i = j;
+                    while i < bytes.len() && bytes[i].is_ascii_digit() {
+                        i += 1;
+                    }
+                }
+            }
+            if text[start..i].matches('.').count() > 1 {
+                return Err(SyntaxError {
+                    offset: start,
+                    message: format!("`{}` is not a number", &text[start..i]),
+                });
+            }
+            TokenKind::Number
+        } else if c.is_ascii_alphabetic() || c == b'_' {
+            while i < bytes.len() && (bytes[i].is_ascii_alphanumeric() || bytes[i] == b'_') {
+                i += 1;
+            }
+            TokenKind::Name
+        } else {
+            i += 1;
+            match c {
+                b'+' | b'-' | b'*' | b'/' | b'^' => TokenKind::Operator,
+                b'(' => TokenKind::Open,
+                b')' => TokenKind::Close,
+                b',' => TokenKind::Comma,
+                _ => {
+                    let ch = text[start..].chars().next().unwrap_or('?');
+                    return Err(SyntaxError {
+                        offset: start,
+                        message: format!("unexpected character `{ch}`"),
+                    });
+                }
+            }
+        };
+        tokens.push(Token {
+            kind,
+            text: &text[start..i],
+            offset: start,
+        });
+    }
+    Ok(tokens)
+}
+
+struct Parser<'t, 'a> {
+    tokens: &'t [Token<'a>],
+    pos: usize,
+    end: usize,
+    names: Vec<NameUse>,
+}
+
+impl<'a> Parser<'_, 'a> {
+    fn peek(&self) -> Option<&Token<'a>> {
+        self.tokens.get(self.pos)
+    }
+
+    fn at_operator(&self, ops: &[&str]) -> bool {
+        self.peek()
+            .is_some_and(|t| t.kind == TokenKind::Operator && ops.contains(&t.text))
+    }
+
+    fn error_here(&self, what: &str) -> SyntaxError {
+        match self.peek() {
+            Some(t) => SyntaxError {
+                offset: t.offset,
+                message: format!("expected {what}, found `{}`", t.text),
+            },
+            None => SyntaxError {
+                offset: self.end,
+                message: format!("expected {what}, found the end of the expression"),
+            },
+        }
+    }
+
+    fn expression(&mut self) -> Result<(), SyntaxError> {
+        self.term()?;
+        while self.at_operator(&["+", "-"]) {
+            self.pos += 1;
+            self.term()?;
+        }
+        Ok(())
+    }
+
+    fn term(&mut self) -> Result<(), SyntaxError> {
+        self.unary()?;
+        while self.at_operator(&["*", "/"]) {
+            self.pos += 1;
+            self.unary()?;
+        }
+        Ok(())
+    }
+
+    fn unary(&mut self) -> Result<(), SyntaxError> {
+        if self.at_operator(&["+", "-"]) {
+            self.pos += 1;
+            return self.unary();
+        }
+        self.atom()?;
+        if self.at_operator(&["^"]) {
+            self.pos += 1;
+            self.unary()?;
+        }
+        Ok(())
+    }
+
+    fn atom(&mut self) -> Result<(), SyntaxError> {
+        let Some(token) = self.peek().cloned() else {
+            return Err(self.error_here("a number, a name or `(`"));
+        };
+        match token.kind {
+            TokenKind::Number => {
+                self.pos += 1;
+                Ok(())
+            }
+            TokenKind::Open => {
+                self.pos += 1;
+                self.expression()?;
+                self.close()
+            }
+            TokenKind::Name => {
+                self.pos += 1;
+                let is_call = self.peek().is_some_and(|t| t.kind == TokenKind::Open);
+                if is_call {
+                    if !FUNCTIONS.contains(&token.text) {
+                        return Err(SyntaxError {
+                            offset: token.offset,
+                            message: format!(
+                                "`{}` is not a known function (known: {})",
+                                token.text,
+                                FUNCTIONS.join(", ")
+                            ),
+                        });
+                    }
+                    self.pos += 1;
+                    self.expression()?;
+                    if self.peek().is_some_and(|t| t.kind == TokenKind::Comma) {
+                        return Err(SyntaxError {
+                            offset: self.tokens[self.pos].offset,
+                            message: format!("`{}` takes one argument", token.text),
+                        });
+                    }
+                    self.close()
+                } else if FUNCTIONS.contains(&token.text) {
+                    Err(SyntaxError {
+                        offset: token.offset,
+                        message: format!(
+                            "the function `{}` needs an argument in parentheses",
+                            token.text
+                        ),
+                    })
+                } else {
+                    self.names.push(NameUse {
+                        name: token.text.to_owned(),
+                        offset: token.offset,
+                    });
+                    Ok(())
+                }
+            }
+            _ => Err(self.error_here("a number, a name or `(`")),
+        }
+    }
+
+    fn close(&mut self) -> Result<(), SyntaxError> {
+        if self.peek().is_some_and(|t| t.kind == TokenKind::Close) {
+            self.pos += 1;
+            Ok(())
+        } else {
+            Err(self.error_here("`)`"))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn used(text: &str) -> Vec<String> {
+        names(text).unwrap().into_iter().map(|n| n.name).collect()
+    }
+
+    #[test]
+    fn lists_names_but_not_functions() {
+        assert_eq!(
+            used("rho*(Rp^2*omega_p + Rp*Q/A*tan(alpha_p)) - 1.5e-3*sign(Q)"),
+            ["rho", "Rp", "omega_p", "Rp", "Q", "A", "alpha_p", "Q"]
+        );
+        assert_eq!(used("-x^-2"), ["x"]);
+    }
+
+    #[test]
+    fn reports_where_the_text_goes_wrong() {
+        assert_eq!(names("a + * b").unwrap_err().offset, 4);
+        assert_eq!(names("(a + b").unwrap_err().offset, 6);
+        assert_eq!(names("a b").unwrap_err().offset, 2);
+        assert_eq!(names("sinh(a)").unwrap_err().offset, 0);
+        assert_eq!(names("a $ b").unwrap_err().offset, 2);
+        assert_eq!(names("1.2.3").unwrap_err().offset, 0);
+        assert_eq!(names("").unwrap_err().offset, 0);
+        assert!(names("tan").is_err());
+    }
+
+    #[test]
+    fn splits_comparisons() {
+        let (c, used) = comparison("omega_s >= 80").unwrap();
+        assert_eq!(
+            (c.lhs.trim(), c.op, c.rhs.trim()),
+            ("omega_s", ComparisonOp::GreaterEqual, "80")
+        );
+        assert_eq!(used.len(), 1);
+        let (c, _) = comparison("x < y").unwrap();
+        assert_eq!(c.op, ComparisonOp::Less);
+        let err = comparison("x < y +").unwrap_err();
+        assert_eq!(err.offset, 7);
+        assert!(comparison("x + y").is_err());
+    }
+}

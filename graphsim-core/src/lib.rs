@@ -1,0 +1,31 @@
+//! graphsim-core: linear graphs of multi-domain physical systems.
+//!
+//! A model ([`Model`]) is read from a TOML file ([`format`]) or built in Rust
+//! ([`ModelBuilder`]); [`check`] validates it and gives a [`Graph`] with a normal (or
+//! user-pinned) [`Tree`] and the fundamental cutset and circuit matrices
+//! ([`FundamentalMatrices`]) that the branch-chord formulation starts from.
+//!
+//! This crate never links symbolica: what it knows of expressions is their syntax and
+//! the names they use.
+
+pub mod diagnostic;
+pub mod domain;
+pub mod expr;
+pub mod format;
+pub mod graph;
+pub mod matrices;
+pub mod model;
+pub mod states;
+pub mod tree;
+
+pub use diagnostic::{Diagnostic, Location, Place, Severity, SourceMap};
+pub use domain::{Domain, DomainRegistry, Variable, VariableKind, builtin_domains};
+pub use format::{Loaded, parse_model, read_model_file, write_model};
+pub use graph::{Component, Graph, Report, check};
+pub use matrices::{FundamentalMatrices, SignedMatrix};
+pub use model::*;
+pub use states::{Mode, State};
+pub use tree::Tree;
+
+/// The integration methods a scenario may ask for.
+pub const SOLVER_METHODS: &[&str] = &["rkf45", "dopri5"];

@@ -1,0 +1,169 @@
+//! What the tree implies before any equation is derived: the states and the modes.
+//!
+//! In the branch-chord formulation the unknowns are the branch across variables and
+//! the chord through variables. A storage element differentiates one of its own
+//! variables; through the cutset and circuit equations that derivative lands on
+//! primary unknowns, and those are the states. Two-mode elements and switches
+//! multiply into modes; a locked clutch pins its across variable to zero and so
+//! takes away the state it is tied to.
+
+use crate::domain::VariableKind;
+use crate::graph::Graph;
+use crate::model::{EdgeKind, TransducerKind};
+
+/// A primary unknown that appears differentiated: a state of the model.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct State {
+    pub edge: usize,
+    pub variable: VariableKind,
+    /// The user's name where the model gives one (`omega_p`), else the edge variable (`omega_5`).
+    pub name: String,
+}
+
+/// One combination of the two-mode elements' and switches' modes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Mode {
+    /// (edge id or switch name, mode) for every element with modes, in model order.
+    pub elements: Vec<(String, String)>,
+}
+
+impl Mode {
+    pub fn name(&self) -> String {
+        self.elements
+            .iter()
+            .map(|(e, m)| format!("{e}={m}"))
+            .collect::<Vec<_>>()
+            .join(",")
+    }
+}
+
+impl Graph {
+    /// The primary unknowns a variable of edge `e` is made of, each with its sign.
+    pub fn in_primary_terms(&self, e: usize, variable: VariableKind) -> Vec<(usize, i8)> {
+        let branch_row = self.tree.branches.iter().position(|&b| b == e);
+        let chord_row = self.tree.chords.iter().position(|&c| c == e);
+        match (variable, branch_row, chord_row) {
+            (VariableKind::Across, Some(_), _) | (VariableKind::Through, _, Some(_)) => {
+                vec![(e, 1)]
+            }
+            // across_c + Σ B[c][b] across_b = 0
+            (VariableKind::Across, _, Some(r)) => self.matrices.circuit.rows[r]
+                .iter()
+                .filter(|&&(col, _)| col != e)
+                .map(|&(col, s)| (col, -s))
+                .collect(),
+            // through_b + Σ Q[b][c] through_c = 0
+            (VariableKind::Through, Some(r), _) => self.matrices.cutset.rows[r]
+                .iter()
+                .filter(|&&(col, _)| col != e)
+                .map(|&(col, s)| (col, -s))
+                .collect(),
+            _ => unreachable!("every edge is a branch or a chord"),
+        }
+    }
+
+    /// Edge variables that some terminal equation differentiates.
+    fn differentiated(&self) -> Vec<(usize, VariableKind)> {
+        let mut out = Vec::new();
+        for (e, kind) in self.kinds.iter().enumerate() {
+            match kind {
+                EdgeKind::AcrossStorage => out.push((e, VariableKind::Across)),
+                EdgeKind::ThroughStorage | EdgeKind::Spring => out.push((e, VariableKind::Through)),
+                _ => {}
+            }
+        }
+        for t in &self.model.transducers {
+            if t.kind() == Some(TransducerKind::InertialCoupling) {
+                let a = self.edge_index(&t.edges[0]).expect("checked");
+                let b = self.edge_index(&t.edges[1]).expect("checked");
+                out.push((b, VariableKind::Through));
+                out.push((a, VariableKind::Across));
+            }
+        }
+        out
+    }
+
+    /// The states with every two-mode element free: branch across variables in tree
+    /// order, then chord through variables in cotree order.
+    pub fn states(&self) -> Vec<State> {
+        let mut is_state = vec![[false; 2]; self.model.edges.len()];
+        for (e, variable) in self.differentiated() {
+            for (p, _) in self.in_primary_terms(e, variable) {
+                let slot = if self.tree.contains(p) { 0 } else { 1 };
+                is_state[p][slot] = true;
+            }
+        }
+        let branch_states = self
+            .tree
+            .branches
+            .iter()
+            .filter(|&&b| is_state[b][0])
+            .map(|&b| (b, VariableKind::Across));
+        let chord_states = self
+            .tree
+            .chords
+            .iter()
+            .filter(|&&c| is_state[c][1])
+            .map(|&c| (c, VariableKind::Through));
+        branch_states
+            .chain(chord_states)
+            .map(|(edge, variable)| State {
+                edge,
+                variable,
+                name: self.variable_name(edge, variable),
+            })
+            .collect()
+    }
+
+    /// Every combination of modes: two-mode edges first (model order), then switches.
+    pub fn modes(&self) -> Vec<Mode> {
+        let mut elements: Vec<(String, Vec<String>)> = Vec::new();
+        for (e, kind) in self.kinds.iter().enumerate() {
+            if let Some(modes) = kind.modes() {
+                elements.push((
+                    self.edge(e).id.clone(),
+                    modes.iter().map(|m| (*m).to_owned()).collect(),
+                ));
+            }
+        }
+        for s in &self.model.switches {
+            elements.push((s.name.clone(), s.modes.clone()));
+        }
+        let mut modes = vec![Mode {
+            elements: Vec::new(),
+        }];
+        for (element, options) in &elements {
+            modes = modes
+                .into_iter()
+                .flat_map(|m| {
+                    options.iter().map(move |o| {
+                        let mut next = m.clone();
+                        next.elements.push((element.clone(), o.clone()));
+                        next
+                    })
+                })
+                .collect();
+        }
+        modes
+    }
+
+    /// The states of one mode: those of [`Graph::states`] less, for each locked clutch,
+    /// the state its zero across variable fixes (the last state it involves).
+    pub fn states_in(&self, mode: &Mode) -> Vec<State> {
+        let mut states = self.states();
+        for (element, m) in &mode.elements {
+            let Some(e) = self.edge_index(element) else {
+                continue;
+            };
+            if self.kinds[e] == EdgeKind::OneWayClutch && m == "locked" {
+                let terms = self.in_primary_terms(e, VariableKind::Across);
+                if let Some(pos) = states.iter().rposition(|s| {
+                    s.variable == VariableKind::Across && terms.iter().any(|&(p, _)| p == s.edge)
+                }) {
+                    states.remove(pos);
+                }
+            }
+        }
+        states
+    }
+}
