@@ -1030,7 +1030,12 @@ fn scenario_table(s: &Scenario) -> Table {
     for (name, f) in &s.inputs {
         let mut pairs = Table::new();
         let value: Value = match f {
-            InputFunction::Constant(x) => (*x).into(),
+            // Always a table: TOML writes plain values before tables, so mixing the two
+            // would reorder the inputs.
+            InputFunction::Constant(x) => {
+                pairs.insert("constant".into(), (*x).into());
+                pairs.clone().into()
+            }
             InputFunction::Ramp {
                 from,
                 to,

@@ -209,10 +209,12 @@ pub fn check(model: &Model) -> Report {
     c.nodes();
     let kinds = c.edges();
     c.transducers(&kinds);
+    // The tree needs only nodes and edges; problems in expressions and scenarios do not
+    // keep it from being chosen, so loops of drivers are reported alongside them.
+    let structure_ok = !c.diagnostics.iter().any(Diagnostic::is_error);
     c.build_scope(&kinds);
     c.expressions(&kinds);
     c.scenarios(&kinds);
-    let structure_ok = !c.diagnostics.iter().any(Diagnostic::is_error);
     let graph = if structure_ok {
         c.graph(kinds.into_iter().map(|k| k.expect("checked")).collect())
     } else {
@@ -229,8 +231,9 @@ fn closest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Opt
     candidates
         .into_iter()
         .map(|c| (edit_distance(word, c), c))
-        .filter(|(d, c)| *d <= 2.max(c.len() / 4))
-        .min_by_key(|(d, _)| *d)
+        // A short name is one letter away from most others: suggest only for longer ones.
+        .filter(|(d, c)| *d > 0 && word.len() > 2 && *d <= (c.len().max(word.len()) / 3).max(1))
+        .min_by_key(|&(d, c)| (d, c))
         .map(|(_, c)| c)
 }
 
@@ -804,8 +807,11 @@ impl<'m> Checker<'m> {
         what: &str,
         edges: &[&str],
     ) -> Option<Vec<NameUse>> {
-        let used = match expr::names(text) {
-            Ok(used) => used,
+        match expr::names(text) {
+            Ok(used) => {
+                self.names_in_scope(text, &used, place, context, what, edges);
+                Some(used)
+            }
             Err(e) => {
                 self.push(
                     Diagnostic::error(
@@ -816,10 +822,21 @@ impl<'m> Checker<'m> {
                     .at(place)
                     .at_offset(e.offset),
                 );
-                return None;
+                None
             }
-        };
-        for n in &used {
+        }
+    }
+
+    fn names_in_scope(
+        &mut self,
+        text: &str,
+        used: &[NameUse],
+        place: Place,
+        context: Context,
+        what: &str,
+        edges: &[&str],
+    ) {
+        for n in used {
             match self.scope.get(&n.name).copied() {
                 None => {
                     let hint =
@@ -862,7 +879,6 @@ impl<'m> Checker<'m> {
                 Some(_) => {}
             }
         }
-        Some(used)
     }
 
     fn expressions(&mut self, kinds: &[Option<EdgeKind>]) {
@@ -1206,19 +1222,16 @@ impl<'m> Checker<'m> {
             }
             if let Some(when) = &s.stop.when {
                 match expr::comparison(when) {
-                    Ok((cmp, _)) => {
+                    Ok((_, used)) => {
                         let what = format!("scenario `{}` stop condition", s.name);
-                        for side in [cmp.lhs, cmp.rhs] {
-                            if let Some(offset_used) = self.expression(
-                                side,
-                                at("stop.when"),
-                                Context::StopCondition,
-                                &what,
-                                &[],
-                            ) {
-                                let _ = offset_used;
-                            }
-                        }
+                        self.names_in_scope(
+                            when,
+                            &used,
+                            at("stop.when"),
+                            Context::StopCondition,
+                            &what,
+                            &[],
+                        );
                     }
                     Err(e) => self.push(
                         Diagnostic::error(
@@ -1332,8 +1345,9 @@ impl<'m> Checker<'m> {
                 (Some(tree), diagnostics)
             }
         };
+        let tree_ok = !diagnostics.iter().any(Diagnostic::is_error);
         self.diagnostics.extend(diagnostics);
-        let tree = tree?;
+        let tree = tree.filter(|_| tree_ok)?;
         let matrices =
             fundamental_matrices(model.nodes.len(), &endpoints, &tree.branches, &tree.chords);
         Some(Graph {

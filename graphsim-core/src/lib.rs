@@ -29,3 +29,8 @@ pub use tree::Tree;
 
 /// The integration methods a scenario may ask for.
 pub const SOLVER_METHODS: &[&str] = &["rkf45", "dopri5"];
+
+/// The README's Rust examples, compiled and run as doctests so they stay true.
+#[cfg(doctest)]
+#[doc = include_str!("../../README.md")]
+struct ReadmeDoctests;

@@ -276,7 +276,7 @@ impl Edge {
 }
 
 /// The kinds of two-port transducer. Ports are `a` (first edge) and `b` (second edge).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum TransducerKind {
     /// across_b = n · across_a, through_a = −n · through_b, n built from parameters only.

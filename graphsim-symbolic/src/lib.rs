@@ -1,1 +1,2 @@
-//! Placeholder until its issue lands; see ARCHITECTURE.md.
+//! Symbolic derivation of per-mode governing equations from a checked graph. Its
+//! issue (the symbolic derivation) fills it; until then it holds nothing.

@@ -1,1 +1,1 @@
-//! End-to-end tests live in tests/tests/.
+//! Workspace-level end-to-end tests of graphsim live in `tests/tests/`; this library is empty.
