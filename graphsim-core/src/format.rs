@@ -93,55 +93,30 @@ pub fn parse_model(path: &Path, text: &str) -> Loaded {
     }
 }
 
-/// An id written as a string or a whole number (`id = 5` and `id = "5"` are the same edge).
+/// A scalar written as a string or as a number, kept as text: ids (`id = 5` and
+/// `id = "5"` are the same edge) and expressions (`value = 0.106` or `value = "Ip"`).
 #[derive(Debug, Clone, PartialEq)]
-struct Id(String);
+struct Text(String);
 
-impl<'de> Deserialize<'de> for Id {
-    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Id, D::Error> {
+impl<'de> Deserialize<'de> for Text {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Text, D::Error> {
         struct Visitor;
         impl serde::de::Visitor<'_> for Visitor {
-            type Value = Id;
+            type Value = Text;
             fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-                f.write_str("an id (a string or a whole number)")
+                f.write_str("a string or a number")
             }
-            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Id, E> {
-                Ok(Id(v.to_owned()))
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Text, E> {
+                Ok(Text(v.to_owned()))
             }
-            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Id, E> {
-                Ok(Id(v.to_string()))
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Text, E> {
+                Ok(Text(v.to_string()))
             }
-            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Id, E> {
-                Ok(Id(v.to_string()))
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Text, E> {
+                Ok(Text(v.to_string()))
             }
-        }
-        deserializer.deserialize_any(Visitor)
-    }
-}
-
-/// An expression written as a string or as a plain number.
-#[derive(Debug, Clone, PartialEq)]
-struct Expression(String);
-
-impl<'de> Deserialize<'de> for Expression {
-    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Expression, D::Error> {
-        struct Visitor;
-        impl serde::de::Visitor<'_> for Visitor {
-            type Value = Expression;
-            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-                f.write_str("an expression (a string such as \"rho*L/A\", or a number)")
-            }
-            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Expression, E> {
-                Ok(Expression(v.to_owned()))
-            }
-            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Expression, E> {
-                Ok(Expression(v.to_string()))
-            }
-            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Expression, E> {
-                Ok(Expression(v.to_string()))
-            }
-            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Expression, E> {
-                Ok(Expression(number_text(v)))
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Text, E> {
+                Ok(Text(number_text(v)))
             }
         }
         deserializer.deserialize_any(Visitor)
@@ -233,27 +208,27 @@ struct InputFile {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct EdgeFile {
-    id: Spanned<Id>,
+    id: Spanned<Text>,
     #[serde(default)]
     name: String,
     #[serde(rename = "type")]
     type_name: Spanned<String>,
-    from: Spanned<Id>,
-    to: Spanned<Id>,
-    value: Option<Spanned<Expression>>,
+    from: Spanned<Text>,
+    to: Spanned<Text>,
+    value: Option<Spanned<Text>>,
     gives: Option<Spanned<String>>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct TransducerFile {
-    id: Spanned<Id>,
+    id: Spanned<Text>,
     #[serde(default)]
     name: String,
     #[serde(rename = "type")]
     type_name: Spanned<String>,
-    edges: Spanned<Vec<Id>>,
-    value: Spanned<Expression>,
+    edges: Spanned<Vec<Text>>,
+    value: Spanned<Text>,
     domains: Option<Spanned<Vec<String>>>,
 }
 
@@ -261,7 +236,7 @@ struct TransducerFile {
 #[serde(deny_unknown_fields)]
 struct SwitchFile {
     name: String,
-    condition: Spanned<Expression>,
+    condition: Spanned<Text>,
     modes: Vec<String>,
     #[serde(default)]
     description: String,
@@ -270,7 +245,7 @@ struct SwitchFile {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct VariableFile {
-    edge: Id,
+    edge: Text,
     variable: Spanned<String>,
     #[serde(default)]
     description: String,
@@ -279,7 +254,7 @@ struct VariableFile {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct TreeFile {
-    branches: Vec<Spanned<Id>>,
+    branches: Vec<Spanned<Text>>,
 }
 
 #[derive(Deserialize)]

@@ -68,9 +68,7 @@ pub fn normal_tree(node_count: usize, edges: &[TreeEdge<'_>]) -> (Tree, Vec<Diag
         }
         match class {
             TreeClass::AcrossDriver => {
-                let loop_edges = tree_path(node_count, edges, &branches, edge.from, edge.to);
-                let mut ids: Vec<&str> = loop_edges.iter().map(|&b| edges[b].id).collect();
-                ids.push(edge.id);
+                let ids = closed_loop(node_count, edges, &branches, e);
                 diagnostics.push(
                     Diagnostic::error(
                         "across-driver-loop",
@@ -86,9 +84,7 @@ pub fn normal_tree(node_count: usize, edges: &[TreeEdge<'_>]) -> (Tree, Vec<Diag
                 );
             }
             TreeClass::AcrossStorage => {
-                let loop_edges = tree_path(node_count, edges, &branches, edge.from, edge.to);
-                let mut ids: Vec<&str> = loop_edges.iter().map(|&b| edges[b].id).collect();
-                ids.push(edge.id);
+                let ids = closed_loop(node_count, edges, &branches, e);
                 diagnostics.push(
                     Diagnostic::warning(
                         "dependent-storage",
@@ -185,9 +181,7 @@ pub fn pinned_tree(
             );
         }
         if !forest.union(edge.from, edge.to) {
-            let loop_edges = tree_path(node_count, edges, &branches, edge.from, edge.to);
-            let mut ids: Vec<&str> = loop_edges.iter().map(|&b| edges[b].id).collect();
-            ids.push(edge.id);
+            let ids = closed_loop(node_count, edges, &branches, e);
             diagnostics.push(
                 Diagnostic::error(
                     "pinned-tree-loop",
@@ -245,6 +239,22 @@ pub fn pinned_tree(
     let ok = !diagnostics.iter().any(Diagnostic::is_error);
     let tree = ok.then(|| Tree::from_branches(edges.len(), branches, true));
     (tree, diagnostics)
+}
+
+/// The ids of the loop that edge `e` would close with the branches chosen so far:
+/// the branches on the path between its ends, then `e` itself.
+fn closed_loop<'a>(
+    node_count: usize,
+    edges: &[TreeEdge<'a>],
+    branches: &[usize],
+    e: usize,
+) -> Vec<&'a str> {
+    let mut ids: Vec<&str> = tree_path(node_count, edges, branches, edges[e].from, edges[e].to)
+        .into_iter()
+        .map(|b| edges[b].id)
+        .collect();
+    ids.push(edges[e].id);
+    ids
 }
 
 /// The branches on the path between two nodes of a (partial) forest, in path order.
