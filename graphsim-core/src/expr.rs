@@ -127,6 +127,72 @@ pub fn comparison(text: &str) -> Result<(Comparison<'_>, Vec<NameUse>), SyntaxEr
     ))
 }
 
+/// What a rewritten token is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TokenClass {
+    Number,
+    /// A parameter, variable, input, coefficient or `t`.
+    Name,
+    /// The name of a function, just before its `(`.
+    Function,
+}
+
+/// Checks `text` and rebuilds it with every number, name and function name passed
+/// through `map`; operators and parentheses are kept, tokens are separated by spaces.
+pub fn rewrite(
+    text: &str,
+    mut map: impl FnMut(TokenClass, &str) -> String,
+) -> Result<String, SyntaxError> {
+    names(text)?;
+    let tokens = tokenize(text)?;
+    let mut out = String::with_capacity(text.len() * 2);
+    for (i, token) in tokens.iter().enumerate() {
+        // A call keeps its name and `(` together: `sin (x)` would read as sin·x elsewhere.
+        let opens_call =
+            token.kind == TokenKind::Open && i > 0 && tokens[i - 1].kind == TokenKind::Name;
+        if i > 0 && !opens_call {
+            out.push(' ');
+        }
+        match token.kind {
+            TokenKind::Number => out.push_str(&map(TokenClass::Number, token.text)),
+            TokenKind::Name => {
+                let is_call = tokens.get(i + 1).is_some_and(|t| t.kind == TokenKind::Open);
+                let class = if is_call {
+                    TokenClass::Function
+                } else {
+                    TokenClass::Name
+                };
+                out.push_str(&map(class, token.text));
+            }
+            _ => out.push_str(token.text),
+        }
+    }
+    Ok(out)
+}
+
+/// A number literal as an exact fraction `(numerator/denominator)`, so that a computer
+/// algebra system reads `0.106` and `1e-5` exactly and never as a product with `e`.
+pub fn exact_fraction(literal: &str) -> Option<String> {
+    let lower = literal.to_ascii_lowercase();
+    let (mantissa, exponent) = match lower.split_once('e') {
+        Some((m, e)) => (m, e.parse::<i32>().ok()?),
+        None => (lower.as_str(), 0),
+    };
+    let (whole, fraction) = mantissa.split_once('.').unwrap_or((mantissa, ""));
+    let digits = format!("{whole}{fraction}");
+    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    let digits = digits.trim_start_matches('0');
+    let digits = if digits.is_empty() { "0" } else { digits };
+    let scale = exponent - fraction.len() as i32;
+    Some(if scale >= 0 {
+        format!("({digits}{})", "0".repeat(scale as usize))
+    } else {
+        format!("({digits}/1{})", "0".repeat((-scale) as usize))
+    })
+}
+
 /// True if `name` can be written in an expression as it is.
 pub fn is_identifier(name: &str) -> bool {
     let mut chars = name.chars();
@@ -371,6 +437,22 @@ mod tests {
         assert_eq!(names("1.2.3").unwrap_err().offset, 0);
         assert_eq!(names("").unwrap_err().offset, 0);
         assert!(names("tan").is_err());
+    }
+
+    #[test]
+    fn rewrites_tokens_and_reads_numbers_exactly() {
+        let out = rewrite("2*sin(x) - 1.5e-3/y", |class, text| match class {
+            TokenClass::Number => exact_fraction(text).unwrap(),
+            TokenClass::Name => format!("v_{text}"),
+            TokenClass::Function => text.to_uppercase(),
+        })
+        .unwrap();
+        assert_eq!(out, "(2) * SIN( v_x ) - (15/10000) / v_y");
+        assert_eq!(exact_fraction("0.106").as_deref(), Some("(106/1000)"));
+        assert_eq!(exact_fraction("840").as_deref(), Some("(840)"));
+        assert_eq!(exact_fraction("2.5E2").as_deref(), Some("(250)"));
+        assert_eq!(exact_fraction(".5").as_deref(), Some("(5/10)"));
+        assert_eq!(exact_fraction("0").as_deref(), Some("(0)"));
     }
 
     #[test]

@@ -10,6 +10,7 @@
 
 pub mod diagnostic;
 pub mod domain;
+pub mod equations;
 pub mod expr;
 pub mod format;
 pub mod graph;

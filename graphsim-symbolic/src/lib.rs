@@ -1,2 +1,52 @@
-//! Symbolic derivation of per-mode governing equations from a checked graph. Its
-//! issue (the symbolic derivation) fills it; until then it holds nothing.
+//! graphsim-symbolic: from a checked linear graph to the per-mode governing equations.
+//!
+//! [`derive`] takes a [`Graph`] and returns the symbolica-free equations IR
+//! ([`graphsim_core::equations::Equations`]) that code generation and the interpreted
+//! simulator consume. Symbolica does the algebra (substitution, elimination,
+//! differentiation, common-subexpression elimination); it never appears in this
+//! crate's public API, and every call into it runs on one worker thread per process,
+//! behind a machine-wide lock (see [`lock_path`]), so callers on any thread and in any
+//! number of processes simply queue.
+
+mod derive;
+mod print;
+mod tape;
+mod worker;
+
+pub use derive::Options;
+pub use worker::lock_path;
+
+use graphsim_core::equations::Equations;
+use graphsim_core::{Diagnostic, Graph};
+
+#[derive(Debug, thiserror::Error)]
+pub enum DeriveError {
+    /// The model cannot be reduced to `M q̇ = f` (each diagnostic names the mode and edges).
+    #[error("the equations cannot be derived: {}", .0.iter().map(|d| d.message.as_str()).collect::<Vec<_>>().join("; "))]
+    Model(Vec<Diagnostic>),
+    /// The symbolica worker could not run the derivation.
+    #[error("{0}")]
+    Worker(String),
+}
+
+impl DeriveError {
+    pub fn diagnostics(&self) -> Vec<Diagnostic> {
+        match self {
+            DeriveError::Model(d) => d.clone(),
+            DeriveError::Worker(m) => vec![Diagnostic::error("symbolica", m.clone())],
+        }
+    }
+}
+
+/// Derives every mode's equations with the default options.
+pub fn derive(graph: &Graph) -> Result<Equations, DeriveError> {
+    derive_with(graph, Options::default())
+}
+
+/// Derives every mode's equations.
+pub fn derive_with(graph: &Graph, options: Options) -> Result<Equations, DeriveError> {
+    let graph = graph.clone();
+    worker::run(move || derive::derive(&graph, options))
+        .map_err(DeriveError::Worker)?
+        .map_err(DeriveError::Model)
+}

@@ -23,3 +23,30 @@ pub fn load_model(name: &str) -> Loaded {
     }
     loaded
 }
+
+/// Loads and checks a model; on any error prints every diagnostic and returns `None`.
+pub fn load_checked(name: &str) -> Option<graphsim_core::Graph> {
+    let loaded = load_model(name);
+    let mut diagnostics = loaded.diagnostics;
+    let graph = match &loaded.model {
+        Some(model) if !diagnostics.iter().any(graphsim_core::Diagnostic::is_error) => {
+            let report = graphsim_core::check(model);
+            diagnostics.extend(report.diagnostics);
+            report.graph
+        }
+        _ => None,
+    };
+    let text = graphsim_core::diagnostic::render(&diagnostics, Some(&loaded.source));
+    if !text.is_empty() {
+        eprint!("{text}");
+    }
+    if diagnostics.iter().any(graphsim_core::Diagnostic::is_error) {
+        let errors = diagnostics.iter().filter(|d| d.is_error()).count();
+        eprintln!(
+            "{}: {errors} error(s); the model is not valid",
+            loaded.source.file.display()
+        );
+        return None;
+    }
+    graph
+}

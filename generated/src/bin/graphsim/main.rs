@@ -1,6 +1,7 @@
 //! `graphsim`: check, derive, generate and simulate linear-graph models.
 
 mod check;
+mod equations;
 mod input;
 
 use clap::{Parser, Subcommand};
@@ -24,12 +25,15 @@ struct Cli {
 enum Command {
     /// Validate a model; show its domains, nodes, edges, tree, states and modes.
     Check(check::CheckArgs),
+    /// Derive the governing equations of every mode (symbolica): text, LaTeX or JSON.
+    Equations(equations::EquationsArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let outcome = match cli.command {
         Command::Check(args) => check::run(&args),
+        Command::Equations(args) => equations::run(&args),
     };
     match outcome {
         Ok(code) => code,

@@ -1,0 +1,384 @@
+//! The equations IR: what the symbolic derivation produces and everything downstream
+//! (code generation, the interpreted simulator, `graphsim equations`) consumes.
+//!
+//! It is plain data, free of symbolica, so both consumers run on any thread. Per mode
+//! it holds the states, the mass matrix and right-hand side of `M(q, p) q̇ = f(q, u, t, p)`,
+//! the outputs, the switching guards, Jacobians and parameter sensitivities, each as
+//! readable text and as an instruction [`Tape`] with common subexpressions shared.
+//!
+//! Every tape reads one input vector laid out by [`Layout`]:
+//! `[t, q (n), q̇ (n), u (inputs), p (parameters)]`.
+
+use serde::{Deserialize, Serialize};
+
+/// A one-argument function a tape can call.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Function {
+    Sin,
+    Cos,
+    Tan,
+    /// 1/cos, which derivatives of tan bring.
+    Sec,
+    Exp,
+    Log,
+    Sqrt,
+    Abs,
+    /// −1, 0 or +1.
+    Sign,
+}
+
+impl Function {
+    pub fn apply(self, x: f64) -> f64 {
+        match self {
+            Function::Sin => x.sin(),
+            Function::Cos => x.cos(),
+            Function::Tan => x.tan(),
+            Function::Sec => 1.0 / x.cos(),
+            Function::Exp => x.exp(),
+            Function::Log => x.ln(),
+            Function::Sqrt => x.sqrt(),
+            Function::Abs => x.abs(),
+            Function::Sign => sign(x),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Function::Sin => "sin",
+            Function::Cos => "cos",
+            Function::Tan => "tan",
+            Function::Sec => "sec",
+            Function::Exp => "exp",
+            Function::Log => "log",
+            Function::Sqrt => "sqrt",
+            Function::Abs => "abs",
+            Function::Sign => "sign",
+        }
+    }
+}
+
+/// The sign function of the expressions: 0 at 0 (unlike `f64::signum`).
+pub fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// Where an instruction reads or writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Slot {
+    Input(usize),
+    Constant(usize),
+    Temp(usize),
+    Output(usize),
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Op {
+    Add(Vec<Slot>),
+    Mul(Vec<Slot>),
+    /// base^n for a whole n.
+    Powi(Slot, i64),
+    /// base^exponent.
+    Powf(Slot, Slot),
+    Call(Function, Slot),
+    Copy(Slot),
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Instruction {
+    pub target: Slot,
+    pub op: Op,
+}
+
+/// A straight-line program: reads inputs and constants, writes temporaries and outputs.
+/// Output slots may serve as scratch before their final value is written.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Tape {
+    pub inputs: usize,
+    pub outputs: usize,
+    pub temps: usize,
+    pub constants: Vec<f64>,
+    pub instructions: Vec<Instruction>,
+}
+
+impl Tape {
+    /// Runs the tape. `temps` must hold at least `self.temps` values.
+    pub fn evaluate(&self, inputs: &[f64], temps: &mut [f64], outputs: &mut [f64]) {
+        debug_assert!(
+            inputs.len() >= self.inputs
+                && outputs.len() >= self.outputs
+                && temps.len() >= self.temps
+        );
+        let read = |slot: Slot, temps: &[f64], outputs: &[f64]| match slot {
+            Slot::Input(i) => inputs[i],
+            Slot::Constant(i) => self.constants[i],
+            Slot::Temp(i) => temps[i],
+            Slot::Output(i) => outputs[i],
+        };
+        for instruction in &self.instructions {
+            let value = match &instruction.op {
+                Op::Add(args) => args.iter().map(|&s| read(s, temps, outputs)).sum(),
+                Op::Mul(args) => args.iter().map(|&s| read(s, temps, outputs)).product(),
+                Op::Powi(base, n) => powi(read(*base, temps, outputs), *n),
+                Op::Powf(base, exponent) => {
+                    read(*base, temps, outputs).powf(read(*exponent, temps, outputs))
+                }
+                Op::Call(f, arg) => f.apply(read(*arg, temps, outputs)),
+                Op::Copy(source) => read(*source, temps, outputs),
+            };
+            match instruction.target {
+                Slot::Temp(i) => temps[i] = value,
+                Slot::Output(i) => outputs[i] = value,
+                Slot::Input(_) | Slot::Constant(_) => {
+                    unreachable!("tapes write temporaries and outputs only")
+                }
+            }
+        }
+    }
+
+    /// Runs the tape with freshly allocated scratch space (convenient, not fast).
+    pub fn evaluate_alloc(&self, inputs: &[f64]) -> Vec<f64> {
+        let mut temps = vec![0.0; self.temps];
+        let mut out = vec![0.0; self.outputs];
+        self.evaluate(inputs, &mut temps, &mut out);
+        out
+    }
+
+    /// The number of arithmetic operations, for reports.
+    pub fn operation_count(&self) -> usize {
+        self.instructions
+            .iter()
+            .map(|i| match &i.op {
+                Op::Add(a) | Op::Mul(a) => a.len().saturating_sub(1),
+                _ => 1,
+            })
+            .sum()
+    }
+}
+
+/// Integer powers the way generated code computes them, so that the interpreted and
+/// the generated paths agree to the last bit.
+pub fn powi(x: f64, n: i64) -> f64 {
+    if n >= 0 {
+        x.powi(n as i32)
+    } else {
+        1.0 / x.powi((-n) as i32)
+    }
+}
+
+/// How the input vector of every tape of a mode is laid out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Layout {
+    pub states: usize,
+    pub inputs: usize,
+    pub parameters: usize,
+}
+
+impl Layout {
+    pub const TIME: usize = 0;
+
+    pub fn state(&self, i: usize) -> usize {
+        1 + i
+    }
+    pub fn derivative(&self, i: usize) -> usize {
+        1 + self.states + i
+    }
+    pub fn input(&self, i: usize) -> usize {
+        1 + 2 * self.states + i
+    }
+    pub fn parameter(&self, i: usize) -> usize {
+        1 + 2 * self.states + self.inputs + i
+    }
+    pub fn len(&self) -> usize {
+        1 + 2 * self.states + self.inputs + self.parameters
+    }
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// Assembles an input vector.
+    pub fn assemble(
+        &self,
+        t: f64,
+        q: &[f64],
+        qdot: &[f64],
+        u: &[f64],
+        p: &[f64],
+        out: &mut Vec<f64>,
+    ) {
+        out.clear();
+        out.push(t);
+        out.extend_from_slice(q);
+        if qdot.is_empty() {
+            out.extend(std::iter::repeat_n(0.0, self.states));
+        } else {
+            out.extend_from_slice(qdot);
+        }
+        out.extend_from_slice(u);
+        out.extend_from_slice(p);
+    }
+}
+
+/// The derived equations of a whole model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Equations {
+    pub model: String,
+    /// Parameter names with their SI values, in model order (the `p` of the layout).
+    pub parameters: Vec<ParameterValue>,
+    /// Inputs in model order (the `u` of the layout), each with the driver edges that use it.
+    pub inputs: Vec<InputUse>,
+    pub modes: Vec<ModeEquations>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParameterValue {
+    pub name: String,
+    pub value: f64,
+    pub unit: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InputUse {
+    pub name: String,
+    /// The edges whose value names the input.
+    pub edges: Vec<String>,
+}
+
+/// A state: the variable of one edge.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StateVariable {
+    pub name: String,
+    pub edge: String,
+    pub variable: crate::domain::VariableKind,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NamedExpression {
+    pub name: String,
+    pub expression: String,
+}
+
+/// Which way a guard expression must cross zero to fire.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Direction {
+    Rising,
+    Falling,
+}
+
+/// A switching surface: when `expression` crosses zero in `direction`, `element` goes to `to`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Guard {
+    /// A two-mode edge's id or a switch's name.
+    pub element: String,
+    pub to: String,
+    pub expression: String,
+    pub direction: Direction,
+    pub description: String,
+}
+
+/// ∂f/∂p and ∂M/∂p for one parameter.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Sensitivity {
+    pub parameter: String,
+    pub rhs: Vec<String>,
+    pub mass_matrix: Vec<Vec<String>>,
+}
+
+/// The tapes of one mode, all over the mode's [`Layout`].
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct ModeTapes {
+    /// → M row by row (n²), then f (n).
+    pub dynamics: Tape,
+    /// → the mode's outputs in order, then its guards in order; may read q̇.
+    pub outputs: Tape,
+    /// → ∂f/∂q row by row (n²), then ∂(M v)/∂q with v = q̇ row by row (n²).
+    pub jacobian: Tape,
+    /// → for each parameter of [`ModeEquations::sensitivities`]: ∂f/∂p (n), then ∂(M v)/∂p with v = q̇ (n).
+    pub sensitivity: Tape,
+}
+
+/// One mode's equations: `M(q, p) q̇ = f(q, u, t, p)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModeEquations {
+    pub name: String,
+    /// Each two-mode element (edge id) and switch (name) with its mode here.
+    pub elements: Vec<(String, String)>,
+    pub states: Vec<StateVariable>,
+    /// States of other modes that this mode holds fixed, with their value here.
+    pub fixed: Vec<(StateVariable, String)>,
+    pub mass_matrix: Vec<Vec<String>>,
+    pub rhs: Vec<String>,
+    /// The same two in LaTeX.
+    pub latex_mass_matrix: Vec<Vec<String>>,
+    pub latex_rhs: Vec<String>,
+    pub outputs: Vec<NamedExpression>,
+    pub guards: Vec<Guard>,
+    /// ∂f/∂q.
+    pub jacobian: Vec<Vec<String>>,
+    /// ∂(M v)/∂q with v the state derivative (written `dot_<state>`); all zero where M is constant.
+    pub mass_jacobian: Vec<Vec<String>>,
+    /// For each parameter the equations depend on.
+    pub sensitivities: Vec<Sensitivity>,
+    pub layout: Layout,
+    pub tapes: ModeTapes,
+}
+
+impl ModeEquations {
+    /// The mode of one element here.
+    pub fn element_mode(&self, element: &str) -> Option<&str> {
+        self.elements
+            .iter()
+            .find(|(e, _)| e == element)
+            .map(|(_, m)| m.as_str())
+    }
+
+    /// The index of a state by name.
+    pub fn state_index(&self, name: &str) -> Option<usize> {
+        self.states.iter().position(|s| s.name == name)
+    }
+
+    /// Evaluates M (row-major) and f at a point.
+    pub fn mass_and_rhs(&self, t: f64, q: &[f64], u: &[f64], p: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let mut input = Vec::with_capacity(self.layout.len());
+        self.layout.assemble(t, q, &[], u, p, &mut input);
+        let out = self.tapes.dynamics.evaluate_alloc(&input);
+        let n = self.states.len();
+        (out[..n * n].to_vec(), out[n * n..n * n + n].to_vec())
+    }
+
+    /// Solves M q̇ = f at a point (small dense solve; for checks and tools, not the hot path).
+    pub fn state_derivative(&self, t: f64, q: &[f64], u: &[f64], p: &[f64]) -> Option<Vec<f64>> {
+        let (m, f) = self.mass_and_rhs(t, q, u, p);
+        let n = self.states.len();
+        let m = nalgebra::DMatrix::from_row_slice(n, n, &m);
+        m.lu()
+            .solve(&nalgebra::DVector::from_vec(f))
+            .map(|x| x.iter().copied().collect())
+    }
+}
+
+impl Equations {
+    pub fn mode(&self, name: &str) -> Option<&ModeEquations> {
+        self.modes.iter().find(|m| m.name == name)
+    }
+
+    /// The mode with every element in the given modes, e.g. `[("22", "free"), ("flow", "forward")]`.
+    pub fn mode_with(&self, elements: &[(&str, &str)]) -> Option<&ModeEquations> {
+        self.modes.iter().find(|m| {
+            elements
+                .iter()
+                .all(|(e, want)| m.element_mode(e) == Some(*want))
+        })
+    }
+
+    pub fn parameter_values(&self) -> Vec<f64> {
+        self.parameters.iter().map(|p| p.value).collect()
+    }
+}

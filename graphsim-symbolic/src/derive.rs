@@ -1,0 +1,1024 @@
+//! The branch-chord formulation, mode by mode.
+//!
+//! Unknowns are the primary variables: the across variable of every branch and the
+//! through variable of every chord. The cutset and circuit equations give every other
+//! edge variable as a signed sum of primaries. Each edge's terminal equation (a
+//! transducer's two) then becomes one residual in the primaries and the derivatives of
+//! the states. Algebraic primaries are eliminated by solving, preferably, each edge's
+//! own equation for its own primary; a residual that constrains states only (a locked
+//! clutch) removes the state it fixes; what is left is linear in the state
+//! derivatives and reads `M(q) q̇ = f(q, u, t)`.
+
+use crate::print::{Printer, Style};
+use crate::tape;
+use graphsim_core::diagnostic::{Diagnostic, EdgeField, Place};
+use graphsim_core::equations::{
+    Direction, Equations, Guard, InputUse, Layout, ModeEquations, ModeTapes, NamedExpression,
+    ParameterValue, Sensitivity, StateVariable,
+};
+use graphsim_core::expr::{self, TokenClass};
+use graphsim_core::{CoefficientValue, EdgeKind, Graph, Mode, TransducerKind, VariableKind};
+use std::collections::{HashMap, HashSet};
+use std::sync::OnceLock;
+use symbolica::atom::{Atom, AtomCore, AtomView, EvaluationInfo, Symbol, SymbolBuilder};
+
+/// What the derivation adds to the outputs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Options {
+    /// Every edge's through and across variable as an output, besides the named ones.
+    pub all_edge_variables: bool,
+}
+
+/// graphsim's `sign` and `abs`, with the derivatives symbolica needs (sign' = 0 almost
+/// everywhere, abs' = sign) and their numeric evaluation.
+fn special_functions() -> (Symbol, Symbol) {
+    static FUNCTIONS: OnceLock<(Symbol, Symbol)> = OnceLock::new();
+    *FUNCTIONS.get_or_init(|| {
+        let sign = SymbolBuilder::new(symbolica::wrap_symbol!("gs_sign"))
+            .with_derivative_function(|_, _, out| {
+                out.to_num(0);
+            })
+            .with_evaluation_info(
+                EvaluationInfo::new().register(|x: &[f64]| graphsim_core::equations::sign(x[0])),
+            )
+            .build()
+            .expect("gs_sign is defined once");
+        let abs = SymbolBuilder::new(symbolica::wrap_symbol!("gs_abs"))
+            .with_derivative_function(move |view, _, out| {
+                if let AtomView::Fun(f) = view {
+                    **out = symbolica::function!(sign, f.get(0));
+                }
+            })
+            .with_evaluation_info(EvaluationInfo::new().register(|x: &[f64]| x[0].abs()))
+            .build()
+            .expect("gs_abs is defined once");
+        (sign, abs)
+    })
+}
+
+/// Every symbol the derivation of one graph uses.
+struct Symbols {
+    time: Symbol,
+    parameters: Vec<Symbol>,
+    inputs: Vec<Symbol>,
+    /// The primary unknown of each edge: its across variable if a branch, its through variable if a chord.
+    primary: Vec<Symbol>,
+    /// Its time derivative.
+    derivative: Vec<Symbol>,
+}
+
+fn var(s: Symbol) -> Atom {
+    Atom::var(s)
+}
+
+fn error(code: &'static str, message: impl Into<String>) -> Diagnostic {
+    Diagnostic::error(code, message)
+}
+
+struct Deriver<'g> {
+    graph: &'g Graph,
+    symbols: Symbols,
+    printer: Printer,
+    /// A user name in expressions → its internal text (modes aside: coefficients are per mode).
+    names: HashMap<String, String>,
+    options: Options,
+}
+
+/// Derives the equations of every mode of a checked graph.
+pub fn derive(graph: &Graph, options: Options) -> Result<Equations, Vec<Diagnostic>> {
+    let deriver = Deriver::new(graph, options);
+    let mut modes = Vec::new();
+    let mut diagnostics = Vec::new();
+    for mode in graph.modes() {
+        match deriver.mode(&mode) {
+            Ok(m) => modes.push(m),
+            Err(d) => diagnostics.extend(d),
+        }
+    }
+    if !diagnostics.is_empty() {
+        return Err(diagnostics);
+    }
+    let model = &graph.model;
+    Ok(Equations {
+        model: model.name.clone(),
+        parameters: model
+            .parameters
+            .iter()
+            .map(|p| ParameterValue {
+                name: p.name.clone(),
+                value: p.value,
+                unit: p.unit.clone(),
+            })
+            .collect(),
+        inputs: model
+            .inputs
+            .iter()
+            .map(|input| InputUse {
+                name: input.name.clone(),
+                edges: model
+                    .edges
+                    .iter()
+                    .filter(|e| {
+                        e.value
+                            .as_deref()
+                            .and_then(|v| expr::names(v).ok())
+                            .is_some_and(|used| used.iter().any(|n| n.name == input.name))
+                    })
+                    .map(|e| e.id.clone())
+                    .collect(),
+            })
+            .collect(),
+        modes,
+    })
+}
+
+impl<'g> Deriver<'g> {
+    fn new(graph: &'g Graph, options: Options) -> Deriver<'g> {
+        let model = &graph.model;
+        let symbol = |name: String| symbolica::symbol!(&name);
+        let symbols = Symbols {
+            time: symbol("gs_t".to_owned()),
+            parameters: (0..model.parameters.len())
+                .map(|i| symbol(format!("gs_p{i}")))
+                .collect(),
+            inputs: (0..model.inputs.len())
+                .map(|i| symbol(format!("gs_u{i}")))
+                .collect(),
+            primary: (0..model.edges.len())
+                .map(|e| symbol(format!("gs_x{e}")))
+                .collect(),
+            derivative: (0..model.edges.len())
+                .map(|e| symbol(format!("gs_v{e}")))
+                .collect(),
+        };
+        let (sign, abs) = special_functions();
+        let mut display = HashMap::new();
+        display.insert(symbols.time, "t".to_owned());
+        display.insert(sign, "sign".to_owned());
+        display.insert(abs, "abs".to_owned());
+        for (p, s) in model.parameters.iter().zip(&symbols.parameters) {
+            display.insert(*s, p.name.clone());
+        }
+        for (u, s) in model.inputs.iter().zip(&symbols.inputs) {
+            display.insert(*s, u.name.clone());
+        }
+        for e in 0..model.edges.len() {
+            let kind = if graph.tree.contains(e) {
+                VariableKind::Across
+            } else {
+                VariableKind::Through
+            };
+            let name = graph.variable_name(e, kind);
+            display.insert(symbols.derivative[e], format!("dot_{name}"));
+            display.insert(symbols.primary[e], name);
+        }
+        let mut deriver = Deriver {
+            graph,
+            symbols,
+            printer: Printer::new(display),
+            names: HashMap::new(),
+            options,
+        };
+        deriver.names = deriver.name_table();
+        deriver
+    }
+
+    fn name_table(&self) -> HashMap<String, String> {
+        let model = &self.graph.model;
+        let mut names = HashMap::new();
+        names.insert(expr::TIME.to_owned(), "gs_t".to_owned());
+        for (i, p) in model.parameters.iter().enumerate() {
+            names.insert(p.name.clone(), format!("gs_p{i}"));
+        }
+        for (i, u) in model.inputs.iter().enumerate() {
+            names.insert(u.name.clone(), format!("gs_u{i}"));
+        }
+        for e in 0..model.edges.len() {
+            for kind in [VariableKind::Through, VariableKind::Across] {
+                names.insert(
+                    self.graph.edge_variable_name(e, kind),
+                    self.variable_text(e, kind, false),
+                );
+            }
+        }
+        for v in &model.variables {
+            let e = self.graph.edge_index(&v.edge).expect("checked");
+            names.insert(v.name.clone(), self.variable_text(e, v.variable, false));
+        }
+        names
+    }
+
+    /// An edge variable (or its derivative) as a signed sum of primaries.
+    fn variable_text(&self, e: usize, kind: VariableKind, derivative: bool) -> String {
+        let prefix = if derivative { "gs_v" } else { "gs_x" };
+        let terms = self.graph.in_primary_terms(e, kind);
+        if terms.is_empty() {
+            return "(0)".to_owned();
+        }
+        let mut text = String::from("(");
+        for (i, (p, sign)) in terms.iter().enumerate() {
+            match (i, *sign) {
+                (0, s) if s < 0 => text.push('-'),
+                (0, _) => {}
+                (_, s) if s < 0 => text.push_str(" - "),
+                _ => text.push_str(" + "),
+            }
+            text.push_str(&format!("{prefix}{p}"));
+        }
+        text.push(')');
+        text
+    }
+
+    /// The internal text of a user expression in a mode: every name replaced, numbers exact.
+    fn text(&self, source: &str, coefficients: &HashMap<String, String>) -> Result<String, String> {
+        let mut unknown = None;
+        let out = expr::rewrite(source, |class, token| match class {
+            TokenClass::Number => expr::exact_fraction(token).unwrap_or_else(|| token.to_owned()),
+            TokenClass::Function => match token {
+                "abs" => "gs_abs".to_owned(),
+                "sign" => "gs_sign".to_owned(),
+                other => other.to_owned(),
+            },
+            TokenClass::Name => {
+                if let Some(text) = coefficients.get(token).or_else(|| self.names.get(token)) {
+                    text.clone()
+                } else {
+                    unknown.get_or_insert_with(|| token.to_owned());
+                    "0".to_owned()
+                }
+            }
+        })
+        .map_err(|e| e.to_string())?;
+        match unknown {
+            Some(name) => Err(format!("`{name}` is not defined in this mode")),
+            None => Ok(out),
+        }
+    }
+
+    fn parse(&self, text: &str) -> Result<Atom, String> {
+        symbolica::try_parse!(text).map_err(|e| format!("symbolica cannot read `{text}`: {e}"))
+    }
+
+    /// Each coefficient's internal text in a mode, in parentheses, nested ones expanded.
+    fn coefficient_texts(&self, mode: &Mode) -> Result<HashMap<String, String>, Vec<Diagnostic>> {
+        let model = &self.graph.model;
+        let mut done: HashMap<String, String> = HashMap::new();
+        let mut diagnostics = Vec::new();
+        // Coefficients may name each other (validation rules out circles): resolve in rounds.
+        let mut pending: Vec<usize> = (0..model.coefficients.len()).collect();
+        while !pending.is_empty() {
+            let before = pending.len();
+            pending.retain(|&i| {
+                let c = &model.coefficients[i];
+                let source = match &c.value {
+                    CoefficientValue::Fixed(text) => text.as_str(),
+                    CoefficientValue::PerMode { switch, values } => {
+                        let current = mode
+                            .elements
+                            .iter()
+                            .find(|(e, _)| e == switch)
+                            .map(|(_, m)| m.as_str());
+                        match values.iter().find(|(m, _)| Some(m.as_str()) == current) {
+                            Some((_, text)) => text.as_str(),
+                            None => {
+                                diagnostics.push(
+                                    error(
+                                        "coefficient-mode",
+                                        format!(
+                                            "coefficient `{}` has no expression for this mode",
+                                            c.name
+                                        ),
+                                    )
+                                    .at(Place::Coefficient(i, None)),
+                                );
+                                return false;
+                            }
+                        }
+                    }
+                };
+                let needs_pending = expr::names(source).is_ok_and(|used| {
+                    used.iter().any(|n| {
+                        model.coefficients.iter().any(|o| o.name == n.name)
+                            && !done.contains_key(&n.name)
+                    })
+                });
+                if needs_pending {
+                    return true;
+                }
+                match self.text(source, &done) {
+                    Ok(text) => {
+                        done.insert(c.name.clone(), format!("({text})"));
+                    }
+                    Err(message) => diagnostics.push(
+                        error(
+                            "expression",
+                            format!("coefficient `{}`: `{source}`: {message}", c.name),
+                        )
+                        .at(Place::Coefficient(i, None)),
+                    ),
+                }
+                false
+            });
+            if pending.len() == before {
+                break;
+            }
+        }
+        if diagnostics.is_empty() {
+            Ok(done)
+        } else {
+            Err(diagnostics)
+        }
+    }
+
+    fn mode(&self, mode: &Mode) -> Result<ModeEquations, Vec<Diagnostic>> {
+        let coefficients = self.coefficient_texts(mode)?;
+        let graph = self.graph;
+        let model = &graph.model;
+        let mode_name = mode.name();
+        let fail = |code: &'static str, message: String| {
+            vec![error(code, format!("mode {mode_name}: {message}"))]
+        };
+
+        // Residuals of every terminal equation, each with the edge whose equation it is.
+        let mut residuals: Vec<(Atom, usize)> = Vec::new();
+        let mut problems = Vec::new();
+        let a = |e: usize| self.variable_text(e, VariableKind::Across, false);
+        let t = |e: usize| self.variable_text(e, VariableKind::Through, false);
+        let da = |e: usize| self.variable_text(e, VariableKind::Across, true);
+        let dt = |e: usize| self.variable_text(e, VariableKind::Through, true);
+        let value = |e: usize| -> Result<String, Diagnostic> {
+            let edge = &model.edges[e];
+            let source = edge.value.as_deref().unwrap_or("0");
+            self.text(source, &coefficients)
+                .map(|v| format!("({v})"))
+                .map_err(|m| {
+                    error(
+                        "expression",
+                        format!("edge {} value `{source}`: {m}", edge.id),
+                    )
+                    .edges([edge.id.as_str()])
+                    .at(Place::Edge(e, EdgeField::Value))
+                })
+        };
+        for (e, kind) in graph.kinds.iter().enumerate() {
+            let v = match kind {
+                EdgeKind::Joint | EdgeKind::Port => String::new(),
+                _ => match value(e) {
+                    Ok(v) => v,
+                    Err(d) => {
+                        problems.push(d);
+                        continue;
+                    }
+                },
+            };
+            let text = match kind {
+                EdgeKind::AcrossStorage => format!("{} - {v}*{}", t(e), da(e)),
+                EdgeKind::ThroughStorage => format!("{} - {v}*{}", a(e), dt(e)),
+                EdgeKind::Spring => format!("{} - {v}*{}", dt(e), a(e)),
+                EdgeKind::Damper => format!("{} - {v}*{}", t(e), a(e)),
+                EdgeKind::Resistor => format!("{} - {v}*{}", a(e), t(e)),
+                EdgeKind::Loss => match model.edges[e].gives {
+                    Some(VariableKind::Through) => format!("{} - {v}", t(e)),
+                    _ => format!("{} - {v}", a(e)),
+                },
+                EdgeKind::ThroughDriver => format!("{} - {v}", t(e)),
+                EdgeKind::AcrossDriver => format!("{} - {v}", a(e)),
+                EdgeKind::Joint => t(e),
+                EdgeKind::Port => continue,
+                EdgeKind::OneWayClutch => match mode_of(mode, &model.edges[e].id) {
+                    Some("locked") => a(e),
+                    _ => t(e),
+                },
+            };
+            match self.parse(&text) {
+                Ok(atom) => residuals.push((atom, e)),
+                Err(m) => problems.push(error("symbolica", m)),
+            }
+        }
+        for tr in &model.transducers {
+            let pa = graph.edge_index(&tr.edges[0]).expect("checked");
+            let pb = graph.edge_index(&tr.edges[1]).expect("checked");
+            let n = match self.text(&tr.value, &coefficients) {
+                Ok(n) => format!("({n})"),
+                Err(m) => {
+                    problems.push(error(
+                        "expression",
+                        format!("transducer `{}` value `{}`: {m}", tr.id, tr.value),
+                    ));
+                    continue;
+                }
+            };
+            let pair = match tr.kind().expect("checked") {
+                TransducerKind::Transformer | TransducerKind::ModulatedTransformer => [
+                    (format!("{} - {n}*{}", a(pb), a(pa)), pb),
+                    (format!("{} + {n}*{}", t(pa), t(pb)), pa),
+                ],
+                TransducerKind::Gyrator => [
+                    (format!("{} - {n}*{}", a(pa), t(pb)), pa),
+                    (format!("{} + {n}*{}", a(pb), t(pa)), pb),
+                ],
+                TransducerKind::InertialCoupling => [
+                    (format!("{} - {n}*{}", t(pa), dt(pb)), pa),
+                    (format!("{} - {n}*{}", a(pb), da(pa)), pb),
+                ],
+            };
+            for (text, owner) in pair {
+                match self.parse(&text) {
+                    Ok(atom) => residuals.push((atom, owner)),
+                    Err(m) => problems.push(error("symbolica", m)),
+                }
+            }
+        }
+        if !problems.is_empty() {
+            return Err(problems);
+        }
+
+        // Within a mode a switch's condition has a known sign: sign() and abs() of it are
+        // fixed, which keeps each mode's equations smooth.
+        let mut sign_rules: Vec<(Atom, Atom)> = Vec::new();
+        let (sign, abs) = special_functions();
+        for s in &model.switches {
+            let positive = mode_of(mode, &s.name) == Some(s.modes[0].as_str());
+            let c = self
+                .text(&s.condition, &coefficients)
+                .and_then(|text| self.parse(&text))
+                .map_err(|m| fail("expression", format!("switch `{}` condition: {m}", s.name)))?;
+            let unit = Atom::num(if positive { 1 } else { -1 });
+            sign_rules.push((symbolica::function!(sign, &c), unit.clone()));
+            sign_rules.push((symbolica::function!(abs, &c), &unit * &c));
+        }
+        let fix_signs = |atom: Atom| -> Atom {
+            let mut out = atom;
+            for (pattern, value) in &sign_rules {
+                out = out.replace(pattern.clone()).with(value.clone());
+            }
+            out
+        };
+        for r in &mut residuals {
+            r.0 = fix_signs(r.0.clone());
+        }
+
+        // States: the differentiated primaries; the others are algebraic unknowns.
+        let mut states: Vec<usize> = graph.states().into_iter().map(|s| s.edge).collect();
+        let mut algebraic: Vec<usize> = (0..model.edges.len())
+            .filter(|e| !states.contains(e))
+            .collect();
+        let mut solutions: Vec<(Symbol, Atom)> = Vec::new();
+        let mut fixed: Vec<(usize, Atom)> = Vec::new();
+        let mut open: Vec<(Atom, usize)> = residuals;
+
+        loop {
+            self.eliminate(&mut open, &mut algebraic, &mut solutions);
+            // A residual in the states alone constrains them: solve it for a state.
+            let unknown: HashSet<Symbol> = algebraic
+                .iter()
+                .map(|&e| self.symbols.primary[e])
+                .chain(states.iter().map(|&e| self.symbols.derivative[e]))
+                .collect();
+            let constraint = open.iter().position(|(r, _)| !mentions_any(r, &unknown));
+            let Some(k) = constraint else { break };
+            let (r, owner) = open.remove(k);
+            let chosen = states.iter().rev().copied().find(|&s| {
+                let x = self.symbols.primary[s];
+                let coef = r.derivative(x);
+                !coef.is_zero() && !coef.contains_symbol(x)
+            });
+            let Some(s) = chosen else {
+                if r.expand().is_zero() {
+                    continue;
+                }
+                return Err(fail(
+                    "unsolvable-constraint",
+                    format!(
+                        "the equation of edge {} constrains the states in a way graphsim cannot solve: {}",
+                        model.edges[owner].id,
+                        self.printer.print(&r, Style::Plain)
+                    ),
+                ));
+            };
+            let x = self.symbols.primary[s];
+            let coef = r.derivative(x);
+            let rest = r.replace(var(x)).with(Atom::num(0));
+            let solution = -(rest / coef);
+            // Its derivative along the motion: Σ ∂/∂q_j · q̇_j + ∂/∂t.
+            let mut rate = solution.derivative(self.symbols.time);
+            for &j in &states {
+                if j != s {
+                    rate = rate
+                        + solution.derivative(self.symbols.primary[j])
+                            * var(self.symbols.derivative[j]);
+                }
+            }
+            let substitute = |atom: &Atom| {
+                atom.replace(var(x))
+                    .with(solution.clone())
+                    .replace(var(self.symbols.derivative[s]))
+                    .with(rate.clone())
+            };
+            for r in &mut open {
+                r.0 = substitute(&r.0);
+            }
+            for (_, v) in &mut solutions {
+                *v = substitute(v);
+            }
+            solutions.push((self.symbols.derivative[s], rate.clone()));
+            solutions.push((x, solution.clone()));
+            fixed.push((s, solution));
+            states.retain(|&e| e != s);
+        }
+
+        // What is left must be one equation per state, linear in the derivatives.
+        let leftover: Vec<usize> = algebraic
+            .iter()
+            .copied()
+            .filter(|&e| {
+                open.iter()
+                    .any(|(r, _)| r.contains_symbol(self.symbols.primary[e]))
+            })
+            .collect();
+        if !leftover.is_empty() || open.len() != states.len() {
+            let ids: Vec<&str> = leftover
+                .iter()
+                .map(|&e| model.edges[e].id.as_str())
+                .collect();
+            let storage: Vec<&str> = states.iter().map(|&e| model.edges[e].id.as_str()).collect();
+            return Err(vec![
+                error(
+                    "singular-mode",
+                    format!(
+                        "mode {mode_name}: the equations do not reduce to one per state ({} equations for {} states{}); \
+                         the mode is structurally singular",
+                        open.len(),
+                        states.len(),
+                        if ids.is_empty() { String::new() } else { format!(", with unknowns of edges {} left over", ids.join(", ")) }
+                    ),
+                )
+                .edges(ids.iter().chain(&storage).copied())
+                .help("two storage elements that the mode makes one body (or one loop) must be merged into one"),
+            ]);
+        }
+        let n = states.len();
+        // Each state gets the equation of its own edge where there is one.
+        let mut rows: Vec<Option<Atom>> = vec![None; n];
+        let mut rest_rows = Vec::new();
+        for (r, owner) in open {
+            match states.iter().position(|&s| s == owner) {
+                Some(i) if rows[i].is_none() => rows[i] = Some(r),
+                _ => rest_rows.push(r),
+            }
+        }
+        for r in rest_rows {
+            let free = (0..n).find(|&i| {
+                rows[i].is_none() && !r.derivative(self.symbols.derivative[states[i]]).is_zero()
+            });
+            let i = free
+                .or_else(|| (0..n).find(|&i| rows[i].is_none()))
+                .expect("as many rows as states");
+            rows[i] = Some(r);
+        }
+        let rows: Vec<Atom> = rows.into_iter().map(|r| r.expect("filled")).collect();
+        let derivative_symbols: Vec<Symbol> =
+            states.iter().map(|&s| self.symbols.derivative[s]).collect();
+        let mut mass: Vec<Vec<Atom>> = Vec::with_capacity(n);
+        let mut rhs: Vec<Atom> = Vec::with_capacity(n);
+        for r in &rows {
+            let row: Vec<Atom> = derivative_symbols
+                .iter()
+                .map(|&d| r.derivative(d))
+                .collect();
+            if row
+                .iter()
+                .any(|m| derivative_symbols.iter().any(|&d| m.contains_symbol(d)))
+            {
+                return Err(fail(
+                    "nonlinear-derivatives",
+                    format!(
+                        "an equation is not linear in the state derivatives: {}",
+                        self.printer.print(r, Style::Plain)
+                    ),
+                ));
+            }
+            let mut at_rest = r.clone();
+            for &d in &derivative_symbols {
+                at_rest = at_rest.replace(var(d)).with(Atom::num(0));
+            }
+            rhs.push(-at_rest);
+            mass.push(row);
+        }
+
+        let layout = Layout {
+            states: n,
+            inputs: model.inputs.len(),
+            parameters: model.parameters.len(),
+        };
+        let layout_atoms: Vec<Atom> = std::iter::once(var(self.symbols.time))
+            .chain(states.iter().map(|&s| var(self.symbols.primary[s])))
+            .chain(derivative_symbols.iter().map(|&d| var(d)))
+            .chain(self.symbols.inputs.iter().map(|&u| var(u)))
+            .chain(self.symbols.parameters.iter().map(|&p| var(p)))
+            .collect();
+        let probe = probe_point(layout, model);
+
+        // Sign: each row so that its diagonal is positive at the probe point.
+        let values = |atoms: &[Atom]| -> Result<Vec<f64>, Vec<Diagnostic>> {
+            tape::build(atoms, &layout_atoms, &probe)
+                .map(|tape| tape.evaluate_alloc(&probe))
+                .map_err(|m| fail("symbolica", m))
+        };
+        let diagonal: Vec<Atom> = (0..n).map(|i| mass[i][i].clone()).collect();
+        let diagonal_values = values(&diagonal)?;
+        for i in 0..n {
+            if diagonal_values[i] < 0.0 {
+                for m in &mut mass[i] {
+                    *m = -m.clone();
+                }
+                rhs[i] = -rhs[i].clone();
+            }
+        }
+
+        // Self-check: the mass matrix has full rank.
+        let flat: Vec<Atom> = mass.iter().flatten().cloned().collect();
+        let m_values = values(&flat)?;
+        let m = nalgebra::DMatrix::from_row_slice(n, n, &m_values);
+        let rank = if n == 0 {
+            0
+        } else {
+            m.rank(1e-12 * m.amax().max(1e-300))
+        };
+        if rank < n {
+            let ids: Vec<&str> = states.iter().map(|&s| model.edges[s].id.as_str()).collect();
+            return Err(vec![
+                error(
+                    "singular-mass-matrix",
+                    format!("mode {mode_name}: the mass matrix has rank {rank} for {n} states; the states are not independent"),
+                )
+                .edges(ids),
+            ]);
+        }
+
+        // Self-check: Tellegen's theorem, Σ across·through = 0 identically.
+        let substitute_all = |atom: &Atom| -> Atom {
+            let mut out = fix_signs(atom.clone());
+            for (y, value) in solutions.iter().rev() {
+                out = out.replace(var(*y)).with(value.clone());
+            }
+            out
+        };
+        let mut power = Atom::num(0);
+        for e in 0..model.edges.len() {
+            let across = self.parse(&a(e)).map_err(|m| fail("symbolica", m))?;
+            let through = self.parse(&t(e)).map_err(|m| fail("symbolica", m))?;
+            power = power + across * through;
+        }
+        let power = substitute_all(&power).expand();
+        if !power.is_zero() {
+            return Err(fail(
+                "tellegen",
+                format!(
+                    "Tellegen's theorem fails: the powers sum to {}",
+                    self.printer.print(&power, Style::Plain)
+                ),
+            ));
+        }
+
+        // Outputs: named variables, the model's outputs, and on request every edge variable.
+        let mut output_names: Vec<(String, String)> = model
+            .variables
+            .iter()
+            .map(|v| (v.name.clone(), v.name.clone()))
+            .chain(
+                model
+                    .outputs
+                    .iter()
+                    .map(|o| (o.name.clone(), o.expression.clone())),
+            )
+            .collect();
+        if self.options.all_edge_variables {
+            for e in 0..model.edges.len() {
+                for kind in [VariableKind::Through, VariableKind::Across] {
+                    let name = graph.edge_variable_name(e, kind);
+                    if !output_names.iter().any(|(n, _)| n == &name) {
+                        output_names.push((name.clone(), name));
+                    }
+                }
+            }
+        }
+        let mut outputs = Vec::with_capacity(output_names.len());
+        for (name, source) in &output_names {
+            let atom = self
+                .text(source, &coefficients)
+                .and_then(|text| self.parse(&text))
+                .map_err(|m| fail("expression", format!("output `{name}`: {m}")))?;
+            outputs.push((name.clone(), substitute_all(&atom)));
+        }
+
+        // Guards: where a two-mode element or a switch changes mode.
+        let mut guards: Vec<(Guard, Atom)> = Vec::new();
+        for (e, kind) in graph.kinds.iter().enumerate() {
+            if *kind != EdgeKind::OneWayClutch {
+                continue;
+            }
+            let id = &model.edges[e].id;
+            let tolerance = value(e).map_err(|d| vec![d])?;
+            let locked = mode_of(mode, id) == Some("locked");
+            let (text, to, direction, description) = if locked {
+                (
+                    format!("{} - {tolerance}", t(e)),
+                    "free",
+                    Direction::Falling,
+                    format!("edge {id} unlocks when its reaction falls below the tolerance"),
+                )
+            } else {
+                (
+                    a(e),
+                    "locked",
+                    Direction::Rising,
+                    format!("edge {id} locks again when its across variable rises back to zero"),
+                )
+            };
+            let atom = self.parse(&text).map_err(|m| fail("symbolica", m))?;
+            guards.push((
+                Guard {
+                    element: id.clone(),
+                    to: to.to_owned(),
+                    expression: String::new(),
+                    direction,
+                    description,
+                },
+                substitute_all(&atom),
+            ));
+        }
+        for s in &model.switches {
+            let first = mode_of(mode, &s.name) == Some(s.modes[0].as_str());
+            let atom = self
+                .text(&s.condition, &coefficients)
+                .and_then(|text| self.parse(&text))
+                .map_err(|m| fail("expression", m))?;
+            let (to, direction) = if first {
+                (&s.modes[1], Direction::Falling)
+            } else {
+                (&s.modes[0], Direction::Rising)
+            };
+            guards.push((
+                Guard {
+                    element: s.name.clone(),
+                    to: to.clone(),
+                    expression: String::new(),
+                    direction,
+                    description: format!(
+                        "switch `{}` goes {to} when `{}` crosses zero",
+                        s.name, s.condition
+                    ),
+                },
+                substitute_all(&atom),
+            ));
+        }
+
+        // Derivatives.
+        let state_symbols: Vec<Symbol> = states.iter().map(|&s| self.symbols.primary[s]).collect();
+        let jacobian: Vec<Vec<Atom>> = rhs
+            .iter()
+            .map(|f| state_symbols.iter().map(|&q| f.derivative(q)).collect())
+            .collect();
+        let mass_times_rate: Vec<Atom> = mass
+            .iter()
+            .map(|row| {
+                row.iter()
+                    .zip(&derivative_symbols)
+                    .fold(Atom::num(0), |acc, (m, &d)| acc + m * var(d))
+            })
+            .collect();
+        let mass_jacobian: Vec<Vec<Atom>> = mass_times_rate
+            .iter()
+            .map(|mv| state_symbols.iter().map(|&q| mv.derivative(q)).collect())
+            .collect();
+        let mut used_parameters: Vec<usize> = Vec::new();
+        for (i, &p) in self.symbols.parameters.iter().enumerate() {
+            if rhs
+                .iter()
+                .chain(mass.iter().flatten())
+                .any(|x| x.contains_symbol(p))
+            {
+                used_parameters.push(i);
+            }
+        }
+
+        // Self-check: nothing but time, states, their rates, inputs and parameters remains.
+        let mut allowed: HashSet<Symbol> =
+            layout_atoms.iter().filter_map(|x| x.get_symbol()).collect();
+        allowed.insert(sign);
+        allowed.insert(abs);
+        let everything = mass
+            .iter()
+            .flatten()
+            .chain(&rhs)
+            .chain(outputs.iter().map(|(_, o)| o))
+            .chain(guards.iter().map(|(_, g)| g));
+        for x in everything {
+            if let Some(stray) = x
+                .get_all_symbols(true)
+                .into_iter()
+                .find(|s| !allowed.contains(s) && !s.is_builtin())
+            {
+                let shown = self.printer.print(&var(stray), Style::Plain);
+                return Err(fail(
+                    "unresolved",
+                    format!(
+                        "`{shown}` is left in the equations: it is neither a state, an input nor a parameter"
+                    ),
+                ));
+            }
+        }
+
+        let print = |x: &Atom| self.printer.print(x, Style::Plain);
+        let print_matrix = |m: &[Vec<Atom>]| {
+            m.iter()
+                .map(|row| row.iter().map(print).collect())
+                .collect()
+        };
+        let flatten = |m: &[Vec<Atom>]| m.iter().flatten().cloned().collect::<Vec<_>>();
+        let build = |exprs: Vec<Atom>| {
+            tape::build(&exprs, &layout_atoms, &probe).map_err(|m| fail("symbolica", m))
+        };
+        let dynamics = build(
+            flatten(&mass)
+                .into_iter()
+                .chain(rhs.iter().cloned())
+                .collect(),
+        )?;
+        let output_tape = build(
+            outputs
+                .iter()
+                .map(|(_, o)| o.clone())
+                .chain(guards.iter().map(|(_, g)| g.clone()))
+                .collect(),
+        )?;
+        let jacobian_tape = build(
+            flatten(&jacobian)
+                .into_iter()
+                .chain(flatten(&mass_jacobian))
+                .collect(),
+        )?;
+        let mut sensitivities = Vec::new();
+        let mut sensitivity_exprs = Vec::new();
+        for &i in &used_parameters {
+            let p = self.symbols.parameters[i];
+            let df: Vec<Atom> = rhs.iter().map(|f| f.derivative(p)).collect();
+            let dm: Vec<Vec<Atom>> = mass
+                .iter()
+                .map(|row| row.iter().map(|m| m.derivative(p)).collect())
+                .collect();
+            sensitivity_exprs.extend(df.iter().cloned());
+            sensitivity_exprs.extend(mass_times_rate.iter().map(|mv| mv.derivative(p)));
+            sensitivities.push(Sensitivity {
+                parameter: model.parameters[i].name.clone(),
+                rhs: df.iter().map(print).collect(),
+                mass_matrix: print_matrix(&dm),
+            });
+        }
+        let sensitivity_tape = build(sensitivity_exprs)?;
+
+        let state_variable = |s: usize| {
+            let kind = if graph.tree.contains(s) {
+                VariableKind::Across
+            } else {
+                VariableKind::Through
+            };
+            StateVariable {
+                name: graph.variable_name(s, kind),
+                edge: model.edges[s].id.clone(),
+                variable: kind,
+            }
+        };
+        Ok(ModeEquations {
+            name: mode_name.clone(),
+            elements: mode.elements.clone(),
+            states: states.iter().map(|&s| state_variable(s)).collect(),
+            fixed: fixed
+                .iter()
+                .map(|(s, v)| (state_variable(*s), print(v)))
+                .collect(),
+            mass_matrix: print_matrix(&mass),
+            rhs: rhs.iter().map(print).collect(),
+            latex_mass_matrix: mass
+                .iter()
+                .map(|row| {
+                    row.iter()
+                        .map(|m| self.printer.print(m, Style::Latex))
+                        .collect()
+                })
+                .collect(),
+            latex_rhs: rhs
+                .iter()
+                .map(|f| self.printer.print(f, Style::Latex))
+                .collect(),
+            outputs: outputs
+                .iter()
+                .map(|(name, o)| NamedExpression {
+                    name: name.clone(),
+                    expression: print(o),
+                })
+                .collect(),
+            guards: guards
+                .into_iter()
+                .map(|(mut g, atom)| {
+                    g.expression = print(&atom);
+                    g
+                })
+                .collect(),
+            jacobian: print_matrix(&jacobian),
+            mass_jacobian: print_matrix(&mass_jacobian),
+            sensitivities,
+            layout,
+            tapes: ModeTapes {
+                dynamics,
+                outputs: output_tape,
+                jacobian: jacobian_tape,
+                sensitivity: sensitivity_tape,
+            },
+        })
+    }
+
+    /// Solves residuals for algebraic unknowns until none can be solved: first each
+    /// edge's own unknown with a coefficient free of unknowns, then any unknown.
+    fn eliminate(
+        &self,
+        open: &mut Vec<(Atom, usize)>,
+        algebraic: &mut Vec<usize>,
+        solutions: &mut Vec<(Symbol, Atom)>,
+    ) {
+        let unknown_symbols = |algebraic: &[usize]| -> HashSet<Symbol> {
+            algebraic
+                .iter()
+                .map(|&e| self.symbols.primary[e])
+                .chain(self.symbols.derivative.iter().copied())
+                .collect()
+        };
+        'search: loop {
+            let unknowns = unknown_symbols(algebraic);
+            for pass in 0..4 {
+                let own_only = pass % 2 == 0;
+                let constant_only = pass < 2;
+                for k in 0..open.len() {
+                    let (r, owner) = &open[k];
+                    let candidates: Vec<usize> = if own_only {
+                        algebraic.iter().copied().filter(|e| e == owner).collect()
+                    } else {
+                        algebraic.clone()
+                    };
+                    for e in candidates {
+                        let y = self.symbols.primary[e];
+                        if !r.contains_symbol(y) {
+                            continue;
+                        }
+                        let coef = r.derivative(y);
+                        if coef.is_zero()
+                            || coef.contains_symbol(y)
+                            || (constant_only && mentions_any(&coef, &unknowns))
+                        {
+                            continue;
+                        }
+                        let rest = r.replace(var(y)).with(Atom::num(0));
+                        let solution = -(rest / coef);
+                        let _ = open.remove(k);
+                        for (other, _) in open.iter_mut() {
+                            *other = other.replace(var(y)).with(solution.clone());
+                        }
+                        for (_, v) in solutions.iter_mut() {
+                            *v = v.replace(var(y)).with(solution.clone());
+                        }
+                        solutions.push((y, solution));
+                        algebraic.retain(|&a| a != e);
+                        continue 'search;
+                    }
+                }
+            }
+            break;
+        }
+    }
+}
+
+fn mode_of<'m>(mode: &'m Mode, element: &str) -> Option<&'m str> {
+    mode.elements
+        .iter()
+        .find(|(e, _)| e == element)
+        .map(|(_, m)| m.as_str())
+}
+
+fn mentions_any(atom: &Atom, symbols: &HashSet<Symbol>) -> bool {
+    atom.get_all_symbols(false)
+        .iter()
+        .any(|s| symbols.contains(s))
+}
+
+/// A point where every tape is checked and every sign decided: parameters at their
+/// values, other inputs at distinct, non-zero values.
+fn probe_point(layout: Layout, model: &graphsim_core::Model) -> Vec<f64> {
+    let mut point = Vec::with_capacity(layout.len());
+    point.push(0.125);
+    point.extend((0..layout.states).map(|i| 0.6 + 0.17 * i as f64));
+    point.extend((0..layout.states).map(|i| 0.3 + 0.11 * i as f64));
+    point.extend((0..layout.inputs).map(|i| 0.7 + 0.13 * i as f64));
+    point.extend(model.parameters.iter().map(|p| p.value));
+    point
+}

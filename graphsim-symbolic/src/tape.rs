@@ -1,0 +1,113 @@
+//! From symbolica's optimizing evaluator to graphsim's symbolica-free [`Tape`].
+
+use graphsim_core::equations::{Function, Instruction, Op, Slot, Tape};
+use symbolica::atom::{Atom, AtomCore};
+use symbolica::evaluate::{Instruction as SymInstruction, OptimizationSettings, Slot as SymSlot};
+
+fn slot(s: &SymSlot) -> Slot {
+    match *s {
+        SymSlot::Param(i) => Slot::Input(i),
+        SymSlot::Const(i) => Slot::Constant(i),
+        SymSlot::Temp(i) => Slot::Temp(i),
+        SymSlot::Out(i) => Slot::Output(i),
+    }
+}
+
+fn function(name: &str) -> Result<Function, String> {
+    Ok(match name {
+        "sin" => Function::Sin,
+        "cos" => Function::Cos,
+        "tan" => Function::Tan,
+        "sec" => Function::Sec,
+        "exp" => Function::Exp,
+        "log" => Function::Log,
+        "sqrt" => Function::Sqrt,
+        "abs" | "gs_abs" => Function::Abs,
+        "gs_sign" => Function::Sign,
+        other => {
+            return Err(format!(
+                "the derived equations call `{other}`, which graphsim cannot evaluate"
+            ));
+        }
+    })
+}
+
+/// Builds one tape computing `exprs` from `params` (in that order), with symbolica's
+/// common-subexpression elimination and Horner schemes, and checks it against
+/// symbolica's own evaluation at `probe` (inputs) before handing it over.
+pub fn build(exprs: &[Atom], params: &[Atom], probe: &[f64]) -> Result<Tape, String> {
+    if exprs.is_empty() {
+        return Ok(Tape {
+            inputs: params.len(),
+            ..Tape::default()
+        });
+    }
+    let evaluator = Atom::evaluator_multiple(exprs, params)
+        .optimization_settings(OptimizationSettings::default())
+        .build()
+        .map_err(|e| format!("cannot build an evaluator for the derived equations: {e}"))?;
+    let mut evaluator = evaluator.map_coeff(&|c| c.re.to_f64());
+    let exported = evaluator.export_instructions();
+    if !exported.sub_evaluators.is_empty() {
+        return Err(
+            "the derived equations need nested evaluators, which graphsim does not translate"
+                .to_owned(),
+        );
+    }
+    let mut instructions = Vec::with_capacity(exported.instructions.len());
+    for i in &exported.instructions {
+        let (target, op) = match i {
+            SymInstruction::Add(out, args, _) => {
+                (slot(out), Op::Add(args.iter().map(slot).collect()))
+            }
+            SymInstruction::Mul(out, args, _) => {
+                (slot(out), Op::Mul(args.iter().map(slot).collect()))
+            }
+            SymInstruction::Pow(out, base, n, _) => (slot(out), Op::Powi(slot(base), *n)),
+            SymInstruction::Powf(out, base, exponent, _) => {
+                (slot(out), Op::Powf(slot(base), slot(exponent)))
+            }
+            SymInstruction::Fun(out, call, _) => {
+                let (symbol, _tags, args) = &**call;
+                if args.len() != 1 {
+                    return Err(format!(
+                        "`{}` is called with {} arguments",
+                        symbol.get_stripped_name(),
+                        args.len()
+                    ));
+                }
+                (
+                    slot(out),
+                    Op::Call(function(symbol.get_stripped_name())?, slot(&args[0])),
+                )
+            }
+            SymInstruction::Assign(out, source) => (slot(out), Op::Copy(slot(source))),
+            other => {
+                return Err(format!(
+                    "the evaluator produced control flow ({other:?}), which graphsim does not translate"
+                ));
+            }
+        };
+        instructions.push(Instruction { target, op });
+    }
+    let tape = Tape {
+        inputs: exported.input_count,
+        outputs: exported.output_count,
+        temps: exported.temporary_count,
+        constants: exported.constants.clone(),
+        instructions,
+    };
+    // The translation must compute what symbolica computes.
+    let mut expected = vec![0.0; exported.output_count];
+    evaluator.evaluate(probe, &mut expected);
+    let got = tape.evaluate_alloc(probe);
+    for (k, (a, b)) in got.iter().zip(&expected).enumerate() {
+        let scale = a.abs().max(b.abs()).max(1.0);
+        if !((a - b).abs() <= 1e-12 * scale || (a.is_nan() && b.is_nan())) {
+            return Err(format!(
+                "internal error: the translated tape gives {a} for output {k} where symbolica's evaluator gives {b}"
+            ));
+        }
+    }
+    Ok(tape)
+}
