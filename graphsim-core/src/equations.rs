@@ -356,12 +356,25 @@ impl ModeEquations {
     /// Solves M q̇ = f at a point (small dense solve; for checks and tools, not the hot path).
     pub fn state_derivative(&self, t: f64, q: &[f64], u: &[f64], p: &[f64]) -> Option<Vec<f64>> {
         let (m, f) = self.mass_and_rhs(t, q, u, p);
-        let n = self.states.len();
-        let m = nalgebra::DMatrix::from_row_slice(n, n, &m);
-        m.lu()
-            .solve(&nalgebra::DVector::from_vec(f))
-            .map(|x| x.iter().copied().collect())
+        solve_mass(self.states.len(), &m, &f)
     }
+}
+
+/// Solves M x = f for a row-major n×n mass matrix. A mass matrix built from kinetic
+/// energy is symmetric positive definite, and Cholesky is then the stable choice:
+/// partial-pivoting LU on the torque converter's M (fluid inertance 67200 beside
+/// inertias of 0.05) pivots on the small coupling terms and loses digits.
+/// Other matrices fall back to LU with full pivoting.
+pub fn solve_mass(n: usize, m: &[f64], f: &[f64]) -> Option<Vec<f64>> {
+    let m = nalgebra::DMatrix::from_row_slice(n, n, m);
+    let f = nalgebra::DVector::from_row_slice(f);
+    let symmetric = (0..n).all(|i| (0..i).all(|j| m[(i, j)] == m[(j, i)]));
+    if symmetric && let Some(cholesky) = m.clone().cholesky() {
+        return Some(cholesky.solve(&f).iter().copied().collect());
+    }
+    m.full_piv_lu()
+        .solve(&f)
+        .map(|x| x.iter().copied().collect())
 }
 
 impl Equations {

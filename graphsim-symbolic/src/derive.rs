@@ -1022,3 +1022,23 @@ fn probe_point(layout: Layout, model: &graphsim_core::Model) -> Vec<f64> {
     point.extend(model.parameters.iter().map(|p| p.value));
     point
 }
+
+/// See [`crate::identical`].
+pub fn identical(a: &str, b: &str) -> Result<bool, String> {
+    let read = |text: &str| -> Result<Atom, String> {
+        let internal = expr::rewrite(text, |class, token| match class {
+            TokenClass::Number => expr::exact_fraction(token).unwrap_or_else(|| token.to_owned()),
+            TokenClass::Function => match token {
+                "abs" => "gs_abs".to_owned(),
+                "sign" => "gs_sign".to_owned(),
+                other => other.to_owned(),
+            },
+            TokenClass::Name => format!("gs_n_{token}"),
+        })
+        .map_err(|e| format!("`{text}`: {e}"))?;
+        symbolica::try_parse!(&internal).map_err(|e| format!("`{text}`: {e}"))
+    };
+    special_functions();
+    let difference = read(a)? - read(b)?;
+    Ok(difference.expand().is_zero())
+}

@@ -50,3 +50,17 @@ pub fn derive_with(graph: &Graph, options: Options) -> Result<Equations, DeriveE
         .map_err(DeriveError::Worker)?
         .map_err(DeriveError::Model)
 }
+
+/// Whether two expressions in graphsim's syntax are the same function of their names,
+/// decided exactly (symbolically, after expansion), not by sampling.
+///
+/// ```
+/// assert!(graphsim_symbolic::identical("(a + b)^2", "a^2 + 2*a*b + b^2").unwrap());
+/// assert!(!graphsim_symbolic::identical("tan(x)", "sin(x)").unwrap());
+/// ```
+pub fn identical(a: &str, b: &str) -> Result<bool, DeriveError> {
+    let (a, b) = (a.to_owned(), b.to_owned());
+    worker::run(move || derive::identical(&a, &b))
+        .map_err(DeriveError::Worker)?
+        .map_err(|m| DeriveError::Model(vec![Diagnostic::error("expression", m)]))
+}
