@@ -346,18 +346,20 @@ impl<'g> Deriver<'g> {
         let t = |e: usize| self.variable_text(e, VariableKind::Through, false);
         let da = |e: usize| self.variable_text(e, VariableKind::Across, true);
         let dt = |e: usize| self.variable_text(e, VariableKind::Through, true);
-        let value = |e: usize| -> Result<String, Diagnostic> {
+        let value = |e: usize| -> Result<String, Box<Diagnostic>> {
             let edge = &model.edges[e];
             let source = edge.value.as_deref().unwrap_or("0");
             self.text(source, &coefficients)
                 .map(|v| format!("({v})"))
                 .map_err(|m| {
-                    error(
-                        "expression",
-                        format!("edge {} value `{source}`: {m}", edge.id),
+                    Box::new(
+                        error(
+                            "expression",
+                            format!("edge {} value `{source}`: {m}", edge.id),
+                        )
+                        .edges([edge.id.as_str()])
+                        .at(Place::Edge(e, EdgeField::Value)),
                     )
-                    .edges([edge.id.as_str()])
-                    .at(Place::Edge(e, EdgeField::Value))
                 })
         };
         for (e, kind) in graph.kinds.iter().enumerate() {
@@ -366,7 +368,7 @@ impl<'g> Deriver<'g> {
                 _ => match value(e) {
                     Ok(v) => v,
                     Err(d) => {
-                        problems.push(d);
+                        problems.push(*d);
                         continue;
                     }
                 },
@@ -500,13 +502,33 @@ impl<'g> Deriver<'g> {
             let coef = r.derivative(x);
             let rest = r.replace(var(x)).with(Atom::num(0));
             let solution = -(rest / coef);
+            let inputs: HashSet<Symbol> = self.symbols.inputs.iter().copied().collect();
+            if mentions_any(&solution, &inputs) {
+                // The state would follow an input whose rate nobody gives.
+                let storage = self.storage_of(s);
+                let ids = [
+                    model.edges[owner].id.as_str(),
+                    model.edges[storage].id.as_str(),
+                ];
+                return Err(vec![
+                    error(
+                        "singular-mode",
+                        format!(
+                            "mode {mode_name}: edge {} fixes the state of storage edge {} to an input, whose \
+                             time derivative the equations would need; the mode is structurally singular",
+                            ids[0], ids[1]
+                        ),
+                    )
+                    .edges(ids)
+                    .help("put a resistance (or a damper) between the driver and the storage element"),
+                ]);
+            }
             // Its derivative along the motion: Σ ∂/∂q_j · q̇_j + ∂/∂t.
             let mut rate = solution.derivative(self.symbols.time);
             for &j in &states {
                 if j != s {
-                    rate = rate
-                        + solution.derivative(self.symbols.primary[j])
-                            * var(self.symbols.derivative[j]);
+                    rate += solution.derivative(self.symbols.primary[j])
+                        * var(self.symbols.derivative[j]);
                 }
             }
             let substitute = |atom: &Atom| {
@@ -668,7 +690,7 @@ impl<'g> Deriver<'g> {
         for e in 0..model.edges.len() {
             let across = self.parse(&a(e)).map_err(|m| fail("symbolica", m))?;
             let through = self.parse(&t(e)).map_err(|m| fail("symbolica", m))?;
-            power = power + across * through;
+            power += across * through;
         }
         let power = substitute_all(&power).expand();
         if !power.is_zero() {
@@ -719,7 +741,7 @@ impl<'g> Deriver<'g> {
                 continue;
             }
             let id = &model.edges[e].id;
-            let tolerance = value(e).map_err(|d| vec![d])?;
+            let tolerance = value(e).map_err(|d| vec![*d])?;
             let locked = mode_of(mode, id) == Some("locked");
             let (text, to, direction, description) = if locked {
                 (
@@ -937,6 +959,24 @@ impl<'g> Deriver<'g> {
                 sensitivity: sensitivity_tape,
             },
         })
+    }
+
+    /// The storage edge whose derivative makes primary `p` a state (the first such edge).
+    fn storage_of(&self, p: usize) -> usize {
+        let graph = self.graph;
+        (0..graph.model.edges.len())
+            .find(|&e| {
+                let variable = match graph.kinds[e] {
+                    EdgeKind::AcrossStorage => VariableKind::Across,
+                    EdgeKind::ThroughStorage | EdgeKind::Spring => VariableKind::Through,
+                    _ => return false,
+                };
+                graph
+                    .in_primary_terms(e, variable)
+                    .iter()
+                    .any(|&(q, _)| q == p)
+            })
+            .unwrap_or(p)
     }
 
     /// Solves residuals for algebraic unknowns until none can be solved: first each

@@ -48,15 +48,6 @@ impl Printer {
         }
     }
 
-    fn function_name(&self, symbol: Symbol) -> String {
-        let name = self
-            .names
-            .get(&symbol)
-            .cloned()
-            .unwrap_or_else(|| symbol.get_stripped_name().to_owned());
-        name
-    }
-
     /// Writes `view`, parenthesised if it binds more loosely than `context` needs.
     fn write(&self, view: AtomView<'_>, style: Style, context: u8, out: &mut String) {
         match view {
@@ -80,7 +71,7 @@ impl Printer {
             }
             AtomView::Var(v) => out.push_str(&self.name(v.get_symbol(), style)),
             AtomView::Fun(f) => {
-                let name = self.function_name(f.get_symbol());
+                let name = self.name(f.get_symbol(), Style::Plain);
                 let args: Vec<AtomView<'_>> = f.iter().collect();
                 let arg = |out: &mut String| {
                     for (i, a) in args.iter().enumerate() {

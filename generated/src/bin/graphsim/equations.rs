@@ -35,6 +35,7 @@ pub fn run(args: &EquationsArgs) -> anyhow::Result<ExitCode> {
     let options = graphsim_symbolic::Options {
         all_edge_variables: args.all_variables,
     };
+    crate::symbolica_notice();
     let equations = match graphsim_symbolic::derive_with(&graph, options) {
         Ok(e) => e,
         Err(e) => {

@@ -30,6 +30,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    quiet_symbolica_banner();
     let cli = Cli::parse();
     let outcome = match cli.command {
         Command::Check(args) => check::run(&args),
@@ -42,4 +43,26 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Symbolica prints a license banner on stdout unless `SYMBOLICA_HIDE_BANNER` is set,
+/// which would corrupt the JSON, CSV and Rust that graphsim writes there. The notice
+/// goes to stderr instead (see [`symbolica_notice`]) and the README states the terms.
+fn quiet_symbolica_banner() {
+    if std::env::var_os("SYMBOLICA_HIDE_BANNER").is_none() {
+        // SAFETY: called first thing in `main`, before any other thread exists, so no
+        // thread can read the environment while it changes.
+        #[allow(unsafe_code)]
+        unsafe {
+            std::env::set_var("SYMBOLICA_HIDE_BANNER", "1");
+        }
+    }
+}
+
+/// Said once on stderr by every command that runs the symbolic derivation.
+pub fn symbolica_notice() {
+    eprintln!(
+        "note: the symbolic derivation uses Symbolica, unlicensed here: non-commercial use, one thread per machine \
+         (graphsim queues for it); see the README"
+    );
 }
