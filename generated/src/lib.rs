@@ -5,7 +5,22 @@
 //! the same package behind the default `cli` feature; a crate that embeds a model
 //! turns it off with `default-features = false`.
 
-/// A model file shipped in `models/`, embedded so the tool works from any directory.
+pub mod torque_converter {
+    //! The automotive torque converter (models/torque_converter.toml).
+    graphsim_core::include_simulator!("torque_converter");
+}
+
+pub mod rotational_msd {
+    //! The paper's Fig. 2 rotational system (models/rotational_msd.toml).
+    graphsim_core::include_simulator!("rotational_msd");
+}
+
+pub mod rlc_network {
+    //! An RLC network (models/rlc_network.toml).
+    graphsim_core::include_simulator!("rlc_network");
+}
+
+/// A model file shipped in `models/`, with its generated simulator.
 #[derive(Debug, Clone, Copy)]
 pub struct BuiltinModel {
     /// The name `graphsim` accepts in place of a path, e.g. `torque_converter`.
@@ -13,25 +28,57 @@ pub struct BuiltinModel {
     /// The path of the file in the repository, used in diagnostics.
     pub path: &'static str,
     pub source: &'static str,
+    /// A fresh generated simulator with the model's parameters, with its scenario inputs.
+    pub simulator: fn() -> (Box<dyn graphsim_core::sim::HybridSystem>, ScenarioInputs),
 }
 
+/// Scenario inputs written as expressions, as functions of time.
+pub type ScenarioInputs = Box<dyn Fn(&str, &str) -> Option<graphsim_core::sim::TimeFunction>>;
+
 macro_rules! builtin {
-    ($name:literal) => {
+    ($name:ident) => {
         BuiltinModel {
-            name: $name,
-            path: concat!("models/", $name, ".toml"),
-            source: include_str!(concat!("../../models/", $name, ".toml")),
+            name: stringify!($name),
+            path: concat!("models/", stringify!($name), ".toml"),
+            source: $name::MODEL_SOURCE,
+            simulator: || {
+                let simulator = $name::Simulator::default();
+                let inputs = simulator.clone();
+                (
+                    Box::new(simulator),
+                    Box::new(move |s: &str, i: &str| inputs.scenario_input(s, i)),
+                )
+            },
         }
     };
 }
 
 /// Every model in `models/`.
 pub const BUILTIN_MODELS: &[BuiltinModel] = &[
-    builtin!("torque_converter"),
-    builtin!("rotational_msd"),
-    builtin!("rlc_network"),
+    builtin!(torque_converter),
+    builtin!(rotational_msd),
+    builtin!(rlc_network),
 ];
 
 pub fn builtin_model(name: &str) -> Option<&'static BuiltinModel> {
     BUILTIN_MODELS.iter().find(|m| m.name == name)
+}
+
+/// The generated simulator of a built-in model, if `model` is exactly one of them (read
+/// from the same text): the system, its scenario inputs, and the word for the summary.
+pub fn generated_system(
+    model: &graphsim_core::Model,
+) -> Option<(
+    Box<dyn graphsim_core::sim::HybridSystem>,
+    ScenarioInputs,
+    &'static str,
+)> {
+    let builtin = BUILTIN_MODELS.iter().find(|b| b.name == model.name)?;
+    let shipped =
+        graphsim_core::parse_model(std::path::Path::new(builtin.path), builtin.source).model?;
+    if &shipped != model {
+        return None;
+    }
+    let (system, inputs) = (builtin.simulator)();
+    Some((system, inputs, "generated"))
 }

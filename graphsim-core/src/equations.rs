@@ -234,6 +234,18 @@ pub struct Equations {
     /// Inputs in model order (the `u` of the layout), each with the driver edges that use it.
     pub inputs: Vec<InputUse>,
     pub modes: Vec<ModeEquations>,
+    /// Scenario inputs given as expressions of time, each as a tape over `[t, p]`.
+    pub scenario_inputs: Vec<ScenarioInput>,
+}
+
+/// One scenario input written as an expression (`{ expr = "..." }`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScenarioInput {
+    pub scenario: String,
+    pub input: String,
+    pub expression: String,
+    /// Reads `[t, p...]`, writes the input's value.
+    pub tape: Tape,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -16,6 +16,7 @@ pub mod format;
 pub mod graph;
 pub mod matrices;
 pub mod model;
+pub mod sim;
 pub mod states;
 pub mod tree;
 
@@ -27,6 +28,15 @@ pub use matrices::{FundamentalMatrices, SignedMatrix};
 pub use model::*;
 pub use states::{Mode, State};
 pub use tree::Tree;
+
+/// Includes a simulator that `graphsim_codegen::Builder` generated into `OUT_DIR`:
+/// `pub mod my_motor { graphsim_core::include_simulator!("my_motor"); }`.
+#[macro_export]
+macro_rules! include_simulator {
+    ($name:literal) => {
+        include!(concat!(env!("OUT_DIR"), "/", $name, ".rs"));
+    };
+}
 
 /// The integration methods a scenario may ask for.
 pub const SOLVER_METHODS: &[&str] = &["rkf45", "dopri5"];

@@ -28,7 +28,11 @@ pub struct Mode {
 }
 
 impl Mode {
+    /// `22=locked,flow=forward`; `default` for a model without modes.
     pub fn name(&self) -> String {
+        if self.elements.is_empty() {
+            return "default".to_owned();
+        }
         self.elements
             .iter()
             .map(|(e, m)| format!("{e}={m}"))

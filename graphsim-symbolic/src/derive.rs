@@ -14,7 +14,7 @@ use crate::tape;
 use graphsim_core::diagnostic::{Diagnostic, EdgeField, Place};
 use graphsim_core::equations::{
     Direction, Equations, Guard, InputUse, Layout, ModeEquations, ModeTapes, NamedExpression,
-    ParameterValue, Sensitivity, StateVariable,
+    ParameterValue, ScenarioInput, Sensitivity, StateVariable,
 };
 use graphsim_core::expr::{self, TokenClass};
 use graphsim_core::{CoefficientValue, EdgeKind, Graph, Mode, TransducerKind, VariableKind};
@@ -95,11 +95,16 @@ pub fn derive(graph: &Graph, options: Options) -> Result<Equations, Vec<Diagnost
             Err(d) => diagnostics.extend(d),
         }
     }
+    let scenario_inputs = deriver.scenario_inputs().unwrap_or_else(|d| {
+        diagnostics.extend(d);
+        Vec::new()
+    });
     if !diagnostics.is_empty() {
         return Err(diagnostics);
     }
     let model = &graph.model;
     Ok(Equations {
+        scenario_inputs,
         model: model.name.clone(),
         parameters: model
             .parameters
@@ -715,6 +720,14 @@ impl<'g> Deriver<'g> {
                     .map(|o| (o.name.clone(), o.expression.clone())),
             )
             .collect();
+        // Every state of every mode is an output, so that the runtime can carry the state
+        // across a mode switch by name (a state a mode holds fixed comes out at its value).
+        for st in graph.states() {
+            if !output_names.iter().any(|(n, _)| n == &st.name) {
+                let name = graph.edge_variable_name(st.edge, st.variable);
+                output_names.insert(model.variables.len(), (st.name.clone(), name));
+            }
+        }
         if self.options.all_edge_variables {
             for e in 0..model.edges.len() {
                 for kind in [VariableKind::Through, VariableKind::Across] {
@@ -959,6 +972,43 @@ impl<'g> Deriver<'g> {
                 sensitivity: sensitivity_tape,
             },
         })
+    }
+
+    /// Tapes for the scenario inputs written as expressions of time and the parameters.
+    fn scenario_inputs(&self) -> Result<Vec<ScenarioInput>, Vec<Diagnostic>> {
+        let model = &self.graph.model;
+        let params: Vec<Atom> = std::iter::once(var(self.symbols.time))
+            .chain(self.symbols.parameters.iter().map(|&p| var(p)))
+            .collect();
+        let probe: Vec<f64> = std::iter::once(0.125)
+            .chain(model.parameters.iter().map(|p| p.value))
+            .collect();
+        let mut out = Vec::new();
+        for scenario in &model.scenarios {
+            for (input, function) in &scenario.inputs {
+                let graphsim_core::InputFunction::Expression(text) = function else {
+                    continue;
+                };
+                let atom = self
+                    .text(text, &HashMap::new())
+                    .and_then(|t| self.parse(&t))
+                    .map_err(|m| {
+                        vec![error(
+                            "expression",
+                            format!("scenario `{}` input `{input}`: {m}", scenario.name),
+                        )]
+                    })?;
+                let tape = tape::build(&[atom], &params, &probe)
+                    .map_err(|m| vec![error("symbolica", m)])?;
+                out.push(ScenarioInput {
+                    scenario: scenario.name.clone(),
+                    input: input.clone(),
+                    expression: text.clone(),
+                    tape,
+                });
+            }
+        }
+        Ok(out)
     }
 
     /// The storage edge whose derivative makes primary `p` a state (the first such edge).

@@ -3,6 +3,8 @@
 mod check;
 mod equations;
 mod input;
+mod plots;
+mod simulate;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -27,6 +29,8 @@ enum Command {
     Check(check::CheckArgs),
     /// Derive the governing equations of every mode (symbolica): text, LaTeX or JSON.
     Equations(equations::EquationsArgs),
+    /// Simulate a scenario: CSV, SVG figures and a summary.
+    Simulate(simulate::SimulateArgs),
 }
 
 fn main() -> ExitCode {
@@ -35,6 +39,7 @@ fn main() -> ExitCode {
     let outcome = match cli.command {
         Command::Check(args) => check::run(&args),
         Command::Equations(args) => equations::run(&args),
+        Command::Simulate(args) => simulate::run(&args),
     };
     match outcome {
         Ok(code) => code,

@@ -1,0 +1,146 @@
+//! SVG figures of a trajectory: the paper's Fig. 4 and Fig. 5 where the outputs allow,
+//! and every state against time.
+
+use anyhow::Context as _;
+use graphsim_core::sim::Trajectory;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// Writes the figures into `dir` and returns their paths.
+pub fn write_figures(
+    dir: &Path,
+    model: &str,
+    names: &[String],
+    trajectory: &Trajectory,
+) -> anyhow::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let rows = if trajectory.grid.is_empty() {
+        &trajectory.samples
+    } else {
+        &trajectory.grid
+    };
+    let column = |name: &str| {
+        names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| rows.iter().map(|r| r.outputs[i]).collect::<Vec<f64>>())
+    };
+    let time: Vec<f64> = rows.iter().map(|r| r.t).collect();
+    let mut written = Vec::new();
+    if let (Some(ratio), Some(wp), Some(wt)) =
+        (column("speed_ratio"), column("omega_p"), column("omega_t"))
+    {
+        let path = dir.join(format!("{model}_fig4_speeds.svg"));
+        let curves = [("omega_p (pump)", &wp), ("omega_t (turbine)", &wt)];
+        figure(
+            &path,
+            "Fig. 4: pump and turbine speed against speed ratio",
+            "speed ratio omega_t/omega_p [-]",
+            "angular velocity [rad/s]",
+            &ratio,
+            &curves,
+        )?;
+        written.push(path);
+        if let Some(eta) = column("efficiency") {
+            let path = dir.join(format!("{model}_fig5_efficiency.svg"));
+            figure(
+                &path,
+                "Fig. 5: efficiency against speed ratio",
+                "speed ratio omega_t/omega_p [-]",
+                "efficiency [-]",
+                &ratio,
+                &[("efficiency", &eta)],
+            )?;
+            written.push(path);
+        }
+    }
+    // States (and named variables) against time, one figure each, grouped by name.
+    for (i, name) in names.iter().enumerate() {
+        let values: Vec<f64> = rows.iter().map(|r| r.outputs[i]).collect();
+        if values.iter().all(|v| !v.is_finite()) {
+            continue;
+        }
+        let path = dir.join(format!("{model}_{name}.svg"));
+        figure(
+            &path,
+            &format!("{name} against time"),
+            "t [s]",
+            name,
+            &time,
+            &[(name.as_str(), &values)],
+        )?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
+fn bounds(values: &[&[f64]]) -> (f64, f64) {
+    let finite = values
+        .iter()
+        .flat_map(|v| v.iter())
+        .copied()
+        .filter(|v| v.is_finite());
+    let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    });
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-9 * hi.abs().max(1.0));
+    (lo - pad, hi + pad)
+}
+
+fn figure(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    x: &[f64],
+    curves: &[(&str, &Vec<f64>)],
+) -> anyhow::Result<()> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 600)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let (x0, x1) = bounds(&[x]);
+        let ys: Vec<&[f64]> = curves.iter().map(|(_, v)| v.as_slice()).collect();
+        let (y0, y1) = bounds(&ys);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(20)
+            .x_label_area_size(50)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .draw()?;
+        let palette = [
+            RGBColor(31, 119, 180),
+            RGBColor(214, 39, 40),
+            RGBColor(44, 160, 44),
+        ];
+        for (k, (label, values)) in curves.iter().enumerate() {
+            let color = palette[k % palette.len()];
+            let points = x
+                .iter()
+                .copied()
+                .zip(values.iter().copied())
+                .filter(|(a, b)| a.is_finite() && b.is_finite());
+            chart
+                .draw_series(LineSeries::new(points, color.stroke_width(2)))?
+                .label(*label)
+                .legend(move |(px, py)| {
+                    PathElement::new(vec![(px, py), (px + 20, py)], color.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()?;
+        root.present()?;
+    }
+    crate::input::write_atomically(path, svg.as_bytes())
+}

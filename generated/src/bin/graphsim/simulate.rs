@@ -1,0 +1,263 @@
+//! `graphsim simulate`: a model and scenario to CSV, figures and a summary.
+
+use crate::EXIT_BAD_INPUT;
+use crate::input::{load_checked, write_atomically};
+use graphsim_core::Graph;
+use graphsim_core::sim::{
+    EventKind, HybridSystem, InterpretedSystem, Method, Plan, TimeFunction, Trajectory, plan,
+    simulate,
+};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// Exit code for a run that failed numerically (step underflow, non-finite state, chattering).
+pub const EXIT_NUMERICAL: u8 = 3;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MethodArg {
+    Rkf45,
+    Dopri5,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct SimulateArgs {
+    /// A model file, or the name of a built-in model (those run their generated code).
+    pub model: String,
+    /// The scenario to run, by name.
+    #[arg(long)]
+    pub scenario: String,
+    /// Write the trajectory as CSV here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write SVG figures into this directory.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// The integration method (default: the scenario's).
+    #[arg(long, value_enum)]
+    pub method: Option<MethodArg>,
+    /// Relative tolerance (default: the scenario's).
+    #[arg(long)]
+    pub rtol: Option<f64>,
+    /// Absolute tolerance (default: the scenario's).
+    #[arg(long)]
+    pub atol: Option<f64>,
+    /// Also sample the outputs on a fixed grid with this spacing; the CSV then holds the grid.
+    #[arg(long)]
+    pub output_step: Option<f64>,
+    /// Run the equations IR through the interpreter even for a built-in model.
+    #[arg(long)]
+    pub interpreted: bool,
+    /// Run the simulation N times (for timing); the result is written once.
+    #[arg(long, default_value_t = 1)]
+    pub repeat: u32,
+}
+
+/// The system for a model: generated code for a built-in model, else the interpreted IR.
+fn system_for(
+    args: &SimulateArgs,
+    graph: &Graph,
+) -> Result<
+    (
+        Box<dyn HybridSystem>,
+        Box<dyn Fn(&str, &str) -> Option<TimeFunction>>,
+        &'static str,
+    ),
+    ExitCode,
+> {
+    if !args.interpreted
+        && let Some(generated) = graphsim_generated::generated_system(&graph.model)
+    {
+        return Ok(generated);
+    }
+    crate::symbolica_notice();
+    let equations = graphsim_symbolic::derive(graph).map_err(|e| {
+        eprint!(
+            "{}",
+            graphsim_core::diagnostic::render(&e.diagnostics(), None)
+        );
+        ExitCode::from(EXIT_BAD_INPUT)
+    })?;
+    let system = InterpretedSystem::new(equations);
+    let inputs_source = system.clone();
+    Ok((
+        Box::new(system),
+        Box::new(move |scenario: &str, input: &str| inputs_source.scenario_input(scenario, input)),
+        "interpreted",
+    ))
+}
+
+pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
+    let Some(graph) = load_checked(&args.model) else {
+        return Ok(ExitCode::from(EXIT_BAD_INPUT));
+    };
+    if args.repeat == 0 {
+        eprintln!("error: --repeat must be at least 1");
+        return Ok(ExitCode::from(EXIT_BAD_INPUT));
+    }
+    let (mut system, expression, path) = match system_for(args, &graph) {
+        Ok(s) => s,
+        Err(code) => return Ok(code),
+    };
+    let mut plan: Plan = match plan(
+        &graph.model,
+        &args.scenario,
+        system.as_ref(),
+        expression.as_ref(),
+    ) {
+        Ok(p) => p,
+        Err(message) => {
+            eprintln!("error: {message}");
+            return Ok(ExitCode::from(EXIT_BAD_INPUT));
+        }
+    };
+    if let Some(m) = args.method {
+        plan.method = match m {
+            MethodArg::Rkf45 => Method::Rkf45,
+            MethodArg::Dopri5 => Method::Dopri5,
+        };
+    }
+    for (flag, value, slot) in [
+        ("--rtol", args.rtol, &mut plan.rtol),
+        ("--atol", args.atol, &mut plan.atol),
+    ] {
+        if let Some(v) = value {
+            if !(v.is_finite() && v > 0.0) {
+                eprintln!("error: {flag} {v} must be a positive number");
+                return Ok(ExitCode::from(EXIT_BAD_INPUT));
+            }
+            *slot = v;
+        }
+    }
+    if let Some(step) = args.output_step {
+        if !(step.is_finite() && step > 0.0) {
+            eprintln!("error: --output-step {step} must be a positive number");
+            return Ok(ExitCode::from(EXIT_BAD_INPUT));
+        }
+        plan.output_step = Some(step);
+    }
+    let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
+    let setup = plan.setup(&inputs);
+    let started = Instant::now();
+    let mut result = None;
+    for _ in 0..args.repeat {
+        result = Some(simulate(system.as_mut(), &setup));
+    }
+    let elapsed = started.elapsed();
+    let trajectory = match result.expect("at least one run") {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!(
+                "error: simulation of scenario `{}` failed: {e}",
+                args.scenario
+            );
+            return Ok(ExitCode::from(EXIT_NUMERICAL));
+        }
+    };
+    print!(
+        "{}",
+        summary(
+            system.as_ref(),
+            &trajectory,
+            path,
+            elapsed.as_secs_f64() / f64::from(args.repeat),
+            args
+        )
+    );
+    if let Some(out) = &args.out {
+        write_atomically(out, csv(system.as_ref(), &trajectory).as_bytes())?;
+        println!("wrote {}", out.display());
+    }
+    if let Some(dir) = &args.plot {
+        for written in
+            crate::plots::write_figures(dir, &graph.model.name, system.output_names(), &trajectory)?
+        {
+            println!("wrote {}", written.display());
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn summary(
+    system: &dyn HybridSystem,
+    trajectory: &Trajectory,
+    path: &str,
+    seconds: f64,
+    args: &SimulateArgs,
+) -> String {
+    let names = system.output_names();
+    let modes = system.modes();
+    let mut s = String::new();
+    let show = |values: &[f64]| -> String {
+        names
+            .iter()
+            .zip(values)
+            .map(|(n, v)| format!("{n} = {v:.6}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let _ = writeln!(s, "scenario {} ({path} code)", args.scenario);
+    let first = &trajectory.samples[0];
+    let _ = writeln!(
+        s,
+        "  start  t = {:.6} in mode {}: {}",
+        first.t,
+        modes[first.mode].name,
+        show(&first.outputs)
+    );
+    for e in &trajectory.events {
+        match &e.kind {
+            EventKind::Switch { element, from, to } => {
+                let _ = writeln!(
+                    s,
+                    "  switch t = {:.6}: {element} {} -> {}: {}",
+                    e.t,
+                    modes[*from].name,
+                    modes[*to].name,
+                    show(&e.outputs)
+                );
+            }
+            EventKind::Stop => {
+                let _ = writeln!(s, "  stop   t = {:.6}: the stop condition holds", e.t);
+            }
+        }
+    }
+    let last = trajectory.last();
+    let _ = writeln!(
+        s,
+        "  final  t = {:.6} in mode {}: {}",
+        last.t,
+        modes[last.mode].name,
+        show(&last.outputs)
+    );
+    let _ = writeln!(
+        s,
+        "  {} steps accepted, {} rejected, {} rate evaluations; {:.3} ms per run",
+        trajectory.accepted_steps,
+        trajectory.rejected_steps,
+        trajectory.rate_evaluations,
+        seconds * 1e3
+    );
+    s
+}
+
+fn csv(system: &dyn HybridSystem, trajectory: &Trajectory) -> String {
+    let names = system.output_names();
+    let modes = system.modes();
+    let rows = if trajectory.grid.is_empty() {
+        &trajectory.samples
+    } else {
+        &trajectory.grid
+    };
+    let mut s = String::new();
+    let _ = writeln!(s, "t,{},mode", names.join(","));
+    for r in rows {
+        let _ = write!(s, "{:?}", r.t);
+        for v in &r.outputs {
+            let _ = write!(s, ",{v:?}");
+        }
+        let _ = writeln!(s, ",\"{}\"", modes[r.mode].name);
+    }
+    s
+}

@@ -1,0 +1,697 @@
+//! Tapes to Rust statements, and the module around them.
+
+use crate::CodegenError;
+use graphsim_core::VariableKind;
+use graphsim_core::equations::{Direction, Equations, Function, Layout, Op, Slot, Tape};
+use proc_macro2::{Literal, TokenStream};
+use quote::{format_ident, quote};
+use std::collections::HashMap;
+
+/// Parameter-only values, computed once per parameter set into `pre`.
+#[derive(Default)]
+struct Hoisted {
+    statements: Vec<TokenStream>,
+}
+
+/// Which of a function's arguments its body reads.
+#[derive(Default)]
+struct Uses {
+    t: bool,
+    q: bool,
+    qdot: bool,
+    u: bool,
+    p: bool,
+    pre: bool,
+    tmp: bool,
+}
+
+#[derive(Clone, Copy)]
+enum Source {
+    Pre(usize),
+    Local,
+}
+
+fn literal(x: f64) -> TokenStream {
+    if x.is_nan() {
+        quote!(f64::NAN)
+    } else if x == f64::INFINITY {
+        quote!(f64::INFINITY)
+    } else if x == f64::NEG_INFINITY {
+        quote!(f64::NEG_INFINITY)
+    } else if x < 0.0 {
+        let l = Literal::f64_unsuffixed(-x);
+        quote!(-#l)
+    } else {
+        let l = Literal::f64_unsuffixed(x);
+        quote!(#l)
+    }
+}
+
+fn index(i: usize) -> Literal {
+    Literal::usize_unsuffixed(i)
+}
+
+/// How one tape's input slots read in generated code.
+#[derive(Clone, Copy)]
+enum Inputs {
+    /// `[t, q, q̇, u, p]` of a mode.
+    Mode(Layout),
+    /// `[t, p]` of a scenario input.
+    TimeAndParameters,
+}
+
+impl Inputs {
+    /// The expression for input slot `i`, and whether it is a parameter.
+    fn read(self, i: usize, uses: &mut Uses) -> (TokenStream, bool) {
+        match self {
+            Inputs::Mode(l) => {
+                if i == Layout::TIME {
+                    uses.t = true;
+                    (quote!(t), false)
+                } else if i < l.derivative(0) {
+                    uses.q = true;
+                    let k = index(i - l.state(0));
+                    (quote!(q[#k]), false)
+                } else if i < l.input(0) {
+                    uses.qdot = true;
+                    let k = index(i - l.derivative(0));
+                    (quote!(qdot[#k]), false)
+                } else if i < l.parameter(0) {
+                    uses.u = true;
+                    let k = index(i - l.input(0));
+                    (quote!(u[#k]), false)
+                } else {
+                    uses.p = true;
+                    let k = index(i - l.parameter(0));
+                    (quote!(p[#k]), true)
+                }
+            }
+            Inputs::TimeAndParameters => {
+                if i == 0 {
+                    uses.t = true;
+                    (quote!(t), false)
+                } else {
+                    uses.p = true;
+                    let k = index(i - 1);
+                    (quote!(p[#k]), true)
+                }
+            }
+        }
+    }
+}
+
+/// An operand as a method receiver: only a negative literal needs parentheses.
+fn receiver(x: TokenStream) -> TokenStream {
+    if x.to_string().starts_with('-') {
+        quote!((#x))
+    } else {
+        x
+    }
+}
+
+fn call(f: Function, x: TokenStream) -> TokenStream {
+    // The same arithmetic as `Function::apply`, so generated and interpreted runs agree.
+    let x = receiver(x);
+    match f {
+        Function::Sin => quote!(#x.sin()),
+        Function::Cos => quote!(#x.cos()),
+        Function::Tan => quote!(#x.tan()),
+        Function::Sec => quote!(1.0 / #x.cos()),
+        Function::Exp => quote!(#x.exp()),
+        Function::Log => quote!(#x.ln()),
+        Function::Sqrt => quote!(#x.sqrt()),
+        Function::Abs => quote!(#x.abs()),
+        Function::Sign => quote!(graphsim_core::equations::sign(#x)),
+    }
+}
+
+/// The statements of one tape. `output` names output slot `o`; parameter-only work goes
+/// to `hoisted` when `hoist` is set.
+fn body(
+    tape: &Tape,
+    inputs: Inputs,
+    output: &dyn Fn(usize) -> TokenStream,
+    mut hoisted: Option<&mut Hoisted>,
+    uses: &mut Uses,
+) -> Vec<TokenStream> {
+    let mut sources: HashMap<Slot, Source> = HashMap::new();
+    let mut statements = Vec::new();
+    for instruction in &tape.instructions {
+        // Each operand's expression, and whether it depends on parameters only.
+        let operand = |slot: Slot, uses: &mut Uses| -> (TokenStream, bool) {
+            match slot {
+                Slot::Input(i) => inputs.read(i, uses),
+                Slot::Constant(c) => (literal(tape.constants[c]), true),
+                Slot::Temp(_) | Slot::Output(_) => match sources.get(&slot) {
+                    Some(Source::Pre(k)) => {
+                        uses.pre = true;
+                        let k = index(*k);
+                        (quote!(pre[#k]), true)
+                    }
+                    _ => match slot {
+                        Slot::Temp(j) => {
+                            uses.tmp = true;
+                            let j = index(j);
+                            (quote!(tmp[#j]), false)
+                        }
+                        Slot::Output(o) => (output(o), false),
+                        _ => unreachable!(),
+                    },
+                },
+            }
+        };
+        let mut local = Uses::default();
+        let (value, constant) = match &instruction.op {
+            Op::Add(args) | Op::Mul(args) => {
+                let parts: Vec<(TokenStream, bool)> =
+                    args.iter().map(|&a| operand(a, &mut local)).collect();
+                let constant = parts.iter().all(|(_, c)| *c);
+                // Folded by hand: `#(#xs)**` in quote is not a product.
+                let add = matches!(instruction.op, Op::Add(_));
+                let joined = parts
+                    .into_iter()
+                    .map(|(e, _)| e)
+                    .reduce(|acc, e| {
+                        if add {
+                            quote!(#acc + #e)
+                        } else {
+                            quote!(#acc * #e)
+                        }
+                    })
+                    .unwrap_or_else(|| if add { quote!(0.0) } else { quote!(1.0) });
+                (joined, constant)
+            }
+            Op::Powi(base, n) => {
+                let (b, c) = operand(*base, &mut local);
+                let n = Literal::i64_unsuffixed(*n);
+                (quote!(graphsim_core::equations::powi(#b, #n)), c)
+            }
+            Op::Powf(base, exponent) => {
+                let (b, c1) = operand(*base, &mut local);
+                let (e, c2) = operand(*exponent, &mut local);
+                let b = receiver(b);
+                (quote!(#b.powf(#e)), c1 && c2)
+            }
+            Op::Call(f, x) => {
+                let (x, c) = operand(*x, &mut local);
+                (call(*f, x), c)
+            }
+            Op::Copy(x) => operand(*x, &mut local),
+        };
+        match (&mut hoisted, constant) {
+            (Some(h), true) => {
+                let k = h.statements.len();
+                let ki = index(k);
+                h.statements.push(quote!(pre[#ki] = #value;));
+                sources.insert(instruction.target, Source::Pre(k));
+            }
+            _ => {
+                uses.t |= local.t;
+                uses.q |= local.q;
+                uses.qdot |= local.qdot;
+                uses.u |= local.u;
+                uses.p |= local.p;
+                uses.tmp |= local.tmp;
+                uses.pre |= local.pre;
+                let target = match instruction.target {
+                    Slot::Temp(j) => {
+                        uses.tmp = true;
+                        let j = index(j);
+                        quote!(tmp[#j])
+                    }
+                    Slot::Output(o) => output(o),
+                    _ => unreachable!("tapes write temporaries and outputs"),
+                };
+                statements.push(quote!(#target = #value;));
+                sources.insert(instruction.target, Source::Local);
+            }
+        }
+    }
+    // Outputs whose final value was hoisted are copied from the table.
+    for o in 0..tape.outputs {
+        match sources.get(&Slot::Output(o)) {
+            Some(Source::Pre(k)) => {
+                uses.pre = true;
+                let k = index(*k);
+                let target = output(o);
+                statements.push(quote!(#target = pre[#k];));
+            }
+            Some(Source::Local) => {}
+            None => {
+                let target = output(o);
+                statements.push(quote!(#target = 0.0;));
+            }
+        }
+    }
+    if uses.tmp {
+        let n = index(tape.temps);
+        statements.insert(0, quote!(let mut tmp = [0.0f64; #n];));
+    }
+    statements
+}
+
+fn argument(used: bool, name: &str) -> proc_macro2::Ident {
+    if used {
+        format_ident!("{}", name)
+    } else {
+        format_ident!("_{}", name)
+    }
+}
+
+const KEYWORDS: &[&str] = &[
+    "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for",
+    "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return",
+    "self", "Self", "static", "struct", "super", "trait", "true", "type", "unsafe", "use", "where",
+    "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro",
+    "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen",
+];
+
+fn field(name: &str) -> proc_macro2::Ident {
+    if KEYWORDS.contains(&name) {
+        format_ident!("r#{}", name)
+    } else {
+        format_ident!("{}", name)
+    }
+}
+
+/// The Rust source of a simulator for `equations`.
+pub fn source(
+    equations: &Equations,
+    model_source: &str,
+    origin: &str,
+) -> Result<String, CodegenError> {
+    let np = equations.parameters.len();
+    let nu = equations.inputs.len();
+    let np_lit = index(np);
+    let nu_lit = index(nu);
+    let mut hoisted = Hoisted::default();
+    let mut functions = Vec::new();
+    let mut rate_arms = Vec::new();
+    let mut output_arms = Vec::new();
+    let mut jacobian_arms = Vec::new();
+    let mut mode_infos = Vec::new();
+    let output_names: Vec<String> = equations
+        .modes
+        .first()
+        .map(|m| m.outputs.iter().map(|o| o.name.clone()).collect())
+        .unwrap_or_default();
+    for (k, mode) in equations.modes.iter().enumerate() {
+        let n = mode.states.len();
+        let n_lit = index(n);
+        let ki = index(k);
+        let layout = Inputs::Mode(mode.layout);
+        // Mass matrix and right-hand side.
+        let mut uses = Uses::default();
+        let dynamics = body(
+            &mode.tapes.dynamics,
+            layout,
+            &|o| {
+                if o < n * n {
+                    let (r, c) = (index(o / n), index(o % n));
+                    quote!(m[#r][#c])
+                } else {
+                    let i = index(o - n * n);
+                    quote!(f[#i])
+                }
+            },
+            Some(&mut hoisted),
+            &mut uses,
+        );
+        let (t, q, u, p, pre) = (
+            argument(uses.t, "t"),
+            argument(uses.q, "q"),
+            argument(uses.u, "u"),
+            argument(uses.p, "p"),
+            argument(uses.pre, "pre"),
+        );
+        let (m, f) = (argument(n > 0, "m"), argument(n > 0, "f"));
+        let name = format_ident!("dynamics_{}", k);
+        let doc = format!(
+            " Mode `{}`: the mass matrix M and right-hand side f of M q' = f.",
+            mode.name
+        );
+        functions.push(quote! {
+            #[doc = #doc]
+            #[allow(clippy::too_many_arguments)]
+            fn #name(#t: f64, #q: &[f64; #n_lit], #u: &[f64; #nu_lit], #p: &[f64; #np_lit], #pre: &[f64; PRE], #m: &mut [[f64; #n_lit]; #n_lit], #f: &mut [f64; #n_lit]) {
+                #(#dynamics)*
+            }
+        });
+        let symmetric =
+            (0..n).all(|i| (0..n).all(|j| mode.mass_matrix[i][j] == mode.mass_matrix[j][i]));
+        let solver = if symmetric {
+            quote!(graphsim_core::sim::cholesky_solve)
+        } else {
+            quote!(graphsim_core::sim::lu_solve)
+        };
+        rate_arms.push(quote! {
+            #ki => {
+                let (Ok(q), Ok(u)) = (<&[f64; #n_lit]>::try_from(q), <&[f64; #nu_lit]>::try_from(u)) else { return false };
+                let mut m = [[0.0f64; #n_lit]; #n_lit];
+                let mut f = [0.0f64; #n_lit];
+                #name(t, q, u, &self.p, &self.pre, &mut m, &mut f);
+                if !#solver(&mut m, &mut f) {
+                    return false;
+                }
+                qdot.copy_from_slice(&f);
+                true
+            }
+        });
+        // Outputs and guards.
+        let mut uses = Uses::default();
+        let outputs = body(
+            &mode.tapes.outputs,
+            layout,
+            &|o| {
+                let o = index(o);
+                quote!(out[#o])
+            },
+            Some(&mut hoisted),
+            &mut uses,
+        );
+        let (t, q, qdot, u, p, pre) = (
+            argument(uses.t, "t"),
+            argument(uses.q, "q"),
+            argument(uses.qdot, "qdot"),
+            argument(uses.u, "u"),
+            argument(uses.p, "p"),
+            argument(uses.pre, "pre"),
+        );
+        let name = format_ident!("outputs_{}", k);
+        let count = index(mode.tapes.outputs.outputs);
+        let doc = format!(" Mode `{}`: the outputs, then the guards.", mode.name);
+        functions.push(quote! {
+            #[doc = #doc]
+            #[allow(clippy::too_many_arguments)]
+            fn #name(#t: f64, #q: &[f64; #n_lit], #qdot: &[f64; #n_lit], #u: &[f64; #nu_lit], #p: &[f64; #np_lit], #pre: &[f64; PRE], out: &mut [f64; #count]) {
+                #(#outputs)*
+            }
+        });
+        output_arms.push(quote! {
+            #ki => {
+                let (Ok(q), Ok(qdot), Ok(u), Ok(out)) = (
+                    <&[f64; #n_lit]>::try_from(q),
+                    <&[f64; #n_lit]>::try_from(qdot),
+                    <&[f64; #nu_lit]>::try_from(u),
+                    <&mut [f64; #count]>::try_from(&mut out[..#count]),
+                ) else {
+                    return;
+                };
+                #name(t, q, qdot, u, &self.p, &self.pre, out);
+            }
+        });
+        // Jacobian.
+        let mut uses = Uses::default();
+        let jacobian = body(
+            &mode.tapes.jacobian,
+            layout,
+            &|o| {
+                let o = index(o);
+                quote!(out[#o])
+            },
+            Some(&mut hoisted),
+            &mut uses,
+        );
+        let (t, q, qdot, u, p, pre) = (
+            argument(uses.t, "t"),
+            argument(uses.q, "q"),
+            argument(uses.qdot, "qdot"),
+            argument(uses.u, "u"),
+            argument(uses.p, "p"),
+            argument(uses.pre, "pre"),
+        );
+        let name = format_ident!("jacobian_{}", k);
+        let count = index(mode.tapes.jacobian.outputs);
+        let doc = format!(
+            " Mode `{}`: df/dq row by row, then d(M v)/dq with v = q'.",
+            mode.name
+        );
+        functions.push(quote! {
+            #[doc = #doc]
+            #[allow(clippy::too_many_arguments)]
+            fn #name(#t: f64, #q: &[f64; #n_lit], #qdot: &[f64; #n_lit], #u: &[f64; #nu_lit], #p: &[f64; #np_lit], #pre: &[f64; PRE], out: &mut [f64; #count]) {
+                #(#jacobian)*
+            }
+        });
+        jacobian_arms.push(quote! {
+            #ki => {
+                let (Ok(q), Ok(qdot), Ok(u), Ok(out)) = (
+                    <&[f64; #n_lit]>::try_from(q),
+                    <&[f64; #n_lit]>::try_from(qdot),
+                    <&[f64; #nu_lit]>::try_from(u),
+                    <&mut [f64; #count]>::try_from(out),
+                ) else {
+                    return false;
+                };
+                #name(t, q, qdot, u, &self.p, &self.pre, out);
+                true
+            }
+        });
+        // What the runtime needs to know about the mode.
+        let mode_name = &mode.name;
+        let elements = mode
+            .elements
+            .iter()
+            .map(|(e, m)| quote!((#e.to_owned(), #m.to_owned())));
+        let states = mode.states.iter().map(|s| {
+            let (name, edge) = (&s.name, &s.edge);
+            let variable = match s.variable {
+                VariableKind::Across => quote!(graphsim_core::VariableKind::Across),
+                VariableKind::Through => quote!(graphsim_core::VariableKind::Through),
+            };
+            quote!(graphsim_core::equations::StateVariable { name: #name.to_owned(), edge: #edge.to_owned(), variable: #variable })
+        });
+        let guards = mode.guards.iter().map(|g| {
+            let (element, to) = (&g.element, &g.to);
+            let direction = match g.direction {
+                Direction::Rising => quote!(graphsim_core::equations::Direction::Rising),
+                Direction::Falling => quote!(graphsim_core::equations::Direction::Falling),
+            };
+            quote!(graphsim_core::sim::GuardInfo { element: #element.to_owned(), to: #to.to_owned(), direction: #direction })
+        });
+        mode_infos.push(quote! {
+            graphsim_core::sim::ModeInfo {
+                name: #mode_name.to_owned(),
+                elements: vec![#(#elements),*],
+                states: vec![#(#states),*],
+                guards: vec![#(#guards),*],
+            }
+        });
+    }
+    // Scenario inputs written as expressions of time.
+    let mut scenario_arms = Vec::new();
+    for (k, s) in equations.scenario_inputs.iter().enumerate() {
+        let mut uses = Uses::default();
+        let statements = body(
+            &s.tape,
+            Inputs::TimeAndParameters,
+            &|_| quote!(out[0]),
+            None,
+            &mut uses,
+        );
+        let (t, p) = (argument(uses.t, "t"), argument(uses.p, "p"));
+        let name = format_ident!("scenario_input_{}", k);
+        let doc = format!(
+            " Scenario `{}`, input `{}`: {}",
+            s.scenario, s.input, s.expression
+        );
+        functions.push(quote! {
+            #[doc = #doc]
+            fn #name(#t: f64, #p: &[f64; #np_lit]) -> f64 {
+                let mut out = [0.0f64; 1];
+                #(#statements)*
+                out[0]
+            }
+        });
+        let (scenario, input) = (&s.scenario, &s.input);
+        scenario_arms.push(quote! {
+            (#scenario, #input) => Some(Box::new(move |t| #name(t, &p))),
+        });
+    }
+
+    let pre_count = index(hoisted.statements.len());
+    let pre_statements = &hoisted.statements;
+    let fields = equations.parameters.iter().map(|p| {
+        let f = field(&p.name);
+        let doc = format!(" `{}` [{}]", p.name, p.unit);
+        quote!(#[doc = #doc] pub #f: f64)
+    });
+    let defaults = equations.parameters.iter().map(|p| {
+        let f = field(&p.name);
+        let v = literal(p.value);
+        quote!(#f: #v)
+    });
+    let to_array = equations.parameters.iter().map(|p| {
+        let f = field(&p.name);
+        quote!(self.#f)
+    });
+    let setters = equations.parameters.iter().map(|p| {
+        let f = field(&p.name);
+        let name = &p.name;
+        quote!(#name => self.#f = value,)
+    });
+    let parameter_names = equations.parameters.iter().map(|p| &p.name);
+    let input_names = equations.inputs.iter().map(|u| &u.name);
+    let output_name_literals = output_names.iter();
+    let output_count = index(output_names.len());
+    let header = format!(
+        " Simulator for model `{}`, generated by graphsim-codegen from `{origin}`. Do not edit: \
+         regenerate from the model file.",
+        equations.model
+    );
+    let p_pattern = if equations.scenario_inputs.is_empty() {
+        quote!(_p)
+    } else {
+        quote!(p)
+    };
+    let scenario_match = if scenario_arms.is_empty() {
+        quote!({
+            let _ = (scenario, input);
+            None
+        })
+    } else {
+        quote!(match (scenario, input) {
+            #(#scenario_arms)*
+            _ => None,
+        })
+    };
+    let tokens = quote! {
+
+        /// The model file this simulator was generated from.
+        pub const MODEL_SOURCE: &str = #model_source;
+        /// Parameter names in the order of [`Params::to_array`].
+        pub const PARAMETER_NAMES: [&str; #np_lit] = [#(#parameter_names),*];
+        /// Input names in the order the simulator reads them.
+        pub const INPUT_NAMES: [&str; #nu_lit] = [#(#input_names),*];
+        /// Output names in the order the simulator writes them.
+        pub const OUTPUT_NAMES: [&str; #output_count] = [#(#output_name_literals),*];
+        const PRE: usize = #pre_count;
+
+        /// The model's parameters, in SI units, with the model file's values as defaults.
+        /// Field names are the model file's (physics notation such as `Ip`, `alpha_p`).
+        #[allow(non_snake_case)]
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct Params {
+            #(#fields,)*
+        }
+
+        impl Default for Params {
+            fn default() -> Self {
+                Params { #(#defaults,)* }
+            }
+        }
+
+        impl Params {
+            pub fn to_array(&self) -> [f64; #np_lit] {
+                [#(#to_array),*]
+            }
+
+            /// Sets a parameter by name; false if there is none of that name.
+            pub fn set(&mut self, name: &str, value: f64) -> bool {
+                match name {
+                    #(#setters)*
+                    _ => return false,
+                }
+                true
+            }
+        }
+
+        /// Values that depend on the parameters only, computed once per parameter set.
+        fn precompute(p: &[f64; #np_lit], pre: &mut [f64; PRE]) {
+            let _ = (&p, &pre);
+            #(#pre_statements)*
+        }
+
+        /// The generated simulator: one per parameter set; cheap to clone.
+        #[derive(Debug, Clone)]
+        pub struct Simulator {
+            params: Params,
+            p: [f64; #np_lit],
+            pre: [f64; PRE],
+            modes: Vec<graphsim_core::sim::ModeInfo>,
+            output_names: Vec<String>,
+            input_names: Vec<String>,
+        }
+
+        impl Default for Simulator {
+            fn default() -> Self {
+                Simulator::new(Params::default())
+            }
+        }
+
+        impl Simulator {
+            pub fn new(params: Params) -> Simulator {
+                let p = params.to_array();
+                let mut pre = [0.0f64; PRE];
+                precompute(&p, &mut pre);
+                Simulator {
+                    params,
+                    p,
+                    pre,
+                    modes: vec![#(#mode_infos),*],
+                    output_names: OUTPUT_NAMES.iter().map(|s| (*s).to_owned()).collect(),
+                    input_names: INPUT_NAMES.iter().map(|s| (*s).to_owned()).collect(),
+                }
+            }
+
+            pub fn params(&self) -> &Params {
+                &self.params
+            }
+
+            /// Changes the parameters (and recomputes what depends on them alone).
+            pub fn set_params(&mut self, params: Params) {
+                self.params = params;
+                self.p = params.to_array();
+                precompute(&self.p, &mut self.pre);
+            }
+
+            /// The Jacobians of `mode` at a point; false if the lengths do not fit.
+            #[allow(clippy::too_many_arguments)]
+            pub fn jacobian(&self, mode: usize, t: f64, q: &[f64], qdot: &[f64], u: &[f64], out: &mut [f64]) -> bool {
+                match mode {
+                    #(#jacobian_arms)*
+                    _ => false,
+                }
+            }
+
+            /// A scenario input written as an expression, as a function of time.
+            pub fn scenario_input(&self, scenario: &str, input: &str) -> Option<graphsim_core::sim::TimeFunction> {
+                let #p_pattern = self.p;
+                #scenario_match
+            }
+        }
+
+        impl graphsim_core::sim::HybridSystem for Simulator {
+            fn modes(&self) -> &[graphsim_core::sim::ModeInfo] {
+                &self.modes
+            }
+
+            fn output_names(&self) -> &[String] {
+                &self.output_names
+            }
+
+            fn input_names(&self) -> &[String] {
+                &self.input_names
+            }
+
+            fn rate(&mut self, mode: usize, t: f64, q: &[f64], u: &[f64], qdot: &mut [f64]) -> bool {
+                match mode {
+                    #(#rate_arms)*
+                    _ => false,
+                }
+            }
+
+            fn outputs(&mut self, mode: usize, t: f64, q: &[f64], qdot: &[f64], u: &[f64], out: &mut [f64]) {
+                match mode {
+                    #(#output_arms)*
+                    _ => {}
+                }
+            }
+        }
+
+        #(#functions)*
+    };
+    let file: syn::File = syn::parse2(tokens).map_err(|e| CodegenError::Syntax(e.to_string()))?;
+    // A plain comment, not `//!`: the file is pulled in with `include!`.
+    Ok(format!("//{header}\n\n{}", prettyplease::unparse(&file)))
+}

@@ -1,0 +1,157 @@
+//! The interpreted path: any model's equations IR, run through its tapes.
+
+use super::{GuardInfo, HybridSystem, ModeInfo};
+use crate::equations::{Equations, Tape, solve_mass};
+
+/// Runs the equations IR directly, without generated code: for models just written.
+#[derive(Debug, Clone)]
+pub struct InterpretedSystem {
+    equations: Equations,
+    parameters: Vec<f64>,
+    modes: Vec<ModeInfo>,
+    output_names: Vec<String>,
+    input_names: Vec<String>,
+    input: Vec<f64>,
+    temps: Vec<f64>,
+    out: Vec<f64>,
+}
+
+impl InterpretedSystem {
+    /// With the model's parameter values.
+    pub fn new(equations: Equations) -> InterpretedSystem {
+        let parameters = equations.parameter_values();
+        let modes = equations
+            .modes
+            .iter()
+            .map(|m| ModeInfo {
+                name: m.name.clone(),
+                elements: m.elements.clone(),
+                states: m.states.clone(),
+                guards: m
+                    .guards
+                    .iter()
+                    .map(|g| GuardInfo {
+                        element: g.element.clone(),
+                        to: g.to.clone(),
+                        direction: g.direction,
+                    })
+                    .collect(),
+            })
+            .collect();
+        let output_names = equations
+            .modes
+            .first()
+            .map(|m| m.outputs.iter().map(|o| o.name.clone()).collect())
+            .unwrap_or_default();
+        let input_names = equations.inputs.iter().map(|u| u.name.clone()).collect();
+        InterpretedSystem {
+            equations,
+            parameters,
+            modes,
+            output_names,
+            input_names,
+            input: Vec::new(),
+            temps: Vec::new(),
+            out: Vec::new(),
+        }
+    }
+
+    pub fn equations(&self) -> &Equations {
+        &self.equations
+    }
+
+    pub fn parameters(&self) -> &[f64] {
+        &self.parameters
+    }
+
+    /// Sets a parameter by name; false if the model has no such parameter.
+    pub fn set_parameter(&mut self, name: &str, value: f64) -> bool {
+        match self
+            .equations
+            .parameters
+            .iter()
+            .position(|p| p.name == name)
+        {
+            Some(i) => {
+                self.parameters[i] = value;
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// A scenario input written as an expression, as a function of time (its IR tape).
+    pub fn scenario_input(&self, scenario: &str, input: &str) -> Option<super::TimeFunction> {
+        let entry = self
+            .equations
+            .scenario_inputs
+            .iter()
+            .find(|s| s.scenario == scenario && s.input == input)?;
+        let tape = entry.tape.clone();
+        let parameters = self.parameters.clone();
+        let scratch = std::cell::RefCell::new((
+            vec![0.0; 1 + parameters.len()],
+            vec![0.0; tape.temps],
+            vec![0.0; tape.outputs],
+        ));
+        Some(Box::new(move |t| {
+            let mut guard = scratch.borrow_mut();
+            let (input, temps, out) = &mut *guard;
+            input[0] = t;
+            input[1..].copy_from_slice(&parameters);
+            tape.evaluate(input, temps, out);
+            out[0]
+        }))
+    }
+
+    fn run(&mut self, tape: &Tape, mode: usize, t: f64, q: &[f64], qdot: &[f64], u: &[f64]) {
+        let layout = self.equations.modes[mode].layout;
+        layout.assemble(t, q, qdot, u, &self.parameters, &mut self.input);
+        self.temps.resize(tape.temps, 0.0);
+        self.out.resize(tape.outputs, 0.0);
+        tape.evaluate(&self.input, &mut self.temps, &mut self.out);
+    }
+}
+
+impl HybridSystem for InterpretedSystem {
+    fn modes(&self) -> &[ModeInfo] {
+        &self.modes
+    }
+
+    fn output_names(&self) -> &[String] {
+        &self.output_names
+    }
+
+    fn input_names(&self) -> &[String] {
+        &self.input_names
+    }
+
+    fn rate(&mut self, mode: usize, t: f64, q: &[f64], u: &[f64], qdot: &mut [f64]) -> bool {
+        let tape = std::mem::take(&mut self.equations.modes[mode].tapes.dynamics);
+        self.run(&tape, mode, t, q, &[], u);
+        self.equations.modes[mode].tapes.dynamics = tape;
+        let n = q.len();
+        match solve_mass(n, &self.out[..n * n], &self.out[n * n..n * n + n]) {
+            Some(x) => {
+                qdot.copy_from_slice(&x);
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn outputs(
+        &mut self,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        qdot: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
+        let tape = std::mem::take(&mut self.equations.modes[mode].tapes.outputs);
+        self.run(&tape, mode, t, q, qdot, u);
+        self.equations.modes[mode].tapes.outputs = tape;
+        out[..self.out.len()].copy_from_slice(&self.out);
+    }
+}

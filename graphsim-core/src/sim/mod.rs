@@ -1,0 +1,59 @@
+//! The simulation runtime: hybrid systems, integrators, events, modes, trajectories.
+//!
+//! A [`HybridSystem`] is a set of modes, each `M(q) q̇ = f(q, u, t)` with its outputs and
+//! guards. The generated simulators and the interpreted path ([`InterpretedSystem`])
+//! both implement it; [`simulate`] runs either with an adaptive Runge-Kutta pair, locates
+//! guard crossings on the step's dense output, switches modes with a consistent state
+//! map, and stops on the scenario's condition. Nothing here knows about symbolica.
+
+mod interpreted;
+mod plan;
+mod runner;
+mod solve;
+
+pub use interpreted::InterpretedSystem;
+pub use plan::{InputPlan, Plan, TimeFunction, plan};
+pub use runner::{
+    Event, EventKind, Method, RunSetup, Sample, SimError, StopRule, Trajectory, simulate,
+};
+pub use solve::{cholesky_solve, lu_solve};
+
+use crate::equations::{Direction, StateVariable};
+
+/// What the runtime needs to know about one mode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModeInfo {
+    pub name: String,
+    /// Each two-mode element or switch with its mode here.
+    pub elements: Vec<(String, String)>,
+    pub states: Vec<StateVariable>,
+    /// The guards in the order the outputs evaluation returns them.
+    pub guards: Vec<GuardInfo>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct GuardInfo {
+    pub element: String,
+    pub to: String,
+    pub direction: Direction,
+}
+
+/// A model the runtime can integrate: generated code or the interpreted IR.
+pub trait HybridSystem {
+    fn modes(&self) -> &[ModeInfo];
+    /// Outputs in the order [`HybridSystem::outputs`] writes them, the same in every mode.
+    fn output_names(&self) -> &[String];
+    fn input_names(&self) -> &[String];
+    /// Solves `M q̇ = f` in `mode`; false if M is singular there.
+    fn rate(&mut self, mode: usize, t: f64, q: &[f64], u: &[f64], qdot: &mut [f64]) -> bool;
+    /// Writes the outputs, then the mode's guards, into `out`.
+    fn outputs(&mut self, mode: usize, t: f64, q: &[f64], qdot: &[f64], u: &[f64], out: &mut [f64]);
+    /// The mode with every listed element in the listed mode, if there is one.
+    fn find_mode(&self, elements: &[(String, String)]) -> Option<usize> {
+        self.modes().iter().position(|m| {
+            elements
+                .iter()
+                .all(|(e, want)| m.elements.iter().any(|(me, mm)| me == e && mm == want))
+        })
+    }
+}
