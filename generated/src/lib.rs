@@ -5,16 +5,25 @@
 //! the same package behind the default `cli` feature; a crate that embeds a model
 //! turns it off with `default-features = false`.
 
+// Statements keep the tape's order, which keeps generated and interpreted runs
+// bit-identical; clippy's rewrites of `x = a + b + x` would reorder the sums.
+#[allow(clippy::assign_op_pattern, clippy::single_match)]
 pub mod torque_converter {
     //! The automotive torque converter (models/torque_converter.toml).
     graphsim_core::include_simulator!("torque_converter");
 }
 
+// Statements keep the tape's order, which keeps generated and interpreted runs
+// bit-identical; clippy's rewrites of `x = a + b + x` would reorder the sums.
+#[allow(clippy::assign_op_pattern, clippy::single_match)]
 pub mod rotational_msd {
     //! The paper's Fig. 2 rotational system (models/rotational_msd.toml).
     graphsim_core::include_simulator!("rotational_msd");
 }
 
+// Statements keep the tape's order, which keeps generated and interpreted runs
+// bit-identical; clippy's rewrites of `x = a + b + x` would reorder the sums.
+#[allow(clippy::assign_op_pattern, clippy::single_match)]
 pub mod rlc_network {
     //! An RLC network (models/rlc_network.toml).
     graphsim_core::include_simulator!("rlc_network");

@@ -161,6 +161,8 @@ fn body(
             }
         };
         let mut local = Uses::default();
+        // `x = x + a` as `x += a` (a two-operand sum or product commutes exactly).
+        let mut compound: Option<(bool, TokenStream, TokenStream)> = None;
         let (value, constant) = match &instruction.op {
             Op::Add(args) | Op::Mul(args) => {
                 let parts: Vec<(TokenStream, bool)> =
@@ -168,6 +170,42 @@ fn body(
                 let constant = parts.iter().all(|(_, c)| *c);
                 // Folded by hand: `#(#xs)**` in quote is not a product.
                 let add = matches!(instruction.op, Op::Add(_));
+                // A factor of −1 is a negation (exact, so no bit changes).
+                let minus_one = literal(-1.0).to_string();
+                let negations = if add {
+                    0
+                } else {
+                    parts
+                        .iter()
+                        .filter(|(e, _)| e.to_string() == minus_one)
+                        .count()
+                };
+                let parts: Vec<(TokenStream, bool)> = if negations > 0 && negations < parts.len() {
+                    parts
+                        .into_iter()
+                        .filter(|(e, _)| e.to_string() != minus_one)
+                        .collect()
+                } else {
+                    parts
+                };
+                let negate =
+                    negations % 2 == 1 && !parts.iter().all(|(e, _)| e.to_string() == minus_one);
+                if parts.len() == 2 && !negate {
+                    let target = match instruction.target {
+                        Slot::Temp(j) => {
+                            let j = index(j);
+                            quote!(tmp[#j])
+                        }
+                        Slot::Output(o) => output(o),
+                        _ => unreachable!("tapes write temporaries and outputs"),
+                    }
+                    .to_string();
+                    for (mine, other) in [(0, 1), (1, 0)] {
+                        if parts[mine].0.to_string() == target && compound.is_none() {
+                            compound = Some((add, parts[mine].0.clone(), parts[other].0.clone()));
+                        }
+                    }
+                }
                 let joined = parts
                     .into_iter()
                     .map(|(e, _)| e)
@@ -179,7 +217,7 @@ fn body(
                         }
                     })
                     .unwrap_or_else(|| if add { quote!(0.0) } else { quote!(1.0) });
-                (joined, constant)
+                (if negate { quote!(-(#joined)) } else { joined }, constant)
             }
             Op::Powi(base, n) => {
                 let (b, c) = operand(*base, &mut local);
@@ -222,7 +260,11 @@ fn body(
                     Slot::Output(o) => output(o),
                     _ => unreachable!("tapes write temporaries and outputs"),
                 };
-                statements.push(quote!(#target = #value;));
+                match &compound {
+                    Some((true, _, other)) => statements.push(quote!(#target += #other;)),
+                    Some((false, _, other)) => statements.push(quote!(#target *= #other;)),
+                    None => statements.push(quote!(#target = #value;)),
+                }
                 sources.insert(instruction.target, Source::Local);
             }
         }
