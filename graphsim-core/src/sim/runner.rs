@@ -603,11 +603,6 @@ pub fn simulate(
                 let y_now = at.y.clone();
                 rate_at!(at.mode, at.t, &y_now, &mut s.k[0]);
                 watch_values(system, &mut u, &mut out, at.mode, at.t, &at.y, &s.k[0]);
-                trajectory.samples.push(Sample {
-                    t: at.t,
-                    mode: at.mode,
-                    outputs: out[..n_out].to_vec(),
-                });
                 match inconsistent_guard(system, at.mode, &out, n_out) {
                     Some(g) => {
                         let here = out[..n_out].to_vec();
@@ -616,6 +611,11 @@ pub fn simulate(
                     None => break,
                 }
             }
+            trajectory.samples.push(Sample {
+                t: at.t,
+                mode: at.mode,
+                outputs: out[..n_out].to_vec(),
+            });
             out.clone()
         }};
     }

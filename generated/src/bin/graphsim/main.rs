@@ -2,6 +2,7 @@
 
 mod check;
 mod equations;
+mod generate;
 mod input;
 mod plots;
 mod simulate;
@@ -29,6 +30,8 @@ enum Command {
     Check(check::CheckArgs),
     /// Derive the governing equations of every mode (symbolica): text, LaTeX or JSON.
     Equations(equations::EquationsArgs),
+    /// Write the Rust source of a model's simulator (what a build script generates).
+    Generate(generate::GenerateArgs),
     /// Simulate a scenario: CSV, SVG figures and a summary.
     Simulate(simulate::SimulateArgs),
 }
@@ -39,6 +42,7 @@ fn main() -> ExitCode {
     let outcome = match cli.command {
         Command::Check(args) => check::run(&args),
         Command::Equations(args) => equations::run(&args),
+        Command::Generate(args) => generate::run(&args),
         Command::Simulate(args) => simulate::run(&args),
     };
     match outcome {

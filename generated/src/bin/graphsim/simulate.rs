@@ -4,9 +4,9 @@ use crate::EXIT_BAD_INPUT;
 use crate::input::{load_checked, write_atomically};
 use graphsim_core::Graph;
 use graphsim_core::sim::{
-    EventKind, HybridSystem, InterpretedSystem, Method, Plan, TimeFunction, Trajectory, plan,
-    simulate,
+    EventKind, HybridSystem, InterpretedSystem, Method, Plan, Trajectory, plan, simulate,
 };
+use graphsim_generated::ScenarioInputs;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -58,14 +58,7 @@ pub struct SimulateArgs {
 fn system_for(
     args: &SimulateArgs,
     graph: &Graph,
-) -> Result<
-    (
-        Box<dyn HybridSystem>,
-        Box<dyn Fn(&str, &str) -> Option<TimeFunction>>,
-        &'static str,
-    ),
-    ExitCode,
-> {
+) -> Result<(Box<dyn HybridSystem>, ScenarioInputs, &'static str), ExitCode> {
     if !args.interpreted
         && let Some(generated) = graphsim_generated::generated_system(&graph.model)
     {
