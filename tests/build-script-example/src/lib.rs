@@ -1,0 +1,8 @@
+//! A user's crate with a generated simulator: a DC motor, electrical and rotational
+//! domains coupled by a transformer (u = K ω, τ = K i).
+
+// Statements keep the tape's order (bit-identical to the interpreted path).
+#[allow(clippy::assign_op_pattern, clippy::single_match)]
+pub mod dc_motor {
+    graphsim_core::include_simulator!("dc_motor");
+}
