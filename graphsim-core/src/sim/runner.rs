@@ -629,7 +629,10 @@ pub fn simulate(
         });
         return Ok(trajectory);
     }
-    let mut next_grid = setup.output_step.map(|_| setup.t_start);
+    // Grid point k is t_start + k·step (no accumulated rounding); the last one may fall
+    // on t_end within rounding.
+    let mut grid_index = 0u64;
+    let slack = 1e-9 * (setup.t_end - setup.t_start);
     let mut grid_until = |trajectory: &mut Trajectory,
                           until: f64,
                           sample: &mut dyn FnMut(f64) -> Result<Vec<f64>, SimError>|
@@ -637,10 +640,13 @@ pub fn simulate(
         let Some(step) = setup.output_step else {
             return Ok(());
         };
-        while let Some(g) = next_grid {
-            if g > until || g > setup.t_end {
+        loop {
+            let g = (setup.t_start + grid_index as f64 * step).min(setup.t_end.max(setup.t_start));
+            let nominal = setup.t_start + grid_index as f64 * step;
+            if nominal > setup.t_end + slack || g > until + slack {
                 break;
             }
+            let g = g.min(until);
             let outputs = sample(g)?;
             let mode = trajectory.samples.last().map_or(0, |s| s.mode);
             trajectory.grid.push(Sample {
@@ -648,7 +654,7 @@ pub fn simulate(
                 mode,
                 outputs,
             });
-            next_grid = Some(g + step);
+            grid_index += 1;
         }
         Ok(())
     };

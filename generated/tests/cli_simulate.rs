@@ -1,0 +1,221 @@
+//! `graphsim simulate` and `graphsim generate` end to end.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_graphsim"))
+        .args(args)
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .output()
+        .expect("graphsim runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "graphsim-cli-simulate-{}-{name}",
+        std::process::id()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn paper_forward_writes_the_csv_the_figures_and_a_summary() {
+    let dir = scratch("forward");
+    let csv = dir.join("paper-forward.csv");
+    let figures = dir.join("figures");
+    let out = run(&[
+        "simulate",
+        "torque_converter",
+        "--scenario",
+        "paper-forward",
+        "--out",
+        csv.to_str().unwrap(),
+        "--plot",
+        figures.to_str().unwrap(),
+        "--repeat",
+        "3",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary = String::from_utf8(out.stdout).unwrap();
+    assert!(summary.contains("(generated code)"), "{summary}");
+    assert!(
+        summary.contains("switch t = 7.8"),
+        "the coupling point is reported: {summary}"
+    );
+    assert!(summary.contains("stop   t = 17.2"), "{summary}");
+    assert!(summary.contains("ms per run"), "{summary}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    for column in [
+        "t",
+        "omega_p",
+        "omega_t",
+        "omega_s",
+        "Q",
+        "tau_p",
+        "tau_t",
+        "tau_s",
+        "speed_ratio",
+        "efficiency",
+        "mode",
+    ] {
+        assert!(header.contains(&column), "column {column} in {header:?}");
+    }
+    assert!(text.lines().count() > 100);
+    for figure in [
+        "torque_converter_fig4_speeds.svg",
+        "torque_converter_fig5_efficiency.svg",
+        "torque_converter_omega_p.svg",
+    ] {
+        let svg = std::fs::read_to_string(figures.join(figure))
+            .unwrap_or_else(|e| panic!("{figure}: {e}"));
+        assert!(
+            svg.starts_with("<svg") && svg.contains("speed ratio") || svg.contains("t [s]"),
+            "{figure}"
+        );
+    }
+}
+
+#[test]
+fn a_fixed_output_step_puts_the_grid_in_the_csv() {
+    let dir = scratch("grid");
+    let csv = dir.join("grid.csv");
+    let out = run(&[
+        "simulate",
+        "rlc_network",
+        "--scenario",
+        "switch-on",
+        "--output-step",
+        "0.01",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let times: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(times.len(), 21, "0, 0.01, ..., 0.2");
+    assert!(
+        times
+            .iter()
+            .enumerate()
+            .all(|(k, t)| (t - 0.01 * k as f64).abs() < 1e-12)
+    );
+}
+
+#[test]
+fn the_interpreted_path_and_the_method_flags_work() {
+    let out = run(&[
+        "simulate",
+        "rotational_msd",
+        "--scenario",
+        "step",
+        "--interpreted",
+        "--method",
+        "rkf45",
+        "--rtol",
+        "1e-9",
+        "--atol",
+        "1e-12",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary = String::from_utf8(out.stdout).unwrap();
+    assert!(summary.contains("(interpreted code)"), "{summary}");
+    // The step response of I θ'' + c θ' + k θ = F from rest, F = 1 from t = 0.1 s:
+    // θ = F/k (1 − e^(−ζ ω t') (cos ω_d t' + ζ/√(1−ζ²) sin ω_d t')), and tau_k = k θ.
+    let (i, k, c, f) = (0.5f64, 20.0f64, 0.8f64, 1.0f64);
+    let (w, zeta) = ((k / i).sqrt(), c / (2.0 * (k * i).sqrt()));
+    let (wd, t) = (w * (1.0 - zeta * zeta).sqrt(), 10.0 - 0.1);
+    let theta = f / k
+        * (1.0
+            - (-zeta * w * t).exp()
+                * ((wd * t).cos() + zeta / (1.0 - zeta * zeta).sqrt() * (wd * t).sin()));
+    let last = summary.lines().find(|l| l.contains("final")).unwrap();
+    let tau_k: f64 = last
+        .split("tau_k = ")
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        (tau_k - k * theta).abs() < 1e-6,
+        "{last}: want tau_k = {}",
+        k * theta
+    );
+}
+
+#[test]
+fn bad_flags_and_scenarios_are_clear_errors() {
+    for (args, wanted) in [
+        (
+            vec!["simulate", "torque_converter", "--scenario", "nope"],
+            "has no scenario `nope`; its scenarios are: paper-forward, engine-braking",
+        ),
+        (
+            vec![
+                "simulate",
+                "torque_converter",
+                "--scenario",
+                "paper-forward",
+                "--rtol=-1",
+            ],
+            "--rtol -1 must be a positive number",
+        ),
+        (
+            vec![
+                "simulate",
+                "torque_converter",
+                "--scenario",
+                "paper-forward",
+                "--repeat",
+                "0",
+            ],
+            "--repeat must be at least 1",
+        ),
+    ] {
+        let out = run(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(wanted), "{args:?}: {stderr}");
+    }
+}
+
+#[test]
+fn generate_writes_the_same_source_as_the_build_script() {
+    let dir = scratch("generate");
+    let file = dir.join("torque_converter.rs");
+    let out = run(&["generate", "torque_converter", "-o", file.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let written = std::fs::read_to_string(&file).unwrap();
+    let built =
+        std::fs::read_to_string(Path::new(env!("OUT_DIR_HINT")).join("torque_converter.rs"))
+            .unwrap();
+    assert!(
+        written == built,
+        "graphsim generate and the build script agree"
+    );
+}
