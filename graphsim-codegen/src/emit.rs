@@ -329,6 +329,7 @@ pub fn source(
     let mut hoisted = Hoisted::default();
     let mut functions = Vec::new();
     let mut rate_arms = Vec::new();
+    let mut mass_arms = Vec::new();
     let mut output_arms = Vec::new();
     let mut jacobian_arms = Vec::new();
     let mut mode_infos = Vec::new();
@@ -386,6 +387,19 @@ pub fn source(
         } else {
             quote!(graphsim_core::sim::lu_solve)
         };
+        mass_arms.push(quote! {
+            #ki => {
+                let (Ok(q), Ok(u)) = (<&[f64; #n_lit]>::try_from(q), <&[f64; #nu_lit]>::try_from(u)) else { return false };
+                let mut mm = [[0.0f64; #n_lit]; #n_lit];
+                let mut ff = [0.0f64; #n_lit];
+                #name(t, q, u, &self.p, &self.pre, &mut mm, &mut ff);
+                for (k, value) in mm.iter().flatten().enumerate() {
+                    m[k] = *value;
+                }
+                f.copy_from_slice(&ff);
+                true
+            }
+        });
         rate_arms.push(quote! {
             #ki => {
                 let (Ok(q), Ok(u)) = (<&[f64; #n_lit]>::try_from(q), <&[f64; #nu_lit]>::try_from(u)) else { return false };
@@ -728,6 +742,17 @@ pub fn source(
                     #(#output_arms)*
                     _ => {}
                 }
+            }
+
+            fn mass_and_rhs(&mut self, mode: usize, t: f64, q: &[f64], u: &[f64], m: &mut [f64], f: &mut [f64]) -> bool {
+                match mode {
+                    #(#mass_arms)*
+                    _ => false,
+                }
+            }
+
+            fn jacobians(&mut self, mode: usize, t: f64, q: &[f64], qdot: &[f64], u: &[f64], out: &mut [f64]) -> bool {
+                self.jacobian(mode, t, q, qdot, u, out)
             }
         }
 

@@ -39,7 +39,7 @@ macro_rules! include_simulator {
 }
 
 /// The integration methods a scenario may ask for.
-pub const SOLVER_METHODS: &[&str] = &["rkf45", "dopri5"];
+pub const SOLVER_METHODS: &[&str] = &["rkf45", "dopri5", "ros2"];
 
 /// The README's Rust examples, compiled and run as doctests so they stay true.
 #[cfg(doctest)]

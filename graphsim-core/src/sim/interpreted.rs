@@ -140,6 +140,40 @@ impl HybridSystem for InterpretedSystem {
         }
     }
 
+    fn mass_and_rhs(
+        &mut self,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+    ) -> bool {
+        let tape = std::mem::take(&mut self.equations.modes[mode].tapes.dynamics);
+        self.run(&tape, mode, t, q, &[], u);
+        self.equations.modes[mode].tapes.dynamics = tape;
+        let n = q.len();
+        m.copy_from_slice(&self.out[..n * n]);
+        f.copy_from_slice(&self.out[n * n..n * n + n]);
+        true
+    }
+
+    fn jacobians(
+        &mut self,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        qdot: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) -> bool {
+        let tape = std::mem::take(&mut self.equations.modes[mode].tapes.jacobian);
+        self.run(&tape, mode, t, q, qdot, u);
+        self.equations.modes[mode].tapes.jacobian = tape;
+        out.copy_from_slice(&self.out[..out.len()]);
+        true
+    }
+
     fn outputs(
         &mut self,
         mode: usize,

@@ -48,6 +48,32 @@ pub trait HybridSystem {
     fn rate(&mut self, mode: usize, t: f64, q: &[f64], u: &[f64], qdot: &mut [f64]) -> bool;
     /// Writes the outputs, then the mode's guards, into `out`.
     fn outputs(&mut self, mode: usize, t: f64, q: &[f64], qdot: &[f64], u: &[f64], out: &mut [f64]);
+    /// Writes M (row by row) and f of `mode` into `m` and `f`; false if the system cannot.
+    /// The implicit method needs it.
+    fn mass_and_rhs(
+        &mut self,
+        _mode: usize,
+        _t: f64,
+        _q: &[f64],
+        _u: &[f64],
+        _m: &mut [f64],
+        _f: &mut [f64],
+    ) -> bool {
+        false
+    }
+    /// Writes ∂f/∂q, then ∂(M v)/∂q with v = `qdot`, each row by row, into `out`;
+    /// false if the system cannot. The implicit method needs it.
+    fn jacobians(
+        &mut self,
+        _mode: usize,
+        _t: f64,
+        _q: &[f64],
+        _qdot: &[f64],
+        _u: &[f64],
+        _out: &mut [f64],
+    ) -> bool {
+        false
+    }
     /// The mode with every listed element in the listed mode, if there is one.
     fn find_mode(&self, elements: &[(String, String)]) -> Option<usize> {
         self.modes().iter().position(|m| {

@@ -13,6 +13,9 @@ pub enum Method {
     Rkf45,
     /// Dormand-Prince 5(4).
     Dopri5,
+    /// ROS2, a linearly implicit Rosenbrock-W method (order 2, L-stable, embedded order 1)
+    /// through the system's Jacobians and mass matrix: for stiff models.
+    Ros2,
 }
 
 impl Method {
@@ -20,14 +23,26 @@ impl Method {
         match name {
             "rkf45" => Some(Method::Rkf45),
             "dopri5" => Some(Method::Dopri5),
+            "ros2" => Some(Method::Ros2),
             _ => None,
         }
     }
 
+    /// The explicit pair, or for ROS2 a stand-in with its stage count (two solves and
+    /// two right-hand sides, not FSAL).
     fn tableau(self) -> &'static Tableau {
         match self {
             Method::Rkf45 => &RKF45,
             Method::Dopri5 => &DOPRI5,
+            Method::Ros2 => &ROS2_STAGES,
+        }
+    }
+
+    /// The step-size controller's exponent, 1/(order of the error estimate + 1).
+    fn error_exponent(self) -> f64 {
+        match self {
+            Method::Rkf45 | Method::Dopri5 => 0.2,
+            Method::Ros2 => 0.5,
         }
     }
 }
@@ -127,6 +142,86 @@ const DOPRI5: Tableau = Tableau {
     ],
     fsal: true,
 };
+
+/// ROS2 is not a tableau of this kind; only its stage count is read.
+const ROS2_STAGES: Tableau = Tableau {
+    c: &[0.0, 1.0],
+    a: &[&[], &[]],
+    b: &[],
+    e: &[],
+    fsal: false,
+};
+
+/// One ROS2 step (Verwer, Spee, Blom and Hundsdorfer 1999) for M q' = f:
+/// W = M − γ h J with J = ∂f/∂q − ∂(M q̇)/∂q, W k1 = f(y), W k2 = f(y + h k1) − 2 M k1,
+/// y' = y + h (3 k1 + k2)/2, error h (k1 + k2)/2, γ = 1 + 1/√2. `s.k[0]` holds q̇ at y.
+#[allow(clippy::too_many_arguments)]
+fn ros2_step(
+    system: &mut dyn HybridSystem,
+    inputs: &dyn Fn(f64, &mut [f64]),
+    s: &mut Stepper,
+    mode: usize,
+    t: f64,
+    y: &[f64],
+    h: f64,
+) -> bool {
+    use nalgebra::{DMatrix, DVector};
+    let n = y.len();
+    let gamma = 1.0 + std::f64::consts::FRAC_1_SQRT_2;
+    let (mut m, mut f) = (vec![0.0; n * n], vec![0.0; n]);
+    inputs(t, &mut s.u);
+    if !system.mass_and_rhs(mode, t, y, &s.u, &mut m, &mut f) {
+        return false;
+    }
+    let mut jac = vec![0.0; 2 * n * n];
+    if !system.jacobians(mode, t, y, &s.k[0], &s.u, &mut jac) {
+        return false;
+    }
+    let mass = DMatrix::from_row_slice(n, n, &m);
+    let j =
+        DMatrix::from_row_slice(n, n, &jac[..n * n]) - DMatrix::from_row_slice(n, n, &jac[n * n..]);
+    let Some(lu) = Some((&mass - &j * (gamma * h)).full_piv_lu()).filter(|lu| lu.is_invertible())
+    else {
+        return false;
+    };
+    let Some(k1) = lu.solve(&DVector::from_column_slice(&f)) else {
+        return false;
+    };
+    for i in 0..n {
+        s.stage[i] = y[i] + h * k1[i];
+    }
+    inputs(t + h, &mut s.u);
+    if !system.mass_and_rhs(mode, t + h, &s.stage, &s.u, &mut m, &mut f) {
+        return false;
+    }
+    let rhs2 = DVector::from_column_slice(&f) - &mass * &k1 * 2.0;
+    let Some(k2) = lu.solve(&rhs2) else {
+        return false;
+    };
+    for i in 0..n {
+        s.y_new[i] = y[i] + h * (1.5 * k1[i] + 0.5 * k2[i]);
+        s.error[i] = 0.5 * h * (k1[i] + k2[i]);
+    }
+    true
+}
+
+/// A step of whichever method, from (t, y) with `s.k[0]` = q̇ there.
+#[allow(clippy::too_many_arguments)]
+fn advance(
+    system: &mut dyn HybridSystem,
+    inputs: &dyn Fn(f64, &mut [f64]),
+    method: Method,
+    s: &mut Stepper,
+    mode: usize,
+    t: f64,
+    y: &[f64],
+    h: f64,
+) -> bool {
+    match method {
+        Method::Ros2 => ros2_step(system, inputs, s, mode, t, y, h),
+        _ => step(system, inputs, method.tableau(), s, mode, t, y, h),
+    }
+}
 
 /// Stop early when an output crosses a threshold.
 #[derive(Debug, Clone, PartialEq)]
@@ -532,7 +627,7 @@ pub fn simulate(
         switches_here: 0,
         last_event_t: f64::NEG_INFINITY,
     };
-    let mut s = Stepper::new(tableau.c.len(), at.y.len(), n_inputs);
+    let mut s = Stepper::new(tableau.c.len().max(2), at.y.len(), n_inputs);
     let mut trajectory = Trajectory::default();
     let mut out = vec![0.0; n_out + modes.iter().map(|m| m.guards.len()).max().unwrap_or(0)];
     let (mut f0, mut f1) = (vec![0.0; at.y.len()], vec![0.0; at.y.len()]);
@@ -678,7 +773,16 @@ pub fn simulate(
         }
         let h_min = 16.0 * f64::EPSILON * t.abs().max(1.0);
         h = h.min(setup.t_end - t);
-        let ok = step(system, setup.inputs, tableau, &mut s, mode, t, &at.y, h);
+        let ok = advance(
+            system,
+            setup.inputs,
+            setup.method,
+            &mut s,
+            mode,
+            t,
+            &at.y,
+            h,
+        );
         trajectory.rate_evaluations += tableau.c.len() as u64 - 1;
         let finite =
             ok && s.y_new.iter().all(|v| v.is_finite()) && s.error.iter().all(|v| v.is_finite());
@@ -698,7 +802,7 @@ pub fn simulate(
         let factor = if err == 0.0 {
             5.0
         } else {
-            (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+            (0.9 * err.powf(-setup.method.error_exponent())).clamp(0.2, 5.0)
         };
         if err > 1.0 {
             trajectory.rejected_steps += 1;
@@ -837,10 +941,10 @@ pub fn simulate(
         let h_event = t_event - t;
         if h_event > 0.0 {
             s.k[0].copy_from_slice(&f0);
-            if !step(
+            if !advance(
                 system,
                 setup.inputs,
-                tableau,
+                setup.method,
                 &mut s,
                 mode,
                 t,

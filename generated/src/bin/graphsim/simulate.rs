@@ -19,6 +19,7 @@ pub const EXIT_NUMERICAL: u8 = 3;
 pub enum MethodArg {
     Rkf45,
     Dopri5,
+    Ros2,
 }
 
 #[derive(Debug, clap::Args)]
@@ -109,6 +110,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         plan.method = match m {
             MethodArg::Rkf45 => Method::Rkf45,
             MethodArg::Dopri5 => Method::Dopri5,
+            MethodArg::Ros2 => Method::Ros2,
         };
     }
     for (flag, value, slot) in [
