@@ -1027,6 +1027,78 @@ impl graphsim_core::sim::HybridSystem for Simulator {
             _ => {}
         }
     }
+    fn mass_and_rhs(
+        &mut self,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+    ) -> bool {
+        match mode {
+            0 => {
+                let (Ok(q), Ok(u)) = (<&[f64; 3]>::try_from(q), <&[f64; 2]>::try_from(u))
+                else { return false };
+                let mut mm = [[0.0f64; 3]; 3];
+                let mut ff = [0.0f64; 3];
+                dynamics_0(t, q, u, &self.p, &self.pre, &mut mm, &mut ff);
+                for (k, value) in mm.iter().flatten().enumerate() {
+                    m[k] = *value;
+                }
+                f.copy_from_slice(&ff);
+                true
+            }
+            1 => {
+                let (Ok(q), Ok(u)) = (<&[f64; 3]>::try_from(q), <&[f64; 2]>::try_from(u))
+                else { return false };
+                let mut mm = [[0.0f64; 3]; 3];
+                let mut ff = [0.0f64; 3];
+                dynamics_1(t, q, u, &self.p, &self.pre, &mut mm, &mut ff);
+                for (k, value) in mm.iter().flatten().enumerate() {
+                    m[k] = *value;
+                }
+                f.copy_from_slice(&ff);
+                true
+            }
+            2 => {
+                let (Ok(q), Ok(u)) = (<&[f64; 4]>::try_from(q), <&[f64; 2]>::try_from(u))
+                else { return false };
+                let mut mm = [[0.0f64; 4]; 4];
+                let mut ff = [0.0f64; 4];
+                dynamics_2(t, q, u, &self.p, &self.pre, &mut mm, &mut ff);
+                for (k, value) in mm.iter().flatten().enumerate() {
+                    m[k] = *value;
+                }
+                f.copy_from_slice(&ff);
+                true
+            }
+            3 => {
+                let (Ok(q), Ok(u)) = (<&[f64; 4]>::try_from(q), <&[f64; 2]>::try_from(u))
+                else { return false };
+                let mut mm = [[0.0f64; 4]; 4];
+                let mut ff = [0.0f64; 4];
+                dynamics_3(t, q, u, &self.p, &self.pre, &mut mm, &mut ff);
+                for (k, value) in mm.iter().flatten().enumerate() {
+                    m[k] = *value;
+                }
+                f.copy_from_slice(&ff);
+                true
+            }
+            _ => false,
+        }
+    }
+    fn jacobians(
+        &mut self,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        qdot: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) -> bool {
+        self.jacobian(mode, t, q, qdot, u, out)
+    }
 }
 /// Mode `22=locked,flow=forward`: the mass matrix M and right-hand side f of M q' = f.
 #[allow(clippy::too_many_arguments)]
