@@ -316,6 +316,46 @@ fn field(name: &str) -> proc_macro2::Ident {
     }
 }
 
+/// A function writing a tape's outputs into `out`, reading `[t, q, q̇, u, p]` of a mode of
+/// `sizes` = [states, inputs, parameters].
+fn slice_function(
+    name: &proc_macro2::Ident,
+    doc: &str,
+    tape: &Tape,
+    layout: Inputs,
+    sizes: [usize; 3],
+    hoisted: &mut Hoisted,
+) -> TokenStream {
+    let mut uses = Uses::default();
+    let statements = body(
+        tape,
+        layout,
+        &|o| {
+            let o = index(o);
+            quote!(out[#o])
+        },
+        Some(hoisted),
+        &mut uses,
+    );
+    let (t, q, qdot, u, p, pre) = (
+        argument(uses.t, "t"),
+        argument(uses.q, "q"),
+        argument(uses.qdot, "qdot"),
+        argument(uses.u, "u"),
+        argument(uses.p, "p"),
+        argument(uses.pre, "pre"),
+    );
+    let [n, nu, np] = sizes.map(index);
+    let count = index(tape.outputs);
+    quote! {
+        #[doc = #doc]
+        #[allow(clippy::too_many_arguments)]
+        fn #name(#t: f64, #q: &[f64; #n], #qdot: &[f64; #n], #u: &[f64; #nu], #p: &[f64; #np], #pre: &[f64; PRE], out: &mut [f64; #count]) {
+            #(#statements)*
+        }
+    }
+}
+
 /// The Rust source of a simulator for `equations`.
 pub fn source(
     equations: &Equations,
@@ -414,35 +454,17 @@ pub fn source(
             }
         });
         // Outputs and guards.
-        let mut uses = Uses::default();
-        let outputs = body(
-            &mode.tapes.outputs,
-            layout,
-            &|o| {
-                let o = index(o);
-                quote!(out[#o])
-            },
-            Some(&mut hoisted),
-            &mut uses,
-        );
-        let (t, q, qdot, u, p, pre) = (
-            argument(uses.t, "t"),
-            argument(uses.q, "q"),
-            argument(uses.qdot, "qdot"),
-            argument(uses.u, "u"),
-            argument(uses.p, "p"),
-            argument(uses.pre, "pre"),
-        );
         let name = format_ident!("outputs_{}", k);
         let count = index(mode.tapes.outputs.outputs);
         let doc = format!(" Mode `{}`: the outputs, then the guards.", mode.name);
-        functions.push(quote! {
-            #[doc = #doc]
-            #[allow(clippy::too_many_arguments)]
-            fn #name(#t: f64, #q: &[f64; #n_lit], #qdot: &[f64; #n_lit], #u: &[f64; #nu_lit], #p: &[f64; #np_lit], #pre: &[f64; PRE], out: &mut [f64; #count]) {
-                #(#outputs)*
-            }
-        });
+        functions.push(slice_function(
+            &name,
+            &doc,
+            &mode.tapes.outputs,
+            layout,
+            [n, nu, np],
+            &mut hoisted,
+        ));
         output_arms.push(quote! {
             #ki => {
                 let (Ok(q), Ok(qdot), Ok(u), Ok(out)) = (
@@ -457,38 +479,20 @@ pub fn source(
             }
         });
         // Jacobian.
-        let mut uses = Uses::default();
-        let jacobian = body(
-            &mode.tapes.jacobian,
-            layout,
-            &|o| {
-                let o = index(o);
-                quote!(out[#o])
-            },
-            Some(&mut hoisted),
-            &mut uses,
-        );
-        let (t, q, qdot, u, p, pre) = (
-            argument(uses.t, "t"),
-            argument(uses.q, "q"),
-            argument(uses.qdot, "qdot"),
-            argument(uses.u, "u"),
-            argument(uses.p, "p"),
-            argument(uses.pre, "pre"),
-        );
         let name = format_ident!("jacobian_{}", k);
         let count = index(mode.tapes.jacobian.outputs);
         let doc = format!(
             " Mode `{}`: df/dq row by row, then d(M v)/dq with v = q'.",
             mode.name
         );
-        functions.push(quote! {
-            #[doc = #doc]
-            #[allow(clippy::too_many_arguments)]
-            fn #name(#t: f64, #q: &[f64; #n_lit], #qdot: &[f64; #n_lit], #u: &[f64; #nu_lit], #p: &[f64; #np_lit], #pre: &[f64; PRE], out: &mut [f64; #count]) {
-                #(#jacobian)*
-            }
-        });
+        functions.push(slice_function(
+            &name,
+            &doc,
+            &mode.tapes.jacobian,
+            layout,
+            [n, nu, np],
+            &mut hoisted,
+        ));
         jacobian_arms.push(quote! {
             #ki => {
                 let (Ok(q), Ok(qdot), Ok(u), Ok(out)) = (

@@ -1,7 +1,7 @@
 //! The interpreted path: any model's equations IR, run through its tapes.
 
 use super::{GuardInfo, HybridSystem, ModeInfo};
-use crate::equations::{Equations, Tape, solve_mass};
+use crate::equations::{Equations, ModeTapes, Tape, solve_mass};
 
 /// Runs the equations IR directly, without generated code: for models just written.
 #[derive(Debug, Clone)]
@@ -104,9 +104,22 @@ impl InterpretedSystem {
         }))
     }
 
-    fn run(&mut self, tape: &Tape, mode: usize, t: f64, q: &[f64], qdot: &[f64], u: &[f64]) {
-        let layout = self.equations.modes[mode].layout;
-        layout.assemble(t, q, qdot, u, &self.parameters, &mut self.input);
+    /// Runs one of a mode's tapes into `self.out`. The tape is borrowed from the
+    /// equations while the scratch buffers, other fields, are written.
+    fn run(
+        &mut self,
+        which: fn(&ModeTapes) -> &Tape,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        qdot: &[f64],
+        u: &[f64],
+    ) {
+        let equations = &self.equations.modes[mode];
+        let tape = which(&equations.tapes);
+        equations
+            .layout
+            .assemble(t, q, qdot, u, &self.parameters, &mut self.input);
         self.temps.resize(tape.temps, 0.0);
         self.out.resize(tape.outputs, 0.0);
         tape.evaluate(&self.input, &mut self.temps, &mut self.out);
@@ -127,9 +140,7 @@ impl HybridSystem for InterpretedSystem {
     }
 
     fn rate(&mut self, mode: usize, t: f64, q: &[f64], u: &[f64], qdot: &mut [f64]) -> bool {
-        let tape = std::mem::take(&mut self.equations.modes[mode].tapes.dynamics);
-        self.run(&tape, mode, t, q, &[], u);
-        self.equations.modes[mode].tapes.dynamics = tape;
+        self.run(|tapes| &tapes.dynamics, mode, t, q, &[], u);
         let n = q.len();
         match solve_mass(n, &self.out[..n * n], &self.out[n * n..n * n + n]) {
             Some(x) => {
@@ -149,9 +160,7 @@ impl HybridSystem for InterpretedSystem {
         m: &mut [f64],
         f: &mut [f64],
     ) -> bool {
-        let tape = std::mem::take(&mut self.equations.modes[mode].tapes.dynamics);
-        self.run(&tape, mode, t, q, &[], u);
-        self.equations.modes[mode].tapes.dynamics = tape;
+        self.run(|tapes| &tapes.dynamics, mode, t, q, &[], u);
         let n = q.len();
         m.copy_from_slice(&self.out[..n * n]);
         f.copy_from_slice(&self.out[n * n..n * n + n]);
@@ -167,9 +176,7 @@ impl HybridSystem for InterpretedSystem {
         u: &[f64],
         out: &mut [f64],
     ) -> bool {
-        let tape = std::mem::take(&mut self.equations.modes[mode].tapes.jacobian);
-        self.run(&tape, mode, t, q, qdot, u);
-        self.equations.modes[mode].tapes.jacobian = tape;
+        self.run(|tapes| &tapes.jacobian, mode, t, q, qdot, u);
         out.copy_from_slice(&self.out[..out.len()]);
         true
     }
@@ -183,9 +190,7 @@ impl HybridSystem for InterpretedSystem {
         u: &[f64],
         out: &mut [f64],
     ) {
-        let tape = std::mem::take(&mut self.equations.modes[mode].tapes.outputs);
-        self.run(&tape, mode, t, q, qdot, u);
-        self.equations.modes[mode].tapes.outputs = tape;
+        self.run(|tapes| &tapes.outputs, mode, t, q, qdot, u);
         out[..self.out.len()].copy_from_slice(&self.out);
     }
 }
