@@ -9,10 +9,11 @@ use std::path::{Path, PathBuf};
 /// Writes the figures into `dir` and returns their paths.
 pub fn write_figures(
     dir: &Path,
-    model: &str,
+    graph: &graphsim_core::Graph,
     names: &[String],
     trajectory: &Trajectory,
 ) -> anyhow::Result<Vec<PathBuf>> {
+    let model = graph.model.name.as_str();
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let rows = if trajectory.grid.is_empty() {
         &trajectory.samples
@@ -61,17 +62,42 @@ pub fn write_figures(
             continue;
         }
         let path = dir.join(format!("{model}_{name}.svg"));
+        let label = match unit_of(graph, name) {
+            Some(unit) if !unit.is_empty() => format!("{name} [{unit}]"),
+            _ => name.clone(),
+        };
+        let title = format!("{name} against time");
         figure(
             &path,
-            &format!("{name} against time"),
+            &title,
             "t [s]",
-            name,
+            &label,
             &time,
             &[(name.as_str(), &values)],
         )?;
         written.push(path);
     }
     Ok(written)
+}
+
+/// The unit of an output: a named variable's from its edge's domain, an output's as written.
+fn unit_of(graph: &graphsim_core::Graph, name: &str) -> Option<String> {
+    if let Some(v) = graph.model.variables.iter().find(|v| v.name == name) {
+        let e = graph.edge_index(&v.edge)?;
+        return Some(graph.domain_of_edge(e).variable(v.variable).unit.clone());
+    }
+    if let Some(o) = graph.model.outputs.iter().find(|o| o.name == name) {
+        return Some(o.unit.clone());
+    }
+    (0..graph.model.edges.len()).find_map(|e| {
+        [
+            graphsim_core::VariableKind::Through,
+            graphsim_core::VariableKind::Across,
+        ]
+        .into_iter()
+        .find(|&k| graph.edge_variable_name(e, k) == name)
+        .map(|k| graph.domain_of_edge(e).variable(k).unit.clone())
+    })
 }
 
 fn bounds(values: &[&[f64]]) -> (f64, f64) {

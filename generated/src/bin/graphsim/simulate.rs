@@ -165,8 +165,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         println!("wrote {}", out.display());
     }
     if let Some(dir) = &args.plot {
-        for written in
-            crate::plots::write_figures(dir, &graph.model.name, system.output_names(), &trajectory)?
+        for written in crate::plots::write_figures(dir, &graph, system.output_names(), &trajectory)?
         {
             println!("wrote {}", written.display());
         }
