@@ -193,7 +193,7 @@ impl SourceMap {
     }
 
     pub fn location(&self, byte: usize) -> Location {
-        let before = &self.text[..byte.min(self.text.len())];
+        let before = &self.text[..floor_boundary(&self.text, byte)];
         let line = before.matches('\n').count() + 1;
         let line_start = before.rfind('\n').map_or(0, |i| i + 1);
         Location {
@@ -206,6 +206,16 @@ impl SourceMap {
     pub fn locate(&self, diagnostic: &Diagnostic) -> Option<Location> {
         self.span_of(diagnostic).map(|s| self.location(s.start))
     }
+}
+
+/// The largest char boundary at or before `byte` (spans from a parser of a damaged file
+/// can end inside a multi-byte character).
+fn floor_boundary(text: &str, byte: usize) -> usize {
+    let mut b = byte.min(text.len());
+    while !text.is_char_boundary(b) {
+        b -= 1;
+    }
+    b
 }
 
 fn whole(place: &Place) -> Place {
@@ -235,7 +245,10 @@ pub fn render(diagnostics: &[Diagnostic], source: Option<&SourceMap>) -> String 
             let _ = writeln!(out, "  --> {loc}");
             if let Some(line) = map.text.lines().nth(loc.line - 1) {
                 let gutter = loc.line.to_string();
-                let width = map.text[span.clone()]
+                let width = map
+                    .text
+                    .get(floor_boundary(&map.text, span.start)..floor_boundary(&map.text, span.end))
+                    .unwrap_or("")
                     .lines()
                     .next()
                     .map_or(1, |l| l.chars().count().max(1))
