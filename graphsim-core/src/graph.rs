@@ -837,6 +837,32 @@ impl<'m> Checker<'m> {
         edges: &[&str],
     ) {
         for n in used {
+            // `x / A` with a parameter A of value 0 divides by zero whatever the state.
+            let divides = text[..n.offset].trim_end().ends_with('/');
+            if divides
+                && self
+                    .model
+                    .parameters
+                    .iter()
+                    .any(|p| p.name == n.name && p.value == 0.0)
+            {
+                self.push(
+                    Diagnostic::error(
+                        "division-by-zero",
+                        format!(
+                            "{what}: `{text}` divides by parameter `{}`, which is 0",
+                            n.name
+                        ),
+                    )
+                    .edges(edges.iter().copied())
+                    .at(place.clone())
+                    .at_offset(n.offset)
+                    .help(format!(
+                        "give `{}` a non-zero value under [parameters]",
+                        n.name
+                    )),
+                );
+            }
             match self.scope.get(&n.name).copied() {
                 None => {
                     let hint =

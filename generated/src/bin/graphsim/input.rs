@@ -69,6 +69,7 @@ pub fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<
         name.to_string_lossy(),
         std::process::id()
     ));
+    let _guard = InFlight::register(&temporary);
     let result = (|| -> std::io::Result<()> {
         let mut file = std::fs::File::create(&temporary)?;
         file.write_all(bytes)?;
@@ -79,4 +80,40 @@ pub fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<
         let _ = std::fs::remove_file(&temporary);
     }
     result.with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Temporary files being written right now, removed if the process is interrupted
+/// (SIGINT, SIGTERM, SIGHUP), so that an interrupted run leaves nothing half-written.
+static IN_FLIGHT: std::sync::Mutex<Vec<std::path::PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+struct InFlight(std::path::PathBuf);
+
+impl InFlight {
+    fn register(path: &std::path::Path) -> InFlight {
+        if let Ok(mut list) = IN_FLIGHT.lock() {
+            list.push(path.to_owned());
+        }
+        InFlight(path.to_owned())
+    }
+}
+
+impl Drop for InFlight {
+    fn drop(&mut self) {
+        if let Ok(mut list) = IN_FLIGHT.lock() {
+            list.retain(|p| p != &self.0);
+        }
+    }
+}
+
+/// On an interrupt, removes the temporary files in flight and exits with 130.
+pub fn clean_up_on_interrupt() {
+    let _ = ctrlc::set_handler(|| {
+        if let Ok(list) = IN_FLIGHT.lock() {
+            for path in list.iter() {
+                let _ = std::fs::remove_file(path);
+            }
+        }
+        eprintln!("interrupted; no output file was left half-written");
+        std::process::exit(130);
+    });
 }

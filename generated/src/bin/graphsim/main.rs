@@ -38,6 +38,7 @@ enum Command {
 
 fn main() -> ExitCode {
     quiet_symbolica_banner();
+    input::clean_up_on_interrupt();
     let cli = Cli::parse();
     let outcome = match cli.command {
         Command::Check(args) => check::run(&args),
