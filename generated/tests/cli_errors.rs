@@ -19,14 +19,16 @@ fn replaced(from: &str, to: &str) -> String {
     text.replacen(from, to, 1)
 }
 
-/// (row, model text or built-in name, arguments after the model, exit code, message part)
-fn rows() -> Vec<(
+/// (row, model text or a built-in model's name, arguments after the model, exit code, message part)
+type Row = (
     &'static str,
     Result<String, &'static str>,
     Vec<&'static str>,
     i32,
     &'static str,
-)> {
+);
+
+fn rows() -> Vec<Row> {
     let check = || vec![];
     let equations = || vec!["@equations"];
     let run = |scenario: &'static str| vec!["@simulate", "--scenario", scenario];

@@ -219,3 +219,36 @@ fn generate_writes_the_same_source_as_the_build_script() {
         "graphsim generate and the build script agree"
     );
 }
+
+#[test]
+fn the_power_balance_check_reports_a_small_residual() {
+    let out = run(&[
+        "simulate",
+        "torque_converter",
+        "--scenario",
+        "paper-forward",
+        "--check-power",
+        "--output-step",
+        "1e-3",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary = String::from_utf8(out.stdout).unwrap();
+    let line = summary
+        .lines()
+        .find(|l| l.contains("power balance"))
+        .expect("reported");
+    let residual: f64 = line
+        .split(" is ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(residual < 1e-5, "{line}");
+}

@@ -746,6 +746,50 @@ impl<'g> Deriver<'g> {
                 .map_err(|m| fail("expression", format!("output `{name}`: {m}")))?;
             outputs.push((name.clone(), substitute_all(&atom)));
         }
+        // The power balance, for checking a trajectory: the energy stored, the power the
+        // drivers deliver and the power the dissipators take (dE/dt = in − lost).
+        let (mut stored, mut delivered, mut lost) = (Vec::new(), Vec::new(), Vec::new());
+        for (e, kind) in graph.kinds.iter().enumerate() {
+            let v = || value(e).map_err(|d| vec![*d]);
+            match kind {
+                EdgeKind::AcrossStorage => stored.push(format!("{}*{}^2/2", v()?, a(e))),
+                EdgeKind::ThroughStorage => stored.push(format!("{}*{}^2/2", v()?, t(e))),
+                EdgeKind::Spring => stored.push(format!("{}^2/(2*{})", t(e), v()?)),
+                EdgeKind::ThroughDriver | EdgeKind::AcrossDriver => {
+                    delivered.push(format!("-{}*{}", a(e), t(e)))
+                }
+                EdgeKind::Damper | EdgeKind::Resistor | EdgeKind::Loss => {
+                    lost.push(format!("{}*{}", a(e), t(e)))
+                }
+                _ => {}
+            }
+        }
+        for tr in &model.transducers {
+            if tr.kind() == Some(TransducerKind::InertialCoupling) {
+                let pa = graph.edge_index(&tr.edges[0]).expect("checked");
+                let pb = graph.edge_index(&tr.edges[1]).expect("checked");
+                let c = self
+                    .text(&tr.value, &coefficients)
+                    .map_err(|m| fail("expression", m))?;
+                stored.push(format!("({c})*{}*{}", a(pa), t(pb)));
+            }
+        }
+        for (name, terms) in [
+            ("stored_energy", stored),
+            ("power_in", delivered),
+            ("power_lost", lost),
+        ] {
+            if output_names.iter().any(|(n, _)| n == name) || self.names.contains_key(name) {
+                continue;
+            }
+            let text = if terms.is_empty() {
+                "0".to_owned()
+            } else {
+                terms.join(" + ")
+            };
+            let atom = self.parse(&text).map_err(|m| fail("symbolica", m))?;
+            outputs.push((name.to_owned(), substitute_all(&atom)));
+        }
 
         // Guards: where a two-mode element or a switch changes mode.
         let mut guards: Vec<(Guard, Atom)> = Vec::new();

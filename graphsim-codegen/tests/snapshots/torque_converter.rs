@@ -29,7 +29,7 @@ pub const PARAMETER_NAMES: [&str; 21] = [
 /// Input names in the order the simulator reads them.
 pub const INPUT_NAMES: [&str; 2] = ["pump_torque", "turbine_torque"];
 /// Output names in the order the simulator writes them.
-pub const OUTPUT_NAMES: [&str; 10] = [
+pub const OUTPUT_NAMES: [&str; 13] = [
     "omega_p",
     "omega_t",
     "omega_s",
@@ -40,6 +40,9 @@ pub const OUTPUT_NAMES: [&str; 10] = [
     "speed_ratio",
     "efficiency",
     "P_L",
+    "stored_energy",
+    "power_in",
+    "power_lost",
 ];
 const PRE: usize = 541;
 /// The model's parameters, in SI units, with the model file's values as defaults.
@@ -985,7 +988,7 @@ impl graphsim_core::sim::HybridSystem for Simulator {
                     <&[f64; 3]>::try_from(q),
                     <&[f64; 3]>::try_from(qdot),
                     <&[f64; 2]>::try_from(u),
-                    <&mut [f64; 12]>::try_from(&mut out[..12]),
+                    <&mut [f64; 15]>::try_from(&mut out[..15]),
                 ) else {
                     return;
                 };
@@ -996,7 +999,7 @@ impl graphsim_core::sim::HybridSystem for Simulator {
                     <&[f64; 3]>::try_from(q),
                     <&[f64; 3]>::try_from(qdot),
                     <&[f64; 2]>::try_from(u),
-                    <&mut [f64; 12]>::try_from(&mut out[..12]),
+                    <&mut [f64; 15]>::try_from(&mut out[..15]),
                 ) else {
                     return;
                 };
@@ -1007,7 +1010,7 @@ impl graphsim_core::sim::HybridSystem for Simulator {
                     <&[f64; 4]>::try_from(q),
                     <&[f64; 4]>::try_from(qdot),
                     <&[f64; 2]>::try_from(u),
-                    <&mut [f64; 12]>::try_from(&mut out[..12]),
+                    <&mut [f64; 15]>::try_from(&mut out[..15]),
                 ) else {
                     return;
                 };
@@ -1018,7 +1021,7 @@ impl graphsim_core::sim::HybridSystem for Simulator {
                     <&[f64; 4]>::try_from(q),
                     <&[f64; 4]>::try_from(qdot),
                     <&[f64; 2]>::try_from(u),
-                    <&mut [f64; 12]>::try_from(&mut out[..12]),
+                    <&mut [f64; 15]>::try_from(&mut out[..15]),
                 ) else {
                     return;
                 };
@@ -1175,13 +1178,13 @@ fn outputs_0(
     u: &[f64; 2],
     p: &[f64; 21],
     pre: &[f64; PRE],
-    out: &mut [f64; 12],
+    out: &mut [f64; 15],
 ) {
     let mut tmp = [0.0f64; 19];
     tmp[0] = qdot[2] * p[0] * p[9];
     out[6] = q[2] * pre[53];
-    tmp[8] = -(q[1]);
-    tmp[9] = pre[54] * tmp[8];
+    out[10] = -(q[1]);
+    tmp[9] = pre[54] * out[10];
     out[6] += tmp[9];
     tmp[9] = q[2] * p[0];
     out[6] *= tmp[9];
@@ -1189,41 +1192,59 @@ fn outputs_0(
     out[8] = graphsim_core::equations::powi(q[0], -1);
     out[7] = q[1] * out[8];
     out[9] = graphsim_core::equations::powi(u[0], -1);
-    out[8] = u[1] * tmp[8] * out[8] * out[9];
+    out[8] = u[1] * out[10] * out[8] * out[9];
     out[9] = q[2] * q[2];
     tmp[13] = p[0] * p[16] * out[9] * pre[67];
-    tmp[15] = q[1] * p[5];
+    out[12] = q[1] * p[5];
     tmp[16] = q[2] * pre[46];
     tmp[2] = pre[70] * tmp[16];
-    out[9] = tmp[15] + tmp[2];
-    tmp[1] = out[9] * out[9];
+    out[9] = out[12] + tmp[2];
+    out[11] = out[9] * out[9];
     tmp[17] = -(q[0] * p[6]);
     tmp[2] = tmp[16] * pre[73];
     tmp[5] = tmp[17] + tmp[2];
-    tmp[15] = tmp[5] * tmp[5];
-    out[9] = q[0] + tmp[8];
+    out[12] = tmp[5] * tmp[5];
+    out[9] = q[0] + out[10];
     tmp[2] = p[4] * out[9];
     out[9] = tmp[16] * pre[76];
     tmp[17] = tmp[2] + out[9];
     tmp[5] = tmp[17] * tmp[17];
-    tmp[14] = tmp[1] + tmp[15] + tmp[5];
-    tmp[8] = p[0] * p[17] * tmp[14];
-    tmp[2] = tmp[13] + tmp[8];
+    tmp[14] = out[11] + out[12] + tmp[5];
+    out[10] = p[0] * p[17] * tmp[14];
+    tmp[2] = tmp[13] + out[10];
     out[9] = 0.5 * tmp[2];
-    tmp[17] = pre[51] * tmp[16];
-    tmp[1] = pre[48] * tmp[16];
-    tmp[5] = q[1] * pre[54];
-    tmp[15] = tmp[1] + tmp[5];
-    tmp[14] = -(tmp[15]);
-    tmp[8] = tmp[17] + tmp[14];
-    tmp[13] = tmp[9] * tmp[8];
-    out[10] = tmp[0] + tmp[13] + pre[77];
+    tmp[17] = p[0] * p[18] * 0.5 * tmp[16];
+    out[11] = q[0] * p[7];
+    tmp[5] = q[1] * p[8];
+    out[12] = out[11] + tmp[5];
+    tmp[14] = p[0] * out[12];
+    out[10] = tmp[17] + tmp[14];
+    tmp[13] = q[2] * out[10];
+    tmp[2] = q[0] * q[0];
+    out[11] = p[1] * tmp[2];
+    tmp[5] = q[1] * q[1];
+    out[12] = p[2] * tmp[5];
+    tmp[14] = out[11] + out[12];
+    tmp[17] = 0.5 * tmp[14];
+    out[10] = tmp[13] + tmp[17];
+    tmp[2] = q[0] * u[0];
+    tmp[5] = q[1] * u[1];
+    out[11] = tmp[2] + tmp[5];
+    out[12] = q[2] * out[9];
+    tmp[14] = pre[51] * tmp[16];
+    tmp[13] = pre[48] * tmp[16];
+    tmp[17] = q[1] * pre[54];
+    tmp[2] = tmp[13] + tmp[17];
+    tmp[5] = -(tmp[2]);
+    tmp[6] = tmp[14] + tmp[5];
+    tmp[3] = tmp[9] * tmp[6];
+    out[13] = tmp[0] + tmp[3] + pre[77];
     out[0] = q[0];
     out[1] = q[1];
     out[3] = q[2];
     out[4] = u[0];
     out[5] = u[1];
-    out[11] = q[2];
+    out[14] = q[2];
     out[2] = pre[78];
 }
 /// Mode `22=locked,flow=forward`: df/dq row by row, then d(M v)/dq with v = q'.
@@ -1383,7 +1404,7 @@ fn outputs_1(
     u: &[f64; 2],
     p: &[f64; 21],
     pre: &[f64; PRE],
-    out: &mut [f64; 12],
+    out: &mut [f64; 15],
 ) {
     let mut tmp = [0.0f64; 19];
     tmp[0] = qdot[2] * p[0] * p[9];
@@ -1401,34 +1422,52 @@ fn outputs_1(
     out[10] = p[0] * p[16] * out[9] * pre[195];
     tmp[14] = q[0] * p[6];
     tmp[16] = q[2] * pre[173];
-    tmp[6] = pre[198] * tmp[16];
-    out[9] = tmp[14] + tmp[6];
-    tmp[1] = out[9] * out[9];
+    out[12] = pre[198] * tmp[16];
+    out[9] = tmp[14] + out[12];
+    out[11] = out[9] * out[9];
     tmp[17] = q[1] * pre[175];
     tmp[3] = tmp[16] * pre[201];
-    tmp[6] = tmp[17] + tmp[3];
-    tmp[2] = tmp[6] * tmp[6];
+    out[12] = tmp[17] + tmp[3];
+    tmp[2] = out[12] * out[12];
     tmp[14] = -(q[0]);
     out[9] = q[1] + tmp[14];
     tmp[3] = p[4] * out[9];
     out[9] = tmp[16] * pre[204];
     tmp[17] = tmp[3] + out[9];
-    tmp[6] = tmp[17] * tmp[17];
-    tmp[15] = tmp[1] + tmp[2] + tmp[6];
+    out[12] = tmp[17] * tmp[17];
+    tmp[15] = out[11] + tmp[2] + out[12];
     tmp[14] = p[0] * p[17] * tmp[15];
     tmp[3] = out[10] + tmp[14];
     out[9] = -0.5 * tmp[3];
-    tmp[17] = pre[176] * tmp[16];
-    tmp[1] = pre[179] * tmp[16];
-    tmp[2] = tmp[5] + tmp[17] + tmp[1];
-    tmp[6] = tmp[9] * tmp[2];
-    out[10] = tmp[0] + tmp[6] + pre[205];
+    tmp[17] = p[0] * p[18] * 0.5 * tmp[16];
+    out[11] = q[0] * p[7];
+    tmp[2] = q[1] * p[8];
+    out[12] = out[11] + tmp[2];
+    tmp[15] = p[0] * out[12];
+    out[10] = tmp[17] + tmp[15];
+    tmp[14] = q[2] * out[10];
+    tmp[3] = q[0] * q[0];
+    out[11] = p[1] * tmp[3];
+    tmp[2] = q[1] * q[1];
+    out[12] = p[2] * tmp[2];
+    tmp[15] = out[11] + out[12];
+    tmp[17] = 0.5 * tmp[15];
+    out[10] = tmp[14] + tmp[17];
+    tmp[3] = q[0] * u[0];
+    tmp[2] = q[1] * u[1];
+    out[11] = tmp[3] + tmp[2];
+    out[12] = q[2] * out[9];
+    tmp[15] = pre[176] * tmp[16];
+    tmp[14] = pre[179] * tmp[16];
+    tmp[17] = tmp[5] + tmp[15] + tmp[14];
+    tmp[2] = tmp[9] * tmp[17];
+    out[13] = tmp[0] + tmp[2] + pre[205];
     out[0] = q[0];
     out[1] = q[1];
     out[3] = q[2];
     out[4] = u[0];
     out[5] = u[1];
-    out[11] = q[2];
+    out[14] = q[2];
     out[2] = pre[206];
 }
 /// Mode `22=locked,flow=backward`: df/dq row by row, then d(M v)/dq with v = q'.
@@ -1606,45 +1645,66 @@ fn outputs_2(
     u: &[f64; 2],
     p: &[f64; 21],
     pre: &[f64; PRE],
-    out: &mut [f64; 12],
+    out: &mut [f64; 15],
 ) {
     let mut tmp = [0.0f64; 11];
     out[7] = graphsim_core::equations::powi(q[0], -1);
     out[7] *= q[1];
     out[8] = graphsim_core::equations::powi(u[0], -1);
     out[8] = -(u[1] * out[7] * out[8]);
-    out[10] = q[3] * q[3];
-    tmp[3] = p[0] * p[16] * out[10] * pre[325];
-    out[9] = -(q[1]);
-    tmp[7] = q[0] + out[9];
-    out[10] = p[4] * tmp[7];
-    tmp[4] = q[3] * pre[326];
-    tmp[7] = pre[329] * tmp[4];
-    tmp[9] = out[10] + tmp[7];
-    out[9] = tmp[9] * tmp[9];
-    out[10] = -(q[2]);
-    tmp[7] = q[1] + out[10];
-    tmp[9] = p[5] * tmp[7];
-    tmp[7] = tmp[4] * pre[332];
-    tmp[6] = tmp[9] + tmp[7];
-    tmp[7] = tmp[6] * tmp[6];
+    out[13] = q[3] * q[3];
+    out[12] = p[0] * p[16] * out[13] * pre[325];
+    out[10] = -(q[1]);
+    out[9] = q[0] + out[10];
+    out[13] = p[4] * out[9];
+    out[11] = q[3] * pre[326];
+    out[9] = pre[329] * out[11];
+    tmp[9] = out[13] + out[9];
+    out[10] = tmp[9] * tmp[9];
+    out[13] = -(q[2]);
+    out[9] = q[1] + out[13];
+    tmp[9] = p[5] * out[9];
+    out[9] = out[11] * pre[332];
+    tmp[6] = tmp[9] + out[9];
+    out[9] = tmp[6] * tmp[6];
     tmp[9] = -(q[0]);
     tmp[6] = q[2] + tmp[9];
     tmp[9] = p[6] * tmp[6];
-    tmp[8] = tmp[4] * pre[335];
-    tmp[4] = tmp[9] + tmp[8];
-    tmp[6] = tmp[4] * tmp[4];
-    tmp[8] = out[9] + tmp[7] + tmp[6];
-    tmp[9] = p[0] * p[17] * tmp[8];
-    tmp[4] = tmp[3] + tmp[9];
-    out[9] = 0.5 * tmp[4];
+    tmp[8] = out[11] * pre[335];
+    tmp[6] = tmp[9] + tmp[8];
+    tmp[8] = tmp[6] * tmp[6];
+    tmp[9] = out[10] + out[9] + tmp[8];
+    tmp[6] = p[0] * p[17] * tmp[9];
+    out[10] = out[12] + tmp[6];
+    out[9] = 0.5 * out[10];
+    tmp[8] = p[0] * p[18] * 0.5 * out[11];
+    tmp[9] = q[0] * p[7];
+    out[12] = q[1] * p[8];
+    tmp[6] = q[2] * p[9];
+    out[10] = tmp[9] + out[12] + tmp[6];
+    out[11] = p[0] * out[10];
+    out[12] = tmp[8] + out[11];
+    tmp[6] = q[3] * out[12];
+    tmp[9] = q[0] * q[0];
+    out[10] = p[1] * tmp[9];
+    out[11] = q[1] * q[1];
+    tmp[8] = p[2] * out[11];
+    out[12] = q[2] * q[2];
+    tmp[9] = p[3] * out[12];
+    out[11] = out[10] + tmp[8] + tmp[9];
+    out[12] = 0.5 * out[11];
+    out[10] = tmp[6] + out[12];
+    tmp[8] = q[0] * u[0];
+    tmp[9] = q[1] * u[1];
+    out[11] = tmp[8] + tmp[9];
+    out[12] = q[3] * out[9];
     out[0] = q[0];
     out[1] = q[1];
     out[2] = q[2];
     out[3] = q[3];
     out[4] = u[0];
     out[5] = u[1];
-    out[11] = q[3];
+    out[14] = q[3];
     out[6] = pre[336];
 }
 /// Mode `22=free,flow=forward`: df/dq row by row, then d(M v)/dq with v = q'.
@@ -1855,45 +1915,66 @@ fn outputs_3(
     u: &[f64; 2],
     p: &[f64; 21],
     pre: &[f64; PRE],
-    out: &mut [f64; 12],
+    out: &mut [f64; 15],
 ) {
     let mut tmp = [0.0f64; 11];
     out[7] = graphsim_core::equations::powi(q[0], -1);
     out[7] *= q[1];
     out[8] = graphsim_core::equations::powi(u[0], -1);
     out[8] = -(u[1] * out[7] * out[8]);
-    out[9] = q[3] * q[3];
-    tmp[3] = p[0] * p[16] * out[9] * pre[469];
-    tmp[5] = -(q[0]);
-    out[10] = q[1] + tmp[5];
-    out[9] = p[4] * out[10];
-    tmp[6] = q[3] * pre[470];
-    out[10] = pre[473] * tmp[6];
-    tmp[9] = out[9] + out[10];
-    tmp[5] = tmp[9] * tmp[9];
-    out[9] = -(q[1]);
-    out[10] = q[2] + out[9];
-    tmp[9] = p[5] * out[10];
-    out[10] = tmp[6] * pre[476];
-    tmp[8] = tmp[9] + out[10];
-    out[9] = tmp[8] * tmp[8];
-    out[10] = -(q[2]);
-    tmp[9] = q[0] + out[10];
+    out[10] = q[3] * q[3];
+    out[12] = p[0] * p[16] * out[10] * pre[469];
+    out[9] = -(q[0]);
+    out[13] = q[1] + out[9];
+    out[10] = p[4] * out[13];
+    out[11] = q[3] * pre[470];
+    out[13] = pre[473] * out[11];
+    tmp[9] = out[10] + out[13];
+    out[9] = tmp[9] * tmp[9];
+    out[10] = -(q[1]);
+    out[13] = q[2] + out[10];
+    tmp[9] = p[5] * out[13];
+    out[13] = out[11] * pre[476];
+    tmp[8] = tmp[9] + out[13];
+    out[10] = tmp[8] * tmp[8];
+    out[13] = -(q[2]);
+    tmp[9] = q[0] + out[13];
     tmp[8] = p[6] * tmp[9];
-    tmp[9] = tmp[6] * pre[479];
+    tmp[9] = out[11] * pre[479];
     tmp[4] = tmp[8] + tmp[9];
-    tmp[6] = tmp[4] * tmp[4];
-    tmp[8] = tmp[5] + out[9] + tmp[6];
-    tmp[9] = p[0] * p[17] * tmp[8];
-    tmp[4] = tmp[3] + tmp[9];
-    out[9] = -0.5 * tmp[4];
+    tmp[8] = tmp[4] * tmp[4];
+    tmp[9] = out[9] + out[10] + tmp[8];
+    tmp[4] = p[0] * p[17] * tmp[9];
+    out[10] = out[12] + tmp[4];
+    out[9] = -0.5 * out[10];
+    tmp[8] = p[0] * p[18] * 0.5 * out[11];
+    tmp[9] = q[0] * p[7];
+    out[12] = q[1] * p[8];
+    tmp[4] = q[2] * p[9];
+    out[10] = tmp[9] + out[12] + tmp[4];
+    out[11] = p[0] * out[10];
+    out[12] = tmp[8] + out[11];
+    tmp[4] = q[3] * out[12];
+    tmp[9] = q[0] * q[0];
+    out[10] = p[1] * tmp[9];
+    out[11] = q[1] * q[1];
+    tmp[8] = p[2] * out[11];
+    out[12] = q[2] * q[2];
+    tmp[9] = p[3] * out[12];
+    out[11] = out[10] + tmp[8] + tmp[9];
+    out[12] = 0.5 * out[11];
+    out[10] = tmp[4] + out[12];
+    tmp[8] = q[0] * u[0];
+    tmp[9] = q[1] * u[1];
+    out[11] = tmp[8] + tmp[9];
+    out[12] = q[3] * out[9];
     out[0] = q[0];
     out[1] = q[1];
     out[2] = q[2];
     out[3] = q[3];
     out[4] = u[0];
     out[5] = u[1];
-    out[11] = q[3];
+    out[14] = q[3];
     out[6] = pre[480];
 }
 /// Mode `22=free,flow=backward`: df/dq row by row, then d(M v)/dq with v = q'.

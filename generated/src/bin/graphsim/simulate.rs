@@ -50,6 +50,10 @@ pub struct SimulateArgs {
     /// Run the equations IR through the interpreter even for a built-in model.
     #[arg(long)]
     pub interpreted: bool,
+    /// Check the power balance along the trajectory, dE/dt = P_in − P_lost, and report
+    /// its largest residual relative to the power that flowed.
+    #[arg(long)]
+    pub check_power: bool,
     /// Run the simulation N times (for timing); the result is written once.
     #[arg(long, default_value_t = 1)]
     pub repeat: u32,
@@ -160,6 +164,16 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
             args
         )
     );
+    if args.check_power {
+        match power_balance(system.as_ref(), &trajectory) {
+            Some(residual) => println!(
+                "  power balance: largest |E(t) - E(0) - integral of (P_in - P_lost)| is {residual:.3e} of the energy that flowed"
+            ),
+            None => println!(
+                "  power balance: the model's outputs have no stored_energy, power_in and power_lost"
+            ),
+        }
+    }
     if let Some(out) = &args.out {
         write_atomically(out, csv(system.as_ref(), &trajectory).as_bytes())?;
         println!("wrote {}", out.display());
@@ -254,4 +268,32 @@ fn csv(system: &dyn HybridSystem, trajectory: &Trajectory) -> String {
         let _ = writeln!(s, ",\"{}\"", modes[r.mode].name);
     }
     s
+}
+
+/// max_t |E(t) − E(0) − ∫₀ᵗ (P_in − P_lost)| / ∫(|P_in| + |P_lost|), by the trapezoid rule
+/// over the samples (the grid when there is one).
+pub fn power_balance(system: &dyn HybridSystem, trajectory: &Trajectory) -> Option<f64> {
+    let names = system.output_names();
+    let index = |n: &str| names.iter().position(|x| x == n);
+    let (e, pin, plost) = (
+        index("stored_energy")?,
+        index("power_in")?,
+        index("power_lost")?,
+    );
+    let rows = if trajectory.grid.is_empty() {
+        &trajectory.samples
+    } else {
+        &trajectory.grid
+    };
+    let net = |r: &graphsim_core::sim::Sample| r.outputs[pin] - r.outputs[plost];
+    let gross = |r: &graphsim_core::sim::Sample| r.outputs[pin].abs() + r.outputs[plost].abs();
+    let (mut integral, mut flowed, mut worst) = (0.0f64, 0.0f64, 0.0f64);
+    for w in rows.windows(2) {
+        let dt = w[1].t - w[0].t;
+        integral += 0.5 * (net(&w[0]) + net(&w[1])) * dt;
+        flowed += 0.5 * (gross(&w[0]) + gross(&w[1])) * dt;
+        let residual = w[1].outputs[e] - rows[0].outputs[e] - integral;
+        worst = worst.max(residual.abs());
+    }
+    Some(if flowed > 0.0 { worst / flowed } else { worst })
 }
