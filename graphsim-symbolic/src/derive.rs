@@ -238,12 +238,7 @@ impl<'g> Deriver<'g> {
     fn text(&self, source: &str, coefficients: &HashMap<String, String>) -> Result<String, String> {
         let mut unknown = None;
         let out = expr::rewrite(source, |class, token| match class {
-            TokenClass::Number => expr::exact_fraction(token).unwrap_or_else(|| token.to_owned()),
-            TokenClass::Function => match token {
-                "abs" => "gs_abs".to_owned(),
-                "sign" => "gs_sign".to_owned(),
-                other => other.to_owned(),
-            },
+            TokenClass::Number | TokenClass::Function => internal_token(class, token),
             TokenClass::Name => {
                 if let Some(text) = coefficients.get(token).or_else(|| self.names.get(token)) {
                     text.clone()
@@ -1132,6 +1127,17 @@ impl<'g> Deriver<'g> {
     }
 }
 
+/// A number or function name as symbolica should read it: numbers as exact fractions,
+/// `abs` and `sign` as graphsim's own (with their derivatives).
+fn internal_token(class: TokenClass, token: &str) -> String {
+    match (class, token) {
+        (TokenClass::Number, _) => expr::exact_fraction(token).unwrap_or_else(|| token.to_owned()),
+        (_, "abs") => "gs_abs".to_owned(),
+        (_, "sign") => "gs_sign".to_owned(),
+        (_, other) => other.to_owned(),
+    }
+}
+
 fn mode_of<'m>(mode: &'m Mode, element: &str) -> Option<&'m str> {
     mode.elements
         .iter()
@@ -1161,12 +1167,7 @@ fn probe_point(layout: Layout, model: &graphsim_core::Model) -> Vec<f64> {
 pub fn identical(a: &str, b: &str) -> Result<bool, String> {
     let read = |text: &str| -> Result<Atom, String> {
         let internal = expr::rewrite(text, |class, token| match class {
-            TokenClass::Number => expr::exact_fraction(token).unwrap_or_else(|| token.to_owned()),
-            TokenClass::Function => match token {
-                "abs" => "gs_abs".to_owned(),
-                "sign" => "gs_sign".to_owned(),
-                other => other.to_owned(),
-            },
+            TokenClass::Number | TokenClass::Function => internal_token(class, token),
             TokenClass::Name => format!("gs_n_{token}"),
         })
         .map_err(|e| format!("`{text}`: {e}"))?;

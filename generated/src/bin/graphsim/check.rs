@@ -1,9 +1,9 @@
 //! `graphsim check`: validation and the structure the tree implies.
 
 use crate::EXIT_BAD_INPUT;
-use crate::input::load_model;
+use crate::input::read_and_check;
 use graphsim_core::diagnostic::render;
-use graphsim_core::{Diagnostic, Graph, Severity, SourceMap, VariableKind, check};
+use graphsim_core::{Diagnostic, Graph, Severity, SourceMap, VariableKind};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::process::ExitCode;
@@ -18,29 +18,21 @@ pub struct CheckArgs {
 }
 
 pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
-    let loaded = load_model(&args.model);
-    let mut diagnostics = loaded.diagnostics;
-    let graph = match &loaded.model {
-        Some(model) if !diagnostics.iter().any(Diagnostic::is_error) => {
-            let report = check(model);
-            diagnostics.extend(report.diagnostics);
-            report.graph
-        }
-        _ => None,
-    };
-    let valid = graph.is_some() && !diagnostics.iter().any(Diagnostic::is_error);
+    let checked = read_and_check(&args.model);
+    let valid = checked.is_valid();
+    let (graph, diagnostics, loaded_source) = (checked.graph, checked.diagnostics, checked.source);
     if args.json {
         let out = json_report(
             graph.as_ref().filter(|_| valid),
             &diagnostics,
-            &loaded.source,
+            &loaded_source,
         );
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         if let Some(graph) = graph.as_ref().filter(|_| valid) {
             print!("{}", summary(graph));
         }
-        let text = render(&diagnostics, Some(&loaded.source));
+        let text = render(&diagnostics, Some(&loaded_source));
         if !text.is_empty() {
             eprint!("{text}");
         }
@@ -49,7 +41,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
         if errors > 0 {
             eprintln!(
                 "{}: {errors} error(s), {warnings} warning(s); the model is not valid",
-                loaded.source.file.display()
+                loaded_source.file.display()
             );
         }
     }

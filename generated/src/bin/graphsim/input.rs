@@ -24,8 +24,26 @@ pub fn load_model(name: &str) -> Loaded {
     loaded
 }
 
-/// Loads and checks a model; on any error prints every diagnostic and returns `None`.
-pub fn load_checked(name: &str) -> Option<graphsim_core::Graph> {
+/// A model read and checked: where it came from, its graph when valid, and every
+/// diagnostic of reading and checking.
+pub struct Checked {
+    pub source: graphsim_core::SourceMap,
+    pub graph: Option<graphsim_core::Graph>,
+    pub diagnostics: Vec<graphsim_core::Diagnostic>,
+}
+
+impl Checked {
+    pub fn is_valid(&self) -> bool {
+        self.graph.is_some()
+            && !self
+                .diagnostics
+                .iter()
+                .any(graphsim_core::Diagnostic::is_error)
+    }
+}
+
+/// Reads and checks a model (a file, or a built-in model's name).
+pub fn read_and_check(name: &str) -> Checked {
     let loaded = load_model(name);
     let mut diagnostics = loaded.diagnostics;
     let graph = match &loaded.model {
@@ -36,19 +54,29 @@ pub fn load_checked(name: &str) -> Option<graphsim_core::Graph> {
         }
         _ => None,
     };
-    let text = graphsim_core::diagnostic::render(&diagnostics, Some(&loaded.source));
+    Checked {
+        source: loaded.source,
+        graph,
+        diagnostics,
+    }
+}
+
+/// Loads and checks a model; prints every diagnostic, and returns the graph if it is valid.
+pub fn load_checked(name: &str) -> Option<graphsim_core::Graph> {
+    let checked = read_and_check(name);
+    let text = graphsim_core::diagnostic::render(&checked.diagnostics, Some(&checked.source));
     if !text.is_empty() {
         eprint!("{text}");
     }
-    if diagnostics.iter().any(graphsim_core::Diagnostic::is_error) {
-        let errors = diagnostics.iter().filter(|d| d.is_error()).count();
+    if !checked.is_valid() {
+        let errors = checked.diagnostics.iter().filter(|d| d.is_error()).count();
         eprintln!(
             "{}: {errors} error(s); the model is not valid",
-            loaded.source.file.display()
+            checked.source.file.display()
         );
         return None;
     }
-    graph
+    checked.graph
 }
 
 /// Writes a file so that it is never seen half-written: into a temporary file beside it,
