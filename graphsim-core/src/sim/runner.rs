@@ -716,6 +716,7 @@ pub fn simulate(
     }
 
     let mut before = enter_mode!();
+    let mut after = before.clone();
     if stop_holds(&before) {
         trajectory.events.push(Event {
             t: at.t,
@@ -821,12 +822,11 @@ pub fn simulate(
         if tableau.fsal {
             f1.copy_from_slice(&s.k[tableau.c.len() - 1]);
         } else {
-            let y_new = s.y_new.clone();
-            rate_at!(mode, t + h, &y_new, &mut f1);
+            rate_at!(mode, t + h, &s.y_new, &mut f1);
         }
         f0.copy_from_slice(&s.k[0]);
         watch_values(system, &mut u, &mut out, mode, t + h, &s.y_new, &f1);
-        let after = out.clone();
+        after.copy_from_slice(&out);
 
         // Which watched quantities cross in this step, and where first.
         let mut watches: Vec<Watch> = (0..modes[mode].guards.len()).map(Watch::Guard).collect();
@@ -888,7 +888,7 @@ pub fn simulate(
 
         let step_end = first.map_or(t + h, |(te, _)| te);
         // Grid points inside the step come from its dense output.
-        {
+        if setup.output_step.is_some() {
             let (y0, y1) = (at.y.clone(), s.y_new.clone());
             let mut sample = |g: f64| -> Result<Vec<f64>, SimError> {
                 hermite(&y0, &f0, &y1, &f1, h, (g - t) / h, &mut scratch);
@@ -925,7 +925,7 @@ pub fn simulate(
             at.t = t + h;
             at.y.copy_from_slice(&s.y_new);
             s.k[0].copy_from_slice(&f1);
-            before = after;
+            std::mem::swap(&mut before, &mut after);
             trajectory.accepted_steps += 1;
             trajectory.samples.push(Sample {
                 t: at.t,
