@@ -2,7 +2,7 @@
 //! resistance, no sources) conserve the stored energy along a simulation, for random
 //! connected graphs; and the energy the derivation reports is ½Σ C u² + ½Σ L i².
 
-use graphsim_core::sim::{HybridSystem, InterpretedSystem, Method, RunSetup, simulate};
+use graphsim_core::sim::{HybridSystem, InterpretedSystem, Method, RunSetup, Settings, simulate};
 use graphsim_core::{Edge, ModelBuilder, check};
 use proptest::prelude::*;
 
@@ -70,11 +70,7 @@ proptest! {
             state: initial,
             inputs: &no_inputs,
             stop: None,
-            method: Method::Dopri5,
-            rtol: 1e-10,
-            atol: 1e-13,
-            max_steps: 2_000_000,
-            output_step: None,
+            settings: Settings { method: Method::Dopri5, rtol: 1e-10, atol: 1e-13, max_steps: 2_000_000, output_step: None },
         };
         let trajectory = simulate(&mut system, &setup).expect("runs");
         let k = system.output_names().iter().position(|n| n == "stored_energy").expect("reported");

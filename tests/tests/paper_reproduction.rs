@@ -28,10 +28,10 @@ fn run(
     })
     .unwrap();
     if let Some((rtol, atol)) = tolerances {
-        plan.rtol = rtol;
-        plan.atol = atol;
+        plan.settings.rtol = rtol;
+        plan.settings.atol = atol;
     }
-    plan.output_step = output_step;
+    plan.settings.output_step = output_step;
     let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
     simulate(system, &plan.setup(&inputs)).unwrap()
 }

@@ -2,7 +2,7 @@
 //! derived Jacobian takes a few hundred steps where an explicit pair, held to its
 //! stability limit, needs tens of thousands; both agree on the result.
 
-use graphsim_core::sim::{InterpretedSystem, Method, RunSetup, simulate};
+use graphsim_core::sim::{InterpretedSystem, Method, RunSetup, Settings, simulate};
 use graphsim_core::{Edge, ModelBuilder, check};
 
 fn stiff_ladder() -> InterpretedSystem {
@@ -41,11 +41,13 @@ fn run(method: Method, rtol: f64) -> (Vec<f64>, u64) {
         state: vec![0.0, 0.0],
         inputs: &inputs,
         stop: None,
-        method,
-        rtol,
-        atol: 1e-9,
-        max_steps: 10_000_000,
-        output_step: None,
+        settings: Settings {
+            method,
+            rtol,
+            atol: 1e-9,
+            max_steps: 10_000_000,
+            output_step: None,
+        },
     };
     let t = simulate(&mut system, &setup).unwrap();
     // Slow capacitor first.

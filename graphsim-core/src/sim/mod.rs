@@ -14,7 +14,7 @@ mod solve;
 pub use interpreted::InterpretedSystem;
 pub use plan::{InputPlan, Plan, TimeFunction, plan};
 pub use runner::{
-    Event, EventKind, Method, RunSetup, Sample, SimError, StopRule, Trajectory, simulate,
+    Event, EventKind, Method, RunSetup, Sample, Settings, SimError, StopRule, Trajectory, simulate,
 };
 pub use solve::{cholesky_solve, lu_solve};
 

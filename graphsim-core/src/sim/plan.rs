@@ -1,7 +1,7 @@
 //! From a model's scenario to a [`RunSetup`]: inputs as functions of time, the initial
 //! mode and state, the stop rule and the solver settings.
 
-use super::{HybridSystem, Method, RunSetup, StopRule};
+use super::{HybridSystem, Method, RunSetup, Settings, StopRule};
 use crate::expr;
 use crate::model::{InputFunction, Model, Scenario};
 
@@ -64,11 +64,7 @@ pub struct Plan {
     pub state: Vec<f64>,
     pub inputs: InputPlan,
     pub stop: Option<StopRule>,
-    pub method: Method,
-    pub rtol: f64,
-    pub atol: f64,
-    pub max_steps: u64,
-    pub output_step: Option<f64>,
+    pub settings: Settings,
 }
 
 impl Plan {
@@ -81,11 +77,7 @@ impl Plan {
             state: self.state.clone(),
             inputs,
             stop: self.stop.clone(),
-            method: self.method,
-            rtol: self.rtol,
-            atol: self.atol,
-            max_steps: self.max_steps,
-            output_step: self.output_step,
+            settings: self.settings,
         }
     }
 }
@@ -168,11 +160,13 @@ pub fn plan(
         state,
         inputs,
         stop,
-        method,
-        rtol: scenario.solver.rtol,
-        atol: scenario.solver.atol,
-        max_steps: scenario.solver.max_steps,
-        output_step: scenario.solver.output_step,
+        settings: Settings {
+            method,
+            rtol: scenario.solver.rtol,
+            atol: scenario.solver.atol,
+            max_steps: scenario.solver.max_steps,
+            output_step: scenario.solver.output_step,
+        },
     })
 }
 

@@ -244,6 +244,12 @@ pub struct RunSetup<'a> {
     /// The inputs at time t, in the system's input order.
     pub inputs: &'a dyn Fn(f64, &mut [f64]),
     pub stop: Option<StopRule>,
+    pub settings: Settings,
+}
+
+/// How to integrate: the method, its tolerances and limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settings {
     pub method: Method,
     pub rtol: f64,
     pub atol: f64,
@@ -259,9 +265,7 @@ impl fmt::Debug for RunSetup<'_> {
             .field("t_end", &self.t_end)
             .field("mode", &self.mode)
             .field("state", &self.state)
-            .field("method", &self.method)
-            .field("rtol", &self.rtol)
-            .field("atol", &self.atol)
+            .field("settings", &self.settings)
             .finish_non_exhaustive()
     }
 }
@@ -592,7 +596,7 @@ pub fn simulate(
     system: &mut dyn HybridSystem,
     setup: &RunSetup<'_>,
 ) -> Result<Trajectory, SimError> {
-    let tableau = setup.method.tableau();
+    let tableau = setup.settings.method.tableau();
     let modes = system.modes().to_vec();
     let output_names = system.output_names().to_vec();
     let n_inputs = system.input_names().len();
@@ -616,7 +620,11 @@ pub fn simulate(
             setup.t_end, setup.t_start
         )));
     }
-    if setup.rtol.is_nan() || setup.atol.is_nan() || setup.rtol <= 0.0 || setup.atol <= 0.0 {
+    if setup.settings.rtol.is_nan()
+        || setup.settings.atol.is_nan()
+        || setup.settings.rtol <= 0.0
+        || setup.settings.atol <= 0.0
+    {
         return Err(SimError::Setup("tolerances must be positive".to_owned()));
     }
     let n_out = output_names.len();
@@ -733,7 +741,7 @@ pub fn simulate(
                           until: f64,
                           sample: &mut dyn FnMut(f64) -> Result<Vec<f64>, SimError>|
      -> Result<(), SimError> {
-        let Some(step) = setup.output_step else {
+        let Some(step) = setup.settings.output_step else {
             return Ok(());
         };
         loop {
@@ -764,9 +772,9 @@ pub fn simulate(
         if t >= setup.t_end {
             break;
         }
-        if trajectory.accepted_steps + trajectory.rejected_steps >= setup.max_steps {
+        if trajectory.accepted_steps + trajectory.rejected_steps >= setup.settings.max_steps {
             return Err(SimError::TooManySteps {
-                steps: setup.max_steps,
+                steps: setup.settings.max_steps,
                 t,
                 mode: describe(mode),
                 state: at.y.clone(),
@@ -777,7 +785,7 @@ pub fn simulate(
         let ok = advance(
             system,
             setup.inputs,
-            setup.method,
+            setup.settings.method,
             &mut s,
             mode,
             t,
@@ -799,11 +807,17 @@ pub fn simulate(
             }
             continue;
         }
-        let err = error_norm(&at.y, &s.y_new, &s.error, setup.rtol, setup.atol);
+        let err = error_norm(
+            &at.y,
+            &s.y_new,
+            &s.error,
+            setup.settings.rtol,
+            setup.settings.atol,
+        );
         let factor = if err == 0.0 {
             5.0
         } else {
-            (0.9 * err.powf(-setup.method.error_exponent())).clamp(0.2, 5.0)
+            (0.9 * err.powf(-setup.settings.method.error_exponent())).clamp(0.2, 5.0)
         };
         if err > 1.0 {
             trajectory.rejected_steps += 1;
@@ -888,7 +902,7 @@ pub fn simulate(
 
         let step_end = first.map_or(t + h, |(te, _)| te);
         // Grid points inside the step come from its dense output.
-        if setup.output_step.is_some() {
+        if setup.settings.output_step.is_some() {
             let (y0, y1) = (at.y.clone(), s.y_new.clone());
             let mut sample = |g: f64| -> Result<Vec<f64>, SimError> {
                 hermite(&y0, &f0, &y1, &f1, h, (g - t) / h, &mut scratch);
@@ -944,7 +958,7 @@ pub fn simulate(
             if !advance(
                 system,
                 setup.inputs,
-                setup.method,
+                setup.settings.method,
                 &mut s,
                 mode,
                 t,

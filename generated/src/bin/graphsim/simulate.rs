@@ -111,15 +111,15 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         }
     };
     if let Some(m) = args.method {
-        plan.method = match m {
+        plan.settings.method = match m {
             MethodArg::Rkf45 => Method::Rkf45,
             MethodArg::Dopri5 => Method::Dopri5,
             MethodArg::Ros2 => Method::Ros2,
         };
     }
     for (flag, value, slot) in [
-        ("--rtol", args.rtol, &mut plan.rtol),
-        ("--atol", args.atol, &mut plan.atol),
+        ("--rtol", args.rtol, &mut plan.settings.rtol),
+        ("--atol", args.atol, &mut plan.settings.atol),
     ] {
         if let Some(v) = value {
             if !(v.is_finite() && v > 0.0) {
@@ -134,7 +134,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
             eprintln!("error: --output-step {step} must be a positive number");
             return Ok(ExitCode::from(EXIT_BAD_INPUT));
         }
-        plan.output_step = Some(step);
+        plan.settings.output_step = Some(step);
     }
     let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
     let setup = plan.setup(&inputs);
