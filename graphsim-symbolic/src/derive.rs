@@ -641,16 +641,14 @@ impl<'g> Deriver<'g> {
             .collect();
         let probe = probe_point(layout, model);
 
-        // Sign: each row so that its diagonal is positive at the probe point.
-        let values = |atoms: &[Atom]| -> Result<Vec<f64>, Vec<Diagnostic>> {
-            tape::build(atoms, &layout_atoms, &probe)
-                .map(|tape| tape.evaluate_alloc(&probe))
-                .map_err(|m| fail("symbolica", m))
-        };
-        let diagonal: Vec<Atom> = (0..n).map(|i| mass[i][i].clone()).collect();
-        let diagonal_values = values(&diagonal)?;
+        // M at the probe point, once: it decides each row's sign (diagonal positive) and,
+        // since negating rows keeps the rank, the full-rank self-check.
+        let flat: Vec<Atom> = mass.iter().flatten().cloned().collect();
+        let m_values = tape::build(&flat, &layout_atoms, &probe)
+            .map(|tape| tape.evaluate_alloc(&probe))
+            .map_err(|m| fail("symbolica", m))?;
         for i in 0..n {
-            if diagonal_values[i] < 0.0 {
+            if m_values[i * n + i] < 0.0 {
                 for m in &mut mass[i] {
                     *m = -m.clone();
                 }
@@ -659,8 +657,6 @@ impl<'g> Deriver<'g> {
         }
 
         // Self-check: the mass matrix has full rank.
-        let flat: Vec<Atom> = mass.iter().flatten().cloned().collect();
-        let m_values = values(&flat)?;
         let m = nalgebra::DMatrix::from_row_slice(n, n, &m_values);
         let rank = if n == 0 {
             0
