@@ -1,16 +1,11 @@
 //! `graphsim check` end to end: the torque converter's JSON, and bad models.
 
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn graphsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_graphsim"))
-        .args(args)
-        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
-        .output()
-        .expect("graphsim runs")
-}
+use common::{run, scratch};
+use std::path::PathBuf;
+use std::process::Command;
 
 fn matrix(v: &Value) -> Vec<Vec<i64>> {
     v.as_array()
@@ -36,7 +31,7 @@ fn strings(v: &Value) -> Vec<String> {
 
 #[test]
 fn torque_converter_json_has_the_paper_tree_and_consistent_matrices() {
-    let out = graphsim(&["check", "models/torque_converter.toml", "--json"]);
+    let out = run(&["check", "models/torque_converter.toml", "--json"]);
     assert!(
         out.status.success(),
         "{}",
@@ -129,9 +124,7 @@ fn line_of(text: &str, needle: &str) -> usize {
 }
 
 fn write_temp(name: &str, text: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("graphsim-cli-check-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(name);
+    let path = scratch("check").join(name);
     std::fs::write(&path, text).unwrap();
     path
 }
@@ -144,7 +137,7 @@ const GOOD: &str = "[model]\nname = \"m\"\n[parameters]\nR = { value = 1 }\nC = 
 /// Runs `check` on a bad model and returns stderr, asserting a clean failure.
 fn rejected(name: &str, text: &str) -> (String, PathBuf) {
     let path = write_temp(name, text);
-    let out = graphsim(&["check", path.to_str().unwrap()]);
+    let out = run(&["check", path.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2), "bad input exits with 2");
     let stderr = String::from_utf8(out.stderr).unwrap();
     assert!(
@@ -210,7 +203,7 @@ fn bad_models_get_a_clear_error_naming_the_place() {
 
 #[test]
 fn missing_file_is_a_clear_error() {
-    let out = graphsim(&["check", "no/such/model.toml"]);
+    let out = run(&["check", "no/such/model.toml"]);
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8(out.stderr).unwrap();
     assert!(
@@ -229,7 +222,7 @@ fn json_for_an_invalid_model_lists_the_diagnostics() {
         "invalid.toml",
         &GOOD.replace("type = \"resistor\"", "type = \"resistr\""),
     );
-    let out = graphsim(&["check", path.to_str().unwrap(), "--json"]);
+    let out = run(&["check", path.to_str().unwrap(), "--json"]);
     assert_eq!(out.status.code(), Some(2));
     let json: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(json["valid"], false);

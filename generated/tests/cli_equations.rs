@@ -1,18 +1,11 @@
 //! `graphsim equations` end to end, including two processes deriving at once.
 
 use serde_json::Value;
+mod common;
+
+use common::{graphsim, run};
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
-
-fn graphsim() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_graphsim"));
-    c.current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."));
-    c
-}
-
-fn run(args: &[&str]) -> Output {
-    graphsim().args(args).output().expect("graphsim runs")
-}
+use std::process::Stdio;
 
 #[test]
 fn torque_converter_json_has_four_modes_in_the_documented_form() {
@@ -175,8 +168,7 @@ fn one_mode_by_its_element_modes_in_text_and_latex() {
 
 #[test]
 fn a_malformed_or_unknown_expression_names_the_edge_and_the_text() {
-    let dir = std::env::temp_dir().join(format!("graphsim-cli-equations-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch("equations");
     let good = std::fs::read_to_string(
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/rotational_msd.toml"),
     )

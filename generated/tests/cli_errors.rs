@@ -2,12 +2,9 @@
 //! the README's table. Each must exit with the documented code, name the place, and
 //! never panic.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
+use common::{graphsim, root};
 
 fn fig2() -> String {
     std::fs::read_to_string(root().join("models/rotational_msd.toml")).unwrap()
@@ -62,8 +59,7 @@ fn rows() -> Vec<Row> {
 
 #[test]
 fn every_bad_input_gets_its_message_and_exit_code() {
-    let dir = std::env::temp_dir().join(format!("graphsim-cli-errors-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch("errors");
     for (k, (row, model, args, code, wanted)) in rows().into_iter().enumerate() {
         let model_arg = match &model {
             Ok(text) => {
@@ -77,11 +73,10 @@ fn every_bad_input_gets_its_message_and_exit_code() {
             Some(c) if c.starts_with('@') => (&c[1..], &args[1..]),
             _ => ("check", &args[..]),
         };
-        let out = Command::new(env!("CARGO_BIN_EXE_graphsim"))
+        let out = graphsim()
             .arg(command)
             .arg(&model_arg)
             .args(rest)
-            .current_dir(root())
             .output()
             .unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr);

@@ -2,17 +2,18 @@
 //! the output is either the earlier file, untouched, or the complete new one, and no
 //! temporary file stays behind.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
 #[test]
 fn killing_a_run_mid_write_leaves_no_partial_output() {
-    let dir = std::env::temp_dir().join(format!("graphsim-interrupt-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch("interrupt");
     let out = dir.join("big.csv");
     let run = |out: &Path| {
-        Command::new(env!("CARGO_BIN_EXE_graphsim"))
+        common::graphsim()
             .args([
                 "simulate",
                 "torque_converter",
@@ -23,7 +24,6 @@ fn killing_a_run_mid_write_leaves_no_partial_output() {
             ])
             .arg("--out")
             .arg(out)
-            .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()

@@ -1,0 +1,30 @@
+//! What the CLI tests share: the `graphsim` binary run from the repository root, and
+//! scratch directories of their own.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository root, where `models/` is.
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The `graphsim` binary, to run from the repository root.
+pub fn graphsim() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_graphsim"));
+    c.current_dir(root());
+    c
+}
+
+/// Runs `graphsim` with `args` and waits for it.
+pub fn run(args: &[&str]) -> Output {
+    graphsim().args(args).output().expect("graphsim runs")
+}
+
+/// A fresh directory for one test's files.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("graphsim-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
