@@ -72,10 +72,18 @@ fn torque_converter_json_has_four_modes_in_the_documented_form() {
         };
         assert_eq!(states, expected);
         let n = expected.len();
-        let mass = m["mass_matrix"].as_array().unwrap();
-        assert_eq!(mass.len(), n);
-        assert!(mass.iter().all(|row| row.as_array().unwrap().len() == n
-            && row.as_array().unwrap().iter().all(Value::is_string)));
+        let mass = &m["mass_matrix"];
+        assert_eq!(
+            (mass["rows"].as_u64(), mass["columns"].as_u64()),
+            (Some(n as u64), Some(n as u64))
+        );
+        let entries = mass["entries"].as_array().unwrap();
+        // Every diagonal entry is there (M is positive definite), each with an expression.
+        for i in 0..n as u64 {
+            assert!(entries.iter().any(|e| e["row"].as_u64() == Some(i)
+                && e["column"].as_u64() == Some(i)
+                && e["expression"].is_string()));
+        }
         assert_eq!(m["rhs"].as_array().unwrap().len(), n);
         for name in [
             "omega_p",

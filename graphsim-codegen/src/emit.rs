@@ -7,6 +7,18 @@ use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 use std::collections::HashMap;
 
+/// The most operands one generated sum or product takes before it continues in the
+/// next statement.
+const LONGEST_OPERATION: usize = 64;
+
+/// Up to this many states a mode's mass matrix is solved as a fixed-size dense array
+/// (fast for a handful of states); beyond, by the runtime's sparse factorization.
+const DENSE_STATES: usize = 16;
+
+/// A tape function with more statements than this is split into parts that share their
+/// temporaries through a scratch buffer, which keeps rustc's time linear in the model.
+const STATEMENTS_PER_FUNCTION: usize = 400;
+
 /// Parameter-only values, computed once per parameter set into `pre`.
 #[derive(Default)]
 struct Hoisted {
@@ -163,6 +175,9 @@ fn body(
         let mut local = Uses::default();
         // `x = x + a` as `x += a` (a two-operand sum or product commutes exactly).
         let mut compound: Option<(bool, TokenStream, TokenStream)> = None;
+        let mut continuation: Vec<TokenStream> = Vec::new();
+        let mut continued_sum = false;
+        let mut negate_after = false;
         let (value, constant) = match &instruction.op {
             Op::Add(args) | Op::Mul(args) => {
                 let parts: Vec<(TokenStream, bool)> =
@@ -228,6 +243,7 @@ fn body(
                 };
                 let negate =
                     negations % 2 == 1 && !parts.iter().all(|(e, _)| e.to_string() == minus_one);
+                negate_after = negate && parts.len() > LONGEST_OPERATION;
                 if parts.len() == 2 && !negate {
                     let target = match instruction.target {
                         Slot::Temp(j) => {
@@ -244,9 +260,23 @@ fn body(
                         }
                     }
                 }
-                let joined = join(parts.into_iter().map(|(e, _)| e).collect())
-                    .unwrap_or_else(|| if add { quote!(0.0) } else { quote!(1.0) });
-                (if negate { quote!(-(#joined)) } else { joined }, constant)
+                // A sum of thousands of terms (a large model's stored energy) would nest
+                // too deep for the parser and rustc: it continues in further statements,
+                // adding on in the same order, so the rounding is the same.
+                let mut operands: Vec<TokenStream> = parts.into_iter().map(|(e, _)| e).collect();
+                if operands.len() > LONGEST_OPERATION {
+                    continuation = operands.split_off(LONGEST_OPERATION);
+                    continued_sum = add;
+                }
+                let joined =
+                    join(operands).unwrap_or_else(|| if add { quote!(0.0) } else { quote!(1.0) });
+                let value = if negate && continuation.is_empty() {
+                    quote!(-(#joined))
+                } else {
+                    joined
+                };
+                // Continued statements are not hoisted: they are rare and the table takes one.
+                (value, constant && continuation.is_empty())
             }
             Op::Powi(base, n) => {
                 let (b, c) = operand(*base, &mut local);
@@ -294,6 +324,16 @@ fn body(
                     Some((false, _, other)) => statements.push(quote!(#target *= #other;)),
                     None => statements.push(quote!(#target = #value;)),
                 }
+                for group in continuation.chunks(LONGEST_OPERATION) {
+                    statements.push(if continued_sum {
+                        quote!(#target = #target #(+ #group)*;)
+                    } else {
+                        quote!(#target = #target #(* #group)*;)
+                    });
+                }
+                if negate_after {
+                    statements.push(quote!(#target = -#target;));
+                }
                 sources.insert(instruction.target, Source::Local);
             }
         }
@@ -313,10 +353,6 @@ fn body(
                 statements.push(quote!(#target = 0.0;));
             }
         }
-    }
-    if uses.tmp {
-        let n = index(tape.temps);
-        statements.insert(0, quote!(let mut tmp = [0.0f64; #n];));
     }
     statements
 }
@@ -345,44 +381,107 @@ fn field(name: &str) -> proc_macro2::Ident {
     }
 }
 
-/// A function writing a tape's outputs into `out`, reading `[t, q, q̇, u, p]` of a mode of
-/// `sizes` = [states, inputs, parameters].
-fn slice_function(
+/// One tape as a function `name(t, q, qdot, u, p, pre, <outputs>, tmp)`. `outputs` are
+/// the parameters its statements write (e.g. `out: &mut [f64; 12]`). A short tape keeps
+/// its temporaries in a local array (registers, in the end) and ignores `tmp`; a long one
+/// is split into parts that pass them on through `tmp`, sized by [`Emitted::temps`].
+struct Emitted {
+    tokens: TokenStream,
+    /// How many scratch values a caller's `tmp` must hold (0 for a short tape).
+    temps: usize,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn tape_function(
+    name: &proc_macro2::Ident,
+    doc: &str,
+    statements: Vec<TokenStream>,
+    uses: &Uses,
+    temps: usize,
+    sizes: [usize; 3],
+    outputs: TokenStream,
+    output_names: TokenStream,
+) -> Emitted {
+    let [n, nu, np] = sizes.map(index);
+    if statements.len() <= STATEMENTS_PER_FUNCTION {
+        let (t, q, qdot, u, p, pre) = (
+            argument(uses.t, "t"),
+            argument(uses.q, "q"),
+            argument(uses.qdot, "qdot"),
+            argument(uses.u, "u"),
+            argument(uses.p, "p"),
+            argument(uses.pre, "pre"),
+        );
+        let local = uses.tmp.then(|| {
+            let count = index(temps);
+            quote!(let mut tmp = [0.0f64; #count];)
+        });
+        let tokens = quote! {
+            #[doc = #doc]
+            #[allow(clippy::too_many_arguments)]
+            fn #name(#t: f64, #q: &[f64; #n], #qdot: &[f64; #n], #u: &[f64; #nu], #p: &[f64; #np], #pre: &[f64; PRE], #outputs, _tmp: &mut [f64]) {
+                #local
+                #(#statements)*
+            }
+        };
+        return Emitted { tokens, temps: 0 };
+    }
+    let count = index(temps.max(1));
+    let mut parts = Vec::new();
+    let mut calls = Vec::new();
+    for (k, chunk) in statements.chunks(STATEMENTS_PER_FUNCTION).enumerate() {
+        let part = format_ident!("{}_part{}", name, k);
+        parts.push(quote! {
+            #[allow(clippy::too_many_arguments, unused_variables)]
+            #[inline(never)]
+            fn #part(t: f64, q: &[f64; #n], qdot: &[f64; #n], u: &[f64; #nu], p: &[f64; #np], pre: &[f64; PRE], #outputs, tmp: &mut [f64; #count]) {
+                #(#chunk)*
+            }
+        });
+        calls.push(quote!(#part(t, q, qdot, u, p, pre, #output_names, tmp);));
+    }
+    let tokens = quote! {
+        #[doc = #doc]
+        #[allow(clippy::too_many_arguments)]
+        fn #name(t: f64, q: &[f64; #n], qdot: &[f64; #n], u: &[f64; #nu], p: &[f64; #np], pre: &[f64; PRE], #outputs, tmp: &mut [f64]) {
+            let Some(Ok(tmp)) = tmp.get_mut(..#count).map(<&mut [f64; #count]>::try_from) else {
+                return;
+            };
+            #(#calls)*
+        }
+        #(#parts)*
+    };
+    Emitted {
+        tokens,
+        temps: temps.max(1),
+    }
+}
+
+/// A mode tape's statements, written through `output`, as a [`tape_function`].
+#[allow(clippy::too_many_arguments)]
+fn mode_tape(
     name: &proc_macro2::Ident,
     doc: &str,
     tape: &Tape,
-    layout: Inputs,
+    layout: Layout,
     sizes: [usize; 3],
+    output: &dyn Fn(usize) -> TokenStream,
+    outputs: TokenStream,
+    output_names: TokenStream,
     hoisted: &mut Hoisted,
-) -> TokenStream {
+) -> Emitted {
     let mut uses = Uses::default();
-    let statements = body(
-        tape,
-        layout,
-        &|o| {
-            let o = index(o);
-            quote!(out[#o])
-        },
-        Some(hoisted),
-        &mut uses,
-    );
-    let (t, q, qdot, u, p, pre) = (
-        argument(uses.t, "t"),
-        argument(uses.q, "q"),
-        argument(uses.qdot, "qdot"),
-        argument(uses.u, "u"),
-        argument(uses.p, "p"),
-        argument(uses.pre, "pre"),
-    );
-    let [n, nu, np] = sizes.map(index);
-    let count = index(tape.outputs);
-    quote! {
-        #[doc = #doc]
-        #[allow(clippy::too_many_arguments)]
-        fn #name(#t: f64, #q: &[f64; #n], #qdot: &[f64; #n], #u: &[f64; #nu], #p: &[f64; #np], #pre: &[f64; PRE], out: &mut [f64; #count]) {
-            #(#statements)*
-        }
-    }
+    let statements = body(tape, Inputs::Mode(layout), output, Some(hoisted), &mut uses);
+    tape_function(
+        name,
+        doc,
+        statements,
+        &uses,
+        tape.temps,
+        sizes,
+        outputs,
+        output_names,
+    )
 }
 
 /// The Rust source of a simulator for `equations`.
@@ -408,78 +507,131 @@ pub fn source(
         .first()
         .map(|m| m.outputs.iter().map(|o| o.name.clone()).collect())
         .unwrap_or_default();
+    // Scratch the simulator keeps for its large modes: temporaries of split functions,
+    // and values (M's entries, the sensitivity forcing) too many for the stack.
+    let mut scratch_temps = 0usize;
+    let mut scratch_values = 0usize;
+    let mut factor_inits = vec![quote!(None); equations.modes.len()];
+    let mut patterns = Vec::new();
     for (k, mode) in equations.modes.iter().enumerate() {
         let n = mode.states.len();
         let n_lit = index(n);
         let ki = index(k);
-        let layout = Inputs::Mode(mode.layout);
-        // Mass matrix and right-hand side.
-        let mut uses = Uses::default();
-        let dynamics = body(
+        let sizes = [n, nu, np];
+        let layout = mode.layout;
+        let entries = &mode.mass_matrix.entries;
+        let nnz = entries.len();
+        let nnz_lit = index(nnz);
+        let dense = n <= DENSE_STATES;
+        // M's pattern, for scattering its entries and for the sparse factorization.
+        let pattern_name = format_ident!("MASS_PATTERN_{}", k);
+        let pattern = entries.iter().map(|e| {
+            let (r, c) = (index(e.row), index(e.column));
+            quote!((#r, #c))
+        });
+        patterns.push(quote! {
+            /// Row and column of each entry of the mass matrix that is not zero.
+            static #pattern_name: [(usize, usize); #nnz_lit] = [#(#pattern),*];
+        });
+        // Mass matrix (its entries) and right-hand side.
+        let name = format_ident!("dynamics_{}", k);
+        let doc = format!(
+            " Mode `{}`: the entries of the mass matrix M and the right-hand side f of M q' = f.",
+            mode.name
+        );
+        let emitted = mode_tape(
+            &name,
+            &doc,
             &mode.tapes.dynamics,
             layout,
+            sizes,
             &|o| {
-                if o < n * n {
-                    let (r, c) = (index(o / n), index(o % n));
-                    quote!(m[#r][#c])
+                if o < nnz {
+                    let o = index(o);
+                    quote!(m[#o])
                 } else {
-                    let i = index(o - n * n);
+                    let i = index(o - nnz);
                     quote!(f[#i])
                 }
             },
-            Some(&mut hoisted),
-            &mut uses,
+            quote!(m: &mut [f64; #nnz_lit], f: &mut [f64; #n_lit]),
+            quote!(m, f),
+            &mut hoisted,
         );
-        let (t, q, u, p, pre) = (
-            argument(uses.t, "t"),
-            argument(uses.q, "q"),
-            argument(uses.u, "u"),
-            argument(uses.p, "p"),
-            argument(uses.pre, "pre"),
-        );
-        let (m, f) = (argument(n > 0, "m"), argument(n > 0, "f"));
-        let name = format_ident!("dynamics_{}", k);
-        let doc = format!(
-            " Mode `{}`: the mass matrix M and right-hand side f of M q' = f.",
-            mode.name
-        );
-        functions.push(quote! {
-            #[doc = #doc]
-            #[allow(clippy::too_many_arguments)]
-            fn #name(#t: f64, #q: &[f64; #n_lit], #u: &[f64; #nu_lit], #p: &[f64; #np_lit], #pre: &[f64; PRE], #m: &mut [[f64; #n_lit]; #n_lit], #f: &mut [f64; #n_lit]) {
-                #(#dynamics)*
-            }
-        });
-        let symmetric =
-            (0..n).all(|i| (0..n).all(|j| mode.mass_matrix[i][j] == mode.mass_matrix[j][i]));
-        let solver = if symmetric {
-            quote!(graphsim_core::sim::cholesky_solve)
-        } else {
-            quote!(graphsim_core::sim::lu_solve)
+        scratch_temps = scratch_temps.max(emitted.temps);
+        functions.push(emitted.tokens);
+        // M and f do not read q', which the tape functions all take: zeros stand in.
+        let q_and_u = quote! {
+            let (Ok(q), Ok(u), Ok(zero)) = (
+                <&[f64; #n_lit]>::try_from(q),
+                <&[f64; #nu_lit]>::try_from(u),
+                <&[f64; #n_lit]>::try_from(&ZERO_RATE[..#n_lit]),
+            ) else {
+                return false;
+            };
         };
-        mass_arms.push(quote! {
-            #ki => {
-                let (Ok(q), Ok(u)) = (<&[f64; #n_lit]>::try_from(q), <&[f64; #nu_lit]>::try_from(u)) else { return false };
-                let mut mm = [[0.0f64; #n_lit]; #n_lit];
-                let mut ff = [0.0f64; #n_lit];
-                #name(t, q, u, &self.p, &self.pre, &mut mm, &mut ff);
-                for (k, value) in mm.iter().flatten().enumerate() {
-                    m[k] = *value;
-                }
-                f.copy_from_slice(&ff);
-                true
-            }
-        });
-        rate_arms.push(quote! {
-            #ki => {
-                let (Ok(q), Ok(u)) = (<&[f64; #n_lit]>::try_from(q), <&[f64; #nu_lit]>::try_from(u)) else { return false };
-                let mut m = [[0.0f64; #n_lit]; #n_lit];
+        let rate = if dense {
+            let scatter = entries.iter().enumerate().map(|(k, e)| {
+                let (r, c, k) = (index(e.row), index(e.column), index(k));
+                quote!(mm[#r][#c] = m[#k];)
+            });
+            let solver = if mode.mass_matrix.is_symmetric() {
+                quote!(graphsim_core::sim::cholesky_solve)
+            } else {
+                quote!(graphsim_core::sim::lu_solve)
+            };
+            quote! {
+                let mut m = [0.0f64; #nnz_lit];
                 let mut f = [0.0f64; #n_lit];
-                #name(t, q, u, &self.p, &self.pre, &mut m, &mut f);
-                if !#solver(&mut m, &mut f) {
+                #name(t, q, zero, u, &self.p, &self.pre, &mut m, &mut f, &mut self.tmp);
+                let mut mm = [[0.0f64; #n_lit]; #n_lit];
+                #(#scatter)*
+                if !#solver(&mut mm, &mut f) {
                     return false;
                 }
                 qdot.copy_from_slice(&f);
+                true
+            }
+        } else {
+            scratch_values = scratch_values.max(nnz);
+            factor_inits[k] =
+                quote!(Some(graphsim_core::sim::SparseLu::new(#n_lit, &#pattern_name)));
+            quote! {
+                let (Some(Ok(m)), Ok(f), Some(factor)) = (
+                    self.values.get_mut(..#nnz_lit).map(<&mut [f64; #nnz_lit]>::try_from),
+                    <&mut [f64; #n_lit]>::try_from(qdot),
+                    self.factors[#ki].as_mut(),
+                ) else {
+                    return false;
+                };
+                #name(t, q, zero, u, &self.p, &self.pre, m, f, &mut self.tmp);
+                factor.solve(m, f)
+            }
+        };
+        rate_arms.push(quote! {
+            #ki => {
+                #q_and_u
+                #rate
+            }
+        });
+        scratch_values = scratch_values.max(nnz);
+        mass_arms.push(quote! {
+            #ki => {
+                #q_and_u
+                let (Some(Ok(values)), Ok(ff)) = (
+                    self.values.get_mut(..#nnz_lit).map(<&mut [f64; #nnz_lit]>::try_from),
+                    <&mut [f64; #n_lit]>::try_from(f),
+                ) else {
+                    return false;
+                };
+                #name(t, q, zero, u, &self.p, &self.pre, values, ff, &mut self.tmp);
+                if m.len() != #n_lit * #n_lit {
+                    return false;
+                }
+                m.fill(0.0);
+                for (&(r, c), value) in #pattern_name.iter().zip(values.iter()) {
+                    m[r * #n_lit + c] = *value;
+                }
                 true
             }
         });
@@ -487,42 +639,65 @@ pub fn source(
         let name = format_ident!("outputs_{}", k);
         let count = index(mode.tapes.outputs.outputs);
         let doc = format!(" Mode `{}`: the outputs, then the guards.", mode.name);
-        functions.push(slice_function(
+        let emitted = mode_tape(
             &name,
             &doc,
             &mode.tapes.outputs,
             layout,
-            [n, nu, np],
+            sizes,
+            &|o| {
+                let o = index(o);
+                quote!(out[#o])
+            },
+            quote!(out: &mut [f64; #count]),
+            quote!(out),
             &mut hoisted,
-        ));
+        );
+        scratch_temps = scratch_temps.max(emitted.temps);
+        functions.push(emitted.tokens);
         output_arms.push(quote! {
             #ki => {
-                let (Ok(q), Ok(qdot), Ok(u), Ok(out)) = (
+                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(out))) = (
                     <&[f64; #n_lit]>::try_from(q),
                     <&[f64; #n_lit]>::try_from(qdot),
                     <&[f64; #nu_lit]>::try_from(u),
-                    <&mut [f64; #count]>::try_from(&mut out[..#count]),
+                    out.get_mut(..#count).map(<&mut [f64; #count]>::try_from),
                 ) else {
                     return;
                 };
-                #name(t, q, qdot, u, &self.p, &self.pre, out);
+                #name(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
             }
         });
-        // Jacobian.
+        // Jacobians, written straight into their dense places.
         let name = format_ident!("jacobian_{}", k);
-        let count = index(mode.tapes.jacobian.outputs);
+        let square = n * n;
+        let count = index(2 * square);
         let doc = format!(
-            " Mode `{}`: df/dq row by row, then d(M v)/dq with v = q'.",
+            " Mode `{}`: df/dq row by row, then d(M v)/dq with v = q' (dense, n x n each).",
             mode.name
         );
-        functions.push(slice_function(
+        let split = mode.jacobian.entries.len();
+        let emitted = mode_tape(
             &name,
             &doc,
             &mode.tapes.jacobian,
             layout,
-            [n, nu, np],
+            sizes,
+            &|o| {
+                let (offset, e) = if o < split {
+                    (0, &mode.jacobian.entries[o])
+                } else {
+                    (square, &mode.mass_jacobian.entries[o - split])
+                };
+                let place = index(offset + e.row * n + e.column);
+                quote!(out[#place])
+            },
+            quote!(out: &mut [f64; #count]),
+            quote!(out),
             &mut hoisted,
-        ));
+        );
+        scratch_temps = scratch_temps.max(emitted.temps);
+        functions.push(emitted.tokens);
         jacobian_arms.push(quote! {
             #ki => {
                 let (Ok(q), Ok(qdot), Ok(u), Ok(out)) = (
@@ -533,25 +708,36 @@ pub fn source(
                 ) else {
                     return false;
                 };
-                #name(t, q, qdot, u, &self.p, &self.pre, out);
+                out.fill(0.0);
+                #name(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
                 true
             }
         });
         // The forcing of the sensitivity equations, spread over every parameter.
         let name = format_ident!("sensitivity_{}", k);
-        let count = index(mode.tapes.sensitivity.outputs);
+        let forcing = mode.tapes.sensitivity.outputs;
+        let count = index(forcing);
         let doc = format!(
             " Mode `{}`: for each parameter it depends on, df/dp, then d(M v)/dp with v = q'.",
             mode.name
         );
-        functions.push(slice_function(
+        let emitted = mode_tape(
             &name,
             &doc,
             &mode.tapes.sensitivity,
             layout,
-            [n, nu, np],
+            sizes,
+            &|o| {
+                let o = index(o);
+                quote!(d[#o])
+            },
+            quote!(d: &mut [f64; #count]),
+            quote!(d),
             &mut hoisted,
-        ));
+        );
+        scratch_temps = scratch_temps.max(emitted.temps);
+        scratch_values = scratch_values.max(forcing);
+        functions.push(emitted.tokens);
         let column_count = index(mode.sensitivities.len());
         let columns = mode.sensitivities.iter().map(|s| {
             let i = equations
@@ -563,18 +749,18 @@ pub fn source(
         });
         sensitivity_arms.push(quote! {
             #ki => {
-                let (Ok(q), Ok(qdot), Ok(u)) = (
+                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(d))) = (
                     <&[f64; #n_lit]>::try_from(q),
                     <&[f64; #n_lit]>::try_from(qdot),
                     <&[f64; #nu_lit]>::try_from(u),
+                    self.values.get_mut(..#count).map(<&mut [f64; #count]>::try_from),
                 ) else {
                     return false;
                 };
                 if out.len() != #n_lit * #np_lit {
                     return false;
                 }
-                let mut d = [0.0f64; #count];
-                #name(t, q, qdot, u, &self.p, &self.pre, &mut d);
+                #name(t, q, qdot, u, &self.p, &self.pre, d, &mut self.tmp);
                 out.fill(0.0);
                 let columns: [usize; #column_count] = [#(#columns),*];
                 for (slot, column) in columns.into_iter().enumerate() {
@@ -591,13 +777,17 @@ pub fn source(
             .elements
             .iter()
             .map(|(e, m)| quote!((#e.to_owned(), #m.to_owned())));
+        // States as a table read in a loop: a large model's thousands of struct literals
+        // in one function would cost rustc more than the table.
         let states = mode.states.iter().map(|s| {
             let (name, edge) = (&s.name, &s.edge);
-            let variable = match s.variable {
-                VariableKind::Across => quote!(graphsim_core::VariableKind::Across),
-                VariableKind::Through => quote!(graphsim_core::VariableKind::Through),
-            };
-            quote!(graphsim_core::equations::StateVariable { name: #name.to_owned(), edge: #edge.to_owned(), variable: #variable })
+            let across = s.variable == VariableKind::Across;
+            quote!((#name, #edge, #across))
+        });
+        let states_name = format_ident!("STATES_{}", k);
+        patterns.push(quote! {
+            /// Each state's name, edge and whether it is an across variable.
+            static #states_name: [(&str, &str, bool); #n_lit] = [#(#states),*];
         });
         let guards = mode.guards.iter().map(|g| {
             let (element, to) = (&g.element, &g.to);
@@ -611,7 +801,11 @@ pub fn source(
             graphsim_core::sim::ModeInfo {
                 name: #mode_name.to_owned(),
                 elements: vec![#(#elements),*],
-                states: vec![#(#states),*],
+                states: #states_name.iter().map(|&(name, edge, across)| graphsim_core::equations::StateVariable {
+                    name: name.to_owned(),
+                    edge: edge.to_owned(),
+                    variable: if across { graphsim_core::VariableKind::Across } else { graphsim_core::VariableKind::Through },
+                }).collect(),
                 guards: vec![#(#guards),*],
             }
         });
@@ -628,6 +822,10 @@ pub fn source(
             &mut uses,
         );
         let (t, p) = (argument(uses.t, "t"), argument(uses.p, "p"));
+        let local = uses.tmp.then(|| {
+            let count = index(s.tape.temps);
+            quote!(let mut tmp = [0.0f64; #count];)
+        });
         let name = format_ident!("scenario_input_{}", k);
         let doc = format!(
             " Scenario `{}`, input `{}`: {}",
@@ -637,6 +835,7 @@ pub fn source(
             #[doc = #doc]
             fn #name(#t: f64, #p: &[f64; #np_lit]) -> f64 {
                 let mut out = [0.0f64; 1];
+                #local
                 #(#statements)*
                 out[0]
             }
@@ -648,6 +847,15 @@ pub fn source(
     }
 
     let pre_count = index(hoisted.statements.len());
+    let max_states = index(
+        equations
+            .modes
+            .iter()
+            .map(|m| m.states.len())
+            .max()
+            .unwrap_or(0),
+    );
+    let (scratch_temps, scratch_values) = (index(scratch_temps), index(scratch_values));
     let pre_statements = &hoisted.statements;
     let fields = equations.parameters.iter().map(|p| {
         let f = field(&p.name);
@@ -709,6 +917,9 @@ pub fn source(
         /// Output names in the order the simulator writes them.
         pub const OUTPUT_NAMES: [&str; #output_count] = [#(#output_name_literals),*];
         const PRE: usize = #pre_count;
+        /// Zeros for the q' argument of functions that do not read it.
+        static ZERO_RATE: [f64; #max_states] = [0.0; #max_states];
+        #(#patterns)*
 
         /// The model's parameters, in SI units, with the model file's values as defaults.
         /// Field names are the model file's (physics notation such as `Ip`, `alpha_p`).
@@ -758,6 +969,14 @@ pub fn source(
             p: [f64; #np_lit],
             pre: [f64; PRE],
             modes: Vec<graphsim_core::sim::ModeInfo>,
+            /// Temporaries of the split functions of large modes.
+            tmp: Vec<f64>,
+            /// Mass-matrix entries and sensitivity forcing of modes too large for the stack.
+            values: Vec<f64>,
+            /// The sparse factorization of each large mode's mass matrix (unread in a
+            /// model whose modes are all small).
+            #[allow(dead_code)]
+            factors: Vec<Option<graphsim_core::sim::SparseLu>>,
             output_names: Vec<String>,
             input_names: Vec<String>,
             parameter_names: Vec<String>,
@@ -779,6 +998,9 @@ pub fn source(
                     p,
                     pre,
                     modes: vec![#(#mode_infos),*],
+                    tmp: vec![0.0; #scratch_temps],
+                    values: vec![0.0; #scratch_values],
+                    factors: vec![#(#factor_inits),*],
                     output_names: OUTPUT_NAMES.iter().map(|s| (*s).to_owned()).collect(),
                     input_names: INPUT_NAMES.iter().map(|s| (*s).to_owned()).collect(),
                     parameter_names: PARAMETER_NAMES.iter().map(|s| (*s).to_owned()).collect(),
@@ -798,7 +1020,7 @@ pub fn source(
 
             /// The Jacobians of `mode` at a point; false if the lengths do not fit.
             #[allow(clippy::too_many_arguments)]
-            pub fn jacobian(&self, mode: usize, t: f64, q: &[f64], qdot: &[f64], u: &[f64], out: &mut [f64]) -> bool {
+            pub fn jacobian(&mut self, mode: usize, t: f64, q: &[f64], qdot: &[f64], u: &[f64], out: &mut [f64]) -> bool {
                 match mode {
                     #(#jacobian_arms)*
                     _ => false,

@@ -300,17 +300,80 @@ pub struct Guard {
 pub struct Sensitivity {
     pub parameter: String,
     pub rhs: Vec<String>,
-    pub mass_matrix: Vec<Vec<String>>,
+    pub mass_matrix: SparseMatrix,
+}
+
+/// One entry of a [`SparseMatrix`].
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Entry {
+    pub row: usize,
+    pub column: usize,
+    pub expression: String,
+}
+
+/// A matrix of expressions kept as its entries that are not identically zero, row by
+/// row. The matrices of a linear graph's equations are sparse (a body's inertia, a node's
+/// capacitance), and a large model's n × n dense form would not fit in memory.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct SparseMatrix {
+    pub rows: usize,
+    pub columns: usize,
+    pub entries: Vec<Entry>,
+}
+
+impl SparseMatrix {
+    /// The expression at `(row, column)`; `None` where the entry is zero.
+    pub fn get(&self, row: usize, column: usize) -> Option<&str> {
+        let start = self
+            .entries
+            .partition_point(|e| (e.row, e.column) < (row, column));
+        self.entries
+            .get(start)
+            .filter(|e| e.row == row && e.column == column)
+            .map(|e| e.expression.as_str())
+    }
+
+    /// Every entry written out, `"0"` where there is none (for small matrices and display).
+    pub fn dense(&self) -> Vec<Vec<String>> {
+        let mut out = vec![vec!["0".to_owned(); self.columns]; self.rows];
+        for e in &self.entries {
+            out[e.row][e.column] = e.expression.clone();
+        }
+        out
+    }
+
+    /// Spreads `values` (one per entry, in entry order) over a row-major dense matrix.
+    pub fn scatter(&self, values: &[f64], dense: &mut [f64]) {
+        dense.fill(0.0);
+        for (e, v) in self.entries.iter().zip(values) {
+            dense[e.row * self.columns + e.column] = *v;
+        }
+    }
+
+    /// Whether the matrix equals its transpose, expression by expression.
+    pub fn is_symmetric(&self) -> bool {
+        self.rows == self.columns
+            && self
+                .entries
+                .iter()
+                .all(|e| self.get(e.column, e.row) == Some(e.expression.as_str()))
+    }
+
+    /// Whether every entry is on the diagonal.
+    pub fn is_diagonal(&self) -> bool {
+        self.entries.iter().all(|e| e.row == e.column)
+    }
 }
 
 /// The tapes of one mode, all over the mode's [`Layout`].
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct ModeTapes {
-    /// → M row by row (n²), then f (n).
+    /// → the entries of M in [`ModeEquations::mass_matrix`] order, then f (n).
     pub dynamics: Tape,
     /// → the mode's outputs in order, then its guards in order; may read q̇.
     pub outputs: Tape,
-    /// → ∂f/∂q row by row (n²), then ∂(M v)/∂q with v = q̇ row by row (n²).
+    /// → the entries of ∂f/∂q, then those of ∂(M v)/∂q with v = q̇, each in the order of
+    /// its [`SparseMatrix`].
     pub jacobian: Tape,
     /// → for each parameter of [`ModeEquations::sensitivities`]: ∂f/∂p (n), then ∂(M v)/∂p with v = q̇ (n).
     pub sensitivity: Tape,
@@ -333,17 +396,17 @@ pub struct ModeEquations {
     pub states: Vec<StateVariable>,
     /// States of other modes that this mode holds fixed, with their value here.
     pub fixed: Vec<(StateVariable, String)>,
-    pub mass_matrix: Vec<Vec<String>>,
+    pub mass_matrix: SparseMatrix,
     pub rhs: Vec<String>,
-    /// The same two in LaTeX.
-    pub latex_mass_matrix: Vec<Vec<String>>,
+    /// The same two in LaTeX (the same entries).
+    pub latex_mass_matrix: SparseMatrix,
     pub latex_rhs: Vec<String>,
     pub outputs: Vec<NamedExpression>,
     pub guards: Vec<Guard>,
     /// ∂f/∂q.
-    pub jacobian: Vec<Vec<String>>,
-    /// ∂(M v)/∂q with v the state derivative (written `dot_<state>`); all zero where M is constant.
-    pub mass_jacobian: Vec<Vec<String>>,
+    pub jacobian: SparseMatrix,
+    /// ∂(M v)/∂q with v the state derivative (written `dot_<state>`); empty where M is constant.
+    pub mass_jacobian: SparseMatrix,
     /// For each parameter the equations depend on.
     pub sensitivities: Vec<Sensitivity>,
     pub layout: Layout,
@@ -366,8 +429,10 @@ impl ModeEquations {
         let mut input = Vec::with_capacity(self.layout.len());
         self.layout.assemble(t, q, &[], u, p, &mut input);
         let out = self.tapes.dynamics.evaluate_alloc(&input);
-        let n = self.states.len();
-        (out[..n * n].to_vec(), out[n * n..n * n + n].to_vec())
+        let (n, entries) = (self.states.len(), self.mass_matrix.entries.len());
+        let mut m = vec![0.0; n * n];
+        self.mass_matrix.scatter(&out[..entries], &mut m);
+        (m, out[entries..entries + n].to_vec())
     }
 
     /// Solves M q̇ = f at a point (small dense solve; for checks and tools, not the hot path).

@@ -13,12 +13,12 @@ use crate::print::{Printer, Style};
 use crate::tape;
 use graphsim_core::diagnostic::{Diagnostic, EdgeField, Place};
 use graphsim_core::equations::{
-    Direction, Equations, Guard, InputUse, Layout, ModeEquations, ModeTapes, NamedExpression,
-    ParameterValue, ScenarioInput, Sensitivity, StateVariable,
+    Direction, Entry, Equations, Guard, InputUse, Layout, ModeEquations, ModeTapes,
+    NamedExpression, ParameterValue, ScenarioInput, Sensitivity, SparseMatrix, StateVariable,
 };
 use graphsim_core::expr::{self, TokenClass};
 use graphsim_core::{CoefficientValue, EdgeKind, Graph, Mode, TransducerKind, VariableKind};
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 use std::sync::OnceLock;
 use symbolica::atom::{Atom, AtomCore, AtomView, EvaluationInfo, Symbol, SymbolBuilder};
 
@@ -81,6 +81,8 @@ struct Deriver<'g> {
     printer: Printer,
     /// A user name in expressions → its internal text (modes aside: coefficients are per mode).
     names: HashMap<String, String>,
+    /// Each edge's primary symbol → the edge.
+    primary_edge: HashMap<Symbol, usize>,
     options: Options,
 }
 
@@ -177,8 +179,15 @@ impl<'g> Deriver<'g> {
             display.insert(symbols.derivative[e], format!("dot_{name}"));
             display.insert(symbols.primary[e], name);
         }
+        let primary_edge = symbols
+            .primary
+            .iter()
+            .enumerate()
+            .map(|(e, &s)| (s, e))
+            .collect();
         let mut deriver = Deriver {
             graph,
+            primary_edge,
             symbols,
             printer: Printer::new(display),
             names: HashMap::new(),
@@ -462,12 +471,13 @@ impl<'g> Deriver<'g> {
 
         // States: the differentiated primaries; the others are algebraic unknowns.
         let mut states: Vec<usize> = graph.states().into_iter().map(|s| s.edge).collect();
-        let mut algebraic: Vec<usize> = (0..model.edges.len())
-            .filter(|e| !states.contains(e))
+        let is_state: HashSet<usize> = states.iter().copied().collect();
+        let mut algebraic: BTreeSet<usize> = (0..model.edges.len())
+            .filter(|e| !is_state.contains(e))
             .collect();
         let mut solutions: Vec<(Symbol, Atom)> = Vec::new();
         let mut fixed: Vec<(usize, Atom)> = Vec::new();
-        let mut open: Vec<(Atom, usize)> = residuals;
+        let mut open = Residuals::new(residuals);
 
         loop {
             self.eliminate(&mut open, &mut algebraic, &mut solutions);
@@ -477,7 +487,7 @@ impl<'g> Deriver<'g> {
                 .map(|&e| self.symbols.primary[e])
                 .chain(states.iter().map(|&e| self.symbols.derivative[e]))
                 .collect();
-            let constraint = open.iter().position(|(r, _)| !mentions_any(r, &unknown));
+            let constraint = open.live().find(|&k| !mentions_any(open.atom(k), &unknown));
             let Some(k) = constraint else { break };
             let (r, owner) = open.remove(k);
             let chosen = states.iter().rev().copied().find(|&s| {
@@ -531,33 +541,25 @@ impl<'g> Deriver<'g> {
                         * var(self.symbols.derivative[j]);
                 }
             }
-            let substitute = |atom: &Atom| {
-                atom.replace(var(x))
-                    .with(solution.clone())
-                    .replace(var(self.symbols.derivative[s]))
-                    .with(rate.clone())
-            };
-            for r in &mut open {
-                r.0 = substitute(&r.0);
-            }
-            for (_, v) in &mut solutions {
-                *v = substitute(v);
-            }
-            solutions.push((self.symbols.derivative[s], rate.clone()));
+            open.substitute(x, &solution);
+            open.substitute(self.symbols.derivative[s], &rate);
+            solutions.push((self.symbols.derivative[s], rate));
             solutions.push((x, solution.clone()));
             fixed.push((s, solution));
             states.retain(|&e| e != s);
         }
 
         // What is left must be one equation per state, linear in the derivatives.
+        let left: HashSet<Symbol> = open
+            .live()
+            .flat_map(|k| open.atom(k).get_all_symbols(false))
+            .collect();
         let leftover: Vec<usize> = algebraic
             .iter()
             .copied()
-            .filter(|&e| {
-                open.iter()
-                    .any(|(r, _)| r.contains_symbol(self.symbols.primary[e]))
-            })
+            .filter(|&e| left.contains(&self.symbols.primary[e]))
             .collect();
+        let open = open.into_list();
         if !leftover.is_empty() || open.len() != states.len() {
             let ids: Vec<&str> = leftover
                 .iter()
@@ -579,53 +581,77 @@ impl<'g> Deriver<'g> {
                 .help("two storage elements that the mode makes one body (or one loop) must be merged into one"),
             ]);
         }
+        // Every solution in the states alone, later ones first (each names only unknowns
+        // solved after it), so that substituting is one pass per expression.
+        let mut resolved: HashMap<Symbol, Atom> = HashMap::with_capacity(solutions.len());
+        for (y, value) in solutions.iter().rev() {
+            let value = substitute_map(value, &resolved);
+            resolved.insert(*y, value);
+        }
+        let substitute_all =
+            |atom: &Atom| -> Atom { substitute_map(&fix_signs(atom.clone()), &resolved) };
+
         let n = states.len();
+        let state_position: HashMap<Symbol, usize> = states
+            .iter()
+            .enumerate()
+            .map(|(i, &s)| (self.symbols.primary[s], i))
+            .collect();
+        let derivative_position: HashMap<Symbol, usize> = states
+            .iter()
+            .enumerate()
+            .map(|(i, &s)| (self.symbols.derivative[s], i))
+            .collect();
         // Each state gets the equation of its own edge where there is one.
+        let own_row: HashMap<usize, usize> =
+            states.iter().enumerate().map(|(i, &s)| (s, i)).collect();
         let mut rows: Vec<Option<Atom>> = vec![None; n];
         let mut rest_rows = Vec::new();
         for (r, owner) in open {
-            match states.iter().position(|&s| s == owner) {
-                Some(i) if rows[i].is_none() => rows[i] = Some(r),
+            match own_row.get(&owner) {
+                Some(&i) if rows[i].is_none() => rows[i] = Some(r),
                 _ => rest_rows.push(r),
             }
         }
+        let mut free: BTreeSet<usize> = (0..n).filter(|&i| rows[i].is_none()).collect();
         for r in rest_rows {
-            let free = (0..n).find(|&i| {
-                rows[i].is_none() && !r.derivative(self.symbols.derivative[states[i]]).is_zero()
-            });
-            let i = free
-                .or_else(|| (0..n).find(|&i| rows[i].is_none()))
+            let mentioned = positions_in(&r, &derivative_position);
+            let i = mentioned
+                .into_iter()
+                .find(|i| {
+                    free.contains(i) && !r.derivative(self.symbols.derivative[states[*i]]).is_zero()
+                })
+                .or_else(|| free.first().copied())
                 .expect("as many rows as states");
+            free.remove(&i);
             rows[i] = Some(r);
         }
         let rows: Vec<Atom> = rows.into_iter().map(|r| r.expect("filled")).collect();
         let derivative_symbols: Vec<Symbol> =
             states.iter().map(|&s| self.symbols.derivative[s]).collect();
-        let mut mass: Vec<Vec<Atom>> = Vec::with_capacity(n);
+        // M entry by entry: only the derivatives a row mentions.
+        let mut mass: Vec<(usize, usize, Atom)> = Vec::new();
         let mut rhs: Vec<Atom> = Vec::with_capacity(n);
-        for r in &rows {
-            let row: Vec<Atom> = derivative_symbols
-                .iter()
-                .map(|&d| r.derivative(d))
-                .collect();
-            if row
-                .iter()
-                .any(|m| derivative_symbols.iter().any(|&d| m.contains_symbol(d)))
-            {
-                return Err(fail(
-                    "nonlinear-derivatives",
-                    format!(
-                        "an equation is not linear in the state derivatives: {}",
-                        self.printer.print(r, Style::Plain)
-                    ),
-                ));
-            }
+        for (i, r) in rows.iter().enumerate() {
             let mut at_rest = r.clone();
-            for &d in &derivative_symbols {
+            for j in positions_in(r, &derivative_position) {
+                let d = derivative_symbols[j];
+                let m = r.derivative(d);
+                if !positions_in(&m, &derivative_position).is_empty() {
+                    return Err(fail(
+                        "nonlinear-derivatives",
+                        format!(
+                            "an equation is not linear in the state derivatives: {}",
+                            self.printer.print(r, Style::Plain)
+                        ),
+                    ));
+                }
                 at_rest = at_rest.replace(var(d)).with(Atom::num(0));
+                if !m.is_zero() {
+                    mass.push((i, j, m));
+                }
             }
             rhs.push(-at_rest);
-            mass.push(row);
         }
 
         let layout = Layout {
@@ -643,26 +669,32 @@ impl<'g> Deriver<'g> {
 
         // M at the probe point, once: it decides each row's sign (diagonal positive) and,
         // since negating rows keeps the rank, the full-rank self-check.
-        let flat: Vec<Atom> = mass.iter().flatten().cloned().collect();
-        let m_values = tape::build(&flat, &layout_atoms, &probe)
+        let entries: Vec<Atom> = mass.iter().map(|(_, _, m)| m.clone()).collect();
+        let m_values = tape::build(&entries, &layout_atoms, &probe)
             .map(|tape| tape.evaluate_alloc(&probe))
             .map_err(|m| fail("symbolica", m))?;
-        for i in 0..n {
-            if m_values[i * n + i] < 0.0 {
-                for m in &mut mass[i] {
-                    *m = -m.clone();
-                }
-                rhs[i] = -rhs[i].clone();
+        let negative: HashSet<usize> = mass
+            .iter()
+            .zip(&m_values)
+            .filter(|((i, j, _), v)| i == j && **v < 0.0)
+            .map(|((i, _, _), _)| *i)
+            .collect();
+        for (i, _, m) in &mut mass {
+            if negative.contains(i) {
+                *m = -m.clone();
             }
+        }
+        for &i in &negative {
+            rhs[i] = -rhs[i].clone();
         }
 
         // Self-check: the mass matrix has full rank.
-        let m = nalgebra::DMatrix::from_row_slice(n, n, &m_values);
-        let rank = if n == 0 {
-            0
-        } else {
-            m.rank(1e-12 * m.amax().max(1e-300))
-        };
+        let numeric: Vec<(usize, usize, f64)> = mass
+            .iter()
+            .zip(&m_values)
+            .map(|((i, j, _), v)| (*i, *j, *v))
+            .collect();
+        let rank = sparse_rank(n, &numeric);
         if rank < n {
             let ids: Vec<&str> = states.iter().map(|&s| model.edges[s].id.as_str()).collect();
             return Err(vec![
@@ -675,19 +707,17 @@ impl<'g> Deriver<'g> {
         }
 
         // Self-check: Tellegen's theorem, Σ across·through = 0 identically.
-        let substitute_all = |atom: &Atom| -> Atom {
-            let mut out = fix_signs(atom.clone());
-            for (y, value) in solutions.iter().rev() {
-                out = out.replace(var(*y)).with(value.clone());
-            }
-            out
-        };
-        let mut power = Atom::num(0);
-        for e in 0..model.edges.len() {
-            let across = self.parse(&a(e)).map_err(|m| fail("symbolica", m))?;
-            let through = self.parse(&t(e)).map_err(|m| fail("symbolica", m))?;
-            power += across * through;
-        }
+        let power_text = (0..model.edges.len())
+            .map(|e| format!("{}*{}", a(e), t(e)))
+            .collect::<Vec<_>>()
+            .join(" + ");
+        let power = self
+            .parse(if power_text.is_empty() {
+                "0"
+            } else {
+                &power_text
+            })
+            .map_err(|m| fail("symbolica", m))?;
         let power = substitute_all(&power).expand();
         if !power.is_zero() {
             return Err(fail(
@@ -711,19 +741,25 @@ impl<'g> Deriver<'g> {
                     .map(|o| (o.name.clone(), o.expression.clone())),
             )
             .collect();
+        let mut named: HashSet<String> = output_names.iter().map(|(n, _)| n.clone()).collect();
         // Every state of every mode is an output, so that the runtime can carry the state
         // across a mode switch by name (a state a mode holds fixed comes out at its value).
-        for st in graph.states() {
-            if !output_names.iter().any(|(n, _)| n == &st.name) {
+        let state_outputs: Vec<(String, String)> = graph
+            .states()
+            .into_iter()
+            .filter(|st| named.insert(st.name.clone()))
+            .map(|st| {
                 let name = graph.edge_variable_name(st.edge, st.variable);
-                output_names.insert(model.variables.len(), (st.name.clone(), name));
-            }
-        }
+                (st.name, name)
+            })
+            .collect();
+        let at = model.variables.len();
+        output_names.splice(at..at, state_outputs);
         if self.options.all_edge_variables {
             for e in 0..model.edges.len() {
                 for kind in [VariableKind::Through, VariableKind::Across] {
                     let name = graph.edge_variable_name(e, kind);
-                    if !output_names.iter().any(|(n, _)| n == &name) {
+                    if named.insert(name.clone()) {
                         output_names.push((name.clone(), name));
                     }
                 }
@@ -770,7 +806,7 @@ impl<'g> Deriver<'g> {
             ("power_in", delivered),
             ("power_lost", lost),
         ] {
-            if output_names.iter().any(|(n, _)| n == name) || self.names.contains_key(name) {
+            if named.contains(name) || self.names.contains_key(name) {
                 continue;
             }
             let text = if terms.is_empty() {
@@ -844,32 +880,45 @@ impl<'g> Deriver<'g> {
             ));
         }
 
-        // Derivatives.
+        // Derivatives, entry by entry where the variable occurs.
         let state_symbols: Vec<Symbol> = states.iter().map(|&s| self.symbols.primary[s]).collect();
-        let jacobian: Vec<Vec<Atom>> = rhs
+        let jacobian = sparse_derivatives(&rhs, &state_symbols, &state_position);
+        let mut mass_times_rate: Vec<Atom> = vec![Atom::num(0); n];
+        for (i, j, m) in &mass {
+            mass_times_rate[*i] += m * var(derivative_symbols[*j]);
+        }
+        let mass_jacobian = sparse_derivatives(&mass_times_rate, &state_symbols, &state_position);
+        let parameter_position: HashMap<Symbol, usize> = self
+            .symbols
+            .parameters
             .iter()
-            .map(|f| state_symbols.iter().map(|&q| f.derivative(q)).collect())
+            .enumerate()
+            .map(|(i, &p)| (p, i))
             .collect();
-        let mass_times_rate: Vec<Atom> = mass
-            .iter()
-            .map(|row| {
-                row.iter()
-                    .zip(&derivative_symbols)
-                    .fold(Atom::num(0), |acc, (m, &d)| acc + m * var(d))
-            })
-            .collect();
-        let mass_jacobian: Vec<Vec<Atom>> = mass_times_rate
-            .iter()
-            .map(|mv| state_symbols.iter().map(|&q| mv.derivative(q)).collect())
-            .collect();
-        let mut used_parameters: Vec<usize> = Vec::new();
-        for (i, &p) in self.symbols.parameters.iter().enumerate() {
-            if rhs
-                .iter()
-                .chain(mass.iter().flatten())
-                .any(|x| x.contains_symbol(p))
-            {
-                used_parameters.push(i);
+        // For each parameter the equations read: ∂f/∂p, ∂(M v)/∂p by row and ∂M/∂p by entry.
+        let mut by_parameter: BTreeMap<usize, ParameterDerivatives> = BTreeMap::new();
+        for (i, f) in rhs.iter().enumerate() {
+            for k in positions_in(f, &parameter_position) {
+                let d = f.derivative(self.symbols.parameters[k]);
+                by_parameter.entry(k).or_default().rhs.push((i, d));
+            }
+        }
+        for (i, mv) in mass_times_rate.iter().enumerate() {
+            for k in positions_in(mv, &parameter_position) {
+                let d = mv.derivative(self.symbols.parameters[k]);
+                by_parameter
+                    .entry(k)
+                    .or_default()
+                    .mass_times_rate
+                    .push((i, d));
+            }
+        }
+        for (i, j, m) in &mass {
+            for k in positions_in(m, &parameter_position) {
+                let d = m.derivative(self.symbols.parameters[k]);
+                if !d.is_zero() {
+                    by_parameter.entry(k).or_default().mass.push((*i, *j, d));
+                }
             }
         }
 
@@ -880,7 +929,7 @@ impl<'g> Deriver<'g> {
         allowed.insert(abs);
         let everything = mass
             .iter()
-            .flatten()
+            .map(|(_, _, m)| m)
             .chain(&rhs)
             .chain(outputs.iter().map(|(_, o)| o))
             .chain(guards.iter().map(|(_, g)| g));
@@ -901,21 +950,22 @@ impl<'g> Deriver<'g> {
         }
 
         let print = |x: &Atom| self.printer.print(x, Style::Plain);
-        let print_matrix = |m: &[Vec<Atom>]| {
-            m.iter()
-                .map(|row| row.iter().map(print).collect())
-                .collect()
+        let sparse = |entries: &[(usize, usize, Atom)], style: Style| SparseMatrix {
+            rows: n,
+            columns: n,
+            entries: entries
+                .iter()
+                .map(|(row, column, x)| Entry {
+                    row: *row,
+                    column: *column,
+                    expression: self.printer.print(x, style),
+                })
+                .collect(),
         };
-        let flatten = |m: &[Vec<Atom>]| m.iter().flatten().cloned().collect::<Vec<_>>();
         let build = |exprs: Vec<Atom>| {
             tape::build(&exprs, &layout_atoms, &probe).map_err(|m| fail("symbolica", m))
         };
-        let dynamics = build(
-            flatten(&mass)
-                .into_iter()
-                .chain(rhs.iter().cloned())
-                .collect(),
-        )?;
+        let dynamics = build(entry_values(&mass).chain(rhs.iter().cloned()).collect())?;
         let output_tape = build(
             outputs
                 .iter()
@@ -924,26 +974,27 @@ impl<'g> Deriver<'g> {
                 .collect(),
         )?;
         let jacobian_tape = build(
-            flatten(&jacobian)
-                .into_iter()
-                .chain(flatten(&mass_jacobian))
+            entry_values(&jacobian)
+                .chain(entry_values(&mass_jacobian))
                 .collect(),
         )?;
         let mut sensitivities = Vec::new();
         let mut sensitivity_exprs = Vec::new();
-        for &i in &used_parameters {
-            let p = self.symbols.parameters[i];
-            let df: Vec<Atom> = rhs.iter().map(|f| f.derivative(p)).collect();
-            let dm: Vec<Vec<Atom>> = mass
-                .iter()
-                .map(|row| row.iter().map(|m| m.derivative(p)).collect())
-                .collect();
+        for (&k, d) in &by_parameter {
+            let spread = |by_row: &[(usize, Atom)]| {
+                let mut column = vec![Atom::num(0); n];
+                for (i, x) in by_row {
+                    column[*i] = x.clone();
+                }
+                column
+            };
+            let df = spread(&d.rhs);
             sensitivity_exprs.extend(df.iter().cloned());
-            sensitivity_exprs.extend(mass_times_rate.iter().map(|mv| mv.derivative(p)));
+            sensitivity_exprs.extend(spread(&d.mass_times_rate));
             sensitivities.push(Sensitivity {
-                parameter: model.parameters[i].name.clone(),
+                parameter: model.parameters[k].name.clone(),
                 rhs: df.iter().map(print).collect(),
-                mass_matrix: print_matrix(&dm),
+                mass_matrix: sparse(&d.mass, Style::Plain),
             });
         }
         let sensitivity_tape = build(sensitivity_exprs)?;
@@ -966,18 +1017,11 @@ impl<'g> Deriver<'g> {
             states: states.iter().map(|&s| state_variable(s)).collect(),
             fixed: fixed
                 .iter()
-                .map(|(s, v)| (state_variable(*s), print(v)))
+                .map(|(s, v)| (state_variable(*s), print(&substitute_map(v, &resolved))))
                 .collect(),
-            mass_matrix: print_matrix(&mass),
+            mass_matrix: sparse(&mass, Style::Plain),
             rhs: rhs.iter().map(print).collect(),
-            latex_mass_matrix: mass
-                .iter()
-                .map(|row| {
-                    row.iter()
-                        .map(|m| self.printer.print(m, Style::Latex))
-                        .collect()
-                })
-                .collect(),
+            latex_mass_matrix: sparse(&mass, Style::Latex),
             latex_rhs: rhs
                 .iter()
                 .map(|f| self.printer.print(f, Style::Latex))
@@ -996,8 +1040,8 @@ impl<'g> Deriver<'g> {
                     g
                 })
                 .collect(),
-            jacobian: print_matrix(&jacobian),
-            mass_jacobian: print_matrix(&mass_jacobian),
+            jacobian: sparse(&jacobian, Style::Plain),
+            mass_jacobian: sparse(&mass_jacobian, Style::Plain),
             sensitivities,
             layout,
             tapes: ModeTapes {
@@ -1065,62 +1109,251 @@ impl<'g> Deriver<'g> {
     }
 
     /// Solves residuals for algebraic unknowns until none can be solved: first each
-    /// edge's own unknown with a coefficient free of unknowns, then any unknown.
+    /// edge's own unknown with a coefficient free of unknowns, then any unknown with such
+    /// a coefficient, then the same with any coefficient. A solved unknown is substituted
+    /// only into the residuals that mention it, and only those are looked at again.
     fn eliminate(
         &self,
-        open: &mut Vec<(Atom, usize)>,
-        algebraic: &mut Vec<usize>,
+        open: &mut Residuals,
+        algebraic: &mut BTreeSet<usize>,
         solutions: &mut Vec<(Symbol, Atom)>,
     ) {
-        let unknown_symbols = |algebraic: &[usize]| -> HashSet<Symbol> {
-            algebraic
-                .iter()
-                .map(|&e| self.symbols.primary[e])
-                .chain(self.symbols.derivative.iter().copied())
-                .collect()
-        };
-        'search: loop {
-            let unknowns = unknown_symbols(algebraic);
-            for pass in 0..4 {
-                let own_only = pass % 2 == 0;
-                let constant_only = pass < 2;
-                for k in 0..open.len() {
-                    let (r, owner) = &open[k];
-                    let candidates: Vec<usize> = if own_only {
-                        algebraic.iter().copied().filter(|e| e == owner).collect()
-                    } else {
-                        algebraic.clone()
+        let mut unknowns: HashSet<Symbol> = algebraic
+            .iter()
+            .map(|&e| self.symbols.primary[e])
+            .chain(self.symbols.derivative.iter().copied())
+            .collect();
+        // The best way each residual can be solved: (rank of the rule above, edge).
+        let choose =
+            |r: &Atom, owner: usize, algebraic: &BTreeSet<usize>, unknowns: &HashSet<Symbol>| {
+                let mut best: Option<(u8, usize)> = None;
+                for e in positions_in(r, &self.primary_edge) {
+                    if !algebraic.contains(&e) {
+                        continue;
+                    }
+                    let y = self.symbols.primary[e];
+                    let coef = r.derivative(y);
+                    if coef.is_zero() || coef.contains_symbol(y) {
+                        continue;
+                    }
+                    let rule = match (e == owner, !mentions_any(&coef, unknowns)) {
+                        (true, true) => 0,
+                        (false, true) => 1,
+                        (true, false) => 2,
+                        (false, false) => 3,
                     };
-                    for e in candidates {
-                        let y = self.symbols.primary[e];
-                        if !r.contains_symbol(y) {
-                            continue;
-                        }
-                        let coef = r.derivative(y);
-                        if coef.is_zero()
-                            || coef.contains_symbol(y)
-                            || (constant_only && mentions_any(&coef, &unknowns))
-                        {
-                            continue;
-                        }
-                        let rest = r.replace(var(y)).with(Atom::num(0));
-                        let solution = -(rest / coef);
-                        let _ = open.remove(k);
-                        for (other, _) in open.iter_mut() {
-                            *other = other.replace(var(y)).with(solution.clone());
-                        }
-                        for (_, v) in solutions.iter_mut() {
-                            *v = v.replace(var(y)).with(solution.clone());
-                        }
-                        solutions.push((y, solution));
-                        algebraic.retain(|&a| a != e);
-                        continue 'search;
+                    if best.is_none_or(|(b, _)| rule < b) {
+                        best = Some((rule, e));
                     }
                 }
+                best
+            };
+        let mut queue: BTreeSet<(u8, usize, usize)> = BTreeSet::new();
+        let mut queued: HashMap<usize, (u8, usize)> = HashMap::new();
+        for k in open.live().collect::<Vec<_>>() {
+            let (r, owner) = open.get(k);
+            if let Some((rule, e)) = choose(r, owner, algebraic, &unknowns) {
+                queue.insert((rule, k, e));
+                queued.insert(k, (rule, e));
             }
-            break;
+        }
+        while let Some((_, k, e)) = queue.pop_first() {
+            queued.remove(&k);
+            let (r, _) = open.remove(k);
+            let y = self.symbols.primary[e];
+            let coef = r.derivative(y);
+            let rest = r.replace(var(y)).with(Atom::num(0));
+            let solution = -(rest / coef);
+            algebraic.remove(&e);
+            unknowns.remove(&y);
+            for changed in open.substitute(y, &solution) {
+                if let Some((rule, e)) = queued.remove(&changed) {
+                    queue.remove(&(rule, changed, e));
+                }
+                let (r, owner) = open.get(changed);
+                if let Some((rule, e)) = choose(r, owner, algebraic, &unknowns) {
+                    queue.insert((rule, changed, e));
+                    queued.insert(changed, (rule, e));
+                }
+            }
+            solutions.push((y, solution));
         }
     }
+}
+
+/// The residuals still open in one mode, with the residuals each symbol occurs in, so
+/// that substituting a solved unknown touches only where it appears.
+struct Residuals {
+    slots: Vec<Option<(Atom, usize)>>,
+    /// May list a residual more than once or after the symbol left it: checked on use.
+    occurs: HashMap<Symbol, Vec<usize>>,
+}
+
+impl Residuals {
+    fn new(list: Vec<(Atom, usize)>) -> Residuals {
+        let mut residuals = Residuals {
+            slots: list.into_iter().map(Some).collect(),
+            occurs: HashMap::new(),
+        };
+        for k in 0..residuals.slots.len() {
+            residuals.index(k);
+        }
+        residuals
+    }
+
+    fn index(&mut self, k: usize) {
+        if let Some((atom, _)) = &self.slots[k] {
+            for s in atom.get_all_symbols(false) {
+                self.occurs.entry(s).or_default().push(k);
+            }
+        }
+    }
+
+    fn live(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.slots.len()).filter(|&k| self.slots[k].is_some())
+    }
+
+    fn get(&self, k: usize) -> (&Atom, usize) {
+        let (atom, owner) = self.slots[k].as_ref().expect("a live residual");
+        (atom, *owner)
+    }
+
+    fn atom(&self, k: usize) -> &Atom {
+        self.get(k).0
+    }
+
+    fn remove(&mut self, k: usize) -> (Atom, usize) {
+        self.slots[k].take().expect("a live residual")
+    }
+
+    /// Replaces `y` by `value` wherever it occurs; returns the residuals that changed.
+    fn substitute(&mut self, y: Symbol, value: &Atom) -> Vec<usize> {
+        let mut candidates = self.occurs.remove(&y).unwrap_or_default();
+        candidates.sort_unstable();
+        candidates.dedup();
+        let mut changed = Vec::new();
+        for k in candidates {
+            if let Some((atom, _)) = &mut self.slots[k]
+                && atom.contains_symbol(y)
+            {
+                *atom = atom.replace(var(y)).with(value.clone());
+                changed.push(k);
+            }
+        }
+        for &k in &changed {
+            self.index(k);
+        }
+        changed
+    }
+
+    fn into_list(self) -> Vec<(Atom, usize)> {
+        self.slots.into_iter().flatten().collect()
+    }
+}
+
+/// ∂f/∂p, ∂(M v)/∂p and ∂M/∂p of one parameter, where they are not zero.
+#[derive(Default)]
+struct ParameterDerivatives {
+    rhs: Vec<(usize, Atom)>,
+    mass_times_rate: Vec<(usize, Atom)>,
+    mass: Vec<(usize, usize, Atom)>,
+}
+
+/// The positions (in `table`) of the symbols `atom` mentions, in increasing order.
+fn positions_in(atom: &Atom, table: &HashMap<Symbol, usize>) -> Vec<usize> {
+    let mut out: Vec<usize> = atom
+        .get_all_symbols(false)
+        .iter()
+        .filter_map(|s| table.get(s).copied())
+        .collect();
+    out.sort_unstable();
+    out
+}
+
+/// Each row's derivatives by the `variables` it mentions (`table` gives their positions).
+fn sparse_derivatives(
+    rows: &[Atom],
+    variables: &[Symbol],
+    table: &HashMap<Symbol, usize>,
+) -> Vec<(usize, usize, Atom)> {
+    let mut out = Vec::new();
+    for (i, f) in rows.iter().enumerate() {
+        for j in positions_in(f, table) {
+            let d = f.derivative(variables[j]);
+            if !d.is_zero() {
+                out.push((i, j, d));
+            }
+        }
+    }
+    out
+}
+
+fn entry_values(entries: &[(usize, usize, Atom)]) -> impl Iterator<Item = Atom> + '_ {
+    entries.iter().map(|(_, _, x)| x.clone())
+}
+
+/// Replaces every variable that `map` names by its value, in one pass over `atom`.
+fn substitute_map(atom: &Atom, map: &HashMap<Symbol, Atom>) -> Atom {
+    if map.is_empty() {
+        return atom.clone();
+    }
+    atom.replace_map(|term, _context, out| {
+        if let AtomView::Var(v) = term
+            && let Some(value) = map.get(&v.get_symbol())
+        {
+            **out = value.clone();
+        }
+    })
+}
+
+/// The rank of a sparse n × n matrix by Gaussian elimination with partial pivoting,
+/// touching only entries that are not zero (a chain's or a ladder's mass matrix is
+/// diagonal or banded, so this is linear where a dense rank would be cubic).
+fn sparse_rank(n: usize, entries: &[(usize, usize, f64)]) -> usize {
+    let scale = entries
+        .iter()
+        .fold(0.0f64, |m, e| m.max(e.2.abs()))
+        .max(1e-300);
+    let tolerance = 1e-12 * scale;
+    let mut rows: Vec<BTreeMap<usize, f64>> = vec![BTreeMap::new(); n];
+    let mut in_column: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n];
+    for &(i, j, v) in entries {
+        if v != 0.0 {
+            *rows[i].entry(j).or_insert(0.0) += v;
+            in_column[j].insert(i);
+        }
+    }
+    let mut used = vec![false; n];
+    let mut rank = 0;
+    for c in 0..n {
+        let pivot = in_column[c]
+            .iter()
+            .copied()
+            .filter(|&r| !used[r])
+            .map(|r| (r, rows[r].get(&c).copied().unwrap_or(0.0)))
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()));
+        let Some((p, pivot_value)) = pivot else {
+            continue;
+        };
+        if pivot_value.abs() <= tolerance {
+            continue;
+        }
+        used[p] = true;
+        rank += 1;
+        let pivot_row: Vec<(usize, f64)> = rows[p].iter().map(|(&k, &v)| (k, v)).collect();
+        let targets: Vec<usize> = in_column[c].iter().copied().filter(|&r| !used[r]).collect();
+        for r in targets {
+            let factor = rows[r].get(&c).copied().unwrap_or(0.0) / pivot_value;
+            for &(k, v) in &pivot_row {
+                let entry = rows[r].entry(k).or_insert(0.0);
+                *entry -= factor * v;
+                in_column[k].insert(r);
+            }
+            rows[r].remove(&c);
+            in_column[c].remove(&r);
+        }
+    }
+    rank
 }
 
 /// A number or function name as symbolica should read it: numbers as exact fractions,

@@ -188,7 +188,7 @@ fn torque_converter_free_stator_modes_are_the_papers() {
         assert_eq!(names, ["omega_p", "omega_t", "omega_s", "Q"]);
         // The paper's mass matrix, symbol for symbol.
         assert_eq!(
-            mode.mass_matrix,
+            mode.mass_matrix.dense(),
             [
                 ["Ip", "0", "0", "rho*Sp"],
                 ["0", "It", "0", "rho*St"],
@@ -237,7 +237,7 @@ fn torque_converter_locked_stator_modes_are_the_papers() {
             ("omega_s", "0")
         );
         assert_eq!(
-            mode.mass_matrix,
+            mode.mass_matrix.dense(),
             [
                 ["Ip", "0", "rho*Sp"],
                 ["0", "It", "rho*St"],
@@ -332,7 +332,7 @@ fn fig2_equations_are_the_hand_derived_ones() {
     let mode = &eq.modes[0];
     let names: Vec<&str> = mode.states.iter().map(|s| s.name.as_str()).collect();
     assert_eq!(names, ["omega", "tau_k"]);
-    assert_eq!(mode.mass_matrix, [["I", "0"], ["0", "1"]]);
+    assert_eq!(mode.mass_matrix.dense(), [["I", "0"], ["0", "1"]]);
     // I ω̇ = F − c ω − τ_k,  τ̇_k = k ω.
     let params = eq.parameter_values();
     let (i, k, c) = (params[0], params[1], params[2]);
@@ -455,7 +455,10 @@ fn derivatives_match_finite_differences() {
         let mut input = Vec::new();
         mode.layout
             .assemble(1.0, &q, &qdot, &u, &params, &mut input);
-        let jac = mode.tapes.jacobian.evaluate_alloc(&input);
+        let jac_entries = mode.tapes.jacobian.evaluate_alloc(&input);
+        let mut jac = vec![0.0; n * n];
+        mode.jacobian
+            .scatter(&jac_entries[..mode.jacobian.entries.len()], &mut jac);
         let f_at = |q: &[f64], p: &[f64]| mode.mass_and_rhs(1.0, q, &u, p);
         for j in 0..n {
             let h = 1e-6 * q[j].abs().max(1e-3);
@@ -600,7 +603,7 @@ fn torque_converter_right_hand_sides_are_exactly_the_papers() {
             );
         }
         // The derived text reads back as the same function (the printer loses nothing).
-        for row in &mode.mass_matrix {
+        for row in &mode.mass_matrix.dense() {
             for m in row {
                 assert!(graphsim_symbolic::identical(m, m).unwrap());
             }

@@ -41,7 +41,7 @@ fn a_locked_clutch_makes_two_inertias_one_body() {
     assert_eq!(locked.states.len(), 1, "one body while locked");
     assert_eq!(locked.fixed.len(), 1);
     assert!(
-        graphsim_symbolic::identical(&locked.mass_matrix[0][0], "Ia + Ib").unwrap(),
+        graphsim_symbolic::identical(locked.mass_matrix.get(0, 0).unwrap(), "Ia + Ib").unwrap(),
         "{:?}",
         locked.mass_matrix
     );
@@ -53,7 +53,7 @@ fn a_locked_clutch_makes_two_inertias_one_body() {
     );
     let free = eq.mode_with(&[("K", "free")]).unwrap();
     assert_eq!(free.states.len(), 2);
-    assert_eq!(free.mass_matrix, [["Ia", "0"], ["0", "Ib"]]);
+    assert_eq!(free.mass_matrix.dense(), [["Ia", "0"], ["0", "Ib"]]);
 }
 
 #[test]
@@ -78,7 +78,7 @@ fn two_inertias_on_one_body_add_up() {
     let eq = derive(&model).unwrap();
     let mode = &eq.modes[0];
     assert_eq!(mode.states.len(), 1);
-    assert!(graphsim_symbolic::identical(&mode.mass_matrix[0][0], "I1 + I2").unwrap());
+    assert!(graphsim_symbolic::identical(mode.mass_matrix.get(0, 0).unwrap(), "I1 + I2").unwrap());
     assert!(graphsim_symbolic::identical(&mode.rhs[0], "T").unwrap());
 }
 

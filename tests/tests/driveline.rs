@@ -65,11 +65,13 @@ fn the_vehicle_reflects_through_gear_final_drive_and_wheel_onto_the_turbine() {
     assert_eq!(names, ["omega_p", "omega_t", "Q"]);
     let reflected = "It + (Jw + r_w^2*m_v)/(i_g*i_fd)^2";
     assert!(
-        graphsim_symbolic::identical(&locked.mass_matrix[1][1], reflected).unwrap(),
+        graphsim_symbolic::identical(locked.mass_matrix.get(1, 1).unwrap(), reflected).unwrap(),
         "{}",
-        locked.mass_matrix[1][1]
+        locked.mass_matrix.get(1, 1).unwrap()
     );
-    assert!(graphsim_symbolic::identical(&locked.mass_matrix[0][0], "Je + Ip").unwrap());
+    assert!(
+        graphsim_symbolic::identical(locked.mass_matrix.get(0, 0).unwrap(), "Je + Ip").unwrap()
+    );
 }
 
 fn launch(system: &mut dyn HybridSystem) -> Trajectory {

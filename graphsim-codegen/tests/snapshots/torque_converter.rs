@@ -44,7 +44,81 @@ pub const OUTPUT_NAMES: [&str; 13] = [
     "power_in",
     "power_lost",
 ];
-const PRE: usize = 1351;
+const PRE: usize = 1277;
+/// Zeros for the q' argument of functions that do not read it.
+static ZERO_RATE: [f64; 4] = [0.0; 4];
+/// Row and column of each entry of the mass matrix that is not zero.
+static MASS_PATTERN_0: [(usize, usize); 7] = [
+    (0, 0),
+    (0, 2),
+    (1, 1),
+    (1, 2),
+    (2, 0),
+    (2, 1),
+    (2, 2),
+];
+/// Each state's name, edge and whether it is an across variable.
+static STATES_0: [(&str, &str, bool); 3] = [
+    ("omega_p", "5", true),
+    ("omega_t", "15", true),
+    ("Q", "29", false),
+];
+/// Row and column of each entry of the mass matrix that is not zero.
+static MASS_PATTERN_1: [(usize, usize); 7] = [
+    (0, 0),
+    (0, 2),
+    (1, 1),
+    (1, 2),
+    (2, 0),
+    (2, 1),
+    (2, 2),
+];
+/// Each state's name, edge and whether it is an across variable.
+static STATES_1: [(&str, &str, bool); 3] = [
+    ("omega_p", "5", true),
+    ("omega_t", "15", true),
+    ("Q", "29", false),
+];
+/// Row and column of each entry of the mass matrix that is not zero.
+static MASS_PATTERN_2: [(usize, usize); 10] = [
+    (0, 0),
+    (0, 3),
+    (1, 1),
+    (1, 3),
+    (2, 2),
+    (2, 3),
+    (3, 0),
+    (3, 1),
+    (3, 2),
+    (3, 3),
+];
+/// Each state's name, edge and whether it is an across variable.
+static STATES_2: [(&str, &str, bool); 4] = [
+    ("omega_p", "5", true),
+    ("omega_t", "15", true),
+    ("omega_s", "23", true),
+    ("Q", "29", false),
+];
+/// Row and column of each entry of the mass matrix that is not zero.
+static MASS_PATTERN_3: [(usize, usize); 10] = [
+    (0, 0),
+    (0, 3),
+    (1, 1),
+    (1, 3),
+    (2, 2),
+    (2, 3),
+    (3, 0),
+    (3, 1),
+    (3, 2),
+    (3, 3),
+];
+/// Each state's name, edge and whether it is an across variable.
+static STATES_3: [(&str, &str, bool); 4] = [
+    ("omega_p", "5", true),
+    ("omega_t", "15", true),
+    ("omega_s", "23", true),
+    ("Q", "29", false),
+];
 /// The model's parameters, in SI units, with the model file's values as defaults.
 /// Field names are the model file's (physics notation such as `Ip`, `alpha_p`).
 #[allow(non_snake_case)]
@@ -249,194 +323,194 @@ fn precompute(p: &[f64; 21], pre: &mut [f64; PRE]) {
     pre[41] = p[17] * -0.5;
     pre[42] = p[4] * pre[4];
     pre[43] = p[1];
-    pre[44] = 0.0;
-    pre[45] = 0.0;
-    pre[46] = p[2];
-    pre[47] = pre[0];
-    pre[48] = pre[1];
-    pre[49] = p[0] * p[9];
-    pre[50] = graphsim_core::equations::powi(p[19], -1);
-    pre[51] = p[11].tan();
-    pre[52] = p[5] * pre[51];
-    pre[53] = -(pre[50] * pre[52]);
-    pre[54] = p[12].tan();
-    pre[55] = p[6] * pre[54];
-    pre[56] = pre[50] * pre[55];
-    pre[57] = pre[53] + pre[56];
-    pre[58] = p[5] * p[5];
-    pre[59] = p[19] * p[19];
-    pre[60] = graphsim_core::equations::powi(pre[59], -1);
-    pre[61] = p[10].tan();
-    pre[62] = pre[61] * pre[61];
-    pre[63] = 1.0 + pre[62];
-    pre[64] = pre[60] * pre[63];
-    pre[65] = pre[51] * pre[51];
-    pre[66] = 1.0 + pre[65];
-    pre[67] = pre[60] * pre[66];
-    pre[68] = pre[54] * pre[54];
-    pre[69] = 1.0 + pre[68];
-    pre[70] = pre[60] * pre[69];
-    pre[71] = pre[64] + pre[67] + pre[70];
-    pre[72] = p[0] * p[16] * pre[71];
-    pre[73] = p[15].tan();
-    pre[74] = -(pre[73]);
-    pre[75] = pre[51] + pre[74];
-    pre[76] = -(p[6]);
-    pre[77] = p[13].tan();
-    pre[78] = -(pre[77]);
-    pre[79] = pre[54] + pre[78];
-    pre[80] = p[14].tan();
-    pre[81] = -(pre[80]);
-    pre[82] = pre[61] + pre[81];
-    pre[83] = p[0] * p[17];
-    pre[84] = p[0] * p[18] * 0.5;
-    pre[85] = -(p[20]);
-    pre[86] = 0.0;
-    pre[87] = p[4] * p[4];
-    pre[88] = -(p[0]);
-    pre[89] = graphsim_core::equations::powi(p[19], -1);
-    pre[90] = p[10].tan();
-    pre[91] = p[4] * pre[90];
-    pre[92] = p[12].tan();
-    pre[93] = -(p[6]);
-    pre[94] = pre[92] * pre[93];
-    pre[95] = pre[89] * pre[90];
-    pre[96] = p[4] * pre[95];
-    pre[97] = pre[89] * pre[94];
-    pre[98] = pre[96] + pre[97];
-    pre[99] = p[5] * p[5];
-    pre[100] = pre[88] * pre[99];
-    pre[101] = p[11].tan();
-    pre[102] = p[5] * pre[101];
-    pre[103] = -(pre[96]);
-    pre[104] = pre[89] * pre[102];
-    pre[105] = pre[103] + pre[104];
-    pre[106] = p[14].tan();
-    pre[107] = -(pre[106]);
-    pre[108] = pre[90] + pre[107];
-    pre[109] = p[13].tan();
-    pre[110] = -(pre[109]);
-    pre[111] = pre[92] + pre[110];
-    pre[112] = p[6] * p[17];
-    pre[113] = p[15].tan();
-    pre[114] = -(pre[113]);
-    pre[115] = pre[101] + pre[114];
-    pre[116] = -(p[17]);
-    pre[117] = p[19] * p[19];
-    pre[118] = graphsim_core::equations::powi(pre[117], -1);
-    pre[119] = pre[90] * pre[90];
-    pre[120] = 1.0 + pre[119];
-    pre[121] = pre[118] * pre[120];
-    pre[122] = pre[101] * pre[101];
-    pre[123] = 1.0 + pre[122];
-    pre[124] = pre[118] * pre[123];
-    pre[125] = pre[92] * pre[92];
-    pre[126] = 1.0 + pre[125];
-    pre[127] = pre[118] * pre[126];
-    pre[128] = pre[121] + pre[124] + pre[127];
-    pre[129] = p[16] * pre[128];
-    pre[130] = pre[89] * pre[115];
-    pre[131] = pre[89] * pre[111];
-    pre[132] = pre[89] * pre[108];
-    pre[133] = 0.0;
-    pre[134] = 0.0;
-    pre[135] = 0.0;
-    pre[136] = 0.0;
-    pre[137] = 0.0;
-    pre[138] = 0.0;
-    pre[139] = 0.0;
-    pre[140] = 0.0;
-    pre[141] = 0.0;
-    pre[142] = 0.0;
-    pre[143] = graphsim_core::equations::powi(p[19], -1);
-    pre[144] = p[10].tan();
-    pre[145] = p[4] * pre[144];
-    pre[146] = pre[143] * pre[145];
-    pre[147] = p[12].tan();
-    pre[148] = -(pre[143]);
-    pre[149] = p[6] * pre[147];
-    pre[150] = pre[148] * pre[149];
-    pre[151] = pre[146] + pre[150];
-    pre[152] = p[4] * p[4];
-    pre[153] = pre[145] * pre[148];
-    pre[154] = p[11].tan();
-    pre[155] = p[5] * pre[154];
-    pre[156] = pre[143] * pre[155];
-    pre[157] = pre[153] + pre[156];
-    pre[158] = p[5] * p[5];
-    pre[159] = -(pre[149]);
-    pre[160] = p[19] * p[19];
-    pre[161] = graphsim_core::equations::powi(pre[160], -1);
-    pre[162] = pre[144] * pre[144];
-    pre[163] = 1.0 + pre[162];
-    pre[164] = pre[161] * pre[163];
-    pre[165] = pre[154] * pre[154];
-    pre[166] = 1.0 + pre[165];
-    pre[167] = pre[161] * pre[166];
-    pre[168] = pre[147] * pre[147];
-    pre[169] = 1.0 + pre[168];
-    pre[170] = pre[161] * pre[169];
-    pre[171] = pre[164] + pre[167] + pre[170];
-    pre[172] = p[15].tan();
-    pre[173] = -(pre[172]);
-    pre[174] = pre[154] + pre[173];
-    pre[175] = p[13].tan();
-    pre[176] = -(pre[175]);
-    pre[177] = pre[147] + pre[176];
-    pre[178] = p[14].tan();
-    pre[179] = -(pre[178]);
-    pre[180] = pre[144] + pre[179];
-    pre[181] = -(p[17]);
-    pre[182] = p[0] * pre[143];
-    pre[183] = p[0] * p[17];
-    pre[184] = -(p[0]);
-    pre[185] = pre[147] * pre[184];
-    pre[186] = 1.0 / p[10].cos();
-    pre[187] = pre[186] * pre[186];
-    pre[188] = p[4] * pre[187];
-    pre[189] = pre[182] * pre[188];
-    pre[190] = p[16] * pre[161];
-    pre[191] = pre[144] * pre[187] * pre[190];
-    pre[192] = p[4] * pre[143];
-    pre[193] = pre[187] * pre[192];
-    pre[194] = p[17] * pre[143];
-    pre[195] = pre[187] * pre[194];
-    pre[196] = 1.0 / p[11].cos();
-    pre[197] = pre[196] * pre[196];
-    pre[198] = pre[182] * pre[197];
-    pre[199] = p[5] * pre[198];
-    pre[200] = pre[154] * pre[197];
-    pre[201] = 1.0 / p[12].cos();
-    pre[202] = pre[201] * pre[201];
-    pre[203] = p[6] * pre[202];
-    pre[204] = pre[147] * pre[202];
-    pre[205] = pre[143] * pre[203];
-    pre[206] = pre[194] * pre[202];
-    pre[207] = 1.0 / p[13].cos();
-    pre[208] = pre[207] * pre[207];
-    pre[209] = 1.0 / p[14].cos();
-    pre[210] = pre[209] * pre[209];
-    pre[211] = 1.0 / p[15].cos();
-    pre[212] = pre[211] * pre[211];
-    pre[213] = p[0] * -0.5;
-    pre[214] = -(pre[161]);
-    pre[215] = pre[145] * pre[214];
-    pre[216] = pre[149] * pre[161];
-    pre[217] = pre[215] + pre[216];
-    pre[218] = pre[145] * pre[161];
-    pre[219] = pre[155] * pre[214];
-    pre[220] = pre[218] + pre[219];
-    pre[221] = p[19] * pre[160];
-    pre[222] = graphsim_core::equations::powi(pre[221], -1);
-    pre[223] = pre[163] * pre[222];
-    pre[224] = pre[166] * pre[222];
-    pre[225] = pre[169] * pre[222];
-    pre[226] = pre[223] + pre[224] + pre[225];
-    pre[227] = p[16] * pre[226];
-    pre[228] = pre[161] * pre[174];
-    pre[229] = pre[161] * pre[177];
-    pre[230] = pre[161] * pre[180];
-    pre[231] = pre[161] * pre[184];
+    pre[44] = p[2];
+    pre[45] = pre[0];
+    pre[46] = pre[1];
+    pre[47] = p[0] * p[9];
+    pre[48] = graphsim_core::equations::powi(p[19], -1);
+    pre[49] = p[11].tan();
+    pre[50] = p[5] * pre[49];
+    pre[51] = -(pre[48] * pre[50]);
+    pre[52] = p[12].tan();
+    pre[53] = p[6] * pre[52];
+    pre[54] = pre[48] * pre[53];
+    pre[55] = pre[51] + pre[54];
+    pre[56] = p[5] * p[5];
+    pre[57] = p[19] * p[19];
+    pre[58] = graphsim_core::equations::powi(pre[57], -1);
+    pre[59] = p[10].tan();
+    pre[60] = pre[59] * pre[59];
+    pre[61] = 1.0 + pre[60];
+    pre[62] = pre[58] * pre[61];
+    pre[63] = pre[49] * pre[49];
+    pre[64] = 1.0 + pre[63];
+    pre[65] = pre[58] * pre[64];
+    pre[66] = pre[52] * pre[52];
+    pre[67] = 1.0 + pre[66];
+    pre[68] = pre[58] * pre[67];
+    pre[69] = pre[62] + pre[65] + pre[68];
+    pre[70] = p[0] * p[16] * pre[69];
+    pre[71] = p[15].tan();
+    pre[72] = -(pre[71]);
+    pre[73] = pre[49] + pre[72];
+    pre[74] = -(p[6]);
+    pre[75] = p[13].tan();
+    pre[76] = -(pre[75]);
+    pre[77] = pre[52] + pre[76];
+    pre[78] = p[14].tan();
+    pre[79] = -(pre[78]);
+    pre[80] = pre[59] + pre[79];
+    pre[81] = p[0] * p[17];
+    pre[82] = p[0] * p[18] * 0.5;
+    pre[83] = -(p[20]);
+    pre[84] = 0.0;
+    pre[85] = p[4] * p[4];
+    pre[86] = -(p[0]);
+    pre[87] = graphsim_core::equations::powi(p[19], -1);
+    pre[88] = p[10].tan();
+    pre[89] = p[4] * pre[88];
+    pre[90] = p[12].tan();
+    pre[91] = -(p[6]);
+    pre[92] = pre[90] * pre[91];
+    pre[93] = pre[87] * pre[88];
+    pre[94] = p[4] * pre[93];
+    pre[95] = pre[87] * pre[92];
+    pre[96] = pre[94] + pre[95];
+    pre[97] = p[5] * p[5];
+    pre[98] = pre[86] * pre[97];
+    pre[99] = p[11].tan();
+    pre[100] = p[5] * pre[99];
+    pre[101] = -(pre[94]);
+    pre[102] = pre[87] * pre[100];
+    pre[103] = pre[101] + pre[102];
+    pre[104] = p[14].tan();
+    pre[105] = -(pre[104]);
+    pre[106] = pre[88] + pre[105];
+    pre[107] = p[13].tan();
+    pre[108] = -(pre[107]);
+    pre[109] = pre[90] + pre[108];
+    pre[110] = p[6] * p[17];
+    pre[111] = p[15].tan();
+    pre[112] = -(pre[111]);
+    pre[113] = pre[99] + pre[112];
+    pre[114] = -(p[17]);
+    pre[115] = p[19] * p[19];
+    pre[116] = graphsim_core::equations::powi(pre[115], -1);
+    pre[117] = pre[88] * pre[88];
+    pre[118] = 1.0 + pre[117];
+    pre[119] = pre[116] * pre[118];
+    pre[120] = pre[99] * pre[99];
+    pre[121] = 1.0 + pre[120];
+    pre[122] = pre[116] * pre[121];
+    pre[123] = pre[90] * pre[90];
+    pre[124] = 1.0 + pre[123];
+    pre[125] = pre[116] * pre[124];
+    pre[126] = pre[119] + pre[122] + pre[125];
+    pre[127] = p[16] * pre[126];
+    pre[128] = pre[87] * pre[113];
+    pre[129] = pre[87] * pre[109];
+    pre[130] = pre[87] * pre[106];
+    pre[131] = graphsim_core::equations::powi(p[19], -1);
+    pre[132] = p[10].tan();
+    pre[133] = p[4] * pre[132];
+    pre[134] = pre[131] * pre[133];
+    pre[135] = p[12].tan();
+    pre[136] = -(pre[131]);
+    pre[137] = p[6] * pre[135];
+    pre[138] = pre[136] * pre[137];
+    pre[139] = pre[134] + pre[138];
+    pre[140] = p[4] * p[4];
+    pre[141] = pre[133] * pre[136];
+    pre[142] = p[11].tan();
+    pre[143] = p[5] * pre[142];
+    pre[144] = pre[131] * pre[143];
+    pre[145] = pre[141] + pre[144];
+    pre[146] = p[5] * p[5];
+    pre[147] = -(pre[137]);
+    pre[148] = p[19] * p[19];
+    pre[149] = graphsim_core::equations::powi(pre[148], -1);
+    pre[150] = pre[132] * pre[132];
+    pre[151] = 1.0 + pre[150];
+    pre[152] = pre[149] * pre[151];
+    pre[153] = pre[142] * pre[142];
+    pre[154] = 1.0 + pre[153];
+    pre[155] = pre[149] * pre[154];
+    pre[156] = pre[135] * pre[135];
+    pre[157] = 1.0 + pre[156];
+    pre[158] = pre[149] * pre[157];
+    pre[159] = pre[152] + pre[155] + pre[158];
+    pre[160] = p[15].tan();
+    pre[161] = -(pre[160]);
+    pre[162] = pre[142] + pre[161];
+    pre[163] = p[13].tan();
+    pre[164] = -(pre[163]);
+    pre[165] = pre[135] + pre[164];
+    pre[166] = p[14].tan();
+    pre[167] = -(pre[166]);
+    pre[168] = pre[132] + pre[167];
+    pre[169] = -(p[17]);
+    pre[170] = p[0] * pre[131];
+    pre[171] = p[0] * p[17];
+    pre[172] = -(p[0]);
+    pre[173] = pre[135] * pre[172];
+    pre[174] = 1.0 / p[10].cos();
+    pre[175] = pre[174] * pre[174];
+    pre[176] = p[4] * pre[175];
+    pre[177] = pre[170] * pre[176];
+    pre[178] = p[16] * pre[149];
+    pre[179] = pre[132] * pre[175] * pre[178];
+    pre[180] = p[4] * pre[131];
+    pre[181] = pre[175] * pre[180];
+    pre[182] = p[17] * pre[131];
+    pre[183] = pre[175] * pre[182];
+    pre[184] = 1.0 / p[11].cos();
+    pre[185] = pre[184] * pre[184];
+    pre[186] = pre[170] * pre[185];
+    pre[187] = p[5] * pre[186];
+    pre[188] = pre[142] * pre[185];
+    pre[189] = 1.0 / p[12].cos();
+    pre[190] = pre[189] * pre[189];
+    pre[191] = p[6] * pre[190];
+    pre[192] = pre[135] * pre[190];
+    pre[193] = pre[131] * pre[191];
+    pre[194] = pre[182] * pre[190];
+    pre[195] = 1.0 / p[13].cos();
+    pre[196] = pre[195] * pre[195];
+    pre[197] = 1.0 / p[14].cos();
+    pre[198] = pre[197] * pre[197];
+    pre[199] = 1.0 / p[15].cos();
+    pre[200] = pre[199] * pre[199];
+    pre[201] = p[0] * -0.5;
+    pre[202] = -(pre[149]);
+    pre[203] = pre[133] * pre[202];
+    pre[204] = pre[137] * pre[149];
+    pre[205] = pre[203] + pre[204];
+    pre[206] = pre[133] * pre[149];
+    pre[207] = pre[143] * pre[202];
+    pre[208] = pre[206] + pre[207];
+    pre[209] = p[19] * pre[148];
+    pre[210] = graphsim_core::equations::powi(pre[209], -1);
+    pre[211] = pre[151] * pre[210];
+    pre[212] = pre[154] * pre[210];
+    pre[213] = pre[157] * pre[210];
+    pre[214] = pre[211] + pre[212] + pre[213];
+    pre[215] = p[16] * pre[214];
+    pre[216] = pre[149] * pre[162];
+    pre[217] = pre[149] * pre[165];
+    pre[218] = pre[149] * pre[168];
+    pre[219] = pre[149] * pre[172];
+    pre[220] = 0.0;
+    pre[221] = 0.0;
+    pre[222] = 0.0;
+    pre[223] = 0.0;
+    pre[224] = 0.0;
+    pre[225] = 0.0;
+    pre[226] = 0.0;
+    pre[227] = 0.0;
+    pre[228] = 0.0;
+    pre[229] = 0.0;
+    pre[230] = 0.0;
+    pre[231] = 0.0;
     pre[232] = 0.0;
     pre[233] = 0.0;
     pre[234] = 0.0;
@@ -497,252 +571,252 @@ fn precompute(p: &[f64; 21], pre: &mut [f64; PRE]) {
     pre[289] = 0.0;
     pre[290] = 0.0;
     pre[291] = 0.0;
-    pre[292] = 0.0;
-    pre[293] = 0.0;
-    pre[294] = 0.0;
-    pre[295] = 0.0;
-    pre[296] = 0.0;
-    pre[297] = 0.0;
-    pre[298] = 0.0;
-    pre[299] = 0.0;
-    pre[300] = 0.0;
-    pre[301] = 0.0;
-    pre[302] = 0.0;
-    pre[303] = 0.0;
-    pre[304] = p[0] * p[7];
-    pre[305] = p[0] * p[8];
-    pre[306] = graphsim_core::equations::powi(p[19], -1);
-    pre[307] = p[0] * p[18] * pre[306];
-    pre[308] = p[14].tan();
-    pre[309] = pre[306] * pre[308];
-    pre[310] = p[4] * pre[309];
-    pre[311] = p[13].tan();
-    pre[312] = p[6] * pre[311];
-    pre[313] = -(pre[306] * pre[312]);
-    pre[314] = pre[310] + pre[313];
-    pre[315] = p[4] * p[4];
-    pre[316] = p[6] * p[6];
-    pre[317] = -(p[0]);
-    pre[318] = -(pre[310]);
-    pre[319] = p[15].tan();
-    pre[320] = p[5] * pre[319];
-    pre[321] = pre[306] * pre[320];
-    pre[322] = pre[318] + pre[321];
-    pre[323] = p[19] * p[19];
-    pre[324] = graphsim_core::equations::powi(pre[323], -1);
-    pre[325] = pre[311] * pre[311];
-    pre[326] = 1.0 + pre[325];
-    pre[327] = pre[324] * pre[326];
-    pre[328] = pre[308] * pre[308];
-    pre[329] = 1.0 + pre[328];
-    pre[330] = pre[324] * pre[329];
-    pre[331] = pre[319] * pre[319];
-    pre[332] = 1.0 + pre[331];
-    pre[333] = pre[324] * pre[332];
-    pre[334] = pre[327] + pre[330] + pre[333];
-    pre[335] = p[0] * p[16] * 0.5 * pre[334];
-    pre[336] = p[12].tan();
-    pre[337] = -(pre[336]);
-    pre[338] = pre[311] + pre[337];
-    pre[339] = -(p[5]);
-    pre[340] = p[11].tan();
-    pre[341] = -(pre[340]);
-    pre[342] = pre[319] + pre[341];
-    pre[343] = p[10].tan();
-    pre[344] = -(pre[343]);
-    pre[345] = pre[308] + pre[344];
-    pre[346] = p[17] * 0.5;
-    pre[347] = p[4] * pre[308];
-    pre[348] = p[1];
-    pre[349] = 0.0;
-    pre[350] = 0.0;
-    pre[351] = p[2];
-    pre[352] = pre[304];
-    pre[353] = pre[305];
-    pre[354] = p[0] * p[9];
-    pre[355] = graphsim_core::equations::powi(p[19], -1);
-    pre[356] = p[15].tan();
-    pre[357] = -(p[5]);
-    pre[358] = pre[356] * pre[357];
-    pre[359] = pre[355] * pre[358];
-    pre[360] = p[13].tan();
-    pre[361] = p[6] * pre[360];
-    pre[362] = pre[355] * pre[361];
-    pre[363] = pre[359] + pre[362];
-    pre[364] = p[6] * p[6];
-    pre[365] = p[19] * p[19];
-    pre[366] = graphsim_core::equations::powi(pre[365], -1);
-    pre[367] = pre[360] * pre[360];
-    pre[368] = 1.0 + pre[367];
-    pre[369] = pre[366] * pre[368];
-    pre[370] = p[14].tan();
-    pre[371] = pre[370] * pre[370];
-    pre[372] = 1.0 + pre[371];
-    pre[373] = pre[366] * pre[372];
-    pre[374] = pre[356] * pre[356];
-    pre[375] = 1.0 + pre[374];
-    pre[376] = pre[366] * pre[375];
-    pre[377] = pre[369] + pre[373] + pre[376];
-    pre[378] = p[0] * p[16] * pre[377];
-    pre[379] = p[12].tan();
-    pre[380] = -(pre[379]);
-    pre[381] = pre[360] + pre[380];
-    pre[382] = p[11].tan();
-    pre[383] = -(pre[382]);
-    pre[384] = pre[356] + pre[383];
-    pre[385] = p[10].tan();
-    pre[386] = -(pre[385]);
-    pre[387] = pre[370] + pre[386];
-    pre[388] = p[0] * p[17];
-    pre[389] = p[0] * p[18] * 0.5;
-    pre[390] = -(p[20]);
-    pre[391] = 0.0;
-    pre[392] = p[6] * p[6];
-    pre[393] = p[4] * p[4];
-    pre[394] = -(p[0]);
-    pre[395] = pre[393] * pre[394];
-    pre[396] = graphsim_core::equations::powi(p[19], -1);
-    pre[397] = p[14].tan();
-    pre[398] = p[4] * pre[397];
-    pre[399] = pre[396] * pre[397];
-    pre[400] = p[4] * pre[399];
-    pre[401] = p[13].tan();
-    pre[402] = p[6] * pre[401];
-    pre[403] = -(pre[396] * pre[402]);
-    pre[404] = pre[400] + pre[403];
-    pre[405] = p[15].tan();
-    pre[406] = p[5] * pre[405];
-    pre[407] = -(pre[400]);
-    pre[408] = pre[396] * pre[406];
-    pre[409] = pre[407] + pre[408];
-    pre[410] = p[12].tan();
-    pre[411] = -(pre[410]);
-    pre[412] = pre[401] + pre[411];
-    pre[413] = p[6] * p[17];
-    pre[414] = p[10].tan();
-    pre[415] = -(pre[414]);
-    pre[416] = pre[397] + pre[415];
-    pre[417] = p[4] * p[17];
-    pre[418] = -(p[5]);
-    pre[419] = p[11].tan();
-    pre[420] = -(pre[419]);
-    pre[421] = pre[405] + pre[420];
-    pre[422] = p[5] * p[17];
-    pre[423] = p[19] * p[19];
-    pre[424] = graphsim_core::equations::powi(pre[423], -1);
-    pre[425] = pre[401] * pre[401];
-    pre[426] = 1.0 + pre[425];
-    pre[427] = pre[424] * pre[426];
-    pre[428] = pre[397] * pre[397];
-    pre[429] = 1.0 + pre[428];
-    pre[430] = pre[424] * pre[429];
-    pre[431] = pre[405] * pre[405];
-    pre[432] = 1.0 + pre[431];
-    pre[433] = pre[424] * pre[432];
-    pre[434] = pre[427] + pre[430] + pre[433];
-    pre[435] = p[16] * pre[434];
-    pre[436] = pre[396] * pre[416];
-    pre[437] = pre[396] * pre[421];
-    pre[438] = pre[396] * pre[412];
-    pre[439] = 0.0;
-    pre[440] = 0.0;
-    pre[441] = 0.0;
-    pre[442] = 0.0;
-    pre[443] = 0.0;
-    pre[444] = 0.0;
-    pre[445] = 0.0;
-    pre[446] = 0.0;
-    pre[447] = 0.0;
-    pre[448] = 0.0;
-    pre[449] = graphsim_core::equations::powi(p[19], -1);
-    pre[450] = p[14].tan();
-    pre[451] = p[4] * pre[450];
-    pre[452] = pre[449] * pre[451];
-    pre[453] = p[13].tan();
-    pre[454] = -(pre[449]);
-    pre[455] = p[6] * pre[453];
-    pre[456] = pre[454] * pre[455];
-    pre[457] = pre[452] + pre[456];
-    pre[458] = p[4] * p[4];
-    pre[459] = p[6] * p[6];
-    pre[460] = pre[451] * pre[454];
-    pre[461] = p[15].tan();
-    pre[462] = p[5] * pre[461];
-    pre[463] = pre[449] * pre[462];
-    pre[464] = pre[460] + pre[463];
-    pre[465] = p[19] * p[19];
-    pre[466] = graphsim_core::equations::powi(pre[465], -1);
-    pre[467] = pre[453] * pre[453];
-    pre[468] = 1.0 + pre[467];
-    pre[469] = pre[466] * pre[468];
-    pre[470] = pre[450] * pre[450];
-    pre[471] = 1.0 + pre[470];
-    pre[472] = pre[466] * pre[471];
-    pre[473] = pre[461] * pre[461];
-    pre[474] = 1.0 + pre[473];
-    pre[475] = pre[466] * pre[474];
-    pre[476] = pre[469] + pre[472] + pre[475];
-    pre[477] = p[12].tan();
-    pre[478] = -(pre[477]);
-    pre[479] = pre[453] + pre[478];
-    pre[480] = p[11].tan();
-    pre[481] = -(pre[480]);
-    pre[482] = pre[461] + pre[481];
-    pre[483] = p[10].tan();
-    pre[484] = -(pre[483]);
-    pre[485] = pre[450] + pre[484];
-    pre[486] = -(p[0]);
-    pre[487] = p[0] * pre[461];
-    pre[488] = -(pre[453]);
-    pre[489] = 1.0 / p[10].cos();
-    pre[490] = pre[489] * pre[489];
-    pre[491] = 1.0 / p[11].cos();
-    pre[492] = pre[491] * pre[491];
-    pre[493] = 1.0 / p[12].cos();
-    pre[494] = pre[493] * pre[493];
-    pre[495] = 1.0 / p[13].cos();
-    pre[496] = pre[495] * pre[495];
-    pre[497] = p[0] * pre[449];
-    pre[498] = p[6] * pre[496];
-    pre[499] = p[16] * pre[466];
-    pre[500] = pre[453] * pre[496];
-    pre[501] = pre[454] * pre[496];
-    pre[502] = p[17] * pre[449];
-    pre[503] = pre[496] * pre[502];
-    pre[504] = 1.0 / p[14].cos();
-    pre[505] = pre[504] * pre[504];
-    pre[506] = p[4] * pre[449];
-    pre[507] = pre[505] * pre[506];
-    pre[508] = p[4] * pre[505];
-    pre[509] = pre[450] * pre[505];
-    pre[510] = pre[454] * pre[508];
-    pre[511] = pre[502] * pre[505];
-    pre[512] = 1.0 / p[15].cos();
-    pre[513] = pre[512] * pre[512];
-    pre[514] = p[5] * pre[513];
-    pre[515] = pre[461] * pre[513];
-    pre[516] = pre[449] * pre[514];
-    pre[517] = pre[502] * pre[513];
-    pre[518] = p[0] * 0.5;
-    pre[519] = -(pre[466]);
-    pre[520] = pre[451] * pre[519];
-    pre[521] = pre[455] * pre[466];
-    pre[522] = pre[520] + pre[521];
-    pre[523] = pre[451] * pre[466];
-    pre[524] = pre[462] * pre[519];
-    pre[525] = pre[523] + pre[524];
-    pre[526] = p[19] * pre[465];
-    pre[527] = graphsim_core::equations::powi(pre[526], -1);
-    pre[528] = pre[468] * pre[527];
-    pre[529] = pre[471] * pre[527];
-    pre[530] = pre[474] * pre[527];
-    pre[531] = pre[528] + pre[529] + pre[530];
-    pre[532] = p[16] * pre[531];
-    pre[533] = pre[466] * pre[485];
-    pre[534] = pre[466] * pre[482];
-    pre[535] = pre[466] * pre[479];
-    pre[536] = p[0] * p[17];
-    pre[537] = pre[466] * pre[486];
+    pre[292] = p[0] * p[7];
+    pre[293] = p[0] * p[8];
+    pre[294] = graphsim_core::equations::powi(p[19], -1);
+    pre[295] = p[0] * p[18] * pre[294];
+    pre[296] = p[14].tan();
+    pre[297] = pre[294] * pre[296];
+    pre[298] = p[4] * pre[297];
+    pre[299] = p[13].tan();
+    pre[300] = p[6] * pre[299];
+    pre[301] = -(pre[294] * pre[300]);
+    pre[302] = pre[298] + pre[301];
+    pre[303] = p[4] * p[4];
+    pre[304] = p[6] * p[6];
+    pre[305] = -(p[0]);
+    pre[306] = -(pre[298]);
+    pre[307] = p[15].tan();
+    pre[308] = p[5] * pre[307];
+    pre[309] = pre[294] * pre[308];
+    pre[310] = pre[306] + pre[309];
+    pre[311] = p[19] * p[19];
+    pre[312] = graphsim_core::equations::powi(pre[311], -1);
+    pre[313] = pre[299] * pre[299];
+    pre[314] = 1.0 + pre[313];
+    pre[315] = pre[312] * pre[314];
+    pre[316] = pre[296] * pre[296];
+    pre[317] = 1.0 + pre[316];
+    pre[318] = pre[312] * pre[317];
+    pre[319] = pre[307] * pre[307];
+    pre[320] = 1.0 + pre[319];
+    pre[321] = pre[312] * pre[320];
+    pre[322] = pre[315] + pre[318] + pre[321];
+    pre[323] = p[0] * p[16] * 0.5 * pre[322];
+    pre[324] = p[12].tan();
+    pre[325] = -(pre[324]);
+    pre[326] = pre[299] + pre[325];
+    pre[327] = -(p[5]);
+    pre[328] = p[11].tan();
+    pre[329] = -(pre[328]);
+    pre[330] = pre[307] + pre[329];
+    pre[331] = p[10].tan();
+    pre[332] = -(pre[331]);
+    pre[333] = pre[296] + pre[332];
+    pre[334] = p[17] * 0.5;
+    pre[335] = p[4] * pre[296];
+    pre[336] = p[1];
+    pre[337] = p[2];
+    pre[338] = pre[292];
+    pre[339] = pre[293];
+    pre[340] = p[0] * p[9];
+    pre[341] = graphsim_core::equations::powi(p[19], -1);
+    pre[342] = p[15].tan();
+    pre[343] = -(p[5]);
+    pre[344] = pre[342] * pre[343];
+    pre[345] = pre[341] * pre[344];
+    pre[346] = p[13].tan();
+    pre[347] = p[6] * pre[346];
+    pre[348] = pre[341] * pre[347];
+    pre[349] = pre[345] + pre[348];
+    pre[350] = p[6] * p[6];
+    pre[351] = p[19] * p[19];
+    pre[352] = graphsim_core::equations::powi(pre[351], -1);
+    pre[353] = pre[346] * pre[346];
+    pre[354] = 1.0 + pre[353];
+    pre[355] = pre[352] * pre[354];
+    pre[356] = p[14].tan();
+    pre[357] = pre[356] * pre[356];
+    pre[358] = 1.0 + pre[357];
+    pre[359] = pre[352] * pre[358];
+    pre[360] = pre[342] * pre[342];
+    pre[361] = 1.0 + pre[360];
+    pre[362] = pre[352] * pre[361];
+    pre[363] = pre[355] + pre[359] + pre[362];
+    pre[364] = p[0] * p[16] * pre[363];
+    pre[365] = p[12].tan();
+    pre[366] = -(pre[365]);
+    pre[367] = pre[346] + pre[366];
+    pre[368] = p[11].tan();
+    pre[369] = -(pre[368]);
+    pre[370] = pre[342] + pre[369];
+    pre[371] = p[10].tan();
+    pre[372] = -(pre[371]);
+    pre[373] = pre[356] + pre[372];
+    pre[374] = p[0] * p[17];
+    pre[375] = p[0] * p[18] * 0.5;
+    pre[376] = -(p[20]);
+    pre[377] = 0.0;
+    pre[378] = p[6] * p[6];
+    pre[379] = p[4] * p[4];
+    pre[380] = -(p[0]);
+    pre[381] = pre[379] * pre[380];
+    pre[382] = graphsim_core::equations::powi(p[19], -1);
+    pre[383] = p[14].tan();
+    pre[384] = p[4] * pre[383];
+    pre[385] = pre[382] * pre[383];
+    pre[386] = p[4] * pre[385];
+    pre[387] = p[13].tan();
+    pre[388] = p[6] * pre[387];
+    pre[389] = -(pre[382] * pre[388]);
+    pre[390] = pre[386] + pre[389];
+    pre[391] = p[15].tan();
+    pre[392] = p[5] * pre[391];
+    pre[393] = -(pre[386]);
+    pre[394] = pre[382] * pre[392];
+    pre[395] = pre[393] + pre[394];
+    pre[396] = p[12].tan();
+    pre[397] = -(pre[396]);
+    pre[398] = pre[387] + pre[397];
+    pre[399] = p[6] * p[17];
+    pre[400] = p[10].tan();
+    pre[401] = -(pre[400]);
+    pre[402] = pre[383] + pre[401];
+    pre[403] = p[4] * p[17];
+    pre[404] = -(p[5]);
+    pre[405] = p[11].tan();
+    pre[406] = -(pre[405]);
+    pre[407] = pre[391] + pre[406];
+    pre[408] = p[5] * p[17];
+    pre[409] = p[19] * p[19];
+    pre[410] = graphsim_core::equations::powi(pre[409], -1);
+    pre[411] = pre[387] * pre[387];
+    pre[412] = 1.0 + pre[411];
+    pre[413] = pre[410] * pre[412];
+    pre[414] = pre[383] * pre[383];
+    pre[415] = 1.0 + pre[414];
+    pre[416] = pre[410] * pre[415];
+    pre[417] = pre[391] * pre[391];
+    pre[418] = 1.0 + pre[417];
+    pre[419] = pre[410] * pre[418];
+    pre[420] = pre[413] + pre[416] + pre[419];
+    pre[421] = p[16] * pre[420];
+    pre[422] = pre[382] * pre[402];
+    pre[423] = pre[382] * pre[407];
+    pre[424] = pre[382] * pre[398];
+    pre[425] = graphsim_core::equations::powi(p[19], -1);
+    pre[426] = p[14].tan();
+    pre[427] = p[4] * pre[426];
+    pre[428] = pre[425] * pre[427];
+    pre[429] = p[13].tan();
+    pre[430] = -(pre[425]);
+    pre[431] = p[6] * pre[429];
+    pre[432] = pre[430] * pre[431];
+    pre[433] = pre[428] + pre[432];
+    pre[434] = p[4] * p[4];
+    pre[435] = p[6] * p[6];
+    pre[436] = pre[427] * pre[430];
+    pre[437] = p[15].tan();
+    pre[438] = p[5] * pre[437];
+    pre[439] = pre[425] * pre[438];
+    pre[440] = pre[436] + pre[439];
+    pre[441] = p[19] * p[19];
+    pre[442] = graphsim_core::equations::powi(pre[441], -1);
+    pre[443] = pre[429] * pre[429];
+    pre[444] = 1.0 + pre[443];
+    pre[445] = pre[442] * pre[444];
+    pre[446] = pre[426] * pre[426];
+    pre[447] = 1.0 + pre[446];
+    pre[448] = pre[442] * pre[447];
+    pre[449] = pre[437] * pre[437];
+    pre[450] = 1.0 + pre[449];
+    pre[451] = pre[442] * pre[450];
+    pre[452] = pre[445] + pre[448] + pre[451];
+    pre[453] = p[12].tan();
+    pre[454] = -(pre[453]);
+    pre[455] = pre[429] + pre[454];
+    pre[456] = p[11].tan();
+    pre[457] = -(pre[456]);
+    pre[458] = pre[437] + pre[457];
+    pre[459] = p[10].tan();
+    pre[460] = -(pre[459]);
+    pre[461] = pre[426] + pre[460];
+    pre[462] = -(p[0]);
+    pre[463] = p[0] * pre[437];
+    pre[464] = -(pre[429]);
+    pre[465] = 1.0 / p[10].cos();
+    pre[466] = pre[465] * pre[465];
+    pre[467] = 1.0 / p[11].cos();
+    pre[468] = pre[467] * pre[467];
+    pre[469] = 1.0 / p[12].cos();
+    pre[470] = pre[469] * pre[469];
+    pre[471] = 1.0 / p[13].cos();
+    pre[472] = pre[471] * pre[471];
+    pre[473] = p[0] * pre[425];
+    pre[474] = p[6] * pre[472];
+    pre[475] = p[16] * pre[442];
+    pre[476] = pre[429] * pre[472];
+    pre[477] = pre[430] * pre[472];
+    pre[478] = p[17] * pre[425];
+    pre[479] = pre[472] * pre[478];
+    pre[480] = 1.0 / p[14].cos();
+    pre[481] = pre[480] * pre[480];
+    pre[482] = p[4] * pre[425];
+    pre[483] = pre[481] * pre[482];
+    pre[484] = p[4] * pre[481];
+    pre[485] = pre[426] * pre[481];
+    pre[486] = pre[430] * pre[484];
+    pre[487] = pre[478] * pre[481];
+    pre[488] = 1.0 / p[15].cos();
+    pre[489] = pre[488] * pre[488];
+    pre[490] = p[5] * pre[489];
+    pre[491] = pre[437] * pre[489];
+    pre[492] = pre[425] * pre[490];
+    pre[493] = pre[478] * pre[489];
+    pre[494] = p[0] * 0.5;
+    pre[495] = -(pre[442]);
+    pre[496] = pre[427] * pre[495];
+    pre[497] = pre[431] * pre[442];
+    pre[498] = pre[496] + pre[497];
+    pre[499] = pre[427] * pre[442];
+    pre[500] = pre[438] * pre[495];
+    pre[501] = pre[499] + pre[500];
+    pre[502] = p[19] * pre[441];
+    pre[503] = graphsim_core::equations::powi(pre[502], -1);
+    pre[504] = pre[444] * pre[503];
+    pre[505] = pre[447] * pre[503];
+    pre[506] = pre[450] * pre[503];
+    pre[507] = pre[504] + pre[505] + pre[506];
+    pre[508] = p[16] * pre[507];
+    pre[509] = pre[442] * pre[461];
+    pre[510] = pre[442] * pre[458];
+    pre[511] = pre[442] * pre[455];
+    pre[512] = p[0] * p[17];
+    pre[513] = pre[442] * pre[462];
+    pre[514] = 0.0;
+    pre[515] = 0.0;
+    pre[516] = 0.0;
+    pre[517] = 0.0;
+    pre[518] = 0.0;
+    pre[519] = 0.0;
+    pre[520] = 0.0;
+    pre[521] = 0.0;
+    pre[522] = 0.0;
+    pre[523] = 0.0;
+    pre[524] = 0.0;
+    pre[525] = 0.0;
+    pre[526] = 0.0;
+    pre[527] = 0.0;
+    pre[528] = 0.0;
+    pre[529] = 0.0;
+    pre[530] = 0.0;
+    pre[531] = 0.0;
+    pre[532] = 0.0;
+    pre[533] = 0.0;
+    pre[534] = 0.0;
+    pre[535] = 0.0;
+    pre[536] = 0.0;
+    pre[537] = 0.0;
     pre[538] = 0.0;
     pre[539] = 0.0;
     pre[540] = 0.0;
@@ -791,287 +865,287 @@ fn precompute(p: &[f64; 21], pre: &mut [f64; PRE]) {
     pre[583] = 0.0;
     pre[584] = 0.0;
     pre[585] = 0.0;
-    pre[586] = 0.0;
-    pre[587] = 0.0;
-    pre[588] = 0.0;
-    pre[589] = 0.0;
-    pre[590] = 0.0;
-    pre[591] = 0.0;
-    pre[592] = 0.0;
-    pre[593] = 0.0;
-    pre[594] = 0.0;
-    pre[595] = 0.0;
-    pre[596] = 0.0;
-    pre[597] = 0.0;
-    pre[598] = 0.0;
-    pre[599] = 0.0;
-    pre[600] = 0.0;
-    pre[601] = 0.0;
-    pre[602] = 0.0;
-    pre[603] = 0.0;
-    pre[604] = 0.0;
-    pre[605] = 0.0;
-    pre[606] = 0.0;
-    pre[607] = 0.0;
-    pre[608] = 0.0;
-    pre[609] = 0.0;
-    pre[610] = p[0] * p[7];
-    pre[611] = p[0] * p[8];
-    pre[612] = p[0] * p[9];
-    pre[613] = graphsim_core::equations::powi(p[19], -1);
-    pre[614] = p[0] * p[18] * pre[613];
-    pre[615] = p[10].tan();
-    pre[616] = pre[613] * pre[615];
-    pre[617] = p[4] * pre[616];
-    pre[618] = p[12].tan();
-    pre[619] = pre[613] * pre[618];
-    pre[620] = p[6] * pre[619];
-    pre[621] = -(pre[620]);
-    pre[622] = pre[617] + pre[621];
-    pre[623] = p[4] * p[4];
-    pre[624] = p[6] * p[6];
-    pre[625] = -(p[0]);
-    pre[626] = -(pre[617]);
-    pre[627] = p[11].tan();
-    pre[628] = pre[613] * pre[627];
-    pre[629] = p[5] * pre[628];
-    pre[630] = pre[626] + pre[629];
-    pre[631] = p[5] * p[5];
-    pre[632] = -(pre[629]);
-    pre[633] = pre[620] + pre[632];
-    pre[634] = p[19] * p[19];
-    pre[635] = graphsim_core::equations::powi(pre[634], -1);
-    pre[636] = pre[615] * pre[615];
-    pre[637] = 1.0 + pre[636];
-    pre[638] = pre[635] * pre[637];
-    pre[639] = pre[627] * pre[627];
-    pre[640] = 1.0 + pre[639];
-    pre[641] = pre[635] * pre[640];
-    pre[642] = pre[618] * pre[618];
-    pre[643] = 1.0 + pre[642];
-    pre[644] = pre[635] * pre[643];
-    pre[645] = pre[638] + pre[641] + pre[644];
-    pre[646] = p[0] * p[16] * -0.5 * pre[645];
-    pre[647] = p[14].tan();
-    pre[648] = -(pre[647]);
-    pre[649] = pre[615] + pre[648];
-    pre[650] = p[15].tan();
-    pre[651] = -(pre[650]);
-    pre[652] = pre[627] + pre[651];
-    pre[653] = p[13].tan();
-    pre[654] = -(pre[653]);
-    pre[655] = pre[618] + pre[654];
-    pre[656] = p[17] * -0.5;
-    pre[657] = p[4] * pre[615];
-    pre[658] = p[6] * pre[618];
-    pre[659] = p[5] * pre[627];
-    pre[660] = p[1];
-    pre[661] = 0.0;
-    pre[662] = 0.0;
-    pre[663] = 0.0;
-    pre[664] = p[2];
-    pre[665] = 0.0;
-    pre[666] = 0.0;
-    pre[667] = 0.0;
-    pre[668] = p[3];
-    pre[669] = pre[610];
-    pre[670] = pre[611];
-    pre[671] = pre[612];
-    pre[672] = p[19] * p[19];
-    pre[673] = graphsim_core::equations::powi(pre[672], -1);
-    pre[674] = p[10].tan();
-    pre[675] = pre[674] * pre[674];
-    pre[676] = 1.0 + pre[675];
-    pre[677] = pre[673] * pre[676];
-    pre[678] = p[11].tan();
-    pre[679] = pre[678] * pre[678];
-    pre[680] = 1.0 + pre[679];
-    pre[681] = pre[673] * pre[680];
-    pre[682] = p[12].tan();
-    pre[683] = pre[682] * pre[682];
-    pre[684] = 1.0 + pre[683];
-    pre[685] = pre[673] * pre[684];
-    pre[686] = pre[677] + pre[681] + pre[685];
-    pre[687] = p[0] * p[16] * pre[686];
-    pre[688] = graphsim_core::equations::powi(p[19], -1);
-    pre[689] = p[14].tan();
-    pre[690] = -(pre[689]);
-    pre[691] = pre[674] + pre[690];
-    pre[692] = p[15].tan();
-    pre[693] = -(pre[692]);
-    pre[694] = pre[678] + pre[693];
-    pre[695] = p[13].tan();
-    pre[696] = -(pre[695]);
-    pre[697] = pre[682] + pre[696];
-    pre[698] = p[0] * p[17];
-    pre[699] = p[0] * p[18] * 0.5;
-    pre[700] = 0.0;
-    pre[701] = p[4] * p[4];
-    pre[702] = -(p[0]);
-    pre[703] = p[6] * p[6];
-    pre[704] = graphsim_core::equations::powi(p[19], -1);
-    pre[705] = p[10].tan();
-    pre[706] = p[4] * pre[705];
-    pre[707] = pre[704] * pre[705];
-    pre[708] = p[4] * pre[707];
-    pre[709] = p[12].tan();
-    pre[710] = pre[704] * pre[709];
-    pre[711] = p[6] * pre[710];
-    pre[712] = -(pre[711]);
-    pre[713] = pre[708] + pre[712];
-    pre[714] = p[6] * pre[709];
-    pre[715] = p[5] * p[5];
-    pre[716] = p[11].tan();
-    pre[717] = p[5] * pre[716];
-    pre[718] = -(pre[708]);
-    pre[719] = pre[704] * pre[716];
-    pre[720] = p[5] * pre[719];
-    pre[721] = pre[718] + pre[720];
-    pre[722] = -(pre[720]);
-    pre[723] = pre[711] + pre[722];
-    pre[724] = p[14].tan();
-    pre[725] = -(pre[724]);
-    pre[726] = pre[705] + pre[725];
-    pre[727] = -(p[17]);
-    pre[728] = p[13].tan();
-    pre[729] = -(pre[728]);
-    pre[730] = pre[709] + pre[729];
-    pre[731] = p[6] * p[17];
-    pre[732] = p[4] * p[17];
-    pre[733] = p[15].tan();
-    pre[734] = -(pre[733]);
-    pre[735] = pre[716] + pre[734];
-    pre[736] = p[5] * p[17];
-    pre[737] = p[19] * p[19];
-    pre[738] = graphsim_core::equations::powi(pre[737], -1);
-    pre[739] = pre[705] * pre[705];
-    pre[740] = 1.0 + pre[739];
-    pre[741] = pre[738] * pre[740];
-    pre[742] = pre[716] * pre[716];
-    pre[743] = 1.0 + pre[742];
-    pre[744] = pre[738] * pre[743];
-    pre[745] = pre[709] * pre[709];
-    pre[746] = 1.0 + pre[745];
-    pre[747] = pre[738] * pre[746];
-    pre[748] = pre[741] + pre[744] + pre[747];
-    pre[749] = p[16] * pre[748];
-    pre[750] = pre[704] * pre[726];
-    pre[751] = pre[704] * pre[735];
-    pre[752] = pre[704] * pre[730];
-    pre[753] = 0.0;
-    pre[754] = 0.0;
-    pre[755] = 0.0;
-    pre[756] = 0.0;
-    pre[757] = 0.0;
-    pre[758] = 0.0;
-    pre[759] = 0.0;
-    pre[760] = 0.0;
-    pre[761] = 0.0;
-    pre[762] = 0.0;
-    pre[763] = 0.0;
-    pre[764] = 0.0;
-    pre[765] = 0.0;
-    pre[766] = 0.0;
-    pre[767] = 0.0;
-    pre[768] = 0.0;
-    pre[769] = 0.0;
-    pre[770] = 0.0;
-    pre[771] = 0.0;
-    pre[772] = graphsim_core::equations::powi(p[19], -1);
-    pre[773] = p[10].tan();
-    pre[774] = p[4] * pre[773];
-    pre[775] = pre[772] * pre[774];
-    pre[776] = p[12].tan();
-    pre[777] = -(pre[772]);
-    pre[778] = p[6] * pre[776];
+    pre[586] = p[0] * p[7];
+    pre[587] = p[0] * p[8];
+    pre[588] = p[0] * p[9];
+    pre[589] = graphsim_core::equations::powi(p[19], -1);
+    pre[590] = p[0] * p[18] * pre[589];
+    pre[591] = p[10].tan();
+    pre[592] = pre[589] * pre[591];
+    pre[593] = p[4] * pre[592];
+    pre[594] = p[12].tan();
+    pre[595] = pre[589] * pre[594];
+    pre[596] = p[6] * pre[595];
+    pre[597] = -(pre[596]);
+    pre[598] = pre[593] + pre[597];
+    pre[599] = p[4] * p[4];
+    pre[600] = p[6] * p[6];
+    pre[601] = -(p[0]);
+    pre[602] = -(pre[593]);
+    pre[603] = p[11].tan();
+    pre[604] = pre[589] * pre[603];
+    pre[605] = p[5] * pre[604];
+    pre[606] = pre[602] + pre[605];
+    pre[607] = p[5] * p[5];
+    pre[608] = -(pre[605]);
+    pre[609] = pre[596] + pre[608];
+    pre[610] = p[19] * p[19];
+    pre[611] = graphsim_core::equations::powi(pre[610], -1);
+    pre[612] = pre[591] * pre[591];
+    pre[613] = 1.0 + pre[612];
+    pre[614] = pre[611] * pre[613];
+    pre[615] = pre[603] * pre[603];
+    pre[616] = 1.0 + pre[615];
+    pre[617] = pre[611] * pre[616];
+    pre[618] = pre[594] * pre[594];
+    pre[619] = 1.0 + pre[618];
+    pre[620] = pre[611] * pre[619];
+    pre[621] = pre[614] + pre[617] + pre[620];
+    pre[622] = p[0] * p[16] * -0.5 * pre[621];
+    pre[623] = p[14].tan();
+    pre[624] = -(pre[623]);
+    pre[625] = pre[591] + pre[624];
+    pre[626] = p[15].tan();
+    pre[627] = -(pre[626]);
+    pre[628] = pre[603] + pre[627];
+    pre[629] = p[13].tan();
+    pre[630] = -(pre[629]);
+    pre[631] = pre[594] + pre[630];
+    pre[632] = p[17] * -0.5;
+    pre[633] = p[4] * pre[591];
+    pre[634] = p[6] * pre[594];
+    pre[635] = p[5] * pre[603];
+    pre[636] = p[1];
+    pre[637] = p[2];
+    pre[638] = p[3];
+    pre[639] = pre[586];
+    pre[640] = pre[587];
+    pre[641] = pre[588];
+    pre[642] = p[19] * p[19];
+    pre[643] = graphsim_core::equations::powi(pre[642], -1);
+    pre[644] = p[10].tan();
+    pre[645] = pre[644] * pre[644];
+    pre[646] = 1.0 + pre[645];
+    pre[647] = pre[643] * pre[646];
+    pre[648] = p[11].tan();
+    pre[649] = pre[648] * pre[648];
+    pre[650] = 1.0 + pre[649];
+    pre[651] = pre[643] * pre[650];
+    pre[652] = p[12].tan();
+    pre[653] = pre[652] * pre[652];
+    pre[654] = 1.0 + pre[653];
+    pre[655] = pre[643] * pre[654];
+    pre[656] = pre[647] + pre[651] + pre[655];
+    pre[657] = p[0] * p[16] * pre[656];
+    pre[658] = graphsim_core::equations::powi(p[19], -1);
+    pre[659] = p[14].tan();
+    pre[660] = -(pre[659]);
+    pre[661] = pre[644] + pre[660];
+    pre[662] = p[15].tan();
+    pre[663] = -(pre[662]);
+    pre[664] = pre[648] + pre[663];
+    pre[665] = p[13].tan();
+    pre[666] = -(pre[665]);
+    pre[667] = pre[652] + pre[666];
+    pre[668] = p[0] * p[17];
+    pre[669] = p[0] * p[18] * 0.5;
+    pre[670] = 0.0;
+    pre[671] = p[4] * p[4];
+    pre[672] = -(p[0]);
+    pre[673] = p[6] * p[6];
+    pre[674] = graphsim_core::equations::powi(p[19], -1);
+    pre[675] = p[10].tan();
+    pre[676] = p[4] * pre[675];
+    pre[677] = pre[674] * pre[675];
+    pre[678] = p[4] * pre[677];
+    pre[679] = p[12].tan();
+    pre[680] = pre[674] * pre[679];
+    pre[681] = p[6] * pre[680];
+    pre[682] = -(pre[681]);
+    pre[683] = pre[678] + pre[682];
+    pre[684] = p[6] * pre[679];
+    pre[685] = p[5] * p[5];
+    pre[686] = p[11].tan();
+    pre[687] = p[5] * pre[686];
+    pre[688] = -(pre[678]);
+    pre[689] = pre[674] * pre[686];
+    pre[690] = p[5] * pre[689];
+    pre[691] = pre[688] + pre[690];
+    pre[692] = -(pre[690]);
+    pre[693] = pre[681] + pre[692];
+    pre[694] = p[14].tan();
+    pre[695] = -(pre[694]);
+    pre[696] = pre[675] + pre[695];
+    pre[697] = -(p[17]);
+    pre[698] = p[13].tan();
+    pre[699] = -(pre[698]);
+    pre[700] = pre[679] + pre[699];
+    pre[701] = p[6] * p[17];
+    pre[702] = p[4] * p[17];
+    pre[703] = p[15].tan();
+    pre[704] = -(pre[703]);
+    pre[705] = pre[686] + pre[704];
+    pre[706] = p[5] * p[17];
+    pre[707] = p[19] * p[19];
+    pre[708] = graphsim_core::equations::powi(pre[707], -1);
+    pre[709] = pre[675] * pre[675];
+    pre[710] = 1.0 + pre[709];
+    pre[711] = pre[708] * pre[710];
+    pre[712] = pre[686] * pre[686];
+    pre[713] = 1.0 + pre[712];
+    pre[714] = pre[708] * pre[713];
+    pre[715] = pre[679] * pre[679];
+    pre[716] = 1.0 + pre[715];
+    pre[717] = pre[708] * pre[716];
+    pre[718] = pre[711] + pre[714] + pre[717];
+    pre[719] = p[16] * pre[718];
+    pre[720] = pre[674] * pre[696];
+    pre[721] = pre[674] * pre[705];
+    pre[722] = pre[674] * pre[700];
+    pre[723] = graphsim_core::equations::powi(p[19], -1);
+    pre[724] = p[10].tan();
+    pre[725] = p[4] * pre[724];
+    pre[726] = pre[723] * pre[725];
+    pre[727] = p[12].tan();
+    pre[728] = -(pre[723]);
+    pre[729] = p[6] * pre[727];
+    pre[730] = pre[728] * pre[729];
+    pre[731] = pre[726] + pre[730];
+    pre[732] = p[4] * p[4];
+    pre[733] = p[6] * p[6];
+    pre[734] = pre[725] * pre[728];
+    pre[735] = p[11].tan();
+    pre[736] = p[5] * pre[735];
+    pre[737] = pre[723] * pre[736];
+    pre[738] = pre[734] + pre[737];
+    pre[739] = p[5] * p[5];
+    pre[740] = pre[728] * pre[736];
+    pre[741] = pre[723] * pre[729];
+    pre[742] = pre[740] + pre[741];
+    pre[743] = -(p[5]);
+    pre[744] = p[19] * p[19];
+    pre[745] = graphsim_core::equations::powi(pre[744], -1);
+    pre[746] = pre[724] * pre[724];
+    pre[747] = 1.0 + pre[746];
+    pre[748] = pre[745] * pre[747];
+    pre[749] = pre[735] * pre[735];
+    pre[750] = 1.0 + pre[749];
+    pre[751] = pre[745] * pre[750];
+    pre[752] = pre[727] * pre[727];
+    pre[753] = 1.0 + pre[752];
+    pre[754] = pre[745] * pre[753];
+    pre[755] = pre[748] + pre[751] + pre[754];
+    pre[756] = p[16] * pre[755];
+    pre[757] = p[14].tan();
+    pre[758] = -(pre[757]);
+    pre[759] = pre[724] + pre[758];
+    pre[760] = p[15].tan();
+    pre[761] = -(pre[760]);
+    pre[762] = pre[735] + pre[761];
+    pre[763] = p[13].tan();
+    pre[764] = -(pre[763]);
+    pre[765] = pre[727] + pre[764];
+    pre[766] = -(p[17]);
+    pre[767] = 1.0 / p[10].cos();
+    pre[768] = pre[767] * pre[767];
+    pre[769] = -(p[0]);
+    pre[770] = p[4] * pre[723];
+    pre[771] = pre[768] * pre[770];
+    pre[772] = p[0] * pre[745];
+    pre[773] = pre[724] * pre[768];
+    pre[774] = p[17] * pre[723];
+    pre[775] = pre[768] * pre[774];
+    pre[776] = 1.0 / p[11].cos();
+    pre[777] = pre[776] * pre[776];
+    pre[778] = p[5] * pre[723];
     pre[779] = pre[777] * pre[778];
-    pre[780] = pre[775] + pre[779];
-    pre[781] = p[4] * p[4];
-    pre[782] = p[6] * p[6];
-    pre[783] = pre[774] * pre[777];
-    pre[784] = p[11].tan();
-    pre[785] = p[5] * pre[784];
-    pre[786] = pre[772] * pre[785];
-    pre[787] = pre[783] + pre[786];
-    pre[788] = p[5] * p[5];
-    pre[789] = pre[777] * pre[785];
-    pre[790] = pre[772] * pre[778];
-    pre[791] = pre[789] + pre[790];
-    pre[792] = -(p[5]);
-    pre[793] = p[19] * p[19];
-    pre[794] = graphsim_core::equations::powi(pre[793], -1);
-    pre[795] = pre[773] * pre[773];
-    pre[796] = 1.0 + pre[795];
-    pre[797] = pre[794] * pre[796];
-    pre[798] = pre[784] * pre[784];
-    pre[799] = 1.0 + pre[798];
-    pre[800] = pre[794] * pre[799];
-    pre[801] = pre[776] * pre[776];
-    pre[802] = 1.0 + pre[801];
-    pre[803] = pre[794] * pre[802];
-    pre[804] = pre[797] + pre[800] + pre[803];
-    pre[805] = p[16] * pre[804];
-    pre[806] = p[14].tan();
-    pre[807] = -(pre[806]);
-    pre[808] = pre[773] + pre[807];
-    pre[809] = p[15].tan();
-    pre[810] = -(pre[809]);
-    pre[811] = pre[784] + pre[810];
-    pre[812] = p[13].tan();
-    pre[813] = -(pre[812]);
-    pre[814] = pre[776] + pre[813];
-    pre[815] = -(p[17]);
-    pre[816] = 1.0 / p[10].cos();
-    pre[817] = pre[816] * pre[816];
-    pre[818] = -(p[0]);
-    pre[819] = p[4] * pre[772];
-    pre[820] = pre[817] * pre[819];
-    pre[821] = p[0] * pre[794];
-    pre[822] = pre[773] * pre[817];
-    pre[823] = p[17] * pre[772];
-    pre[824] = pre[817] * pre[823];
-    pre[825] = 1.0 / p[11].cos();
-    pre[826] = pre[825] * pre[825];
-    pre[827] = p[5] * pre[772];
-    pre[828] = pre[826] * pre[827];
-    pre[829] = pre[784] * pre[826];
-    pre[830] = pre[823] * pre[826];
-    pre[831] = 1.0 / p[12].cos();
-    pre[832] = pre[831] * pre[831];
-    pre[833] = p[6] * pre[772];
-    pre[834] = pre[832] * pre[833];
-    pre[835] = pre[776] * pre[832];
-    pre[836] = pre[823] * pre[832];
-    pre[837] = 1.0 / p[13].cos();
-    pre[838] = pre[837] * pre[837];
-    pre[839] = p[0] * p[17];
-    pre[840] = 1.0 / p[14].cos();
-    pre[841] = pre[840] * pre[840];
-    pre[842] = 1.0 / p[15].cos();
-    pre[843] = pre[842] * pre[842];
-    pre[844] = -0.5 * pre[804];
-    pre[845] = p[0] * -0.5;
-    pre[846] = -(pre[794]);
-    pre[847] = pre[774] * pre[846];
-    pre[848] = pre[778] * pre[794];
-    pre[849] = pre[847] + pre[848];
-    pre[850] = pre[774] * pre[794];
-    pre[851] = pre[785] * pre[846];
-    pre[852] = pre[850] + pre[851];
-    pre[853] = pre[785] * pre[794];
-    pre[854] = pre[778] * pre[846];
-    pre[855] = pre[853] + pre[854];
-    pre[856] = p[19] * pre[793];
-    pre[857] = graphsim_core::equations::powi(pre[856], -1);
-    pre[858] = pre[796] * pre[857];
-    pre[859] = pre[799] * pre[857];
-    pre[860] = pre[802] * pre[857];
-    pre[861] = pre[858] + pre[859] + pre[860];
-    pre[862] = p[0] * p[16] * pre[861];
-    pre[863] = pre[794] * pre[808];
-    pre[864] = pre[794] * pre[811];
-    pre[865] = pre[794] * pre[814];
-    pre[866] = pre[794] * pre[818];
+    pre[780] = pre[735] * pre[777];
+    pre[781] = pre[774] * pre[777];
+    pre[782] = 1.0 / p[12].cos();
+    pre[783] = pre[782] * pre[782];
+    pre[784] = p[6] * pre[723];
+    pre[785] = pre[783] * pre[784];
+    pre[786] = pre[727] * pre[783];
+    pre[787] = pre[774] * pre[783];
+    pre[788] = 1.0 / p[13].cos();
+    pre[789] = pre[788] * pre[788];
+    pre[790] = p[0] * p[17];
+    pre[791] = 1.0 / p[14].cos();
+    pre[792] = pre[791] * pre[791];
+    pre[793] = 1.0 / p[15].cos();
+    pre[794] = pre[793] * pre[793];
+    pre[795] = -0.5 * pre[755];
+    pre[796] = p[0] * -0.5;
+    pre[797] = -(pre[745]);
+    pre[798] = pre[725] * pre[797];
+    pre[799] = pre[729] * pre[745];
+    pre[800] = pre[798] + pre[799];
+    pre[801] = pre[725] * pre[745];
+    pre[802] = pre[736] * pre[797];
+    pre[803] = pre[801] + pre[802];
+    pre[804] = pre[736] * pre[745];
+    pre[805] = pre[729] * pre[797];
+    pre[806] = pre[804] + pre[805];
+    pre[807] = p[19] * pre[744];
+    pre[808] = graphsim_core::equations::powi(pre[807], -1);
+    pre[809] = pre[747] * pre[808];
+    pre[810] = pre[750] * pre[808];
+    pre[811] = pre[753] * pre[808];
+    pre[812] = pre[809] + pre[810] + pre[811];
+    pre[813] = p[0] * p[16] * pre[812];
+    pre[814] = pre[745] * pre[759];
+    pre[815] = pre[745] * pre[762];
+    pre[816] = pre[745] * pre[765];
+    pre[817] = pre[745] * pre[769];
+    pre[818] = 0.0;
+    pre[819] = 0.0;
+    pre[820] = 0.0;
+    pre[821] = 0.0;
+    pre[822] = 0.0;
+    pre[823] = 0.0;
+    pre[824] = 0.0;
+    pre[825] = 0.0;
+    pre[826] = 0.0;
+    pre[827] = 0.0;
+    pre[828] = 0.0;
+    pre[829] = 0.0;
+    pre[830] = 0.0;
+    pre[831] = 0.0;
+    pre[832] = 0.0;
+    pre[833] = 0.0;
+    pre[834] = 0.0;
+    pre[835] = 0.0;
+    pre[836] = 0.0;
+    pre[837] = 0.0;
+    pre[838] = 0.0;
+    pre[839] = 0.0;
+    pre[840] = 0.0;
+    pre[841] = 0.0;
+    pre[842] = 0.0;
+    pre[843] = 0.0;
+    pre[844] = 0.0;
+    pre[845] = 0.0;
+    pre[846] = 0.0;
+    pre[847] = 0.0;
+    pre[848] = 0.0;
+    pre[849] = 0.0;
+    pre[850] = 0.0;
+    pre[851] = 0.0;
+    pre[852] = 0.0;
+    pre[853] = 0.0;
+    pre[854] = 0.0;
+    pre[855] = 0.0;
+    pre[856] = 0.0;
+    pre[857] = 0.0;
+    pre[858] = 0.0;
+    pre[859] = 0.0;
+    pre[860] = 0.0;
+    pre[861] = 0.0;
+    pre[862] = 0.0;
+    pre[863] = 0.0;
+    pre[864] = 0.0;
+    pre[865] = 0.0;
+    pre[866] = 0.0;
     pre[867] = 0.0;
     pre[868] = 0.0;
     pre[869] = 0.0;
@@ -1137,311 +1211,311 @@ fn precompute(p: &[f64; 21], pre: &mut [f64; PRE]) {
     pre[929] = 0.0;
     pre[930] = 0.0;
     pre[931] = 0.0;
-    pre[932] = 0.0;
-    pre[933] = 0.0;
-    pre[934] = 0.0;
-    pre[935] = 0.0;
-    pre[936] = 0.0;
-    pre[937] = 0.0;
-    pre[938] = 0.0;
-    pre[939] = 0.0;
-    pre[940] = 0.0;
-    pre[941] = 0.0;
-    pre[942] = 0.0;
-    pre[943] = 0.0;
-    pre[944] = 0.0;
-    pre[945] = 0.0;
-    pre[946] = 0.0;
-    pre[947] = 0.0;
-    pre[948] = 0.0;
-    pre[949] = 0.0;
-    pre[950] = 0.0;
-    pre[951] = 0.0;
-    pre[952] = 0.0;
-    pre[953] = 0.0;
-    pre[954] = 0.0;
-    pre[955] = 0.0;
-    pre[956] = 0.0;
-    pre[957] = 0.0;
-    pre[958] = 0.0;
-    pre[959] = 0.0;
-    pre[960] = 0.0;
-    pre[961] = 0.0;
-    pre[962] = 0.0;
-    pre[963] = 0.0;
-    pre[964] = 0.0;
-    pre[965] = 0.0;
-    pre[966] = 0.0;
-    pre[967] = 0.0;
-    pre[968] = 0.0;
-    pre[969] = 0.0;
-    pre[970] = 0.0;
-    pre[971] = 0.0;
-    pre[972] = 0.0;
-    pre[973] = 0.0;
-    pre[974] = 0.0;
-    pre[975] = 0.0;
-    pre[976] = 0.0;
-    pre[977] = 0.0;
-    pre[978] = 0.0;
-    pre[979] = 0.0;
-    pre[980] = 0.0;
-    pre[981] = p[0] * p[7];
-    pre[982] = p[0] * p[8];
-    pre[983] = p[0] * p[9];
-    pre[984] = graphsim_core::equations::powi(p[19], -1);
-    pre[985] = p[0] * p[18] * pre[984];
-    pre[986] = p[14].tan();
-    pre[987] = pre[984] * pre[986];
-    pre[988] = p[4] * pre[987];
-    pre[989] = p[13].tan();
-    pre[990] = pre[984] * pre[989];
-    pre[991] = p[6] * pre[990];
-    pre[992] = -(pre[991]);
-    pre[993] = pre[988] + pre[992];
-    pre[994] = p[4] * p[4];
-    pre[995] = p[6] * p[6];
-    pre[996] = -(p[0]);
-    pre[997] = -(pre[988]);
+    pre[932] = p[0] * p[7];
+    pre[933] = p[0] * p[8];
+    pre[934] = p[0] * p[9];
+    pre[935] = graphsim_core::equations::powi(p[19], -1);
+    pre[936] = p[0] * p[18] * pre[935];
+    pre[937] = p[14].tan();
+    pre[938] = pre[935] * pre[937];
+    pre[939] = p[4] * pre[938];
+    pre[940] = p[13].tan();
+    pre[941] = pre[935] * pre[940];
+    pre[942] = p[6] * pre[941];
+    pre[943] = -(pre[942]);
+    pre[944] = pre[939] + pre[943];
+    pre[945] = p[4] * p[4];
+    pre[946] = p[6] * p[6];
+    pre[947] = -(p[0]);
+    pre[948] = -(pre[939]);
+    pre[949] = p[15].tan();
+    pre[950] = pre[935] * pre[949];
+    pre[951] = p[5] * pre[950];
+    pre[952] = pre[948] + pre[951];
+    pre[953] = p[5] * p[5];
+    pre[954] = -(pre[951]);
+    pre[955] = pre[942] + pre[954];
+    pre[956] = p[19] * p[19];
+    pre[957] = graphsim_core::equations::powi(pre[956], -1);
+    pre[958] = pre[940] * pre[940];
+    pre[959] = 1.0 + pre[958];
+    pre[960] = pre[957] * pre[959];
+    pre[961] = pre[937] * pre[937];
+    pre[962] = 1.0 + pre[961];
+    pre[963] = pre[957] * pre[962];
+    pre[964] = pre[949] * pre[949];
+    pre[965] = 1.0 + pre[964];
+    pre[966] = pre[957] * pre[965];
+    pre[967] = pre[960] + pre[963] + pre[966];
+    pre[968] = p[0] * p[16] * 0.5 * pre[967];
+    pre[969] = p[10].tan();
+    pre[970] = -(pre[969]);
+    pre[971] = pre[937] + pre[970];
+    pre[972] = p[11].tan();
+    pre[973] = -(pre[972]);
+    pre[974] = pre[949] + pre[973];
+    pre[975] = p[12].tan();
+    pre[976] = -(pre[975]);
+    pre[977] = pre[940] + pre[976];
+    pre[978] = p[17] * 0.5;
+    pre[979] = p[4] * pre[937];
+    pre[980] = p[6] * pre[940];
+    pre[981] = p[5] * pre[949];
+    pre[982] = p[1];
+    pre[983] = p[2];
+    pre[984] = p[3];
+    pre[985] = pre[932];
+    pre[986] = pre[933];
+    pre[987] = pre[934];
+    pre[988] = p[19] * p[19];
+    pre[989] = graphsim_core::equations::powi(pre[988], -1);
+    pre[990] = p[13].tan();
+    pre[991] = pre[990] * pre[990];
+    pre[992] = 1.0 + pre[991];
+    pre[993] = pre[989] * pre[992];
+    pre[994] = p[14].tan();
+    pre[995] = pre[994] * pre[994];
+    pre[996] = 1.0 + pre[995];
+    pre[997] = pre[989] * pre[996];
     pre[998] = p[15].tan();
-    pre[999] = pre[984] * pre[998];
-    pre[1000] = p[5] * pre[999];
-    pre[1001] = pre[997] + pre[1000];
-    pre[1002] = p[5] * p[5];
-    pre[1003] = -(pre[1000]);
-    pre[1004] = pre[991] + pre[1003];
-    pre[1005] = p[19] * p[19];
-    pre[1006] = graphsim_core::equations::powi(pre[1005], -1);
-    pre[1007] = pre[989] * pre[989];
-    pre[1008] = 1.0 + pre[1007];
-    pre[1009] = pre[1006] * pre[1008];
-    pre[1010] = pre[986] * pre[986];
-    pre[1011] = 1.0 + pre[1010];
-    pre[1012] = pre[1006] * pre[1011];
-    pre[1013] = pre[998] * pre[998];
-    pre[1014] = 1.0 + pre[1013];
-    pre[1015] = pre[1006] * pre[1014];
-    pre[1016] = pre[1009] + pre[1012] + pre[1015];
-    pre[1017] = p[0] * p[16] * 0.5 * pre[1016];
-    pre[1018] = p[10].tan();
-    pre[1019] = -(pre[1018]);
-    pre[1020] = pre[986] + pre[1019];
-    pre[1021] = p[11].tan();
-    pre[1022] = -(pre[1021]);
-    pre[1023] = pre[998] + pre[1022];
-    pre[1024] = p[12].tan();
-    pre[1025] = -(pre[1024]);
-    pre[1026] = pre[989] + pre[1025];
-    pre[1027] = p[17] * 0.5;
-    pre[1028] = p[4] * pre[986];
-    pre[1029] = p[6] * pre[989];
-    pre[1030] = p[5] * pre[998];
-    pre[1031] = p[1];
-    pre[1032] = 0.0;
-    pre[1033] = 0.0;
-    pre[1034] = 0.0;
-    pre[1035] = p[2];
-    pre[1036] = 0.0;
-    pre[1037] = 0.0;
-    pre[1038] = 0.0;
-    pre[1039] = p[3];
-    pre[1040] = pre[981];
-    pre[1041] = pre[982];
-    pre[1042] = pre[983];
-    pre[1043] = p[19] * p[19];
-    pre[1044] = graphsim_core::equations::powi(pre[1043], -1);
-    pre[1045] = p[13].tan();
-    pre[1046] = pre[1045] * pre[1045];
-    pre[1047] = 1.0 + pre[1046];
-    pre[1048] = pre[1044] * pre[1047];
-    pre[1049] = p[14].tan();
-    pre[1050] = pre[1049] * pre[1049];
-    pre[1051] = 1.0 + pre[1050];
-    pre[1052] = pre[1044] * pre[1051];
-    pre[1053] = p[15].tan();
-    pre[1054] = pre[1053] * pre[1053];
-    pre[1055] = 1.0 + pre[1054];
-    pre[1056] = pre[1044] * pre[1055];
-    pre[1057] = pre[1048] + pre[1052] + pre[1056];
-    pre[1058] = p[0] * p[16] * pre[1057];
-    pre[1059] = graphsim_core::equations::powi(p[19], -1);
-    pre[1060] = p[10].tan();
-    pre[1061] = -(pre[1060]);
-    pre[1062] = pre[1049] + pre[1061];
-    pre[1063] = p[11].tan();
-    pre[1064] = -(pre[1063]);
-    pre[1065] = pre[1053] + pre[1064];
-    pre[1066] = p[12].tan();
-    pre[1067] = -(pre[1066]);
-    pre[1068] = pre[1045] + pre[1067];
-    pre[1069] = p[0] * p[17];
-    pre[1070] = p[0] * p[18] * 0.5;
-    pre[1071] = 0.0;
-    pre[1072] = p[6] * p[6];
-    pre[1073] = p[4] * p[4];
-    pre[1074] = -(p[0]);
-    pre[1075] = graphsim_core::equations::powi(p[19], -1);
-    pre[1076] = p[14].tan();
-    pre[1077] = p[4] * pre[1076];
-    pre[1078] = pre[1075] * pre[1076];
-    pre[1079] = p[4] * pre[1078];
-    pre[1080] = p[13].tan();
-    pre[1081] = pre[1075] * pre[1080];
-    pre[1082] = p[6] * pre[1081];
-    pre[1083] = -(pre[1082]);
-    pre[1084] = pre[1079] + pre[1083];
-    pre[1085] = p[6] * pre[1080];
-    pre[1086] = p[5] * p[5];
-    pre[1087] = p[15].tan();
-    pre[1088] = p[5] * pre[1087];
-    pre[1089] = -(pre[1079]);
-    pre[1090] = pre[1075] * pre[1087];
-    pre[1091] = p[5] * pre[1090];
-    pre[1092] = pre[1089] + pre[1091];
-    pre[1093] = -(pre[1091]);
-    pre[1094] = pre[1082] + pre[1093];
-    pre[1095] = p[12].tan();
-    pre[1096] = -(pre[1095]);
-    pre[1097] = pre[1080] + pre[1096];
-    pre[1098] = p[10].tan();
-    pre[1099] = -(pre[1098]);
-    pre[1100] = pre[1076] + pre[1099];
-    pre[1101] = p[11].tan();
-    pre[1102] = -(pre[1101]);
-    pre[1103] = pre[1087] + pre[1102];
-    pre[1104] = p[5] * p[17];
-    pre[1105] = p[19] * p[19];
-    pre[1106] = graphsim_core::equations::powi(pre[1105], -1);
-    pre[1107] = pre[1080] * pre[1080];
-    pre[1108] = 1.0 + pre[1107];
-    pre[1109] = pre[1106] * pre[1108];
-    pre[1110] = pre[1076] * pre[1076];
-    pre[1111] = 1.0 + pre[1110];
-    pre[1112] = pre[1106] * pre[1111];
-    pre[1113] = pre[1087] * pre[1087];
-    pre[1114] = 1.0 + pre[1113];
-    pre[1115] = pre[1106] * pre[1114];
-    pre[1116] = pre[1109] + pre[1112] + pre[1115];
-    pre[1117] = p[16] * pre[1116];
-    pre[1118] = pre[1075] * pre[1100];
-    pre[1119] = pre[1075] * pre[1103];
-    pre[1120] = pre[1075] * pre[1097];
-    pre[1121] = 0.0;
-    pre[1122] = 0.0;
-    pre[1123] = 0.0;
-    pre[1124] = 0.0;
-    pre[1125] = 0.0;
-    pre[1126] = 0.0;
-    pre[1127] = 0.0;
-    pre[1128] = 0.0;
-    pre[1129] = 0.0;
-    pre[1130] = 0.0;
-    pre[1131] = 0.0;
-    pre[1132] = 0.0;
-    pre[1133] = 0.0;
-    pre[1134] = 0.0;
-    pre[1135] = 0.0;
-    pre[1136] = 0.0;
-    pre[1137] = 0.0;
-    pre[1138] = 0.0;
-    pre[1139] = 0.0;
-    pre[1140] = graphsim_core::equations::powi(p[19], -1);
-    pre[1141] = p[14].tan();
-    pre[1142] = p[4] * pre[1141];
-    pre[1143] = pre[1140] * pre[1142];
-    pre[1144] = p[13].tan();
-    pre[1145] = -(pre[1140]);
-    pre[1146] = p[6] * pre[1144];
-    pre[1147] = pre[1145] * pre[1146];
-    pre[1148] = pre[1143] + pre[1147];
-    pre[1149] = p[4] * p[4];
-    pre[1150] = p[6] * p[6];
-    pre[1151] = pre[1142] * pre[1145];
-    pre[1152] = p[15].tan();
-    pre[1153] = p[5] * pre[1152];
-    pre[1154] = pre[1140] * pre[1153];
-    pre[1155] = pre[1151] + pre[1154];
-    pre[1156] = p[5] * p[5];
-    pre[1157] = pre[1145] * pre[1153];
-    pre[1158] = pre[1140] * pre[1146];
-    pre[1159] = pre[1157] + pre[1158];
-    pre[1160] = p[19] * p[19];
-    pre[1161] = graphsim_core::equations::powi(pre[1160], -1);
-    pre[1162] = pre[1144] * pre[1144];
-    pre[1163] = 1.0 + pre[1162];
-    pre[1164] = pre[1161] * pre[1163];
-    pre[1165] = pre[1141] * pre[1141];
-    pre[1166] = 1.0 + pre[1165];
-    pre[1167] = pre[1161] * pre[1166];
-    pre[1168] = pre[1152] * pre[1152];
-    pre[1169] = 1.0 + pre[1168];
-    pre[1170] = pre[1161] * pre[1169];
-    pre[1171] = pre[1164] + pre[1167] + pre[1170];
-    pre[1172] = p[16] * pre[1171];
-    pre[1173] = p[10].tan();
-    pre[1174] = -(pre[1173]);
-    pre[1175] = pre[1141] + pre[1174];
-    pre[1176] = p[11].tan();
-    pre[1177] = -(pre[1176]);
-    pre[1178] = pre[1152] + pre[1177];
-    pre[1179] = p[12].tan();
-    pre[1180] = -(pre[1179]);
-    pre[1181] = pre[1144] + pre[1180];
-    pre[1182] = 1.0 / p[10].cos();
-    pre[1183] = pre[1182] * pre[1182];
-    pre[1184] = p[0] * pre[1140];
-    pre[1185] = 1.0 / p[11].cos();
-    pre[1186] = pre[1185] * pre[1185];
-    pre[1187] = 1.0 / p[12].cos();
-    pre[1188] = pre[1187] * pre[1187];
-    pre[1189] = 1.0 / p[13].cos();
-    pre[1190] = pre[1189] * pre[1189];
-    pre[1191] = p[6] * pre[1140];
-    pre[1192] = pre[1190] * pre[1191];
-    pre[1193] = -(p[0]);
-    pre[1194] = p[16] * pre[1161];
-    pre[1195] = pre[1144] * pre[1190];
-    pre[1196] = pre[1145] * pre[1190];
-    pre[1197] = p[17] * pre[1140];
-    pre[1198] = pre[1190] * pre[1197];
-    pre[1199] = 1.0 / p[14].cos();
-    pre[1200] = pre[1199] * pre[1199];
-    pre[1201] = p[4] * pre[1140];
-    pre[1202] = pre[1200] * pre[1201];
-    pre[1203] = pre[1141] * pre[1200];
-    pre[1204] = pre[1145] * pre[1200];
-    pre[1205] = pre[1197] * pre[1200];
-    pre[1206] = 1.0 / p[15].cos();
-    pre[1207] = pre[1206] * pre[1206];
-    pre[1208] = p[5] * pre[1140];
-    pre[1209] = pre[1207] * pre[1208];
-    pre[1210] = pre[1152] * pre[1207];
-    pre[1211] = pre[1145] * pre[1207];
-    pre[1212] = pre[1197] * pre[1207];
-    pre[1213] = 0.5 * pre[1171];
-    pre[1214] = p[0] * 0.5;
-    pre[1215] = -(pre[1161]);
-    pre[1216] = pre[1142] * pre[1215];
-    pre[1217] = pre[1146] * pre[1161];
-    pre[1218] = pre[1216] + pre[1217];
-    pre[1219] = pre[1142] * pre[1161];
-    pre[1220] = pre[1153] * pre[1215];
-    pre[1221] = pre[1219] + pre[1220];
-    pre[1222] = pre[1153] * pre[1161];
-    pre[1223] = pre[1146] * pre[1215];
-    pre[1224] = pre[1222] + pre[1223];
-    pre[1225] = p[19] * pre[1160];
-    pre[1226] = graphsim_core::equations::powi(pre[1225], -1);
-    pre[1227] = pre[1163] * pre[1226];
-    pre[1228] = pre[1166] * pre[1226];
-    pre[1229] = pre[1169] * pre[1226];
-    pre[1230] = pre[1227] + pre[1228] + pre[1229];
-    pre[1231] = p[16] * pre[1230];
-    pre[1232] = pre[1161] * pre[1175];
-    pre[1233] = pre[1161] * pre[1178];
-    pre[1234] = pre[1161] * pre[1181];
-    pre[1235] = p[0] * p[17];
-    pre[1236] = pre[1161] * pre[1193];
+    pre[999] = pre[998] * pre[998];
+    pre[1000] = 1.0 + pre[999];
+    pre[1001] = pre[989] * pre[1000];
+    pre[1002] = pre[993] + pre[997] + pre[1001];
+    pre[1003] = p[0] * p[16] * pre[1002];
+    pre[1004] = graphsim_core::equations::powi(p[19], -1);
+    pre[1005] = p[10].tan();
+    pre[1006] = -(pre[1005]);
+    pre[1007] = pre[994] + pre[1006];
+    pre[1008] = p[11].tan();
+    pre[1009] = -(pre[1008]);
+    pre[1010] = pre[998] + pre[1009];
+    pre[1011] = p[12].tan();
+    pre[1012] = -(pre[1011]);
+    pre[1013] = pre[990] + pre[1012];
+    pre[1014] = p[0] * p[17];
+    pre[1015] = p[0] * p[18] * 0.5;
+    pre[1016] = 0.0;
+    pre[1017] = p[6] * p[6];
+    pre[1018] = p[4] * p[4];
+    pre[1019] = -(p[0]);
+    pre[1020] = graphsim_core::equations::powi(p[19], -1);
+    pre[1021] = p[14].tan();
+    pre[1022] = p[4] * pre[1021];
+    pre[1023] = pre[1020] * pre[1021];
+    pre[1024] = p[4] * pre[1023];
+    pre[1025] = p[13].tan();
+    pre[1026] = pre[1020] * pre[1025];
+    pre[1027] = p[6] * pre[1026];
+    pre[1028] = -(pre[1027]);
+    pre[1029] = pre[1024] + pre[1028];
+    pre[1030] = p[6] * pre[1025];
+    pre[1031] = p[5] * p[5];
+    pre[1032] = p[15].tan();
+    pre[1033] = p[5] * pre[1032];
+    pre[1034] = -(pre[1024]);
+    pre[1035] = pre[1020] * pre[1032];
+    pre[1036] = p[5] * pre[1035];
+    pre[1037] = pre[1034] + pre[1036];
+    pre[1038] = -(pre[1036]);
+    pre[1039] = pre[1027] + pre[1038];
+    pre[1040] = p[12].tan();
+    pre[1041] = -(pre[1040]);
+    pre[1042] = pre[1025] + pre[1041];
+    pre[1043] = p[10].tan();
+    pre[1044] = -(pre[1043]);
+    pre[1045] = pre[1021] + pre[1044];
+    pre[1046] = p[11].tan();
+    pre[1047] = -(pre[1046]);
+    pre[1048] = pre[1032] + pre[1047];
+    pre[1049] = p[5] * p[17];
+    pre[1050] = p[19] * p[19];
+    pre[1051] = graphsim_core::equations::powi(pre[1050], -1);
+    pre[1052] = pre[1025] * pre[1025];
+    pre[1053] = 1.0 + pre[1052];
+    pre[1054] = pre[1051] * pre[1053];
+    pre[1055] = pre[1021] * pre[1021];
+    pre[1056] = 1.0 + pre[1055];
+    pre[1057] = pre[1051] * pre[1056];
+    pre[1058] = pre[1032] * pre[1032];
+    pre[1059] = 1.0 + pre[1058];
+    pre[1060] = pre[1051] * pre[1059];
+    pre[1061] = pre[1054] + pre[1057] + pre[1060];
+    pre[1062] = p[16] * pre[1061];
+    pre[1063] = pre[1020] * pre[1045];
+    pre[1064] = pre[1020] * pre[1048];
+    pre[1065] = pre[1020] * pre[1042];
+    pre[1066] = graphsim_core::equations::powi(p[19], -1);
+    pre[1067] = p[14].tan();
+    pre[1068] = p[4] * pre[1067];
+    pre[1069] = pre[1066] * pre[1068];
+    pre[1070] = p[13].tan();
+    pre[1071] = -(pre[1066]);
+    pre[1072] = p[6] * pre[1070];
+    pre[1073] = pre[1071] * pre[1072];
+    pre[1074] = pre[1069] + pre[1073];
+    pre[1075] = p[4] * p[4];
+    pre[1076] = p[6] * p[6];
+    pre[1077] = pre[1068] * pre[1071];
+    pre[1078] = p[15].tan();
+    pre[1079] = p[5] * pre[1078];
+    pre[1080] = pre[1066] * pre[1079];
+    pre[1081] = pre[1077] + pre[1080];
+    pre[1082] = p[5] * p[5];
+    pre[1083] = pre[1071] * pre[1079];
+    pre[1084] = pre[1066] * pre[1072];
+    pre[1085] = pre[1083] + pre[1084];
+    pre[1086] = p[19] * p[19];
+    pre[1087] = graphsim_core::equations::powi(pre[1086], -1);
+    pre[1088] = pre[1070] * pre[1070];
+    pre[1089] = 1.0 + pre[1088];
+    pre[1090] = pre[1087] * pre[1089];
+    pre[1091] = pre[1067] * pre[1067];
+    pre[1092] = 1.0 + pre[1091];
+    pre[1093] = pre[1087] * pre[1092];
+    pre[1094] = pre[1078] * pre[1078];
+    pre[1095] = 1.0 + pre[1094];
+    pre[1096] = pre[1087] * pre[1095];
+    pre[1097] = pre[1090] + pre[1093] + pre[1096];
+    pre[1098] = p[16] * pre[1097];
+    pre[1099] = p[10].tan();
+    pre[1100] = -(pre[1099]);
+    pre[1101] = pre[1067] + pre[1100];
+    pre[1102] = p[11].tan();
+    pre[1103] = -(pre[1102]);
+    pre[1104] = pre[1078] + pre[1103];
+    pre[1105] = p[12].tan();
+    pre[1106] = -(pre[1105]);
+    pre[1107] = pre[1070] + pre[1106];
+    pre[1108] = 1.0 / p[10].cos();
+    pre[1109] = pre[1108] * pre[1108];
+    pre[1110] = p[0] * pre[1066];
+    pre[1111] = 1.0 / p[11].cos();
+    pre[1112] = pre[1111] * pre[1111];
+    pre[1113] = 1.0 / p[12].cos();
+    pre[1114] = pre[1113] * pre[1113];
+    pre[1115] = 1.0 / p[13].cos();
+    pre[1116] = pre[1115] * pre[1115];
+    pre[1117] = p[6] * pre[1066];
+    pre[1118] = pre[1116] * pre[1117];
+    pre[1119] = -(p[0]);
+    pre[1120] = p[16] * pre[1087];
+    pre[1121] = pre[1070] * pre[1116];
+    pre[1122] = pre[1071] * pre[1116];
+    pre[1123] = p[17] * pre[1066];
+    pre[1124] = pre[1116] * pre[1123];
+    pre[1125] = 1.0 / p[14].cos();
+    pre[1126] = pre[1125] * pre[1125];
+    pre[1127] = p[4] * pre[1066];
+    pre[1128] = pre[1126] * pre[1127];
+    pre[1129] = pre[1067] * pre[1126];
+    pre[1130] = pre[1071] * pre[1126];
+    pre[1131] = pre[1123] * pre[1126];
+    pre[1132] = 1.0 / p[15].cos();
+    pre[1133] = pre[1132] * pre[1132];
+    pre[1134] = p[5] * pre[1066];
+    pre[1135] = pre[1133] * pre[1134];
+    pre[1136] = pre[1078] * pre[1133];
+    pre[1137] = pre[1071] * pre[1133];
+    pre[1138] = pre[1123] * pre[1133];
+    pre[1139] = 0.5 * pre[1097];
+    pre[1140] = p[0] * 0.5;
+    pre[1141] = -(pre[1087]);
+    pre[1142] = pre[1068] * pre[1141];
+    pre[1143] = pre[1072] * pre[1087];
+    pre[1144] = pre[1142] + pre[1143];
+    pre[1145] = pre[1068] * pre[1087];
+    pre[1146] = pre[1079] * pre[1141];
+    pre[1147] = pre[1145] + pre[1146];
+    pre[1148] = pre[1079] * pre[1087];
+    pre[1149] = pre[1072] * pre[1141];
+    pre[1150] = pre[1148] + pre[1149];
+    pre[1151] = p[19] * pre[1086];
+    pre[1152] = graphsim_core::equations::powi(pre[1151], -1);
+    pre[1153] = pre[1089] * pre[1152];
+    pre[1154] = pre[1092] * pre[1152];
+    pre[1155] = pre[1095] * pre[1152];
+    pre[1156] = pre[1153] + pre[1154] + pre[1155];
+    pre[1157] = p[16] * pre[1156];
+    pre[1158] = pre[1087] * pre[1101];
+    pre[1159] = pre[1087] * pre[1104];
+    pre[1160] = pre[1087] * pre[1107];
+    pre[1161] = p[0] * p[17];
+    pre[1162] = pre[1087] * pre[1119];
+    pre[1163] = 0.0;
+    pre[1164] = 0.0;
+    pre[1165] = 0.0;
+    pre[1166] = 0.0;
+    pre[1167] = 0.0;
+    pre[1168] = 0.0;
+    pre[1169] = 0.0;
+    pre[1170] = 0.0;
+    pre[1171] = 0.0;
+    pre[1172] = 0.0;
+    pre[1173] = 0.0;
+    pre[1174] = 0.0;
+    pre[1175] = 0.0;
+    pre[1176] = 0.0;
+    pre[1177] = 0.0;
+    pre[1178] = 0.0;
+    pre[1179] = 0.0;
+    pre[1180] = 0.0;
+    pre[1181] = 0.0;
+    pre[1182] = 0.0;
+    pre[1183] = 0.0;
+    pre[1184] = 0.0;
+    pre[1185] = 0.0;
+    pre[1186] = 0.0;
+    pre[1187] = 0.0;
+    pre[1188] = 0.0;
+    pre[1189] = 0.0;
+    pre[1190] = 0.0;
+    pre[1191] = 0.0;
+    pre[1192] = 0.0;
+    pre[1193] = 0.0;
+    pre[1194] = 0.0;
+    pre[1195] = 0.0;
+    pre[1196] = 0.0;
+    pre[1197] = 0.0;
+    pre[1198] = 0.0;
+    pre[1199] = 0.0;
+    pre[1200] = 0.0;
+    pre[1201] = 0.0;
+    pre[1202] = 0.0;
+    pre[1203] = 0.0;
+    pre[1204] = 0.0;
+    pre[1205] = 0.0;
+    pre[1206] = 0.0;
+    pre[1207] = 0.0;
+    pre[1208] = 0.0;
+    pre[1209] = 0.0;
+    pre[1210] = 0.0;
+    pre[1211] = 0.0;
+    pre[1212] = 0.0;
+    pre[1213] = 0.0;
+    pre[1214] = 0.0;
+    pre[1215] = 0.0;
+    pre[1216] = 0.0;
+    pre[1217] = 0.0;
+    pre[1218] = 0.0;
+    pre[1219] = 0.0;
+    pre[1220] = 0.0;
+    pre[1221] = 0.0;
+    pre[1222] = 0.0;
+    pre[1223] = 0.0;
+    pre[1224] = 0.0;
+    pre[1225] = 0.0;
+    pre[1226] = 0.0;
+    pre[1227] = 0.0;
+    pre[1228] = 0.0;
+    pre[1229] = 0.0;
+    pre[1230] = 0.0;
+    pre[1231] = 0.0;
+    pre[1232] = 0.0;
+    pre[1233] = 0.0;
+    pre[1234] = 0.0;
+    pre[1235] = 0.0;
+    pre[1236] = 0.0;
     pre[1237] = 0.0;
     pre[1238] = 0.0;
     pre[1239] = 0.0;
@@ -1482,80 +1556,6 @@ fn precompute(p: &[f64; 21], pre: &mut [f64; PRE]) {
     pre[1274] = 0.0;
     pre[1275] = 0.0;
     pre[1276] = 0.0;
-    pre[1277] = 0.0;
-    pre[1278] = 0.0;
-    pre[1279] = 0.0;
-    pre[1280] = 0.0;
-    pre[1281] = 0.0;
-    pre[1282] = 0.0;
-    pre[1283] = 0.0;
-    pre[1284] = 0.0;
-    pre[1285] = 0.0;
-    pre[1286] = 0.0;
-    pre[1287] = 0.0;
-    pre[1288] = 0.0;
-    pre[1289] = 0.0;
-    pre[1290] = 0.0;
-    pre[1291] = 0.0;
-    pre[1292] = 0.0;
-    pre[1293] = 0.0;
-    pre[1294] = 0.0;
-    pre[1295] = 0.0;
-    pre[1296] = 0.0;
-    pre[1297] = 0.0;
-    pre[1298] = 0.0;
-    pre[1299] = 0.0;
-    pre[1300] = 0.0;
-    pre[1301] = 0.0;
-    pre[1302] = 0.0;
-    pre[1303] = 0.0;
-    pre[1304] = 0.0;
-    pre[1305] = 0.0;
-    pre[1306] = 0.0;
-    pre[1307] = 0.0;
-    pre[1308] = 0.0;
-    pre[1309] = 0.0;
-    pre[1310] = 0.0;
-    pre[1311] = 0.0;
-    pre[1312] = 0.0;
-    pre[1313] = 0.0;
-    pre[1314] = 0.0;
-    pre[1315] = 0.0;
-    pre[1316] = 0.0;
-    pre[1317] = 0.0;
-    pre[1318] = 0.0;
-    pre[1319] = 0.0;
-    pre[1320] = 0.0;
-    pre[1321] = 0.0;
-    pre[1322] = 0.0;
-    pre[1323] = 0.0;
-    pre[1324] = 0.0;
-    pre[1325] = 0.0;
-    pre[1326] = 0.0;
-    pre[1327] = 0.0;
-    pre[1328] = 0.0;
-    pre[1329] = 0.0;
-    pre[1330] = 0.0;
-    pre[1331] = 0.0;
-    pre[1332] = 0.0;
-    pre[1333] = 0.0;
-    pre[1334] = 0.0;
-    pre[1335] = 0.0;
-    pre[1336] = 0.0;
-    pre[1337] = 0.0;
-    pre[1338] = 0.0;
-    pre[1339] = 0.0;
-    pre[1340] = 0.0;
-    pre[1341] = 0.0;
-    pre[1342] = 0.0;
-    pre[1343] = 0.0;
-    pre[1344] = 0.0;
-    pre[1345] = 0.0;
-    pre[1346] = 0.0;
-    pre[1347] = 0.0;
-    pre[1348] = 0.0;
-    pre[1349] = 0.0;
-    pre[1350] = 0.0;
 }
 /// The generated simulator: one per parameter set; cheap to clone.
 #[derive(Debug, Clone)]
@@ -1564,6 +1564,14 @@ pub struct Simulator {
     p: [f64; 21],
     pre: [f64; PRE],
     modes: Vec<graphsim_core::sim::ModeInfo>,
+    /// Temporaries of the split functions of large modes.
+    tmp: Vec<f64>,
+    /// Mass-matrix entries and sensitivity forcing of modes too large for the stack.
+    values: Vec<f64>,
+    /// The sparse factorization of each large mode's mass matrix (unread in a
+    /// model whose modes are all small).
+    #[allow(dead_code)]
+    factors: Vec<Option<graphsim_core::sim::SparseLu>>,
     output_names: Vec<String>,
     input_names: Vec<String>,
     parameter_names: Vec<String>,
@@ -1585,73 +1593,60 @@ impl Simulator {
             modes: vec![
                 graphsim_core::sim::ModeInfo { name : "22=locked,flow=forward"
                 .to_owned(), elements : vec![("22".to_owned(), "locked".to_owned()),
-                ("flow".to_owned(), "forward".to_owned())], states :
-                vec![graphsim_core::equations::StateVariable { name : "omega_p"
-                .to_owned(), edge : "5".to_owned(), variable :
-                graphsim_core::VariableKind::Across },
-                graphsim_core::equations::StateVariable { name : "omega_t".to_owned(),
-                edge : "15".to_owned(), variable : graphsim_core::VariableKind::Across },
-                graphsim_core::equations::StateVariable { name : "Q".to_owned(), edge :
-                "29".to_owned(), variable : graphsim_core::VariableKind::Through }],
-                guards : vec![graphsim_core::sim::GuardInfo { element : "22".to_owned(),
-                to : "free".to_owned(), direction :
+                ("flow".to_owned(), "forward".to_owned())], states : STATES_0.iter()
+                .map(| & (name, edge, across) | graphsim_core::equations::StateVariable {
+                name : name.to_owned(), edge : edge.to_owned(), variable : if across {
+                graphsim_core::VariableKind::Across } else {
+                graphsim_core::VariableKind::Through }, }).collect(), guards :
+                vec![graphsim_core::sim::GuardInfo { element : "22".to_owned(), to :
+                "free".to_owned(), direction :
                 graphsim_core::equations::Direction::Falling },
                 graphsim_core::sim::GuardInfo { element : "flow".to_owned(), to :
                 "backward".to_owned(), direction :
                 graphsim_core::equations::Direction::Falling }], },
                 graphsim_core::sim::ModeInfo { name : "22=locked,flow=backward"
                 .to_owned(), elements : vec![("22".to_owned(), "locked".to_owned()),
-                ("flow".to_owned(), "backward".to_owned())], states :
-                vec![graphsim_core::equations::StateVariable { name : "omega_p"
-                .to_owned(), edge : "5".to_owned(), variable :
-                graphsim_core::VariableKind::Across },
-                graphsim_core::equations::StateVariable { name : "omega_t".to_owned(),
-                edge : "15".to_owned(), variable : graphsim_core::VariableKind::Across },
-                graphsim_core::equations::StateVariable { name : "Q".to_owned(), edge :
-                "29".to_owned(), variable : graphsim_core::VariableKind::Through }],
-                guards : vec![graphsim_core::sim::GuardInfo { element : "22".to_owned(),
-                to : "free".to_owned(), direction :
+                ("flow".to_owned(), "backward".to_owned())], states : STATES_1.iter()
+                .map(| & (name, edge, across) | graphsim_core::equations::StateVariable {
+                name : name.to_owned(), edge : edge.to_owned(), variable : if across {
+                graphsim_core::VariableKind::Across } else {
+                graphsim_core::VariableKind::Through }, }).collect(), guards :
+                vec![graphsim_core::sim::GuardInfo { element : "22".to_owned(), to :
+                "free".to_owned(), direction :
                 graphsim_core::equations::Direction::Falling },
                 graphsim_core::sim::GuardInfo { element : "flow".to_owned(), to :
                 "forward".to_owned(), direction :
                 graphsim_core::equations::Direction::Rising }], },
                 graphsim_core::sim::ModeInfo { name : "22=free,flow=forward".to_owned(),
                 elements : vec![("22".to_owned(), "free".to_owned()), ("flow".to_owned(),
-                "forward".to_owned())], states :
-                vec![graphsim_core::equations::StateVariable { name : "omega_p"
-                .to_owned(), edge : "5".to_owned(), variable :
-                graphsim_core::VariableKind::Across },
-                graphsim_core::equations::StateVariable { name : "omega_t".to_owned(),
-                edge : "15".to_owned(), variable : graphsim_core::VariableKind::Across },
-                graphsim_core::equations::StateVariable { name : "omega_s".to_owned(),
-                edge : "23".to_owned(), variable : graphsim_core::VariableKind::Across },
-                graphsim_core::equations::StateVariable { name : "Q".to_owned(), edge :
-                "29".to_owned(), variable : graphsim_core::VariableKind::Through }],
-                guards : vec![graphsim_core::sim::GuardInfo { element : "22".to_owned(),
-                to : "locked".to_owned(), direction :
+                "forward".to_owned())], states : STATES_2.iter().map(| & (name, edge,
+                across) | graphsim_core::equations::StateVariable { name : name
+                .to_owned(), edge : edge.to_owned(), variable : if across {
+                graphsim_core::VariableKind::Across } else {
+                graphsim_core::VariableKind::Through }, }).collect(), guards :
+                vec![graphsim_core::sim::GuardInfo { element : "22".to_owned(), to :
+                "locked".to_owned(), direction :
                 graphsim_core::equations::Direction::Rising },
                 graphsim_core::sim::GuardInfo { element : "flow".to_owned(), to :
                 "backward".to_owned(), direction :
                 graphsim_core::equations::Direction::Falling }], },
                 graphsim_core::sim::ModeInfo { name : "22=free,flow=backward".to_owned(),
                 elements : vec![("22".to_owned(), "free".to_owned()), ("flow".to_owned(),
-                "backward".to_owned())], states :
-                vec![graphsim_core::equations::StateVariable { name : "omega_p"
-                .to_owned(), edge : "5".to_owned(), variable :
-                graphsim_core::VariableKind::Across },
-                graphsim_core::equations::StateVariable { name : "omega_t".to_owned(),
-                edge : "15".to_owned(), variable : graphsim_core::VariableKind::Across },
-                graphsim_core::equations::StateVariable { name : "omega_s".to_owned(),
-                edge : "23".to_owned(), variable : graphsim_core::VariableKind::Across },
-                graphsim_core::equations::StateVariable { name : "Q".to_owned(), edge :
-                "29".to_owned(), variable : graphsim_core::VariableKind::Through }],
-                guards : vec![graphsim_core::sim::GuardInfo { element : "22".to_owned(),
-                to : "locked".to_owned(), direction :
+                "backward".to_owned())], states : STATES_3.iter().map(| & (name, edge,
+                across) | graphsim_core::equations::StateVariable { name : name
+                .to_owned(), edge : edge.to_owned(), variable : if across {
+                graphsim_core::VariableKind::Across } else {
+                graphsim_core::VariableKind::Through }, }).collect(), guards :
+                vec![graphsim_core::sim::GuardInfo { element : "22".to_owned(), to :
+                "locked".to_owned(), direction :
                 graphsim_core::equations::Direction::Rising },
                 graphsim_core::sim::GuardInfo { element : "flow".to_owned(), to :
                 "forward".to_owned(), direction :
                 graphsim_core::equations::Direction::Rising }], }
             ],
+            tmp: vec![0.0; 0],
+            values: vec![0.0; 160],
+            factors: vec![None, None, None, None],
             output_names: OUTPUT_NAMES.iter().map(|s| (*s).to_owned()).collect(),
             input_names: INPUT_NAMES.iter().map(|s| (*s).to_owned()).collect(),
             parameter_names: PARAMETER_NAMES.iter().map(|s| (*s).to_owned()).collect(),
@@ -1669,7 +1664,7 @@ impl Simulator {
     /// The Jacobians of `mode` at a point; false if the lengths do not fit.
     #[allow(clippy::too_many_arguments)]
     pub fn jacobian(
-        &self,
+        &mut self,
         mode: usize,
         t: f64,
         q: &[f64],
@@ -1687,7 +1682,8 @@ impl Simulator {
                 ) else {
                     return false;
                 };
-                jacobian_0(t, q, qdot, u, &self.p, &self.pre, out);
+                out.fill(0.0);
+                jacobian_0(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
                 true
             }
             1 => {
@@ -1699,7 +1695,8 @@ impl Simulator {
                 ) else {
                     return false;
                 };
-                jacobian_1(t, q, qdot, u, &self.p, &self.pre, out);
+                out.fill(0.0);
+                jacobian_1(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
                 true
             }
             2 => {
@@ -1711,7 +1708,8 @@ impl Simulator {
                 ) else {
                     return false;
                 };
-                jacobian_2(t, q, qdot, u, &self.p, &self.pre, out);
+                out.fill(0.0);
+                jacobian_2(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
                 true
             }
             3 => {
@@ -1723,7 +1721,8 @@ impl Simulator {
                 ) else {
                     return false;
                 };
-                jacobian_3(t, q, qdot, u, &self.p, &self.pre, out);
+                out.fill(0.0);
+                jacobian_3(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
                 true
             }
             _ => false,
@@ -1775,18 +1774,18 @@ impl graphsim_core::sim::HybridSystem for Simulator {
     ) -> bool {
         match mode {
             0 => {
-                let (Ok(q), Ok(qdot), Ok(u)) = (
+                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(d))) = (
                     <&[f64; 3]>::try_from(q),
                     <&[f64; 3]>::try_from(qdot),
                     <&[f64; 2]>::try_from(u),
+                    self.values.get_mut(..108).map(<&mut [f64; 108]>::try_from),
                 ) else {
                     return false;
                 };
                 if out.len() != 3 * 21 {
                     return false;
                 }
-                let mut d = [0.0f64; 108];
-                sensitivity_0(t, q, qdot, u, &self.p, &self.pre, &mut d);
+                sensitivity_0(t, q, qdot, u, &self.p, &self.pre, d, &mut self.tmp);
                 out.fill(0.0);
                 let columns: [usize; 18] = [
                     0, 1, 2, 4, 5, 6, 7, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
@@ -1800,18 +1799,18 @@ impl graphsim_core::sim::HybridSystem for Simulator {
                 true
             }
             1 => {
-                let (Ok(q), Ok(qdot), Ok(u)) = (
+                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(d))) = (
                     <&[f64; 3]>::try_from(q),
                     <&[f64; 3]>::try_from(qdot),
                     <&[f64; 2]>::try_from(u),
+                    self.values.get_mut(..108).map(<&mut [f64; 108]>::try_from),
                 ) else {
                     return false;
                 };
                 if out.len() != 3 * 21 {
                     return false;
                 }
-                let mut d = [0.0f64; 108];
-                sensitivity_1(t, q, qdot, u, &self.p, &self.pre, &mut d);
+                sensitivity_1(t, q, qdot, u, &self.p, &self.pre, d, &mut self.tmp);
                 out.fill(0.0);
                 let columns: [usize; 18] = [
                     0, 1, 2, 4, 5, 6, 7, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
@@ -1825,18 +1824,18 @@ impl graphsim_core::sim::HybridSystem for Simulator {
                 true
             }
             2 => {
-                let (Ok(q), Ok(qdot), Ok(u)) = (
+                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(d))) = (
                     <&[f64; 4]>::try_from(q),
                     <&[f64; 4]>::try_from(qdot),
                     <&[f64; 2]>::try_from(u),
+                    self.values.get_mut(..160).map(<&mut [f64; 160]>::try_from),
                 ) else {
                     return false;
                 };
                 if out.len() != 4 * 21 {
                     return false;
                 }
-                let mut d = [0.0f64; 160];
-                sensitivity_2(t, q, qdot, u, &self.p, &self.pre, &mut d);
+                sensitivity_2(t, q, qdot, u, &self.p, &self.pre, d, &mut self.tmp);
                 out.fill(0.0);
                 let columns: [usize; 20] = [
                     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
@@ -1850,18 +1849,18 @@ impl graphsim_core::sim::HybridSystem for Simulator {
                 true
             }
             3 => {
-                let (Ok(q), Ok(qdot), Ok(u)) = (
+                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(d))) = (
                     <&[f64; 4]>::try_from(q),
                     <&[f64; 4]>::try_from(qdot),
                     <&[f64; 2]>::try_from(u),
+                    self.values.get_mut(..160).map(<&mut [f64; 160]>::try_from),
                 ) else {
                     return false;
                 };
                 if out.len() != 4 * 21 {
                     return false;
                 }
-                let mut d = [0.0f64; 160];
-                sensitivity_3(t, q, qdot, u, &self.p, &self.pre, &mut d);
+                sensitivity_3(t, q, qdot, u, &self.p, &self.pre, d, &mut self.tmp);
                 out.fill(0.0);
                 let columns: [usize; 20] = [
                     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
@@ -1887,48 +1886,146 @@ impl graphsim_core::sim::HybridSystem for Simulator {
     ) -> bool {
         match mode {
             0 => {
-                let (Ok(q), Ok(u)) = (<&[f64; 3]>::try_from(q), <&[f64; 2]>::try_from(u))
-                else { return false };
-                let mut m = [[0.0f64; 3]; 3];
+                let (Ok(q), Ok(u), Ok(zero)) = (
+                    <&[f64; 3]>::try_from(q),
+                    <&[f64; 2]>::try_from(u),
+                    <&[f64; 3]>::try_from(&ZERO_RATE[..3]),
+                ) else {
+                    return false;
+                };
+                let mut m = [0.0f64; 7];
                 let mut f = [0.0f64; 3];
-                dynamics_0(t, q, u, &self.p, &self.pre, &mut m, &mut f);
-                if !graphsim_core::sim::cholesky_solve(&mut m, &mut f) {
+                dynamics_0(
+                    t,
+                    q,
+                    zero,
+                    u,
+                    &self.p,
+                    &self.pre,
+                    &mut m,
+                    &mut f,
+                    &mut self.tmp,
+                );
+                let mut mm = [[0.0f64; 3]; 3];
+                mm[0][0] = m[0];
+                mm[0][2] = m[1];
+                mm[1][1] = m[2];
+                mm[1][2] = m[3];
+                mm[2][0] = m[4];
+                mm[2][1] = m[5];
+                mm[2][2] = m[6];
+                if !graphsim_core::sim::cholesky_solve(&mut mm, &mut f) {
                     return false;
                 }
                 qdot.copy_from_slice(&f);
                 true
             }
             1 => {
-                let (Ok(q), Ok(u)) = (<&[f64; 3]>::try_from(q), <&[f64; 2]>::try_from(u))
-                else { return false };
-                let mut m = [[0.0f64; 3]; 3];
+                let (Ok(q), Ok(u), Ok(zero)) = (
+                    <&[f64; 3]>::try_from(q),
+                    <&[f64; 2]>::try_from(u),
+                    <&[f64; 3]>::try_from(&ZERO_RATE[..3]),
+                ) else {
+                    return false;
+                };
+                let mut m = [0.0f64; 7];
                 let mut f = [0.0f64; 3];
-                dynamics_1(t, q, u, &self.p, &self.pre, &mut m, &mut f);
-                if !graphsim_core::sim::cholesky_solve(&mut m, &mut f) {
+                dynamics_1(
+                    t,
+                    q,
+                    zero,
+                    u,
+                    &self.p,
+                    &self.pre,
+                    &mut m,
+                    &mut f,
+                    &mut self.tmp,
+                );
+                let mut mm = [[0.0f64; 3]; 3];
+                mm[0][0] = m[0];
+                mm[0][2] = m[1];
+                mm[1][1] = m[2];
+                mm[1][2] = m[3];
+                mm[2][0] = m[4];
+                mm[2][1] = m[5];
+                mm[2][2] = m[6];
+                if !graphsim_core::sim::cholesky_solve(&mut mm, &mut f) {
                     return false;
                 }
                 qdot.copy_from_slice(&f);
                 true
             }
             2 => {
-                let (Ok(q), Ok(u)) = (<&[f64; 4]>::try_from(q), <&[f64; 2]>::try_from(u))
-                else { return false };
-                let mut m = [[0.0f64; 4]; 4];
+                let (Ok(q), Ok(u), Ok(zero)) = (
+                    <&[f64; 4]>::try_from(q),
+                    <&[f64; 2]>::try_from(u),
+                    <&[f64; 4]>::try_from(&ZERO_RATE[..4]),
+                ) else {
+                    return false;
+                };
+                let mut m = [0.0f64; 10];
                 let mut f = [0.0f64; 4];
-                dynamics_2(t, q, u, &self.p, &self.pre, &mut m, &mut f);
-                if !graphsim_core::sim::cholesky_solve(&mut m, &mut f) {
+                dynamics_2(
+                    t,
+                    q,
+                    zero,
+                    u,
+                    &self.p,
+                    &self.pre,
+                    &mut m,
+                    &mut f,
+                    &mut self.tmp,
+                );
+                let mut mm = [[0.0f64; 4]; 4];
+                mm[0][0] = m[0];
+                mm[0][3] = m[1];
+                mm[1][1] = m[2];
+                mm[1][3] = m[3];
+                mm[2][2] = m[4];
+                mm[2][3] = m[5];
+                mm[3][0] = m[6];
+                mm[3][1] = m[7];
+                mm[3][2] = m[8];
+                mm[3][3] = m[9];
+                if !graphsim_core::sim::cholesky_solve(&mut mm, &mut f) {
                     return false;
                 }
                 qdot.copy_from_slice(&f);
                 true
             }
             3 => {
-                let (Ok(q), Ok(u)) = (<&[f64; 4]>::try_from(q), <&[f64; 2]>::try_from(u))
-                else { return false };
-                let mut m = [[0.0f64; 4]; 4];
+                let (Ok(q), Ok(u), Ok(zero)) = (
+                    <&[f64; 4]>::try_from(q),
+                    <&[f64; 2]>::try_from(u),
+                    <&[f64; 4]>::try_from(&ZERO_RATE[..4]),
+                ) else {
+                    return false;
+                };
+                let mut m = [0.0f64; 10];
                 let mut f = [0.0f64; 4];
-                dynamics_3(t, q, u, &self.p, &self.pre, &mut m, &mut f);
-                if !graphsim_core::sim::cholesky_solve(&mut m, &mut f) {
+                dynamics_3(
+                    t,
+                    q,
+                    zero,
+                    u,
+                    &self.p,
+                    &self.pre,
+                    &mut m,
+                    &mut f,
+                    &mut self.tmp,
+                );
+                let mut mm = [[0.0f64; 4]; 4];
+                mm[0][0] = m[0];
+                mm[0][3] = m[1];
+                mm[1][1] = m[2];
+                mm[1][3] = m[3];
+                mm[2][2] = m[4];
+                mm[2][3] = m[5];
+                mm[3][0] = m[6];
+                mm[3][1] = m[7];
+                mm[3][2] = m[8];
+                mm[3][3] = m[9];
+                if !graphsim_core::sim::cholesky_solve(&mut mm, &mut f) {
                     return false;
                 }
                 qdot.copy_from_slice(&f);
@@ -1948,48 +2045,48 @@ impl graphsim_core::sim::HybridSystem for Simulator {
     ) {
         match mode {
             0 => {
-                let (Ok(q), Ok(qdot), Ok(u), Ok(out)) = (
+                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(out))) = (
                     <&[f64; 3]>::try_from(q),
                     <&[f64; 3]>::try_from(qdot),
                     <&[f64; 2]>::try_from(u),
-                    <&mut [f64; 15]>::try_from(&mut out[..15]),
+                    out.get_mut(..15).map(<&mut [f64; 15]>::try_from),
                 ) else {
                     return;
                 };
-                outputs_0(t, q, qdot, u, &self.p, &self.pre, out);
+                outputs_0(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
             }
             1 => {
-                let (Ok(q), Ok(qdot), Ok(u), Ok(out)) = (
+                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(out))) = (
                     <&[f64; 3]>::try_from(q),
                     <&[f64; 3]>::try_from(qdot),
                     <&[f64; 2]>::try_from(u),
-                    <&mut [f64; 15]>::try_from(&mut out[..15]),
+                    out.get_mut(..15).map(<&mut [f64; 15]>::try_from),
                 ) else {
                     return;
                 };
-                outputs_1(t, q, qdot, u, &self.p, &self.pre, out);
+                outputs_1(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
             }
             2 => {
-                let (Ok(q), Ok(qdot), Ok(u), Ok(out)) = (
+                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(out))) = (
                     <&[f64; 4]>::try_from(q),
                     <&[f64; 4]>::try_from(qdot),
                     <&[f64; 2]>::try_from(u),
-                    <&mut [f64; 15]>::try_from(&mut out[..15]),
+                    out.get_mut(..15).map(<&mut [f64; 15]>::try_from),
                 ) else {
                     return;
                 };
-                outputs_2(t, q, qdot, u, &self.p, &self.pre, out);
+                outputs_2(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
             }
             3 => {
-                let (Ok(q), Ok(qdot), Ok(u), Ok(out)) = (
+                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(out))) = (
                     <&[f64; 4]>::try_from(q),
                     <&[f64; 4]>::try_from(qdot),
                     <&[f64; 2]>::try_from(u),
-                    <&mut [f64; 15]>::try_from(&mut out[..15]),
+                    out.get_mut(..15).map(<&mut [f64; 15]>::try_from),
                 ) else {
                     return;
                 };
-                outputs_3(t, q, qdot, u, &self.p, &self.pre, out);
+                outputs_3(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
             }
             _ => {}
         }
@@ -2005,51 +2102,99 @@ impl graphsim_core::sim::HybridSystem for Simulator {
     ) -> bool {
         match mode {
             0 => {
-                let (Ok(q), Ok(u)) = (<&[f64; 3]>::try_from(q), <&[f64; 2]>::try_from(u))
-                else { return false };
-                let mut mm = [[0.0f64; 3]; 3];
-                let mut ff = [0.0f64; 3];
-                dynamics_0(t, q, u, &self.p, &self.pre, &mut mm, &mut ff);
-                for (k, value) in mm.iter().flatten().enumerate() {
-                    m[k] = *value;
+                let (Ok(q), Ok(u), Ok(zero)) = (
+                    <&[f64; 3]>::try_from(q),
+                    <&[f64; 2]>::try_from(u),
+                    <&[f64; 3]>::try_from(&ZERO_RATE[..3]),
+                ) else {
+                    return false;
+                };
+                let (Some(Ok(values)), Ok(ff)) = (
+                    self.values.get_mut(..7).map(<&mut [f64; 7]>::try_from),
+                    <&mut [f64; 3]>::try_from(f),
+                ) else {
+                    return false;
+                };
+                dynamics_0(t, q, zero, u, &self.p, &self.pre, values, ff, &mut self.tmp);
+                if m.len() != 3 * 3 {
+                    return false;
                 }
-                f.copy_from_slice(&ff);
+                m.fill(0.0);
+                for (&(r, c), value) in MASS_PATTERN_0.iter().zip(values.iter()) {
+                    m[r * 3 + c] = *value;
+                }
                 true
             }
             1 => {
-                let (Ok(q), Ok(u)) = (<&[f64; 3]>::try_from(q), <&[f64; 2]>::try_from(u))
-                else { return false };
-                let mut mm = [[0.0f64; 3]; 3];
-                let mut ff = [0.0f64; 3];
-                dynamics_1(t, q, u, &self.p, &self.pre, &mut mm, &mut ff);
-                for (k, value) in mm.iter().flatten().enumerate() {
-                    m[k] = *value;
+                let (Ok(q), Ok(u), Ok(zero)) = (
+                    <&[f64; 3]>::try_from(q),
+                    <&[f64; 2]>::try_from(u),
+                    <&[f64; 3]>::try_from(&ZERO_RATE[..3]),
+                ) else {
+                    return false;
+                };
+                let (Some(Ok(values)), Ok(ff)) = (
+                    self.values.get_mut(..7).map(<&mut [f64; 7]>::try_from),
+                    <&mut [f64; 3]>::try_from(f),
+                ) else {
+                    return false;
+                };
+                dynamics_1(t, q, zero, u, &self.p, &self.pre, values, ff, &mut self.tmp);
+                if m.len() != 3 * 3 {
+                    return false;
                 }
-                f.copy_from_slice(&ff);
+                m.fill(0.0);
+                for (&(r, c), value) in MASS_PATTERN_1.iter().zip(values.iter()) {
+                    m[r * 3 + c] = *value;
+                }
                 true
             }
             2 => {
-                let (Ok(q), Ok(u)) = (<&[f64; 4]>::try_from(q), <&[f64; 2]>::try_from(u))
-                else { return false };
-                let mut mm = [[0.0f64; 4]; 4];
-                let mut ff = [0.0f64; 4];
-                dynamics_2(t, q, u, &self.p, &self.pre, &mut mm, &mut ff);
-                for (k, value) in mm.iter().flatten().enumerate() {
-                    m[k] = *value;
+                let (Ok(q), Ok(u), Ok(zero)) = (
+                    <&[f64; 4]>::try_from(q),
+                    <&[f64; 2]>::try_from(u),
+                    <&[f64; 4]>::try_from(&ZERO_RATE[..4]),
+                ) else {
+                    return false;
+                };
+                let (Some(Ok(values)), Ok(ff)) = (
+                    self.values.get_mut(..10).map(<&mut [f64; 10]>::try_from),
+                    <&mut [f64; 4]>::try_from(f),
+                ) else {
+                    return false;
+                };
+                dynamics_2(t, q, zero, u, &self.p, &self.pre, values, ff, &mut self.tmp);
+                if m.len() != 4 * 4 {
+                    return false;
                 }
-                f.copy_from_slice(&ff);
+                m.fill(0.0);
+                for (&(r, c), value) in MASS_PATTERN_2.iter().zip(values.iter()) {
+                    m[r * 4 + c] = *value;
+                }
                 true
             }
             3 => {
-                let (Ok(q), Ok(u)) = (<&[f64; 4]>::try_from(q), <&[f64; 2]>::try_from(u))
-                else { return false };
-                let mut mm = [[0.0f64; 4]; 4];
-                let mut ff = [0.0f64; 4];
-                dynamics_3(t, q, u, &self.p, &self.pre, &mut mm, &mut ff);
-                for (k, value) in mm.iter().flatten().enumerate() {
-                    m[k] = *value;
+                let (Ok(q), Ok(u), Ok(zero)) = (
+                    <&[f64; 4]>::try_from(q),
+                    <&[f64; 2]>::try_from(u),
+                    <&[f64; 4]>::try_from(&ZERO_RATE[..4]),
+                ) else {
+                    return false;
+                };
+                let (Some(Ok(values)), Ok(ff)) = (
+                    self.values.get_mut(..10).map(<&mut [f64; 10]>::try_from),
+                    <&mut [f64; 4]>::try_from(f),
+                ) else {
+                    return false;
+                };
+                dynamics_3(t, q, zero, u, &self.p, &self.pre, values, ff, &mut self.tmp);
+                if m.len() != 4 * 4 {
+                    return false;
                 }
-                f.copy_from_slice(&ff);
+                m.fill(0.0);
+                for (&(r, c), value) in MASS_PATTERN_3.iter().zip(values.iter()) {
+                    m[r * 4 + c] = *value;
+                }
                 true
             }
             _ => false,
@@ -2067,16 +2212,18 @@ impl graphsim_core::sim::HybridSystem for Simulator {
         self.jacobian(mode, t, q, qdot, u, out)
     }
 }
-/// Mode `22=locked,flow=forward`: the mass matrix M and right-hand side f of M q' = f.
+/// Mode `22=locked,flow=forward`: the entries of the mass matrix M and the right-hand side f of M q' = f.
 #[allow(clippy::too_many_arguments)]
 fn dynamics_0(
     _t: f64,
     q: &[f64; 3],
+    _qdot: &[f64; 3],
     u: &[f64; 2],
     p: &[f64; 21],
     pre: &[f64; PRE],
-    m: &mut [[f64; 3]; 3],
+    m: &mut [f64; 7],
     f: &mut [f64; 3],
+    _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 20];
     f[0] = q[2] * pre[11];
@@ -2123,15 +2270,13 @@ fn dynamics_0(
     tmp[12] = tmp[7] + tmp[11] + tmp[10];
     tmp[18] = p[0] * tmp[12];
     f[2] = tmp[14] + tmp[18];
-    m[0][0] = pre[43];
-    m[0][1] = pre[44];
-    m[0][2] = pre[0];
-    m[1][0] = pre[45];
-    m[1][1] = pre[46];
-    m[1][2] = pre[1];
-    m[2][0] = pre[47];
-    m[2][1] = pre[48];
-    m[2][2] = pre[3];
+    m[0] = pre[43];
+    m[1] = pre[0];
+    m[2] = pre[44];
+    m[3] = pre[1];
+    m[4] = pre[45];
+    m[5] = pre[46];
+    m[6] = pre[3];
 }
 /// Mode `22=locked,flow=forward`: the outputs, then the guards.
 #[allow(clippy::too_many_arguments)]
@@ -2143,12 +2288,13 @@ fn outputs_0(
     p: &[f64; 21],
     pre: &[f64; PRE],
     out: &mut [f64; 15],
+    _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 19];
-    tmp[0] = pre[49] * qdot[2];
-    out[6] = q[2] * pre[57];
+    tmp[0] = pre[47] * qdot[2];
+    out[6] = q[2] * pre[55];
     out[10] = -(q[1]);
-    tmp[9] = pre[58] * out[10];
+    tmp[9] = pre[56] * out[10];
     out[6] += tmp[9];
     tmp[9] = q[2] * p[0];
     out[6] *= tmp[9];
@@ -2158,26 +2304,26 @@ fn outputs_0(
     out[9] = graphsim_core::equations::powi(u[0], -1);
     out[8] = u[1] * out[10] * out[8] * out[9];
     out[9] = q[2] * q[2];
-    tmp[13] = pre[72] * out[9];
+    tmp[13] = pre[70] * out[9];
     out[12] = q[1] * p[5];
-    tmp[16] = q[2] * pre[50];
-    tmp[2] = pre[75] * tmp[16];
+    tmp[16] = q[2] * pre[48];
+    tmp[2] = pre[73] * tmp[16];
     out[9] = out[12] + tmp[2];
     out[11] = out[9] * out[9];
-    tmp[17] = pre[76] * q[0];
-    tmp[2] = tmp[16] * pre[79];
+    tmp[17] = pre[74] * q[0];
+    tmp[2] = tmp[16] * pre[77];
     tmp[5] = tmp[17] + tmp[2];
     out[12] = tmp[5] * tmp[5];
     out[9] = q[0] + out[10];
     tmp[2] = p[4] * out[9];
-    out[9] = tmp[16] * pre[82];
+    out[9] = tmp[16] * pre[80];
     tmp[17] = tmp[2] + out[9];
     tmp[5] = tmp[17] * tmp[17];
     tmp[14] = out[11] + out[12] + tmp[5];
-    out[10] = pre[83] * tmp[14];
+    out[10] = pre[81] * tmp[14];
     tmp[2] = tmp[13] + out[10];
     out[9] = 0.5 * tmp[2];
-    tmp[17] = pre[84] * tmp[16];
+    tmp[17] = pre[82] * tmp[16];
     out[11] = q[0] * p[7];
     tmp[5] = q[1] * p[8];
     out[12] = out[11] + tmp[5];
@@ -2195,23 +2341,23 @@ fn outputs_0(
     tmp[5] = q[1] * u[1];
     out[11] = tmp[2] + tmp[5];
     out[12] = q[2] * out[9];
-    tmp[14] = pre[55] * tmp[16];
-    tmp[13] = pre[52] * tmp[16];
-    tmp[17] = q[1] * pre[58];
+    tmp[14] = pre[53] * tmp[16];
+    tmp[13] = pre[50] * tmp[16];
+    tmp[17] = q[1] * pre[56];
     tmp[2] = tmp[13] + tmp[17];
     tmp[5] = -(tmp[2]);
     tmp[6] = tmp[14] + tmp[5];
     tmp[3] = tmp[9] * tmp[6];
-    out[13] = tmp[0] + tmp[3] + pre[85];
+    out[13] = tmp[0] + tmp[3] + pre[83];
     out[0] = q[0];
     out[1] = q[1];
     out[3] = q[2];
     out[4] = u[0];
     out[5] = u[1];
     out[14] = q[2];
-    out[2] = pre[86];
+    out[2] = pre[84];
 }
-/// Mode `22=locked,flow=forward`: df/dq row by row, then d(M v)/dq with v = q'.
+/// Mode `22=locked,flow=forward`: df/dq row by row, then d(M v)/dq with v = q' (dense, n x n each).
 #[allow(clippy::too_many_arguments)]
 fn jacobian_0(
     _t: f64,
@@ -2221,75 +2367,66 @@ fn jacobian_0(
     p: &[f64; 21],
     pre: &[f64; PRE],
     out: &mut [f64; 18],
+    _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 23];
-    out[7] = q[2] * pre[87];
-    out[0] = pre[88] * out[7];
-    tmp[6] = q[2] * pre[89];
-    tmp[7] = pre[91] * tmp[6];
-    out[3] = tmp[6] * pre[94];
-    out[2] = q[2] * pre[98];
-    tmp[0] = q[0] * pre[87];
+    out[7] = q[2] * pre[85];
+    out[0] = pre[86] * out[7];
+    tmp[6] = q[2] * pre[87];
+    tmp[7] = pre[89] * tmp[6];
+    out[3] = tmp[6] * pre[92];
+    out[2] = q[2] * pre[96];
+    tmp[0] = q[0] * pre[85];
     tmp[0] += tmp[7];
     tmp[7] = out[3] + tmp[0];
     out[3] = out[2] + tmp[7];
-    out[2] = pre[88] * out[3];
+    out[2] = pre[86] * out[3];
     out[3] = p[0] * out[7];
-    out[4] = pre[100] * q[2];
-    out[5] = tmp[6] * pre[102];
-    tmp[16] = q[2] * pre[105];
+    out[4] = pre[98] * q[2];
+    out[5] = tmp[6] * pre[100];
+    tmp[16] = q[2] * pre[103];
     tmp[0] = -(tmp[0]);
-    out[7] = q[1] * pre[99];
+    out[7] = q[1] * pre[97];
     tmp[0] += out[7];
     out[7] = out[5] + tmp[0];
     tmp[0] = tmp[16] + out[7];
-    out[5] = pre[88] * tmp[0];
+    out[5] = pre[86] * tmp[0];
     tmp[16] = -(q[1]);
     tmp[0] = q[0] + tmp[16];
     tmp[1] = p[4] * tmp[0];
-    tmp[0] = tmp[6] * pre[108];
+    tmp[0] = tmp[6] * pre[106];
     tmp[0] += tmp[1];
     tmp[18] = p[17] * tmp[0];
     out[6] = -(tmp[18]);
     tmp[1] += out[6];
     out[6] = p[4] * tmp[1];
-    tmp[1] = q[0] * pre[93];
-    tmp[20] = tmp[6] * pre[111];
+    tmp[1] = q[0] * pre[91];
+    tmp[20] = tmp[6] * pre[109];
     tmp[1] += tmp[20];
-    tmp[20] = pre[112] * tmp[1];
+    tmp[20] = pre[110] * tmp[1];
     tmp[7] = tmp[7] + out[6] + tmp[20];
     out[6] = p[0] * tmp[7];
     tmp[20] = p[4] * tmp[18];
     tmp[7] = q[1] * p[5];
-    tmp[6] *= pre[115];
+    tmp[6] *= pre[113];
     tmp[6] += tmp[7];
-    tmp[21] = pre[116] * tmp[6];
+    tmp[21] = pre[114] * tmp[6];
     tmp[7] += tmp[21];
     tmp[21] = p[5] * tmp[7];
     tmp[7] = out[7] + tmp[20] + tmp[21];
     out[7] = p[0] * tmp[7];
-    tmp[20] = q[0] * pre[98];
-    tmp[21] = q[1] * pre[105];
-    tmp[7] = pre[129] * q[2];
-    tmp[10] = pre[130] * tmp[6];
-    tmp[5] = pre[131] * tmp[1];
-    tmp[8] = pre[132] * tmp[0];
+    tmp[20] = q[0] * pre[96];
+    tmp[21] = q[1] * pre[103];
+    tmp[7] = pre[127] * q[2];
+    tmp[10] = pre[128] * tmp[6];
+    tmp[5] = pre[129] * tmp[1];
+    tmp[8] = pre[130] * tmp[0];
     tmp[15] = tmp[10] + tmp[5] + tmp[8];
     tmp[12] = p[17] * tmp[15];
     tmp[6] = tmp[7] + tmp[12];
     tmp[18] = -(tmp[6]);
     tmp[1] = tmp[20] + tmp[21] + tmp[18];
     out[8] = p[0] * tmp[1];
-    out[1] = pre[133];
-    out[9] = pre[134];
-    out[10] = pre[135];
-    out[11] = pre[136];
-    out[12] = pre[137];
-    out[13] = pre[138];
-    out[14] = pre[139];
-    out[15] = pre[140];
-    out[16] = pre[141];
-    out[17] = pre[142];
 }
 /// Mode `22=locked,flow=forward`: for each parameter it depends on, df/dp, then d(M v)/dp with v = q'.
 #[allow(clippy::too_many_arguments)]
@@ -2300,296 +2437,297 @@ fn sensitivity_0(
     _u: &[f64; 2],
     p: &[f64; 21],
     pre: &[f64; PRE],
-    out: &mut [f64; 108],
+    d: &mut [f64; 108],
+    _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 55];
-    out[0] = q[2] * pre[151];
-    tmp[8] = q[0] * pre[152];
-    out[0] += tmp[8];
-    out[104] = -(q[2]);
-    out[0] *= out[104];
-    out[1] = q[2] * pre[157];
+    d[0] = q[2] * pre[139];
+    tmp[8] = q[0] * pre[140];
+    d[0] += tmp[8];
+    d[104] = -(q[2]);
+    d[0] *= d[104];
+    d[1] = q[2] * pre[145];
     tmp[5] = -(q[0]);
-    out[101] = pre[152] * tmp[5];
-    out[4] = q[1] * pre[158];
-    out[101] = out[1] + out[101] + out[4];
-    out[1] = out[104] * out[101];
-    out[101] = q[2] * pre[143];
-    tmp[14] = pre[145] * out[101];
-    out[5] = pre[159] * out[101];
+    d[101] = pre[140] * tmp[5];
+    d[4] = q[1] * pre[146];
+    d[101] = d[1] + d[101] + d[4];
+    d[1] = d[104] * d[101];
+    d[101] = q[2] * pre[131];
+    tmp[14] = pre[133] * d[101];
+    d[5] = pre[147] * d[101];
     tmp[8] += tmp[14];
-    tmp[14] = out[5] + tmp[8];
-    out[5] = q[0] * tmp[14];
-    tmp[14] = pre[155] * out[101];
+    tmp[14] = d[5] + tmp[8];
+    d[5] = q[0] * tmp[14];
+    tmp[14] = pre[143] * d[101];
     tmp[8] = -(tmp[8]);
-    tmp[8] = out[4] + tmp[14] + tmp[8];
-    out[4] = q[1] * tmp[8];
+    tmp[8] = d[4] + tmp[14] + tmp[8];
+    d[4] = q[1] * tmp[8];
     tmp[14] = q[2] * q[2];
-    tmp[20] = tmp[14] * pre[171];
+    tmp[20] = tmp[14] * pre[159];
     tmp[22] = p[16] * tmp[20];
     tmp[18] = q[1] * p[5];
-    tmp[24] = out[101] * pre[174];
+    tmp[24] = d[101] * pre[162];
     tmp[24] += tmp[18];
-    out[107] = tmp[24] * tmp[24];
+    d[107] = tmp[24] * tmp[24];
     tmp[5] *= p[6];
-    out[2] = out[101] * pre[177];
-    tmp[5] += out[2];
-    out[2] = tmp[5] * tmp[5];
-    out[20] = -(q[1]);
-    out[20] += q[0];
-    tmp[29] = p[4] * out[20];
-    out[3] = out[101] * pre[180];
-    tmp[29] += out[3];
-    out[3] = tmp[29] * tmp[29];
-    out[107] = out[107] + out[2] + out[3];
-    out[2] = p[17] * out[107];
-    out[3] = tmp[22] + out[2];
-    tmp[22] = -0.5 * out[3];
-    out[2] = out[5] + out[4] + tmp[22];
-    out[3] = qdot[2] * p[7];
-    out[4] = qdot[2] * p[8];
-    out[5] = qdot[0] * p[7];
+    d[2] = d[101] * pre[165];
+    tmp[5] += d[2];
+    d[2] = tmp[5] * tmp[5];
+    d[20] = -(q[1]);
+    d[20] += q[0];
+    tmp[29] = p[4] * d[20];
+    d[3] = d[101] * pre[168];
+    tmp[29] += d[3];
+    d[3] = tmp[29] * tmp[29];
+    d[107] = d[107] + d[2] + d[3];
+    d[2] = p[17] * d[107];
+    d[3] = tmp[22] + d[2];
+    tmp[22] = -0.5 * d[3];
+    d[2] = d[5] + d[4] + tmp[22];
+    d[3] = qdot[2] * p[7];
+    d[4] = qdot[2] * p[8];
+    d[5] = qdot[0] * p[7];
     tmp[22] = qdot[1] * p[8];
     tmp[32] = qdot[2] * p[18];
-    out[25] = pre[143] * tmp[32];
-    out[5] = out[5] + tmp[22] + out[25];
+    d[25] = pre[131] * tmp[32];
+    d[5] = d[5] + tmp[22] + d[25];
     tmp[22] = q[0] * p[4];
-    out[25] = 2.0 * tmp[22];
-    out[19] = pre[144] * out[101];
-    out[25] += out[19];
-    out[50] = p[0] * out[104];
-    out[18] = out[25] * out[50];
+    d[25] = 2.0 * tmp[22];
+    d[19] = pre[132] * d[101];
+    d[25] += d[19];
+    d[50] = p[0] * d[104];
+    d[18] = d[25] * d[50];
     tmp[22] *= -2.0;
-    out[19] = -(out[19]);
-    tmp[22] += out[19];
-    out[19] = out[50] * tmp[22];
-    out[20] = pre[181] * out[20] * tmp[29];
-    out[25] *= q[0];
+    d[19] = -(d[19]);
+    tmp[22] += d[19];
+    d[19] = d[50] * tmp[22];
+    d[20] = pre[169] * d[20] * tmp[29];
+    d[25] *= q[0];
     tmp[22] *= q[1];
-    tmp[22] = out[20] + out[25] + tmp[22];
-    out[20] = p[0] * tmp[22];
-    out[25] = 2.0 * tmp[18];
-    tmp[22] = pre[154] * out[101];
-    tmp[22] += out[25];
-    out[25] = out[50] * tmp[22];
-    out[86] = p[17] * tmp[24];
-    out[26] = -(out[86]);
-    tmp[22] += out[26];
-    out[26] = q[1] * p[0] * tmp[22];
-    out[103] = tmp[14] * pre[182];
-    out[30] = pre[147] * out[103];
-    out[32] = q[0] * tmp[5] * pre[183];
-    out[39] = pre[185] * q[0] * out[101];
-    out[32] += out[39];
-    out[39] = qdot[2] * p[0];
-    out[41] = qdot[0] * p[0];
-    out[47] = qdot[1] * p[0];
-    out[62] = -(tmp[14]);
-    out[48] = pre[189] * out[62];
-    out[49] = out[103] * pre[188];
-    out[55] = pre[191] * out[50];
-    out[74] = q[0] * pre[193];
-    out[50] = q[1] * pre[193];
-    out[56] = pre[195] * tmp[29];
-    out[50] += out[56];
-    out[56] = -(out[50]);
-    out[50] = out[74] + out[56];
-    out[56] = p[0] * out[50];
-    out[74] = out[55] + out[56];
-    out[50] = q[2] * out[74];
-    out[55] = pre[199] * out[62];
-    out[62] = tmp[18] * pre[198];
+    tmp[22] = d[20] + d[25] + tmp[22];
+    d[20] = p[0] * tmp[22];
+    d[25] = 2.0 * tmp[18];
+    tmp[22] = pre[142] * d[101];
+    tmp[22] += d[25];
+    d[25] = d[50] * tmp[22];
+    d[86] = p[17] * tmp[24];
+    d[26] = -(d[86]);
+    tmp[22] += d[26];
+    d[26] = q[1] * p[0] * tmp[22];
+    d[103] = tmp[14] * pre[170];
+    d[30] = pre[135] * d[103];
+    d[32] = q[0] * tmp[5] * pre[171];
+    d[39] = pre[173] * q[0] * d[101];
+    d[32] += d[39];
+    d[39] = qdot[2] * p[0];
+    d[41] = qdot[0] * p[0];
+    d[47] = qdot[1] * p[0];
+    d[62] = -(tmp[14]);
+    d[48] = pre[177] * d[62];
+    d[49] = d[103] * pre[176];
+    d[55] = pre[179] * d[50];
+    d[74] = q[0] * pre[181];
+    d[50] = q[1] * pre[181];
+    d[56] = pre[183] * tmp[29];
+    d[50] += d[56];
+    d[56] = -(d[50]);
+    d[50] = d[74] + d[56];
+    d[56] = p[0] * d[50];
+    d[74] = d[55] + d[56];
+    d[50] = q[2] * d[74];
+    d[55] = pre[187] * d[62];
+    d[62] = tmp[18] * pre[186];
     tmp[18] = q[2] * p[0];
-    out[68] = pre[190] * tmp[18];
-    out[60] = pre[200] * out[68];
-    out[56] = out[86] * pre[198];
-    out[86] = out[60] + out[56];
-    out[74] = -(out[86]);
-    out[60] = out[62] + out[74];
-    out[56] = q[2] * out[60];
-    out[60] = out[103] * pre[203];
-    out[86] = pre[204] * out[68];
-    out[103] = pre[205] * q[0];
-    out[80] = pre[206] * tmp[5];
-    out[68] = out[103] + out[80];
-    out[102] = p[0] * out[68];
-    out[74] = out[86] + out[102];
-    out[62] = out[104] * out[74];
-    out[103] = out[101] * pre[183];
-    out[68] = tmp[5] * pre[208] * out[103];
-    out[74] = tmp[29] * out[103] * pre[210];
-    out[80] = tmp[24] * out[103] * pre[212];
-    out[86] = tmp[20] * pre[213];
-    out[92] = out[107] * pre[213];
-    out[101] = qdot[2] * pre[182];
-    tmp[22] = tmp[14] * pre[184];
-    out[102] = pre[217] * tmp[22];
-    out[103] = tmp[22] * pre[220];
-    tmp[14] = out[104] * pre[161];
-    tmp[20] = pre[145] * tmp[14];
-    tmp[22] = q[2] * pre[161];
-    out[107] = pre[149] * tmp[22];
-    out[104] = tmp[20] + out[107];
-    tmp[6] = q[0] * out[104];
-    tmp[20] = pre[145] * tmp[22];
-    out[107] = pre[155] * tmp[14];
-    out[104] = tmp[20] + out[107];
-    tmp[2] = q[1] * out[104];
+    d[68] = pre[178] * tmp[18];
+    d[60] = pre[188] * d[68];
+    d[56] = d[86] * pre[186];
+    d[86] = d[60] + d[56];
+    d[74] = -(d[86]);
+    d[60] = d[62] + d[74];
+    d[56] = q[2] * d[60];
+    d[60] = d[103] * pre[191];
+    d[86] = pre[192] * d[68];
+    d[103] = pre[193] * q[0];
+    d[80] = pre[194] * tmp[5];
+    d[68] = d[103] + d[80];
+    d[102] = p[0] * d[68];
+    d[74] = d[86] + d[102];
+    d[62] = d[104] * d[74];
+    d[103] = d[101] * pre[171];
+    d[68] = tmp[5] * pre[196] * d[103];
+    d[74] = tmp[29] * d[103] * pre[198];
+    d[80] = tmp[24] * d[103] * pre[200];
+    d[86] = tmp[20] * pre[201];
+    d[92] = d[107] * pre[201];
+    d[101] = qdot[2] * pre[170];
+    tmp[22] = tmp[14] * pre[172];
+    d[102] = pre[205] * tmp[22];
+    d[103] = tmp[22] * pre[208];
+    tmp[14] = d[104] * pre[149];
+    tmp[20] = pre[133] * tmp[14];
+    tmp[22] = q[2] * pre[149];
+    d[107] = pre[137] * tmp[22];
+    d[104] = tmp[20] + d[107];
+    tmp[6] = q[0] * d[104];
+    tmp[20] = pre[133] * tmp[22];
+    d[107] = pre[143] * tmp[14];
+    d[104] = tmp[20] + d[107];
+    tmp[2] = q[1] * d[104];
     tmp[22] = tmp[6] + tmp[2];
     tmp[11] = p[0] * tmp[22];
-    tmp[22] = pre[227] * tmp[18];
-    tmp[8] = pre[228] * tmp[24];
-    tmp[14] = pre[229] * tmp[5];
-    tmp[17] = pre[230] * tmp[29];
+    tmp[22] = pre[215] * tmp[18];
+    tmp[8] = pre[216] * tmp[24];
+    tmp[14] = pre[217] * tmp[5];
+    tmp[17] = pre[218] * tmp[29];
     tmp[19] = tmp[8] + tmp[14] + tmp[17];
-    tmp[20] = pre[183] * tmp[19];
+    tmp[20] = pre[171] * tmp[19];
     tmp[21] = tmp[22] + tmp[20];
     tmp[2] = q[2] * tmp[21];
-    out[104] = tmp[11] + tmp[2];
-    out[107] = pre[231] * tmp[32];
-    out[9] = qdot[0];
-    out[16] = qdot[1];
-    out[46] = out[39];
-    out[6] = pre[232];
-    out[7] = pre[233];
-    out[8] = pre[234];
-    out[10] = pre[235];
-    out[11] = pre[236];
-    out[12] = pre[237];
-    out[13] = pre[238];
-    out[14] = pre[239];
-    out[15] = pre[240];
-    out[17] = pre[241];
-    out[21] = pre[242];
-    out[22] = pre[243];
-    out[23] = pre[244];
-    out[24] = pre[245];
-    out[27] = pre[246];
-    out[28] = pre[247];
-    out[29] = pre[248];
-    out[31] = pre[249];
-    out[33] = pre[250];
-    out[34] = pre[251];
-    out[35] = pre[252];
-    out[36] = pre[253];
-    out[37] = pre[254];
-    out[38] = pre[255];
-    out[40] = pre[256];
-    out[42] = pre[257];
-    out[43] = pre[258];
-    out[44] = pre[259];
-    out[45] = pre[260];
-    out[51] = pre[261];
-    out[52] = pre[262];
-    out[53] = pre[263];
-    out[54] = pre[264];
-    out[57] = pre[265];
-    out[58] = pre[266];
-    out[59] = pre[267];
-    out[61] = pre[268];
-    out[63] = pre[269];
-    out[64] = pre[270];
-    out[65] = pre[271];
-    out[66] = pre[272];
-    out[67] = pre[273];
-    out[69] = pre[274];
-    out[70] = pre[275];
-    out[71] = pre[276];
-    out[72] = pre[277];
-    out[73] = pre[278];
-    out[75] = pre[279];
-    out[76] = pre[280];
-    out[77] = pre[281];
-    out[78] = pre[282];
-    out[79] = pre[283];
-    out[81] = pre[284];
-    out[82] = pre[285];
-    out[83] = pre[286];
-    out[84] = pre[287];
-    out[85] = pre[288];
-    out[87] = pre[289];
-    out[88] = pre[290];
-    out[89] = pre[291];
-    out[90] = pre[292];
-    out[91] = pre[293];
-    out[93] = pre[294];
-    out[94] = pre[295];
-    out[95] = pre[296];
-    out[96] = pre[297];
-    out[97] = pre[298];
-    out[98] = pre[299];
-    out[99] = pre[300];
-    out[100] = pre[301];
-    out[105] = pre[302];
-    out[106] = pre[303];
+    d[104] = tmp[11] + tmp[2];
+    d[107] = pre[219] * tmp[32];
+    d[9] = qdot[0];
+    d[16] = qdot[1];
+    d[46] = d[39];
+    d[6] = pre[220];
+    d[7] = pre[221];
+    d[8] = pre[222];
+    d[10] = pre[223];
+    d[11] = pre[224];
+    d[12] = pre[225];
+    d[13] = pre[226];
+    d[14] = pre[227];
+    d[15] = pre[228];
+    d[17] = pre[229];
+    d[21] = pre[230];
+    d[22] = pre[231];
+    d[23] = pre[232];
+    d[24] = pre[233];
+    d[27] = pre[234];
+    d[28] = pre[235];
+    d[29] = pre[236];
+    d[31] = pre[237];
+    d[33] = pre[238];
+    d[34] = pre[239];
+    d[35] = pre[240];
+    d[36] = pre[241];
+    d[37] = pre[242];
+    d[38] = pre[243];
+    d[40] = pre[244];
+    d[42] = pre[245];
+    d[43] = pre[246];
+    d[44] = pre[247];
+    d[45] = pre[248];
+    d[51] = pre[249];
+    d[52] = pre[250];
+    d[53] = pre[251];
+    d[54] = pre[252];
+    d[57] = pre[253];
+    d[58] = pre[254];
+    d[59] = pre[255];
+    d[61] = pre[256];
+    d[63] = pre[257];
+    d[64] = pre[258];
+    d[65] = pre[259];
+    d[66] = pre[260];
+    d[67] = pre[261];
+    d[69] = pre[262];
+    d[70] = pre[263];
+    d[71] = pre[264];
+    d[72] = pre[265];
+    d[73] = pre[266];
+    d[75] = pre[267];
+    d[76] = pre[268];
+    d[77] = pre[269];
+    d[78] = pre[270];
+    d[79] = pre[271];
+    d[81] = pre[272];
+    d[82] = pre[273];
+    d[83] = pre[274];
+    d[84] = pre[275];
+    d[85] = pre[276];
+    d[87] = pre[277];
+    d[88] = pre[278];
+    d[89] = pre[279];
+    d[90] = pre[280];
+    d[91] = pre[281];
+    d[93] = pre[282];
+    d[94] = pre[283];
+    d[95] = pre[284];
+    d[96] = pre[285];
+    d[97] = pre[286];
+    d[98] = pre[287];
+    d[99] = pre[288];
+    d[100] = pre[289];
+    d[105] = pre[290];
+    d[106] = pre[291];
 }
-/// Mode `22=locked,flow=backward`: the mass matrix M and right-hand side f of M q' = f.
+/// Mode `22=locked,flow=backward`: the entries of the mass matrix M and the right-hand side f of M q' = f.
 #[allow(clippy::too_many_arguments)]
 fn dynamics_1(
     _t: f64,
     q: &[f64; 3],
+    _qdot: &[f64; 3],
     u: &[f64; 2],
     p: &[f64; 21],
     pre: &[f64; PRE],
-    m: &mut [[f64; 3]; 3],
+    m: &mut [f64; 7],
     f: &mut [f64; 3],
+    _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 19];
-    f[0] = q[2] * pre[314];
-    tmp[9] = q[1] * pre[315];
-    tmp[10] = q[0] * pre[316];
+    f[0] = q[2] * pre[302];
+    tmp[9] = q[1] * pre[303];
+    tmp[10] = q[0] * pre[304];
     tmp[11] = -(tmp[10]);
     f[0] = f[0] + tmp[9] + tmp[11];
-    tmp[11] = q[2] * pre[317];
+    tmp[11] = q[2] * pre[305];
     f[0] *= tmp[11];
     f[0] += u[0];
-    tmp[14] = q[2] * pre[322];
+    tmp[14] = q[2] * pre[310];
     f[1] = -(tmp[9]);
     f[1] += tmp[14];
     tmp[14] = tmp[11] * f[1];
     f[1] = u[1] + tmp[14];
     tmp[11] = q[2] * q[2];
-    tmp[14] = pre[335] * tmp[11];
+    tmp[14] = pre[323] * tmp[11];
     tmp[15] = q[0] * p[6];
-    tmp[16] = q[2] * pre[306];
-    tmp[6] = pre[338] * tmp[16];
+    tmp[16] = q[2] * pre[294];
+    tmp[6] = pre[326] * tmp[16];
     tmp[11] = tmp[15] + tmp[6];
     tmp[2] = tmp[11] * tmp[11];
-    tmp[17] = pre[339] * q[1];
-    tmp[6] = tmp[16] * pre[342];
+    tmp[17] = pre[327] * q[1];
+    tmp[6] = tmp[16] * pre[330];
     tmp[12] = tmp[17] + tmp[6];
     tmp[15] = tmp[12] * tmp[12];
     tmp[11] = -(q[0]);
     tmp[6] = q[1] + tmp[11];
     tmp[17] = p[4] * tmp[6];
-    tmp[12] = tmp[16] * pre[345];
+    tmp[12] = tmp[16] * pre[333];
     tmp[11] = tmp[17] + tmp[12];
     tmp[6] = tmp[11] * tmp[11];
     tmp[12] = tmp[2] + tmp[15] + tmp[6];
-    tmp[17] = pre[346] * tmp[12];
-    tmp[11] = pre[347] * tmp[16];
-    tmp[2] = pre[312] * tmp[16];
+    tmp[17] = pre[334] * tmp[12];
+    tmp[11] = pre[335] * tmp[16];
+    tmp[2] = pre[300] * tmp[16];
     tmp[6] = tmp[10] + tmp[2];
     tmp[15] = -(tmp[6]);
     tmp[12] = tmp[9] + tmp[11];
     f[2] = tmp[15] + tmp[12];
     tmp[7] = q[0] * f[2];
-    tmp[2] = pre[320] * tmp[16];
+    tmp[2] = pre[308] * tmp[16];
     tmp[10] = -(tmp[12]);
     tmp[6] = tmp[2] + tmp[10];
     tmp[9] = q[1] * tmp[6];
     tmp[11] = tmp[17] + tmp[7] + tmp[9];
     tmp[15] = p[0] * tmp[11];
     f[2] = tmp[14] + tmp[15];
-    m[0][0] = pre[348];
-    m[0][1] = pre[349];
-    m[0][2] = pre[304];
-    m[1][0] = pre[350];
-    m[1][1] = pre[351];
-    m[1][2] = pre[305];
-    m[2][0] = pre[352];
-    m[2][1] = pre[353];
-    m[2][2] = pre[307];
+    m[0] = pre[336];
+    m[1] = pre[292];
+    m[2] = pre[337];
+    m[3] = pre[293];
+    m[4] = pre[338];
+    m[5] = pre[339];
+    m[6] = pre[295];
 }
 /// Mode `22=locked,flow=backward`: the outputs, then the guards.
 #[allow(clippy::too_many_arguments)]
@@ -2601,11 +2739,12 @@ fn outputs_1(
     p: &[f64; 21],
     pre: &[f64; PRE],
     out: &mut [f64; 15],
+    _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 19];
-    tmp[0] = pre[354] * qdot[2];
-    out[6] = q[2] * pre[363];
-    tmp[5] = q[0] * pre[364];
+    tmp[0] = pre[340] * qdot[2];
+    out[6] = q[2] * pre[349];
+    tmp[5] = q[0] * pre[350];
     out[6] += tmp[5];
     tmp[9] = q[2] * p[0];
     out[6] *= tmp[9];
@@ -2615,27 +2754,27 @@ fn outputs_1(
     out[8] = graphsim_core::equations::powi(u[0], -1);
     out[8] = -(u[1] * out[7] * out[8]);
     out[9] = q[2] * q[2];
-    out[10] = pre[378] * out[9];
+    out[10] = pre[364] * out[9];
     tmp[14] = q[0] * p[6];
-    tmp[16] = q[2] * pre[355];
-    out[12] = pre[381] * tmp[16];
+    tmp[16] = q[2] * pre[341];
+    out[12] = pre[367] * tmp[16];
     out[9] = tmp[14] + out[12];
     out[11] = out[9] * out[9];
-    tmp[17] = q[1] * pre[357];
-    tmp[3] = tmp[16] * pre[384];
+    tmp[17] = q[1] * pre[343];
+    tmp[3] = tmp[16] * pre[370];
     out[12] = tmp[17] + tmp[3];
     tmp[2] = out[12] * out[12];
     tmp[14] = -(q[0]);
     out[9] = q[1] + tmp[14];
     tmp[3] = p[4] * out[9];
-    out[9] = tmp[16] * pre[387];
+    out[9] = tmp[16] * pre[373];
     tmp[17] = tmp[3] + out[9];
     out[12] = tmp[17] * tmp[17];
     tmp[15] = out[11] + tmp[2] + out[12];
-    tmp[14] = pre[388] * tmp[15];
+    tmp[14] = pre[374] * tmp[15];
     tmp[3] = out[10] + tmp[14];
     out[9] = -0.5 * tmp[3];
-    tmp[17] = pre[389] * tmp[16];
+    tmp[17] = pre[375] * tmp[16];
     out[11] = q[0] * p[7];
     tmp[2] = q[1] * p[8];
     out[12] = out[11] + tmp[2];
@@ -2653,20 +2792,20 @@ fn outputs_1(
     tmp[2] = q[1] * u[1];
     out[11] = tmp[3] + tmp[2];
     out[12] = q[2] * out[9];
-    tmp[15] = pre[358] * tmp[16];
-    tmp[14] = pre[361] * tmp[16];
+    tmp[15] = pre[344] * tmp[16];
+    tmp[14] = pre[347] * tmp[16];
     tmp[17] = tmp[5] + tmp[15] + tmp[14];
     tmp[2] = tmp[9] * tmp[17];
-    out[13] = tmp[0] + tmp[2] + pre[390];
+    out[13] = tmp[0] + tmp[2] + pre[376];
     out[0] = q[0];
     out[1] = q[1];
     out[3] = q[2];
     out[4] = u[0];
     out[5] = u[1];
     out[14] = q[2];
-    out[2] = pre[391];
+    out[2] = pre[377];
 }
-/// Mode `22=locked,flow=backward`: df/dq row by row, then d(M v)/dq with v = q'.
+/// Mode `22=locked,flow=backward`: df/dq row by row, then d(M v)/dq with v = q' (dense, n x n each).
 #[allow(clippy::too_many_arguments)]
 fn jacobian_1(
     _t: f64,
@@ -2676,73 +2815,64 @@ fn jacobian_1(
     p: &[f64; 21],
     pre: &[f64; PRE],
     out: &mut [f64; 18],
+    _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 26];
     tmp[1] = q[2] * p[0];
-    out[0] = pre[392] * tmp[1];
-    out[1] = pre[395] * q[2];
-    tmp[8] = q[2] * pre[396];
-    tmp[9] = pre[398] * tmp[8];
-    out[4] = q[2] * pre[404];
-    out[6] = tmp[8] * pre[402];
-    tmp[0] = q[0] * pre[392];
+    out[0] = pre[378] * tmp[1];
+    out[1] = pre[381] * q[2];
+    tmp[8] = q[2] * pre[382];
+    tmp[9] = pre[384] * tmp[8];
+    out[4] = q[2] * pre[390];
+    out[6] = tmp[8] * pre[388];
+    tmp[0] = q[0] * pre[378];
     out[2] = out[6] + tmp[0];
     out[2] = -(out[2]);
-    out[7] = q[1] * pre[393];
+    out[7] = q[1] * pre[379];
     tmp[17] = tmp[9] + out[7];
     out[4] = out[4] + out[2] + tmp[17];
-    out[2] = pre[394] * out[4];
-    out[4] = tmp[1] * pre[393];
-    tmp[19] = tmp[8] * pre[406];
-    tmp[18] = q[2] * pre[409];
+    out[2] = pre[380] * out[4];
+    out[4] = tmp[1] * pre[379];
+    tmp[19] = tmp[8] * pre[392];
+    tmp[18] = q[2] * pre[395];
     out[5] = -(tmp[17]);
     tmp[18] = tmp[19] + tmp[18] + out[5];
-    out[5] = pre[394] * tmp[18];
+    out[5] = pre[380] * tmp[18];
     tmp[4] = q[0] * p[6];
-    tmp[21] = tmp[8] * pre[412];
+    tmp[21] = tmp[8] * pre[398];
     tmp[4] += tmp[21];
-    tmp[21] = pre[413] * tmp[4];
+    tmp[21] = pre[399] * tmp[4];
     out[8] = -(q[0]);
     out[8] += q[1];
     out[8] *= p[4];
-    tmp[24] = tmp[8] * pre[416];
+    tmp[24] = tmp[8] * pre[402];
     out[8] += tmp[24];
-    tmp[24] = pre[417] * out[8];
+    tmp[24] = pre[403] * out[8];
     out[6] += tmp[24];
     out[6] = -(out[6]);
     tmp[0] *= -2.0;
     tmp[0] = tmp[17] + tmp[21] + out[6] + tmp[0];
     out[6] = p[0] * tmp[0];
-    tmp[17] = pre[418] * q[1];
-    tmp[0] = tmp[8] * pre[421];
+    tmp[17] = pre[404] * q[1];
+    tmp[0] = tmp[8] * pre[407];
     tmp[8] = tmp[17] + tmp[0];
-    tmp[0] = pre[422] * tmp[8];
+    tmp[0] = pre[408] * tmp[8];
     tmp[17] = tmp[9] + tmp[0];
     tmp[0] = -(tmp[17]);
-    tmp[9] = q[0] * pre[393];
+    tmp[9] = q[0] * pre[379];
     tmp[17] = -2.0 * out[7];
     tmp[3] = tmp[19] + tmp[24] + tmp[0] + tmp[9] + tmp[17];
     out[7] = p[0] * tmp[3];
-    tmp[0] = pre[435] * q[2];
-    tmp[1] = pre[436] * out[8];
-    tmp[17] = pre[437] * tmp[8];
-    tmp[9] = pre[438] * tmp[4];
+    tmp[0] = pre[421] * q[2];
+    tmp[1] = pre[422] * out[8];
+    tmp[17] = pre[423] * tmp[8];
+    tmp[9] = pre[424] * tmp[4];
     tmp[19] = tmp[1] + tmp[17] + tmp[9];
     tmp[7] = p[17] * tmp[19];
-    tmp[11] = q[0] * pre[404];
-    tmp[24] = q[1] * pre[409];
+    tmp[11] = q[0] * pre[390];
+    tmp[24] = q[1] * pre[395];
     tmp[3] = tmp[0] + tmp[7] + tmp[11] + tmp[24];
     out[8] = p[0] * tmp[3];
-    out[3] = pre[439];
-    out[9] = pre[440];
-    out[10] = pre[441];
-    out[11] = pre[442];
-    out[12] = pre[443];
-    out[13] = pre[444];
-    out[14] = pre[445];
-    out[15] = pre[446];
-    out[16] = pre[447];
-    out[17] = pre[448];
 }
 /// Mode `22=locked,flow=backward`: for each parameter it depends on, df/dp, then d(M v)/dp with v = q'.
 #[allow(clippy::too_many_arguments)]
@@ -2753,293 +2883,296 @@ fn sensitivity_1(
     _u: &[f64; 2],
     p: &[f64; 21],
     pre: &[f64; PRE],
-    out: &mut [f64; 108],
+    d: &mut [f64; 108],
+    _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 56];
-    out[0] = q[2] * pre[457];
-    out[4] = q[1] * pre[458];
-    out[86] = -(q[0]);
-    tmp[11] = pre[459] * out[86];
-    out[0] = out[0] + out[4] + tmp[11];
+    d[0] = q[2] * pre[433];
+    d[4] = q[1] * pre[434];
+    d[86] = -(q[0]);
+    tmp[11] = pre[435] * d[86];
+    d[0] = d[0] + d[4] + tmp[11];
     tmp[11] = -(q[2]);
-    out[0] *= tmp[11];
-    out[1] = q[2] * pre[464];
+    d[0] *= tmp[11];
+    d[1] = q[2] * pre[440];
     tmp[12] = -(q[1]);
-    out[62] = pre[458] * tmp[12];
-    out[62] += out[1];
-    out[1] = tmp[11] * out[62];
-    out[62] = q[2] * pre[449];
-    out[5] = pre[451] * out[62];
-    tmp[17] = pre[455] * out[62];
-    tmp[9] = q[0] * pre[459];
+    d[62] = pre[434] * tmp[12];
+    d[62] += d[1];
+    d[1] = tmp[11] * d[62];
+    d[62] = q[2] * pre[425];
+    d[5] = pre[427] * d[62];
+    tmp[17] = pre[431] * d[62];
+    tmp[9] = q[0] * pre[435];
     tmp[9] += tmp[17];
     tmp[17] = -(tmp[9]);
-    tmp[9] = out[4] + out[5];
-    out[4] = tmp[17] + tmp[9];
-    out[5] = q[0] * out[4];
-    tmp[17] = pre[462] * out[62];
-    out[4] = -(tmp[9]);
-    tmp[9] = tmp[17] + out[4];
-    out[4] = q[1] * tmp[9];
+    tmp[9] = d[4] + d[5];
+    d[4] = tmp[17] + tmp[9];
+    d[5] = q[0] * d[4];
+    tmp[17] = pre[438] * d[62];
+    d[4] = -(tmp[9]);
+    tmp[9] = tmp[17] + d[4];
+    d[4] = q[1] * tmp[9];
     tmp[17] = q[2] * q[2];
-    tmp[22] = tmp[17] * pre[476];
-    out[20] = p[16] * tmp[22];
-    out[103] = q[0] * p[6];
-    tmp[26] = out[62] * pre[479];
-    tmp[26] += out[103];
-    out[102] = tmp[26] * tmp[26];
+    tmp[22] = tmp[17] * pre[452];
+    d[20] = p[16] * tmp[22];
+    d[103] = q[0] * p[6];
+    tmp[26] = d[62] * pre[455];
+    tmp[26] += d[103];
+    d[102] = tmp[26] * tmp[26];
     tmp[12] *= p[5];
-    out[2] = out[62] * pre[482];
-    tmp[12] += out[2];
-    out[2] = tmp[12] * tmp[12];
-    out[86] += q[1];
-    tmp[30] = p[4] * out[86];
-    out[3] = out[62] * pre[485];
-    tmp[30] += out[3];
-    out[3] = tmp[30] * tmp[30];
-    out[102] = out[102] + out[2] + out[3];
-    out[2] = p[17] * out[102];
-    out[3] = out[20] + out[2];
-    out[20] = 0.5 * out[3];
-    out[2] = out[5] + out[4] + out[20];
-    out[3] = qdot[2] * p[7];
-    out[4] = qdot[2] * p[8];
-    out[5] = qdot[0] * p[7];
-    out[20] = qdot[1] * p[8];
+    d[2] = d[62] * pre[458];
+    tmp[12] += d[2];
+    d[2] = tmp[12] * tmp[12];
+    d[86] += q[1];
+    tmp[30] = p[4] * d[86];
+    d[3] = d[62] * pre[461];
+    tmp[30] += d[3];
+    d[3] = tmp[30] * tmp[30];
+    d[102] = d[102] + d[2] + d[3];
+    d[2] = p[17] * d[102];
+    d[3] = d[20] + d[2];
+    d[20] = 0.5 * d[3];
+    d[2] = d[5] + d[4] + d[20];
+    d[3] = qdot[2] * p[7];
+    d[4] = qdot[2] * p[8];
+    d[5] = qdot[0] * p[7];
+    d[20] = qdot[1] * p[8];
     tmp[33] = qdot[2] * p[18];
-    out[25] = pre[449] * tmp[33];
-    out[5] = out[5] + out[20] + out[25];
-    out[20] = q[1] * p[4];
-    out[25] = 2.0 * out[20];
-    out[19] = pre[450] * out[62];
-    out[25] += out[19];
-    tmp[37] = q[2] * pre[486];
-    out[18] = out[25] * tmp[37];
-    out[20] *= -2.0;
-    out[19] = -(out[19]);
-    out[20] += out[19];
-    out[19] = tmp[37] * out[20];
-    out[50] = p[17] * tmp[30];
-    out[86] *= out[50];
-    out[25] *= q[0];
-    out[20] *= q[1];
-    out[86] = out[86] + out[25] + out[20];
-    out[20] = p[0] * out[86];
-    out[25] = pre[449] * tmp[17];
-    out[86] = pre[486] * out[25];
-    out[25] = pre[461] * out[86];
-    out[56] = p[17] * tmp[12];
-    out[26] = q[1] * pre[486] * out[56];
-    out[32] = pre[487] * q[1] * out[62];
-    out[26] += out[32];
-    out[32] = -2.0 * out[103];
-    out[30] = pre[488] * out[62];
-    out[32] += out[30];
-    out[30] = tmp[37] * out[32];
+    d[25] = pre[425] * tmp[33];
+    d[5] = d[5] + d[20] + d[25];
+    d[20] = q[1] * p[4];
+    d[25] = 2.0 * d[20];
+    d[19] = pre[426] * d[62];
+    d[25] += d[19];
+    tmp[37] = q[2] * pre[462];
+    d[18] = d[25] * tmp[37];
+    d[20] *= -2.0;
+    d[19] = -(d[19]);
+    d[20] += d[19];
+    d[19] = tmp[37] * d[20];
+    d[50] = p[17] * tmp[30];
+    d[86] *= d[50];
+    d[25] *= q[0];
+    d[20] *= q[1];
+    d[86] = d[86] + d[25] + d[20];
+    d[20] = p[0] * d[86];
+    d[25] = pre[425] * tmp[17];
+    d[86] = pre[462] * d[25];
+    d[25] = pre[437] * d[86];
+    d[56] = p[17] * tmp[12];
+    d[26] = q[1] * pre[462] * d[56];
+    d[32] = pre[463] * q[1] * d[62];
+    d[26] += d[32];
+    d[32] = -2.0 * d[103];
+    d[30] = pre[464] * d[62];
+    d[32] += d[30];
+    d[30] = tmp[37] * d[32];
     tmp[37] = p[17] * tmp[26];
-    out[32] += tmp[37];
-    out[32] = q[0] * p[0] * out[32];
-    out[39] = qdot[2] * p[0];
-    out[41] = qdot[0] * p[0];
-    out[47] = qdot[1] * p[0];
-    out[62] *= pre[486];
-    out[50] = out[50] * pre[490] * out[62];
-    out[56] = out[56] * out[62] * pre[492];
-    out[62] = tmp[37] * out[62] * pre[494];
-    out[73] = tmp[17] * pre[497];
-    out[66] = pre[498] * out[73];
+    d[32] += tmp[37];
+    d[32] = q[0] * p[0] * d[32];
+    d[39] = qdot[2] * p[0];
+    d[41] = qdot[0] * p[0];
+    d[47] = qdot[1] * p[0];
+    d[62] *= pre[462];
+    d[50] = d[50] * pre[466] * d[62];
+    d[56] = d[56] * d[62] * pre[468];
+    d[62] = tmp[37] * d[62] * pre[470];
+    d[73] = tmp[17] * pre[473];
+    d[66] = pre[474] * d[73];
     tmp[50] = q[2] * p[0];
-    out[101] = tmp[50] * pre[499];
-    out[68] = pre[500] * out[101];
-    out[103] *= pre[501];
-    out[79] = pre[503] * tmp[26];
-    out[103] += out[79];
-    out[79] = p[0] * out[103];
-    out[103] = out[68] + out[79];
-    out[68] = q[2] * out[103];
-    tmp[17] *= pre[486];
-    out[72] = tmp[17] * pre[507];
-    out[73] *= pre[508];
-    out[80] = pre[509] * out[101];
-    out[79] = q[0] * pre[507];
-    tmp[5] = pre[510] * q[1];
-    out[74] = pre[511] * tmp[30];
-    out[103] = out[79] + tmp[5] + out[74];
-    tmp[5] = p[0] * out[103];
-    out[79] = out[80] + tmp[5];
-    out[74] = q[2] * out[79];
-    out[79] = out[86] * pre[514];
-    out[103] = pre[515] * out[101];
-    out[86] = pre[516] * q[1];
-    out[92] = pre[517] * tmp[12];
-    out[101] = out[86] + out[92];
-    out[104] = p[0] * out[101];
-    tmp[5] = out[103] + out[104];
-    out[80] = q[2] * tmp[5];
-    out[86] = tmp[22] * pre[518];
-    out[92] = out[102] * pre[518];
-    out[101] = qdot[2] * pre[497];
-    out[102] = tmp[17] * pre[522];
-    out[103] = tmp[17] * pre[525];
-    tmp[22] = tmp[11] * pre[466];
-    out[104] = pre[451] * tmp[22];
-    tmp[37] = q[2] * pre[466];
-    tmp[52] = pre[455] * tmp[37];
-    tmp[5] = out[104] + tmp[52];
+    d[101] = tmp[50] * pre[475];
+    d[68] = pre[476] * d[101];
+    d[103] *= pre[477];
+    d[79] = pre[479] * tmp[26];
+    d[103] += d[79];
+    d[79] = p[0] * d[103];
+    d[103] = d[68] + d[79];
+    d[68] = q[2] * d[103];
+    tmp[17] *= pre[462];
+    d[72] = tmp[17] * pre[483];
+    d[73] *= pre[484];
+    d[80] = pre[485] * d[101];
+    d[79] = q[0] * pre[483];
+    tmp[5] = pre[486] * q[1];
+    d[74] = pre[487] * tmp[30];
+    d[103] = d[79] + tmp[5] + d[74];
+    tmp[5] = p[0] * d[103];
+    d[79] = d[80] + tmp[5];
+    d[74] = q[2] * d[79];
+    d[79] = d[86] * pre[490];
+    d[103] = pre[491] * d[101];
+    d[86] = pre[492] * q[1];
+    d[92] = pre[493] * tmp[12];
+    d[101] = d[86] + d[92];
+    d[104] = p[0] * d[101];
+    tmp[5] = d[103] + d[104];
+    d[80] = q[2] * tmp[5];
+    d[86] = tmp[22] * pre[494];
+    d[92] = d[102] * pre[494];
+    d[101] = qdot[2] * pre[473];
+    d[102] = tmp[17] * pre[498];
+    d[103] = tmp[17] * pre[501];
+    tmp[22] = tmp[11] * pre[442];
+    d[104] = pre[427] * tmp[22];
+    tmp[37] = q[2] * pre[442];
+    tmp[52] = pre[431] * tmp[37];
+    tmp[5] = d[104] + tmp[52];
     tmp[17] = q[0] * tmp[5];
-    out[107] = pre[451] * tmp[37];
-    out[104] = pre[462] * tmp[22];
-    tmp[52] = out[107] + out[104];
+    d[107] = pre[427] * tmp[37];
+    d[104] = pre[438] * tmp[22];
+    tmp[52] = d[107] + d[104];
     tmp[5] = q[1] * tmp[52];
     tmp[2] = tmp[17] + tmp[5];
     tmp[37] = p[0] * tmp[2];
-    tmp[17] = pre[532] * tmp[50];
-    tmp[2] = pre[533] * tmp[30];
-    tmp[9] = pre[534] * tmp[12];
-    tmp[14] = pre[535] * tmp[26];
+    tmp[17] = pre[508] * tmp[50];
+    tmp[2] = pre[509] * tmp[30];
+    tmp[9] = pre[510] * tmp[12];
+    tmp[14] = pre[511] * tmp[26];
     tmp[19] = tmp[2] + tmp[9] + tmp[14];
-    tmp[21] = pre[536] * tmp[19];
+    tmp[21] = pre[512] * tmp[19];
     tmp[22] = tmp[17] + tmp[21];
     tmp[23] = tmp[11] * tmp[22];
-    out[104] = tmp[37] + tmp[23];
-    out[107] = pre[537] * tmp[33];
-    out[9] = qdot[0];
-    out[16] = qdot[1];
-    out[46] = out[39];
-    out[6] = pre[538];
-    out[7] = pre[539];
-    out[8] = pre[540];
-    out[10] = pre[541];
-    out[11] = pre[542];
-    out[12] = pre[543];
-    out[13] = pre[544];
-    out[14] = pre[545];
-    out[15] = pre[546];
-    out[17] = pre[547];
-    out[21] = pre[548];
-    out[22] = pre[549];
-    out[23] = pre[550];
-    out[24] = pre[551];
-    out[27] = pre[552];
-    out[28] = pre[553];
-    out[29] = pre[554];
-    out[31] = pre[555];
-    out[33] = pre[556];
-    out[34] = pre[557];
-    out[35] = pre[558];
-    out[36] = pre[559];
-    out[37] = pre[560];
-    out[38] = pre[561];
-    out[40] = pre[562];
-    out[42] = pre[563];
-    out[43] = pre[564];
-    out[44] = pre[565];
-    out[45] = pre[566];
-    out[48] = pre[567];
-    out[49] = pre[568];
-    out[51] = pre[569];
-    out[52] = pre[570];
-    out[53] = pre[571];
-    out[54] = pre[572];
-    out[55] = pre[573];
-    out[57] = pre[574];
-    out[58] = pre[575];
-    out[59] = pre[576];
-    out[60] = pre[577];
-    out[61] = pre[578];
-    out[63] = pre[579];
-    out[64] = pre[580];
-    out[65] = pre[581];
-    out[67] = pre[582];
-    out[69] = pre[583];
-    out[70] = pre[584];
-    out[71] = pre[585];
-    out[75] = pre[586];
-    out[76] = pre[587];
-    out[77] = pre[588];
-    out[78] = pre[589];
-    out[81] = pre[590];
-    out[82] = pre[591];
-    out[83] = pre[592];
-    out[84] = pre[593];
-    out[85] = pre[594];
-    out[87] = pre[595];
-    out[88] = pre[596];
-    out[89] = pre[597];
-    out[90] = pre[598];
-    out[91] = pre[599];
-    out[93] = pre[600];
-    out[94] = pre[601];
-    out[95] = pre[602];
-    out[96] = pre[603];
-    out[97] = pre[604];
-    out[98] = pre[605];
-    out[99] = pre[606];
-    out[100] = pre[607];
-    out[105] = pre[608];
-    out[106] = pre[609];
+    d[104] = tmp[37] + tmp[23];
+    d[107] = pre[513] * tmp[33];
+    d[9] = qdot[0];
+    d[16] = qdot[1];
+    d[46] = d[39];
+    d[6] = pre[514];
+    d[7] = pre[515];
+    d[8] = pre[516];
+    d[10] = pre[517];
+    d[11] = pre[518];
+    d[12] = pre[519];
+    d[13] = pre[520];
+    d[14] = pre[521];
+    d[15] = pre[522];
+    d[17] = pre[523];
+    d[21] = pre[524];
+    d[22] = pre[525];
+    d[23] = pre[526];
+    d[24] = pre[527];
+    d[27] = pre[528];
+    d[28] = pre[529];
+    d[29] = pre[530];
+    d[31] = pre[531];
+    d[33] = pre[532];
+    d[34] = pre[533];
+    d[35] = pre[534];
+    d[36] = pre[535];
+    d[37] = pre[536];
+    d[38] = pre[537];
+    d[40] = pre[538];
+    d[42] = pre[539];
+    d[43] = pre[540];
+    d[44] = pre[541];
+    d[45] = pre[542];
+    d[48] = pre[543];
+    d[49] = pre[544];
+    d[51] = pre[545];
+    d[52] = pre[546];
+    d[53] = pre[547];
+    d[54] = pre[548];
+    d[55] = pre[549];
+    d[57] = pre[550];
+    d[58] = pre[551];
+    d[59] = pre[552];
+    d[60] = pre[553];
+    d[61] = pre[554];
+    d[63] = pre[555];
+    d[64] = pre[556];
+    d[65] = pre[557];
+    d[67] = pre[558];
+    d[69] = pre[559];
+    d[70] = pre[560];
+    d[71] = pre[561];
+    d[75] = pre[562];
+    d[76] = pre[563];
+    d[77] = pre[564];
+    d[78] = pre[565];
+    d[81] = pre[566];
+    d[82] = pre[567];
+    d[83] = pre[568];
+    d[84] = pre[569];
+    d[85] = pre[570];
+    d[87] = pre[571];
+    d[88] = pre[572];
+    d[89] = pre[573];
+    d[90] = pre[574];
+    d[91] = pre[575];
+    d[93] = pre[576];
+    d[94] = pre[577];
+    d[95] = pre[578];
+    d[96] = pre[579];
+    d[97] = pre[580];
+    d[98] = pre[581];
+    d[99] = pre[582];
+    d[100] = pre[583];
+    d[105] = pre[584];
+    d[106] = pre[585];
 }
-/// Mode `22=free,flow=forward`: the mass matrix M and right-hand side f of M q' = f.
+/// Mode `22=free,flow=forward`: the entries of the mass matrix M and the right-hand side f of M q' = f.
 #[allow(clippy::too_many_arguments)]
 fn dynamics_2(
     _t: f64,
     q: &[f64; 4],
+    _qdot: &[f64; 4],
     u: &[f64; 2],
     p: &[f64; 21],
     pre: &[f64; PRE],
-    m: &mut [[f64; 4]; 4],
+    m: &mut [f64; 10],
     f: &mut [f64; 4],
+    _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 20];
-    f[0] = q[3] * pre[622];
-    tmp[10] = q[0] * pre[623];
-    f[3] = q[2] * pre[624];
+    f[0] = q[3] * pre[598];
+    tmp[10] = q[0] * pre[599];
+    f[3] = q[2] * pre[600];
     tmp[12] = -(f[3]);
     f[0] = f[0] + tmp[10] + tmp[12];
-    tmp[12] = q[3] * pre[625];
+    tmp[12] = q[3] * pre[601];
     f[0] *= tmp[12];
     f[0] += u[0];
-    f[1] = q[3] * pre[630];
+    f[1] = q[3] * pre[606];
     tmp[15] = -(tmp[10]);
-    tmp[16] = q[1] * pre[631];
+    tmp[16] = q[1] * pre[607];
     f[1] = f[1] + tmp[15] + tmp[16];
     tmp[15] = tmp[12] * f[1];
     f[1] = u[1] + tmp[15];
-    f[2] = q[3] * pre[633];
+    f[2] = q[3] * pre[609];
     tmp[15] = -(tmp[16]);
     tmp[14] = f[3] + f[2] + tmp[15];
     f[2] = tmp[12] * tmp[14];
     tmp[15] = q[3] * q[3];
-    tmp[12] = pre[646] * tmp[15];
+    tmp[12] = pre[622] * tmp[15];
     tmp[14] = -(q[1]);
     tmp[17] = q[0] + tmp[14];
     tmp[15] = p[4] * tmp[17];
-    tmp[18] = q[3] * pre[613];
-    tmp[14] = pre[649] * tmp[18];
+    tmp[18] = q[3] * pre[589];
+    tmp[14] = pre[625] * tmp[18];
     tmp[3] = tmp[15] + tmp[14];
     tmp[17] = tmp[3] * tmp[3];
     tmp[14] = -(q[2]);
     tmp[15] = q[1] + tmp[14];
     tmp[3] = p[5] * tmp[15];
-    tmp[15] = tmp[18] * pre[652];
+    tmp[15] = tmp[18] * pre[628];
     tmp[14] = tmp[3] + tmp[15];
     tmp[3] = tmp[14] * tmp[14];
     tmp[15] = -(q[0]);
     tmp[14] = q[2] + tmp[15];
     tmp[15] = p[6] * tmp[14];
-    tmp[14] = tmp[18] * pre[655];
+    tmp[14] = tmp[18] * pre[631];
     tmp[14] += tmp[15];
     tmp[15] = tmp[14] * tmp[14];
     tmp[14] = tmp[17] + tmp[3] + tmp[15];
-    tmp[3] = pre[656] * tmp[14];
-    tmp[15] = pre[657] * tmp[18];
-    tmp[17] = pre[658] * tmp[18];
+    tmp[3] = pre[632] * tmp[14];
+    tmp[15] = pre[633] * tmp[18];
+    tmp[17] = pre[634] * tmp[18];
     tmp[14] = f[3] + tmp[17];
     tmp[5] = -(tmp[14]);
     tmp[7] = tmp[10] + tmp[15];
     f[3] = tmp[5] + tmp[7];
     tmp[17] = q[0] * f[3];
-    tmp[10] = pre[659] * tmp[18];
+    tmp[10] = pre[635] * tmp[18];
     tmp[15] = -(tmp[7]);
     tmp[5] = tmp[16] + tmp[10];
     f[3] = tmp[15] + tmp[5];
@@ -3050,22 +3183,16 @@ fn dynamics_2(
     tmp[16] = tmp[3] + tmp[17] + tmp[13] + tmp[10];
     tmp[15] = p[0] * tmp[16];
     f[3] = tmp[12] + tmp[15];
-    m[0][0] = pre[660];
-    m[0][1] = pre[661];
-    m[0][2] = pre[662];
-    m[0][3] = pre[610];
-    m[1][0] = pre[663];
-    m[1][1] = pre[664];
-    m[1][2] = pre[665];
-    m[1][3] = pre[611];
-    m[2][0] = pre[666];
-    m[2][1] = pre[667];
-    m[2][2] = pre[668];
-    m[2][3] = pre[612];
-    m[3][0] = pre[669];
-    m[3][1] = pre[670];
-    m[3][2] = pre[671];
-    m[3][3] = pre[614];
+    m[0] = pre[636];
+    m[1] = pre[586];
+    m[2] = pre[637];
+    m[3] = pre[587];
+    m[4] = pre[638];
+    m[5] = pre[588];
+    m[6] = pre[639];
+    m[7] = pre[640];
+    m[8] = pre[641];
+    m[9] = pre[590];
 }
 /// Mode `22=free,flow=forward`: the outputs, then the guards.
 #[allow(clippy::too_many_arguments)]
@@ -3077,6 +3204,7 @@ fn outputs_2(
     p: &[f64; 21],
     pre: &[f64; PRE],
     out: &mut [f64; 15],
+    _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 11];
     out[7] = graphsim_core::equations::powi(q[0], -1);
@@ -3084,31 +3212,31 @@ fn outputs_2(
     out[8] = graphsim_core::equations::powi(u[0], -1);
     out[8] = -(u[1] * out[7] * out[8]);
     out[13] = q[3] * q[3];
-    out[12] = pre[687] * out[13];
+    out[12] = pre[657] * out[13];
     out[10] = -(q[1]);
     out[9] = q[0] + out[10];
     out[13] = p[4] * out[9];
-    out[11] = q[3] * pre[688];
-    out[9] = pre[691] * out[11];
+    out[11] = q[3] * pre[658];
+    out[9] = pre[661] * out[11];
     tmp[9] = out[13] + out[9];
     out[10] = tmp[9] * tmp[9];
     out[13] = -(q[2]);
     out[9] = q[1] + out[13];
     tmp[9] = p[5] * out[9];
-    out[9] = out[11] * pre[694];
+    out[9] = out[11] * pre[664];
     tmp[6] = tmp[9] + out[9];
     out[9] = tmp[6] * tmp[6];
     tmp[9] = -(q[0]);
     tmp[6] = q[2] + tmp[9];
     tmp[9] = p[6] * tmp[6];
-    tmp[8] = out[11] * pre[697];
+    tmp[8] = out[11] * pre[667];
     tmp[6] = tmp[9] + tmp[8];
     tmp[8] = tmp[6] * tmp[6];
     tmp[9] = out[10] + out[9] + tmp[8];
-    tmp[6] = pre[698] * tmp[9];
+    tmp[6] = pre[668] * tmp[9];
     out[10] = out[12] + tmp[6];
     out[9] = 0.5 * out[10];
-    tmp[8] = pre[699] * out[11];
+    tmp[8] = pre[669] * out[11];
     tmp[9] = q[0] * p[7];
     out[12] = q[1] * p[8];
     tmp[6] = q[2] * p[9];
@@ -3136,9 +3264,9 @@ fn outputs_2(
     out[4] = u[0];
     out[5] = u[1];
     out[14] = q[3];
-    out[6] = pre[700];
+    out[6] = pre[670];
 }
-/// Mode `22=free,flow=forward`: df/dq row by row, then d(M v)/dq with v = q'.
+/// Mode `22=free,flow=forward`: df/dq row by row, then d(M v)/dq with v = q' (dense, n x n each).
 #[allow(clippy::too_many_arguments)]
 fn jacobian_2(
     _t: f64,
@@ -3148,106 +3276,88 @@ fn jacobian_2(
     p: &[f64; 21],
     pre: &[f64; PRE],
     out: &mut [f64; 32],
+    _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 31];
-    tmp[2] = q[3] * pre[702];
-    out[0] = pre[701] * tmp[2];
+    tmp[2] = q[3] * pre[672];
+    out[0] = pre[671] * tmp[2];
     tmp[5] = q[3] * p[0];
-    out[2] = pre[703] * tmp[5];
-    tmp[9] = q[3] * pre[704];
-    out[9] = pre[706] * tmp[9];
-    out[3] = q[3] * pre[713];
-    out[15] = pre[714] * tmp[9];
-    out[4] = q[2] * pre[703];
+    out[2] = pre[673] * tmp[5];
+    tmp[9] = q[3] * pre[674];
+    out[9] = pre[676] * tmp[9];
+    out[3] = q[3] * pre[683];
+    out[15] = pre[684] * tmp[9];
+    out[4] = q[2] * pre[673];
     out[15] += out[4];
     out[4] = -(out[15]);
-    tmp[18] = q[0] * pre[701];
+    tmp[18] = q[0] * pre[671];
     out[9] += tmp[18];
     tmp[18] = out[4] + out[9];
     out[4] = out[3] + tmp[18];
-    out[3] = pre[702] * out[4];
-    out[4] = pre[701] * tmp[5];
-    out[5] = tmp[2] * pre[715];
-    out[11] = pre[717] * tmp[9];
-    out[7] = q[3] * pre[721];
+    out[3] = pre[672] * out[4];
+    out[4] = pre[671] * tmp[5];
+    out[5] = tmp[2] * pre[685];
+    out[11] = pre[687] * tmp[9];
+    out[7] = q[3] * pre[691];
     out[9] = -(out[9]);
-    out[13] = q[1] * pre[715];
+    out[13] = q[1] * pre[685];
     out[11] += out[13];
     out[13] = out[9] + out[11];
     out[9] = out[7] + out[13];
-    out[7] = pre[702] * out[9];
-    out[9] = tmp[5] * pre[715];
-    out[10] = tmp[2] * pre[703];
-    tmp[4] = q[3] * pre[723];
+    out[7] = pre[672] * out[9];
+    out[9] = tmp[5] * pre[685];
+    out[10] = tmp[2] * pre[673];
+    tmp[4] = q[3] * pre[693];
     out[12] = -(out[11]);
     tmp[5] = out[15] + out[12];
     tmp[13] = tmp[4] + tmp[5];
-    out[11] = pre[702] * tmp[13];
+    out[11] = pre[672] * tmp[13];
     out[15] = -(q[1]);
     out[12] = q[0] + out[15];
     tmp[4] = p[4] * out[12];
-    out[12] = tmp[9] * pre[726];
+    out[12] = tmp[9] * pre[696];
     tmp[1] = tmp[4] + out[12];
-    out[12] = tmp[1] * pre[727];
+    out[12] = tmp[1] * pre[697];
     tmp[4] += out[12];
     out[12] = p[4] * tmp[4];
     tmp[4] = -(q[0]);
     tmp[4] += q[2];
     tmp[4] *= p[6];
-    tmp[26] = tmp[9] * pre[730];
+    tmp[26] = tmp[9] * pre[700];
     tmp[26] += tmp[4];
-    tmp[27] = pre[731] * tmp[26];
+    tmp[27] = pre[701] * tmp[26];
     tmp[18] = tmp[18] + out[12] + tmp[27];
     out[12] = p[0] * tmp[18];
-    tmp[27] = pre[732] * tmp[1];
+    tmp[27] = pre[702] * tmp[1];
     tmp[18] = -(q[2]);
     tmp[18] += q[1];
     tmp[18] *= p[5];
-    tmp[9] *= pre[735];
+    tmp[9] *= pre[705];
     tmp[9] += tmp[18];
-    out[14] = pre[727] * tmp[9];
+    out[14] = pre[697] * tmp[9];
     tmp[18] += out[14];
     out[14] = p[5] * tmp[18];
     tmp[18] = out[13] + tmp[27] + out[14];
     out[13] = p[0] * tmp[18];
-    tmp[27] = pre[736] * tmp[9];
-    out[14] = pre[727] * tmp[26];
+    tmp[27] = pre[706] * tmp[9];
+    out[14] = pre[697] * tmp[26];
     tmp[18] = tmp[4] + out[14];
     tmp[13] = p[6] * tmp[18];
     tmp[4] = tmp[5] + tmp[27] + tmp[13];
     out[14] = p[0] * tmp[4];
-    tmp[18] = q[0] * pre[713];
-    tmp[5] = q[1] * pre[721];
-    tmp[13] = q[2] * pre[723];
-    tmp[12] = pre[749] * q[3];
-    tmp[11] = pre[750] * tmp[1];
-    tmp[4] = pre[751] * tmp[9];
-    tmp[20] = pre[752] * tmp[26];
+    tmp[18] = q[0] * pre[683];
+    tmp[5] = q[1] * pre[691];
+    tmp[13] = q[2] * pre[693];
+    tmp[12] = pre[719] * q[3];
+    tmp[11] = pre[720] * tmp[1];
+    tmp[4] = pre[721] * tmp[9];
+    tmp[20] = pre[722] * tmp[26];
     tmp[2] = tmp[11] + tmp[4] + tmp[20];
     tmp[14] = p[17] * tmp[2];
     tmp[27] = tmp[12] + tmp[14];
     tmp[8] = -(tmp[27]);
     tmp[1] = tmp[18] + tmp[5] + tmp[13] + tmp[8];
     out[15] = p[0] * tmp[1];
-    out[1] = pre[753];
-    out[6] = pre[754];
-    out[8] = pre[755];
-    out[16] = pre[756];
-    out[17] = pre[757];
-    out[18] = pre[758];
-    out[19] = pre[759];
-    out[20] = pre[760];
-    out[21] = pre[761];
-    out[22] = pre[762];
-    out[23] = pre[763];
-    out[24] = pre[764];
-    out[25] = pre[765];
-    out[26] = pre[766];
-    out[27] = pre[767];
-    out[28] = pre[768];
-    out[29] = pre[769];
-    out[30] = pre[770];
-    out[31] = pre[771];
 }
 /// Mode `22=free,flow=forward`: for each parameter it depends on, df/dp, then d(M v)/dp with v = q'.
 #[allow(clippy::too_many_arguments)]
@@ -3258,380 +3368,383 @@ fn sensitivity_2(
     _u: &[f64; 2],
     p: &[f64; 21],
     pre: &[f64; PRE],
-    out: &mut [f64; 160],
+    d: &mut [f64; 160],
+    _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 61];
-    out[0] = q[3] * pre[780];
-    out[41] = q[0] * pre[781];
-    out[139] = q[2] * pre[782];
-    tmp[9] = -(out[139]);
-    out[0] = out[0] + out[41] + tmp[9];
+    d[0] = q[3] * pre[731];
+    d[41] = q[0] * pre[732];
+    d[139] = q[2] * pre[733];
+    tmp[9] = -(d[139]);
+    d[0] = d[0] + d[41] + tmp[9];
     tmp[9] = -(q[3]);
-    out[0] *= tmp[9];
-    out[1] = q[3] * pre[787];
-    out[2] = -(out[41]);
-    out[5] = q[1] * pre[788];
-    out[2] = out[1] + out[2] + out[5];
-    out[1] = tmp[9] * out[2];
-    out[2] = q[3] * pre[791];
-    out[115] = -(out[5]);
-    out[115] = out[139] + out[2] + out[115];
-    out[2] = tmp[9] * out[115];
-    out[115] = q[3] * pre[772];
-    out[79] = pre[774] * out[115];
-    out[6] = pre[778] * out[115];
-    out[139] += out[6];
-    out[6] = -(out[139]);
-    out[41] += out[79];
-    out[79] = out[6] + out[41];
-    out[6] = q[0] * out[79];
-    out[79] = pre[785] * out[115];
-    out[41] = -(out[41]);
-    out[41] = out[5] + out[79] + out[41];
-    out[5] = q[1] * out[41];
-    out[79] = q[1] * p[5];
-    out[41] = pre[784] * out[115];
-    out[7] = out[79] + out[41];
-    out[7] *= pre[792];
-    out[139] += out[7];
-    out[7] = q[2] * out[139];
-    out[139] = q[3] * q[3];
-    out[43] = pre[805] * out[139];
-    out[35] = -(q[1]);
-    out[35] += q[0];
-    tmp[26] = p[4] * out[35];
-    out[154] = out[115] * pre[808];
-    tmp[26] += out[154];
-    out[154] = tmp[26] * tmp[26];
-    out[51] = -(q[2]);
-    out[51] += q[1];
-    tmp[30] = p[5] * out[51];
-    out[3] = out[115] * pre[811];
-    tmp[30] += out[3];
-    out[3] = tmp[30] * tmp[30];
-    out[60] = -(q[0]);
-    out[60] += q[2];
-    tmp[34] = p[6] * out[60];
-    out[4] = out[115] * pre[814];
-    tmp[34] += out[4];
-    out[4] = tmp[34] * tmp[34];
-    out[154] = out[154] + out[3] + out[4];
-    out[3] = p[17] * out[154];
-    out[4] = out[43] + out[3];
-    out[43] = -0.5 * out[4];
-    out[3] = out[6] + out[5] + out[7] + out[43];
-    out[4] = qdot[3] * p[7];
-    out[5] = qdot[3] * p[8];
-    out[6] = qdot[3] * p[9];
-    out[7] = qdot[0] * p[7];
-    out[43] = qdot[1] * p[8];
-    out[42] = qdot[2] * p[9];
+    d[0] *= tmp[9];
+    d[1] = q[3] * pre[738];
+    d[2] = -(d[41]);
+    d[5] = q[1] * pre[739];
+    d[2] = d[1] + d[2] + d[5];
+    d[1] = tmp[9] * d[2];
+    d[2] = q[3] * pre[742];
+    d[115] = -(d[5]);
+    d[115] = d[139] + d[2] + d[115];
+    d[2] = tmp[9] * d[115];
+    d[115] = q[3] * pre[723];
+    d[79] = pre[725] * d[115];
+    d[6] = pre[729] * d[115];
+    d[139] += d[6];
+    d[6] = -(d[139]);
+    d[41] += d[79];
+    d[79] = d[6] + d[41];
+    d[6] = q[0] * d[79];
+    d[79] = pre[736] * d[115];
+    d[41] = -(d[41]);
+    d[41] = d[5] + d[79] + d[41];
+    d[5] = q[1] * d[41];
+    d[79] = q[1] * p[5];
+    d[41] = pre[735] * d[115];
+    d[7] = d[79] + d[41];
+    d[7] *= pre[743];
+    d[139] += d[7];
+    d[7] = q[2] * d[139];
+    d[139] = q[3] * q[3];
+    d[43] = pre[756] * d[139];
+    d[35] = -(q[1]);
+    d[35] += q[0];
+    tmp[26] = p[4] * d[35];
+    d[154] = d[115] * pre[759];
+    tmp[26] += d[154];
+    d[154] = tmp[26] * tmp[26];
+    d[51] = -(q[2]);
+    d[51] += q[1];
+    tmp[30] = p[5] * d[51];
+    d[3] = d[115] * pre[762];
+    tmp[30] += d[3];
+    d[3] = tmp[30] * tmp[30];
+    d[60] = -(q[0]);
+    d[60] += q[2];
+    tmp[34] = p[6] * d[60];
+    d[4] = d[115] * pre[765];
+    tmp[34] += d[4];
+    d[4] = tmp[34] * tmp[34];
+    d[154] = d[154] + d[3] + d[4];
+    d[3] = p[17] * d[154];
+    d[4] = d[43] + d[3];
+    d[43] = -0.5 * d[4];
+    d[3] = d[6] + d[5] + d[7] + d[43];
+    d[4] = qdot[3] * p[7];
+    d[5] = qdot[3] * p[8];
+    d[6] = qdot[3] * p[9];
+    d[7] = qdot[0] * p[7];
+    d[43] = qdot[1] * p[8];
+    d[42] = qdot[2] * p[9];
     tmp[38] = qdot[3] * p[18];
-    out[63] = pre[772] * tmp[38];
-    out[7] = out[7] + out[43] + out[42] + out[63];
-    out[43] = q[0] * p[4];
-    out[42] = 2.0 * out[43];
-    out[63] = pre[773] * out[115];
-    out[42] += out[63];
-    out[63] = p[0] * tmp[9];
-    out[32] = out[42] * out[63];
-    out[43] *= -2.0;
-    out[48] = pre[772] * tmp[9];
-    out[33] = pre[773] * out[48];
-    out[43] += out[33];
-    out[33] = out[63] * out[43];
-    out[35] = out[35] * tmp[26] * pre[815];
-    out[42] *= q[0];
-    out[43] *= q[1];
-    out[43] = out[35] + out[42] + out[43];
-    out[35] = p[0] * out[43];
-    out[42] = 2.0 * out[79];
-    out[43] = out[41] + out[42];
-    out[41] = out[63] * out[43];
-    out[42] = -2.0 * out[79];
-    out[79] = pre[784] * out[48];
-    out[79] += out[42];
-    out[42] = out[63] * out[79];
-    out[51] = out[51] * tmp[30] * pre[815];
-    out[43] *= q[1];
-    out[79] *= q[2];
-    out[79] = out[51] + out[43] + out[79];
-    out[43] = p[0] * out[79];
-    out[51] = q[2] * p[6];
-    out[79] = -2.0 * out[51];
-    out[48] *= pre[776];
-    out[79] += out[48];
-    out[48] = out[63] * out[79];
-    out[51] *= 2.0;
-    out[50] = pre[776] * out[115];
-    out[51] += out[50];
-    out[50] = out[63] * out[51];
-    out[63] = out[60] * tmp[34] * pre[815];
-    out[60] = q[0] * out[79];
-    out[71] = q[2] * out[51];
-    out[79] = out[63] + out[60] + out[71];
-    out[51] = p[0] * out[79];
-    out[60] = qdot[3] * p[0];
-    out[63] = qdot[0] * p[0];
-    out[71] = qdot[1] * p[0];
-    out[79] = qdot[2] * p[0];
-    tmp[48] = out[139] * pre[818];
-    out[80] = tmp[48] * pre[820];
-    out[139] *= p[0];
-    out[81] = pre[820] * out[139];
-    out[99] = tmp[9] * pre[821];
-    out[99] *= p[16];
-    out[91] = pre[822] * out[99];
-    out[89] = q[0] * pre[820];
-    out[107] = q[1] * pre[820];
-    out[83] = pre[824] * tmp[26];
-    out[83] += out[107];
-    out[107] = -(out[83]);
-    out[83] = out[89] + out[107];
-    out[107] = p[0] * out[83];
-    out[89] = out[91] + out[107];
-    out[83] = q[3] * out[89];
-    out[89] = tmp[48] * pre[828];
-    out[90] = out[139] * pre[828];
-    out[131] = pre[829] * out[99];
-    out[96] = q[1] * pre[828];
-    out[91] = q[2] * pre[828];
-    out[107] = pre[830] * tmp[30];
-    out[91] += out[107];
-    out[107] = -(out[91]);
-    out[91] = out[96] + out[107];
-    out[107] = p[0] * out[91];
-    out[96] = out[131] + out[107];
-    out[91] = q[3] * out[96];
-    out[96] = out[139] * pre[834];
-    out[98] = tmp[48] * pre[834];
-    out[123] = pre[835] * out[99];
-    out[99] = q[2] * pre[834];
-    out[131] = q[0] * pre[834];
-    out[107] = pre[836] * tmp[34];
-    tmp[53] = out[131] + out[107];
-    out[131] = -(tmp[53]);
-    out[107] = out[99] + out[131];
-    tmp[53] = p[0] * out[107];
-    out[131] = out[123] + tmp[53];
-    out[99] = q[3] * out[131];
-    out[131] = out[115] * pre[839];
-    out[107] = tmp[34] * pre[838] * out[131];
-    out[115] = tmp[26] * out[131] * pre[841];
-    out[123] = tmp[30] * out[131] * pre[843];
-    out[131] = pre[844] * out[139];
-    out[139] = pre[845] * out[154];
-    out[151] = pre[772] * out[60];
-    out[152] = tmp[48] * pre[849];
-    out[153] = tmp[48] * pre[852];
-    out[154] = tmp[48] * pre[855];
-    tmp[0] = tmp[9] * pre[794];
-    tmp[48] = pre[774] * tmp[0];
-    tmp[9] = q[3] * pre[794];
-    out[155] = pre[778] * tmp[9];
-    tmp[48] += out[155];
-    out[155] = q[0] * tmp[48];
-    tmp[48] = pre[774] * tmp[9];
-    tmp[2] = pre[785] * tmp[0];
+    d[63] = pre[723] * tmp[38];
+    d[7] = d[7] + d[43] + d[42] + d[63];
+    d[43] = q[0] * p[4];
+    d[42] = 2.0 * d[43];
+    d[63] = pre[724] * d[115];
+    d[42] += d[63];
+    d[63] = p[0] * tmp[9];
+    d[32] = d[42] * d[63];
+    d[43] *= -2.0;
+    d[48] = pre[723] * tmp[9];
+    d[33] = pre[724] * d[48];
+    d[43] += d[33];
+    d[33] = d[63] * d[43];
+    d[35] = d[35] * tmp[26] * pre[766];
+    d[42] *= q[0];
+    d[43] *= q[1];
+    d[43] = d[35] + d[42] + d[43];
+    d[35] = p[0] * d[43];
+    d[42] = 2.0 * d[79];
+    d[43] = d[41] + d[42];
+    d[41] = d[63] * d[43];
+    d[42] = -2.0 * d[79];
+    d[79] = pre[735] * d[48];
+    d[79] += d[42];
+    d[42] = d[63] * d[79];
+    d[51] = d[51] * tmp[30] * pre[766];
+    d[43] *= q[1];
+    d[79] *= q[2];
+    d[79] = d[51] + d[43] + d[79];
+    d[43] = p[0] * d[79];
+    d[51] = q[2] * p[6];
+    d[79] = -2.0 * d[51];
+    d[48] *= pre[727];
+    d[79] += d[48];
+    d[48] = d[63] * d[79];
+    d[51] *= 2.0;
+    d[50] = pre[727] * d[115];
+    d[51] += d[50];
+    d[50] = d[63] * d[51];
+    d[63] = d[60] * tmp[34] * pre[766];
+    d[60] = q[0] * d[79];
+    d[71] = q[2] * d[51];
+    d[79] = d[63] + d[60] + d[71];
+    d[51] = p[0] * d[79];
+    d[60] = qdot[3] * p[0];
+    d[63] = qdot[0] * p[0];
+    d[71] = qdot[1] * p[0];
+    d[79] = qdot[2] * p[0];
+    tmp[48] = d[139] * pre[769];
+    d[80] = tmp[48] * pre[771];
+    d[139] *= p[0];
+    d[81] = pre[771] * d[139];
+    d[99] = tmp[9] * pre[772];
+    d[99] *= p[16];
+    d[91] = pre[773] * d[99];
+    d[89] = q[0] * pre[771];
+    d[107] = q[1] * pre[771];
+    d[83] = pre[775] * tmp[26];
+    d[83] += d[107];
+    d[107] = -(d[83]);
+    d[83] = d[89] + d[107];
+    d[107] = p[0] * d[83];
+    d[89] = d[91] + d[107];
+    d[83] = q[3] * d[89];
+    d[89] = tmp[48] * pre[779];
+    d[90] = d[139] * pre[779];
+    d[131] = pre[780] * d[99];
+    d[96] = q[1] * pre[779];
+    d[91] = q[2] * pre[779];
+    d[107] = pre[781] * tmp[30];
+    d[91] += d[107];
+    d[107] = -(d[91]);
+    d[91] = d[96] + d[107];
+    d[107] = p[0] * d[91];
+    d[96] = d[131] + d[107];
+    d[91] = q[3] * d[96];
+    d[96] = d[139] * pre[785];
+    d[98] = tmp[48] * pre[785];
+    d[123] = pre[786] * d[99];
+    d[99] = q[2] * pre[785];
+    d[131] = q[0] * pre[785];
+    d[107] = pre[787] * tmp[34];
+    tmp[53] = d[131] + d[107];
+    d[131] = -(tmp[53]);
+    d[107] = d[99] + d[131];
+    tmp[53] = p[0] * d[107];
+    d[131] = d[123] + tmp[53];
+    d[99] = q[3] * d[131];
+    d[131] = d[115] * pre[790];
+    d[107] = tmp[34] * pre[789] * d[131];
+    d[115] = tmp[26] * d[131] * pre[792];
+    d[123] = tmp[30] * d[131] * pre[794];
+    d[131] = pre[795] * d[139];
+    d[139] = pre[796] * d[154];
+    d[151] = pre[723] * d[60];
+    d[152] = tmp[48] * pre[800];
+    d[153] = tmp[48] * pre[803];
+    d[154] = tmp[48] * pre[806];
+    tmp[0] = tmp[9] * pre[745];
+    tmp[48] = pre[725] * tmp[0];
+    tmp[9] = q[3] * pre[745];
+    d[155] = pre[729] * tmp[9];
+    tmp[48] += d[155];
+    d[155] = q[0] * tmp[48];
+    tmp[48] = pre[725] * tmp[9];
+    tmp[2] = pre[736] * tmp[0];
     tmp[2] += tmp[48];
     tmp[48] = q[1] * tmp[2];
-    tmp[2] = pre[785] * tmp[9];
-    tmp[9] = pre[778] * tmp[0];
+    tmp[2] = pre[736] * tmp[9];
+    tmp[9] = pre[729] * tmp[0];
     tmp[12] = tmp[2] + tmp[9];
     tmp[0] = q[2] * tmp[12];
-    out[159] = out[155] + tmp[48] + tmp[0];
-    tmp[2] = p[0] * out[159];
-    tmp[18] = pre[862] * q[3];
-    tmp[9] = pre[863] * tmp[26];
-    tmp[20] = pre[864] * tmp[30];
-    tmp[22] = pre[865] * tmp[34];
+    d[159] = d[155] + tmp[48] + tmp[0];
+    tmp[2] = p[0] * d[159];
+    tmp[18] = pre[813] * q[3];
+    tmp[9] = pre[814] * tmp[26];
+    tmp[20] = pre[815] * tmp[30];
+    tmp[22] = pre[816] * tmp[34];
     tmp[12] = tmp[9] + tmp[20] + tmp[22];
-    tmp[24] = pre[839] * tmp[12];
+    tmp[24] = pre[790] * tmp[12];
     tmp[0] = tmp[18] + tmp[24];
     tmp[48] = q[3] * tmp[0];
-    out[155] = tmp[2] + tmp[48];
-    out[159] = pre[866] * tmp[38];
-    out[12] = qdot[0];
-    out[21] = qdot[1];
-    out[30] = qdot[2];
-    out[69] = out[60];
-    out[78] = out[60];
-    out[8] = pre[867];
-    out[9] = pre[868];
-    out[10] = pre[869];
-    out[11] = pre[870];
-    out[13] = pre[871];
-    out[14] = pre[872];
-    out[15] = pre[873];
-    out[16] = pre[874];
-    out[17] = pre[875];
-    out[18] = pre[876];
-    out[19] = pre[877];
-    out[20] = pre[878];
-    out[22] = pre[879];
-    out[23] = pre[880];
-    out[24] = pre[881];
-    out[25] = pre[882];
-    out[26] = pre[883];
-    out[27] = pre[884];
-    out[28] = pre[885];
-    out[29] = pre[886];
-    out[31] = pre[887];
-    out[34] = pre[888];
-    out[36] = pre[889];
-    out[37] = pre[890];
-    out[38] = pre[891];
-    out[39] = pre[892];
-    out[40] = pre[893];
-    out[44] = pre[894];
-    out[45] = pre[895];
-    out[46] = pre[896];
-    out[47] = pre[897];
-    out[49] = pre[898];
-    out[52] = pre[899];
-    out[53] = pre[900];
-    out[54] = pre[901];
-    out[55] = pre[902];
-    out[56] = pre[903];
-    out[57] = pre[904];
-    out[58] = pre[905];
-    out[59] = pre[906];
-    out[61] = pre[907];
-    out[62] = pre[908];
-    out[64] = pre[909];
-    out[65] = pre[910];
-    out[66] = pre[911];
-    out[67] = pre[912];
-    out[68] = pre[913];
-    out[70] = pre[914];
-    out[72] = pre[915];
-    out[73] = pre[916];
-    out[74] = pre[917];
-    out[75] = pre[918];
-    out[76] = pre[919];
-    out[77] = pre[920];
-    out[82] = pre[921];
-    out[84] = pre[922];
-    out[85] = pre[923];
-    out[86] = pre[924];
-    out[87] = pre[925];
-    out[88] = pre[926];
-    out[92] = pre[927];
-    out[93] = pre[928];
-    out[94] = pre[929];
-    out[95] = pre[930];
-    out[97] = pre[931];
-    out[100] = pre[932];
-    out[101] = pre[933];
-    out[102] = pre[934];
-    out[103] = pre[935];
-    out[104] = pre[936];
-    out[105] = pre[937];
-    out[106] = pre[938];
-    out[108] = pre[939];
-    out[109] = pre[940];
-    out[110] = pre[941];
-    out[111] = pre[942];
-    out[112] = pre[943];
-    out[113] = pre[944];
-    out[114] = pre[945];
-    out[116] = pre[946];
-    out[117] = pre[947];
-    out[118] = pre[948];
-    out[119] = pre[949];
-    out[120] = pre[950];
-    out[121] = pre[951];
-    out[122] = pre[952];
-    out[124] = pre[953];
-    out[125] = pre[954];
-    out[126] = pre[955];
-    out[127] = pre[956];
-    out[128] = pre[957];
-    out[129] = pre[958];
-    out[130] = pre[959];
-    out[132] = pre[960];
-    out[133] = pre[961];
-    out[134] = pre[962];
-    out[135] = pre[963];
-    out[136] = pre[964];
-    out[137] = pre[965];
-    out[138] = pre[966];
-    out[140] = pre[967];
-    out[141] = pre[968];
-    out[142] = pre[969];
-    out[143] = pre[970];
-    out[144] = pre[971];
-    out[145] = pre[972];
-    out[146] = pre[973];
-    out[147] = pre[974];
-    out[148] = pre[975];
-    out[149] = pre[976];
-    out[150] = pre[977];
-    out[156] = pre[978];
-    out[157] = pre[979];
-    out[158] = pre[980];
+    d[155] = tmp[2] + tmp[48];
+    d[159] = pre[817] * tmp[38];
+    d[12] = qdot[0];
+    d[21] = qdot[1];
+    d[30] = qdot[2];
+    d[69] = d[60];
+    d[78] = d[60];
+    d[8] = pre[818];
+    d[9] = pre[819];
+    d[10] = pre[820];
+    d[11] = pre[821];
+    d[13] = pre[822];
+    d[14] = pre[823];
+    d[15] = pre[824];
+    d[16] = pre[825];
+    d[17] = pre[826];
+    d[18] = pre[827];
+    d[19] = pre[828];
+    d[20] = pre[829];
+    d[22] = pre[830];
+    d[23] = pre[831];
+    d[24] = pre[832];
+    d[25] = pre[833];
+    d[26] = pre[834];
+    d[27] = pre[835];
+    d[28] = pre[836];
+    d[29] = pre[837];
+    d[31] = pre[838];
+    d[34] = pre[839];
+    d[36] = pre[840];
+    d[37] = pre[841];
+    d[38] = pre[842];
+    d[39] = pre[843];
+    d[40] = pre[844];
+    d[44] = pre[845];
+    d[45] = pre[846];
+    d[46] = pre[847];
+    d[47] = pre[848];
+    d[49] = pre[849];
+    d[52] = pre[850];
+    d[53] = pre[851];
+    d[54] = pre[852];
+    d[55] = pre[853];
+    d[56] = pre[854];
+    d[57] = pre[855];
+    d[58] = pre[856];
+    d[59] = pre[857];
+    d[61] = pre[858];
+    d[62] = pre[859];
+    d[64] = pre[860];
+    d[65] = pre[861];
+    d[66] = pre[862];
+    d[67] = pre[863];
+    d[68] = pre[864];
+    d[70] = pre[865];
+    d[72] = pre[866];
+    d[73] = pre[867];
+    d[74] = pre[868];
+    d[75] = pre[869];
+    d[76] = pre[870];
+    d[77] = pre[871];
+    d[82] = pre[872];
+    d[84] = pre[873];
+    d[85] = pre[874];
+    d[86] = pre[875];
+    d[87] = pre[876];
+    d[88] = pre[877];
+    d[92] = pre[878];
+    d[93] = pre[879];
+    d[94] = pre[880];
+    d[95] = pre[881];
+    d[97] = pre[882];
+    d[100] = pre[883];
+    d[101] = pre[884];
+    d[102] = pre[885];
+    d[103] = pre[886];
+    d[104] = pre[887];
+    d[105] = pre[888];
+    d[106] = pre[889];
+    d[108] = pre[890];
+    d[109] = pre[891];
+    d[110] = pre[892];
+    d[111] = pre[893];
+    d[112] = pre[894];
+    d[113] = pre[895];
+    d[114] = pre[896];
+    d[116] = pre[897];
+    d[117] = pre[898];
+    d[118] = pre[899];
+    d[119] = pre[900];
+    d[120] = pre[901];
+    d[121] = pre[902];
+    d[122] = pre[903];
+    d[124] = pre[904];
+    d[125] = pre[905];
+    d[126] = pre[906];
+    d[127] = pre[907];
+    d[128] = pre[908];
+    d[129] = pre[909];
+    d[130] = pre[910];
+    d[132] = pre[911];
+    d[133] = pre[912];
+    d[134] = pre[913];
+    d[135] = pre[914];
+    d[136] = pre[915];
+    d[137] = pre[916];
+    d[138] = pre[917];
+    d[140] = pre[918];
+    d[141] = pre[919];
+    d[142] = pre[920];
+    d[143] = pre[921];
+    d[144] = pre[922];
+    d[145] = pre[923];
+    d[146] = pre[924];
+    d[147] = pre[925];
+    d[148] = pre[926];
+    d[149] = pre[927];
+    d[150] = pre[928];
+    d[156] = pre[929];
+    d[157] = pre[930];
+    d[158] = pre[931];
 }
-/// Mode `22=free,flow=backward`: the mass matrix M and right-hand side f of M q' = f.
+/// Mode `22=free,flow=backward`: the entries of the mass matrix M and the right-hand side f of M q' = f.
 #[allow(clippy::too_many_arguments)]
 fn dynamics_3(
     _t: f64,
     q: &[f64; 4],
+    _qdot: &[f64; 4],
     u: &[f64; 2],
     p: &[f64; 21],
     pre: &[f64; PRE],
-    m: &mut [[f64; 4]; 4],
+    m: &mut [f64; 10],
     f: &mut [f64; 4],
+    _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 20];
-    f[0] = q[3] * pre[993];
-    tmp[10] = q[1] * pre[994];
-    f[3] = q[0] * pre[995];
+    f[0] = q[3] * pre[944];
+    tmp[10] = q[1] * pre[945];
+    f[3] = q[0] * pre[946];
     tmp[12] = -(f[3]);
     f[0] = f[0] + tmp[10] + tmp[12];
-    tmp[12] = q[3] * pre[996];
+    tmp[12] = q[3] * pre[947];
     f[0] *= tmp[12];
     f[0] += u[0];
-    f[1] = q[3] * pre[1001];
+    f[1] = q[3] * pre[952];
     tmp[15] = -(tmp[10]);
-    tmp[16] = q[2] * pre[1002];
+    tmp[16] = q[2] * pre[953];
     f[1] = f[1] + tmp[15] + tmp[16];
     tmp[15] = tmp[12] * f[1];
     f[1] = u[1] + tmp[15];
-    f[2] = q[3] * pre[1004];
+    f[2] = q[3] * pre[955];
     tmp[15] = -(tmp[16]);
     tmp[14] = f[3] + f[2] + tmp[15];
     f[2] = tmp[12] * tmp[14];
     tmp[15] = q[3] * q[3];
-    tmp[12] = pre[1017] * tmp[15];
+    tmp[12] = pre[968] * tmp[15];
     tmp[14] = -(q[0]);
     tmp[17] = q[1] + tmp[14];
     tmp[15] = p[4] * tmp[17];
-    tmp[18] = q[3] * pre[984];
-    tmp[14] = pre[1020] * tmp[18];
+    tmp[18] = q[3] * pre[935];
+    tmp[14] = pre[971] * tmp[18];
     tmp[3] = tmp[15] + tmp[14];
     tmp[17] = tmp[3] * tmp[3];
     tmp[14] = -(q[1]);
     tmp[15] = q[2] + tmp[14];
     tmp[3] = p[5] * tmp[15];
-    tmp[15] = tmp[18] * pre[1023];
+    tmp[15] = tmp[18] * pre[974];
     tmp[14] = tmp[3] + tmp[15];
     tmp[3] = tmp[14] * tmp[14];
     tmp[15] = -(q[2]);
     tmp[14] = q[0] + tmp[15];
     tmp[15] = p[6] * tmp[14];
-    tmp[14] = tmp[18] * pre[1026];
+    tmp[14] = tmp[18] * pre[977];
     tmp[14] += tmp[15];
     tmp[15] = tmp[14] * tmp[14];
     tmp[14] = tmp[17] + tmp[3] + tmp[15];
-    tmp[3] = pre[1027] * tmp[14];
-    tmp[15] = pre[1028] * tmp[18];
-    tmp[17] = pre[1029] * tmp[18];
+    tmp[3] = pre[978] * tmp[14];
+    tmp[15] = pre[979] * tmp[18];
+    tmp[17] = pre[980] * tmp[18];
     tmp[14] = f[3] + tmp[17];
     tmp[5] = -(tmp[14]);
     tmp[7] = tmp[10] + tmp[15];
     f[3] = tmp[5] + tmp[7];
     tmp[17] = q[0] * f[3];
-    tmp[10] = pre[1030] * tmp[18];
+    tmp[10] = pre[981] * tmp[18];
     tmp[15] = -(tmp[7]);
     tmp[5] = tmp[16] + tmp[10];
     f[3] = tmp[15] + tmp[5];
@@ -3642,22 +3755,16 @@ fn dynamics_3(
     tmp[16] = tmp[3] + tmp[17] + tmp[13] + tmp[10];
     tmp[15] = p[0] * tmp[16];
     f[3] = tmp[12] + tmp[15];
-    m[0][0] = pre[1031];
-    m[0][1] = pre[1032];
-    m[0][2] = pre[1033];
-    m[0][3] = pre[981];
-    m[1][0] = pre[1034];
-    m[1][1] = pre[1035];
-    m[1][2] = pre[1036];
-    m[1][3] = pre[982];
-    m[2][0] = pre[1037];
-    m[2][1] = pre[1038];
-    m[2][2] = pre[1039];
-    m[2][3] = pre[983];
-    m[3][0] = pre[1040];
-    m[3][1] = pre[1041];
-    m[3][2] = pre[1042];
-    m[3][3] = pre[985];
+    m[0] = pre[982];
+    m[1] = pre[932];
+    m[2] = pre[983];
+    m[3] = pre[933];
+    m[4] = pre[984];
+    m[5] = pre[934];
+    m[6] = pre[985];
+    m[7] = pre[986];
+    m[8] = pre[987];
+    m[9] = pre[936];
 }
 /// Mode `22=free,flow=backward`: the outputs, then the guards.
 #[allow(clippy::too_many_arguments)]
@@ -3669,6 +3776,7 @@ fn outputs_3(
     p: &[f64; 21],
     pre: &[f64; PRE],
     out: &mut [f64; 15],
+    _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 11];
     out[7] = graphsim_core::equations::powi(q[0], -1);
@@ -3676,31 +3784,31 @@ fn outputs_3(
     out[8] = graphsim_core::equations::powi(u[0], -1);
     out[8] = -(u[1] * out[7] * out[8]);
     out[10] = q[3] * q[3];
-    out[12] = pre[1058] * out[10];
+    out[12] = pre[1003] * out[10];
     out[9] = -(q[0]);
     out[13] = q[1] + out[9];
     out[10] = p[4] * out[13];
-    out[11] = q[3] * pre[1059];
-    out[13] = pre[1062] * out[11];
+    out[11] = q[3] * pre[1004];
+    out[13] = pre[1007] * out[11];
     tmp[9] = out[10] + out[13];
     out[9] = tmp[9] * tmp[9];
     out[10] = -(q[1]);
     out[13] = q[2] + out[10];
     tmp[9] = p[5] * out[13];
-    out[13] = out[11] * pre[1065];
+    out[13] = out[11] * pre[1010];
     tmp[8] = tmp[9] + out[13];
     out[10] = tmp[8] * tmp[8];
     out[13] = -(q[2]);
     tmp[9] = q[0] + out[13];
     tmp[8] = p[6] * tmp[9];
-    tmp[9] = out[11] * pre[1068];
+    tmp[9] = out[11] * pre[1013];
     tmp[4] = tmp[8] + tmp[9];
     tmp[8] = tmp[4] * tmp[4];
     tmp[9] = out[9] + out[10] + tmp[8];
-    tmp[4] = pre[1069] * tmp[9];
+    tmp[4] = pre[1014] * tmp[9];
     out[10] = out[12] + tmp[4];
     out[9] = -0.5 * out[10];
-    tmp[8] = pre[1070] * out[11];
+    tmp[8] = pre[1015] * out[11];
     tmp[9] = q[0] * p[7];
     out[12] = q[1] * p[8];
     tmp[4] = q[2] * p[9];
@@ -3728,9 +3836,9 @@ fn outputs_3(
     out[4] = u[0];
     out[5] = u[1];
     out[14] = q[3];
-    out[6] = pre[1071];
+    out[6] = pre[1016];
 }
-/// Mode `22=free,flow=backward`: df/dq row by row, then d(M v)/dq with v = q'.
+/// Mode `22=free,flow=backward`: df/dq row by row, then d(M v)/dq with v = q' (dense, n x n each).
 #[allow(clippy::too_many_arguments)]
 fn jacobian_3(
     _t: f64,
@@ -3740,52 +3848,53 @@ fn jacobian_3(
     p: &[f64; 21],
     pre: &[f64; PRE],
     out: &mut [f64; 32],
+    _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 33];
     tmp[1] = q[3] * p[0];
-    out[0] = pre[1072] * tmp[1];
-    out[11] = q[3] * pre[1074];
-    out[1] = pre[1073] * out[11];
-    tmp[9] = q[3] * pre[1075];
-    tmp[10] = pre[1077] * tmp[9];
-    out[3] = q[3] * pre[1084];
-    tmp[16] = pre[1085] * tmp[9];
-    out[5] = q[0] * pre[1072];
+    out[0] = pre[1017] * tmp[1];
+    out[11] = q[3] * pre[1019];
+    out[1] = pre[1018] * out[11];
+    tmp[9] = q[3] * pre[1020];
+    tmp[10] = pre[1022] * tmp[9];
+    out[3] = q[3] * pre[1029];
+    tmp[16] = pre[1030] * tmp[9];
+    out[5] = q[0] * pre[1017];
     tmp[16] += out[5];
     out[5] = -(tmp[16]);
-    out[14] = q[1] * pre[1073];
+    out[14] = q[1] * pre[1018];
     tmp[10] += out[14];
     out[14] = out[3] + out[5] + tmp[10];
-    out[3] = pre[1074] * out[14];
-    out[5] = tmp[1] * pre[1073];
-    out[6] = out[11] * pre[1086];
-    tmp[20] = pre[1088] * tmp[9];
-    out[8] = q[3] * pre[1092];
+    out[3] = pre[1019] * out[14];
+    out[5] = tmp[1] * pre[1018];
+    out[6] = out[11] * pre[1031];
+    tmp[20] = pre[1033] * tmp[9];
+    out[8] = q[3] * pre[1037];
     out[7] = -(tmp[10]);
-    tmp[24] = q[2] * pre[1086];
+    tmp[24] = q[2] * pre[1031];
     out[13] = tmp[20] + tmp[24];
     out[8] = out[8] + out[7] + out[13];
-    out[7] = pre[1074] * out[8];
-    out[8] = pre[1072] * out[11];
-    out[10] = tmp[1] * pre[1086];
-    out[15] = q[3] * pre[1094];
+    out[7] = pre[1019] * out[8];
+    out[8] = pre[1017] * out[11];
+    out[10] = tmp[1] * pre[1031];
+    out[15] = q[3] * pre[1039];
     out[11] = -(out[13]);
     tmp[13] = tmp[16] + out[15] + out[11];
-    out[11] = pre[1074] * tmp[13];
+    out[11] = pre[1019] * tmp[13];
     out[15] = -(q[0]);
     tmp[4] = q[2] + out[15];
     tmp[13] = p[6] * tmp[4];
     tmp[4] = -(q[2]);
     tmp[4] += q[0];
     tmp[4] *= p[6];
-    tmp[27] = tmp[9] * pre[1097];
+    tmp[27] = tmp[9] * pre[1042];
     tmp[4] += tmp[27];
     tmp[27] = p[17] * tmp[4];
     tmp[13] += tmp[27];
     tmp[13] *= p[6];
     out[15] += q[1];
     out[15] *= p[4];
-    tmp[29] = tmp[9] * pre[1100];
+    tmp[29] = tmp[9] * pre[1045];
     out[15] += tmp[29];
     tmp[29] = p[17] * out[15];
     out[12] = p[4] * tmp[29];
@@ -3800,9 +3909,9 @@ fn jacobian_3(
     tmp[31] = p[4] * tmp[29];
     tmp[29] = q[2] + tmp[13];
     tmp[13] = p[5] * tmp[29];
-    tmp[9] *= pre[1103];
+    tmp[9] *= pre[1048];
     tmp[9] += tmp[13];
-    tmp[13] = pre[1104] * tmp[9];
+    tmp[13] = pre[1049] * tmp[9];
     tmp[10] += tmp[13];
     tmp[10] = -(tmp[10]);
     tmp[10] = out[13] + tmp[31] + tmp[10];
@@ -3810,40 +3919,21 @@ fn jacobian_3(
     tmp[31] = p[6] * tmp[27];
     tmp[10] = tmp[20] + tmp[31];
     tmp[27] = -(tmp[10]);
-    tmp[20] = q[1] * pre[1086];
+    tmp[20] = q[1] * pre[1031];
     tmp[31] = -2.0 * tmp[24];
     tmp[10] = tmp[16] + tmp[13] + tmp[27] + tmp[20] + tmp[31];
     out[14] = p[0] * tmp[10];
-    tmp[31] = pre[1117] * q[3];
-    tmp[10] = pre[1118] * out[15];
-    tmp[19] = pre[1119] * tmp[9];
-    tmp[12] = pre[1120] * tmp[4];
+    tmp[31] = pre[1062] * q[3];
+    tmp[10] = pre[1063] * out[15];
+    tmp[19] = pre[1064] * tmp[9];
+    tmp[12] = pre[1065] * tmp[4];
     tmp[13] = tmp[10] + tmp[19] + tmp[12];
     tmp[16] = p[17] * tmp[13];
-    tmp[20] = q[0] * pre[1084];
-    tmp[24] = q[1] * pre[1092];
-    tmp[27] = q[2] * pre[1094];
+    tmp[20] = q[0] * pre[1029];
+    tmp[24] = q[1] * pre[1037];
+    tmp[27] = q[2] * pre[1039];
     tmp[8] = tmp[31] + tmp[16] + tmp[20] + tmp[24] + tmp[27];
     out[15] = p[0] * tmp[8];
-    out[2] = pre[1121];
-    out[4] = pre[1122];
-    out[9] = pre[1123];
-    out[16] = pre[1124];
-    out[17] = pre[1125];
-    out[18] = pre[1126];
-    out[19] = pre[1127];
-    out[20] = pre[1128];
-    out[21] = pre[1129];
-    out[22] = pre[1130];
-    out[23] = pre[1131];
-    out[24] = pre[1132];
-    out[25] = pre[1133];
-    out[26] = pre[1134];
-    out[27] = pre[1135];
-    out[28] = pre[1136];
-    out[29] = pre[1137];
-    out[30] = pre[1138];
-    out[31] = pre[1139];
 }
 /// Mode `22=free,flow=backward`: for each parameter it depends on, df/dp, then d(M v)/dp with v = q'.
 #[allow(clippy::too_many_arguments)]
@@ -3854,315 +3944,316 @@ fn sensitivity_3(
     _u: &[f64; 2],
     p: &[f64; 21],
     pre: &[f64; PRE],
-    out: &mut [f64; 160],
+    d: &mut [f64; 160],
+    _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 63];
-    out[0] = q[3] * pre[1148];
-    out[107] = q[1] * pre[1149];
+    d[0] = q[3] * pre[1074];
+    d[107] = q[1] * pre[1075];
     tmp[10] = -(q[0]);
-    tmp[11] = pre[1150] * tmp[10];
-    out[0] = out[0] + out[107] + tmp[11];
+    tmp[11] = pre[1076] * tmp[10];
+    d[0] = d[0] + d[107] + tmp[11];
     tmp[11] = -(q[3]);
-    out[0] *= tmp[11];
-    out[1] = q[3] * pre[1155];
-    out[48] = -(q[1]);
-    out[63] = pre[1149] * out[48];
-    out[51] = q[2] * pre[1156];
-    out[63] = out[1] + out[63] + out[51];
-    out[1] = tmp[11] * out[63];
-    out[2] = q[3] * pre[1159];
-    out[63] = -(q[2]);
-    out[43] = pre[1156] * out[63];
-    tmp[9] = q[0] * pre[1150];
-    out[43] = out[2] + out[43] + tmp[9];
-    out[2] = tmp[11] * out[43];
-    out[43] = q[3] * pre[1140];
-    out[5] = pre[1142] * out[43];
-    out[6] = pre[1146] * out[43];
-    tmp[9] += out[6];
-    out[6] = -(tmp[9]);
-    tmp[9] = out[107] + out[5];
-    out[107] = out[6] + tmp[9];
-    out[5] = q[0] * out[107];
-    out[6] = pre[1153] * out[43];
-    out[107] = -(tmp[9]);
-    tmp[9] = out[51] + out[6];
-    out[51] = out[107] + tmp[9];
-    out[6] = q[1] * out[51];
-    out[107] = q[0] * p[6];
-    out[51] = pre[1144] * out[43];
-    out[7] = out[107] + out[51];
-    out[7] *= p[6];
+    d[0] *= tmp[11];
+    d[1] = q[3] * pre[1081];
+    d[48] = -(q[1]);
+    d[63] = pre[1075] * d[48];
+    d[51] = q[2] * pre[1082];
+    d[63] = d[1] + d[63] + d[51];
+    d[1] = tmp[11] * d[63];
+    d[2] = q[3] * pre[1085];
+    d[63] = -(q[2]);
+    d[43] = pre[1082] * d[63];
+    tmp[9] = q[0] * pre[1076];
+    d[43] = d[2] + d[43] + tmp[9];
+    d[2] = tmp[11] * d[43];
+    d[43] = q[3] * pre[1066];
+    d[5] = pre[1068] * d[43];
+    d[6] = pre[1072] * d[43];
+    tmp[9] += d[6];
+    d[6] = -(tmp[9]);
+    tmp[9] = d[107] + d[5];
+    d[107] = d[6] + tmp[9];
+    d[5] = q[0] * d[107];
+    d[6] = pre[1079] * d[43];
+    d[107] = -(tmp[9]);
+    tmp[9] = d[51] + d[6];
+    d[51] = d[107] + tmp[9];
+    d[6] = q[1] * d[51];
+    d[107] = q[0] * p[6];
+    d[51] = pre[1070] * d[43];
+    d[7] = d[107] + d[51];
+    d[7] *= p[6];
     tmp[9] = -(tmp[9]);
-    tmp[9] += out[7];
-    out[7] = q[2] * tmp[9];
+    tmp[9] += d[7];
+    d[7] = q[2] * tmp[9];
     tmp[9] = q[3] * q[3];
-    out[154] = pre[1172] * tmp[9];
-    out[41] = q[1] + tmp[10];
-    tmp[10] = p[4] * out[41];
-    tmp[31] = out[43] * pre[1175];
+    d[154] = pre[1098] * tmp[9];
+    d[41] = q[1] + tmp[10];
+    tmp[10] = p[4] * d[41];
+    tmp[31] = d[43] * pre[1101];
     tmp[10] += tmp[31];
     tmp[31] = tmp[10] * tmp[10];
-    out[48] += q[2];
-    tmp[32] = p[5] * out[48];
-    out[3] = out[43] * pre[1178];
-    tmp[32] += out[3];
-    out[3] = tmp[32] * tmp[32];
-    out[63] += q[0];
-    tmp[35] = p[6] * out[63];
-    out[4] = out[43] * pre[1181];
-    tmp[35] += out[4];
-    out[4] = tmp[35] * tmp[35];
-    tmp[31] = tmp[31] + out[3] + out[4];
-    out[3] = p[17] * tmp[31];
-    out[4] = out[154] + out[3];
-    out[154] = 0.5 * out[4];
-    out[3] = out[5] + out[6] + out[7] + out[154];
-    out[4] = qdot[3] * p[7];
-    out[5] = qdot[3] * p[8];
-    out[6] = qdot[3] * p[9];
-    out[7] = qdot[0] * p[7];
-    out[154] = qdot[1] * p[8];
-    out[35] = qdot[2] * p[9];
+    d[48] += q[2];
+    tmp[32] = p[5] * d[48];
+    d[3] = d[43] * pre[1104];
+    tmp[32] += d[3];
+    d[3] = tmp[32] * tmp[32];
+    d[63] += q[0];
+    tmp[35] = p[6] * d[63];
+    d[4] = d[43] * pre[1107];
+    tmp[35] += d[4];
+    d[4] = tmp[35] * tmp[35];
+    tmp[31] = tmp[31] + d[3] + d[4];
+    d[3] = p[17] * tmp[31];
+    d[4] = d[154] + d[3];
+    d[154] = 0.5 * d[4];
+    d[3] = d[5] + d[6] + d[7] + d[154];
+    d[4] = qdot[3] * p[7];
+    d[5] = qdot[3] * p[8];
+    d[6] = qdot[3] * p[9];
+    d[7] = qdot[0] * p[7];
+    d[154] = qdot[1] * p[8];
+    d[35] = qdot[2] * p[9];
     tmp[39] = qdot[3] * p[18];
-    out[99] = pre[1140] * tmp[39];
-    out[7] = out[7] + out[154] + out[35] + out[99];
-    out[154] = q[1] * p[4];
-    out[35] = 2.0 * out[154];
-    out[99] = pre[1141] * out[43];
-    out[35] += out[99];
-    out[99] = p[0] * tmp[11];
-    out[32] = out[35] * out[99];
-    out[151] = -2.0 * out[154];
-    out[60] = pre[1140] * tmp[11];
-    out[33] = pre[1141] * out[60];
-    out[151] += out[33];
-    out[33] = out[99] * out[151];
-    out[83] = p[17] * tmp[10];
-    out[41] *= out[83];
-    out[35] *= q[0];
-    out[151] *= q[1];
-    out[41] = out[41] + out[35] + out[151];
-    out[35] = p[0] * out[41];
-    out[151] = q[2] * p[5];
-    out[41] = 2.0 * out[151];
-    out[43] *= pre[1152];
-    out[43] += out[41];
-    out[41] = out[99] * out[43];
-    out[50] = -2.0 * out[151];
-    out[42] = pre[1152] * out[60];
-    out[50] += out[42];
-    out[42] = out[99] * out[50];
-    out[91] = p[17] * tmp[32];
-    out[48] *= out[91];
-    out[43] *= q[1];
-    out[50] *= q[2];
-    out[48] = out[48] + out[43] + out[50];
-    out[43] = p[0] * out[48];
-    out[50] = -2.0 * out[107];
-    out[48] = pre[1144] * out[60];
-    out[60] = out[50] + out[48];
-    out[48] = out[99] * out[60];
-    out[50] = 2.0 * out[107];
-    out[51] += out[50];
-    out[50] = out[99] * out[51];
-    out[99] = p[17] * tmp[35];
-    out[63] *= out[99];
-    out[60] *= q[0];
-    out[51] *= q[2];
-    out[63] = out[63] + out[60] + out[51];
-    out[51] = p[0] * out[63];
-    out[60] = qdot[3] * p[0];
-    out[63] = qdot[0] * p[0];
-    out[71] = qdot[1] * p[0];
-    out[79] = qdot[2] * p[0];
-    out[122] = tmp[11] * pre[1184];
-    out[83] = out[83] * pre[1183] * out[122];
-    out[91] = out[91] * out[122] * pre[1186];
-    out[99] = out[99] * out[122] * pre[1188];
-    out[152] = p[0] * tmp[9];
-    out[104] = out[152] * pre[1192];
-    tmp[9] *= pre[1193];
-    out[106] = pre[1192] * tmp[9];
+    d[99] = pre[1066] * tmp[39];
+    d[7] = d[7] + d[154] + d[35] + d[99];
+    d[154] = q[1] * p[4];
+    d[35] = 2.0 * d[154];
+    d[99] = pre[1067] * d[43];
+    d[35] += d[99];
+    d[99] = p[0] * tmp[11];
+    d[32] = d[35] * d[99];
+    d[151] = -2.0 * d[154];
+    d[60] = pre[1066] * tmp[11];
+    d[33] = pre[1067] * d[60];
+    d[151] += d[33];
+    d[33] = d[99] * d[151];
+    d[83] = p[17] * tmp[10];
+    d[41] *= d[83];
+    d[35] *= q[0];
+    d[151] *= q[1];
+    d[41] = d[41] + d[35] + d[151];
+    d[35] = p[0] * d[41];
+    d[151] = q[2] * p[5];
+    d[41] = 2.0 * d[151];
+    d[43] *= pre[1078];
+    d[43] += d[41];
+    d[41] = d[99] * d[43];
+    d[50] = -2.0 * d[151];
+    d[42] = pre[1078] * d[60];
+    d[50] += d[42];
+    d[42] = d[99] * d[50];
+    d[91] = p[17] * tmp[32];
+    d[48] *= d[91];
+    d[43] *= q[1];
+    d[50] *= q[2];
+    d[48] = d[48] + d[43] + d[50];
+    d[43] = p[0] * d[48];
+    d[50] = -2.0 * d[107];
+    d[48] = pre[1070] * d[60];
+    d[60] = d[50] + d[48];
+    d[48] = d[99] * d[60];
+    d[50] = 2.0 * d[107];
+    d[51] += d[50];
+    d[50] = d[99] * d[51];
+    d[99] = p[17] * tmp[35];
+    d[63] *= d[99];
+    d[60] *= q[0];
+    d[51] *= q[2];
+    d[63] = d[63] + d[60] + d[51];
+    d[51] = p[0] * d[63];
+    d[60] = qdot[3] * p[0];
+    d[63] = qdot[0] * p[0];
+    d[71] = qdot[1] * p[0];
+    d[79] = qdot[2] * p[0];
+    d[122] = tmp[11] * pre[1110];
+    d[83] = d[83] * pre[1109] * d[122];
+    d[91] = d[91] * d[122] * pre[1112];
+    d[99] = d[99] * d[122] * pre[1114];
+    d[152] = p[0] * tmp[9];
+    d[104] = d[152] * pre[1118];
+    tmp[9] *= pre[1119];
+    d[106] = pre[1118] * tmp[9];
     tmp[58] = q[3] * p[0];
-    out[139] = tmp[58] * pre[1194];
-    out[115] = pre[1195] * out[139];
-    out[107] *= pre[1196];
-    out[112] = q[2] * pre[1192];
-    out[122] = pre[1198] * tmp[35];
-    out[107] = out[107] + out[112] + out[122];
-    out[122] = p[0] * out[107];
-    out[112] = out[115] + out[122];
-    out[107] = q[3] * out[112];
-    out[112] = tmp[9] * pre[1202];
-    out[113] = out[152] * pre[1202];
-    out[123] = pre[1203] * out[139];
-    out[115] = q[0] * pre[1202];
-    out[154] *= pre[1204];
-    out[122] = pre[1205] * tmp[10];
-    out[115] = out[115] + out[154] + out[122];
-    out[154] = p[0] * out[115];
-    out[122] = out[123] + out[154];
-    out[115] = q[3] * out[122];
-    out[121] = tmp[9] * pre[1209];
-    out[122] = out[152] * pre[1209];
-    tmp[13] = pre[1210] * out[139];
-    out[139] = q[1] * pre[1209];
-    out[123] = pre[1211] * out[151];
-    out[131] = pre[1212] * tmp[32];
-    out[151] = out[139] + out[123] + out[131];
-    out[154] = p[0] * out[151];
-    out[153] = tmp[13] + out[154];
-    out[123] = q[3] * out[153];
-    out[131] = pre[1213] * out[152];
-    out[139] = pre[1214] * tmp[31];
-    out[151] = qdot[3] * pre[1184];
-    out[152] = tmp[9] * pre[1218];
-    out[153] = tmp[9] * pre[1221];
-    out[154] = tmp[9] * pre[1224];
-    tmp[13] = tmp[11] * pre[1161];
-    out[159] = pre[1142] * tmp[13];
-    tmp[31] = q[3] * pre[1161];
-    tmp[9] = pre[1146] * tmp[31];
-    tmp[52] = out[159] + tmp[9];
+    d[139] = tmp[58] * pre[1120];
+    d[115] = pre[1121] * d[139];
+    d[107] *= pre[1122];
+    d[112] = q[2] * pre[1118];
+    d[122] = pre[1124] * tmp[35];
+    d[107] = d[107] + d[112] + d[122];
+    d[122] = p[0] * d[107];
+    d[112] = d[115] + d[122];
+    d[107] = q[3] * d[112];
+    d[112] = tmp[9] * pre[1128];
+    d[113] = d[152] * pre[1128];
+    d[123] = pre[1129] * d[139];
+    d[115] = q[0] * pre[1128];
+    d[154] *= pre[1130];
+    d[122] = pre[1131] * tmp[10];
+    d[115] = d[115] + d[154] + d[122];
+    d[154] = p[0] * d[115];
+    d[122] = d[123] + d[154];
+    d[115] = q[3] * d[122];
+    d[121] = tmp[9] * pre[1135];
+    d[122] = d[152] * pre[1135];
+    tmp[13] = pre[1136] * d[139];
+    d[139] = q[1] * pre[1135];
+    d[123] = pre[1137] * d[151];
+    d[131] = pre[1138] * tmp[32];
+    d[151] = d[139] + d[123] + d[131];
+    d[154] = p[0] * d[151];
+    d[153] = tmp[13] + d[154];
+    d[123] = q[3] * d[153];
+    d[131] = pre[1139] * d[152];
+    d[139] = pre[1140] * tmp[31];
+    d[151] = qdot[3] * pre[1110];
+    d[152] = tmp[9] * pre[1144];
+    d[153] = tmp[9] * pre[1147];
+    d[154] = tmp[9] * pre[1150];
+    tmp[13] = tmp[11] * pre[1087];
+    d[159] = pre[1068] * tmp[13];
+    tmp[31] = q[3] * pre[1087];
+    tmp[9] = pre[1072] * tmp[31];
+    tmp[52] = d[159] + tmp[9];
     tmp[9] = q[0] * tmp[52];
-    out[159] = pre[1142] * tmp[31];
-    tmp[52] = pre[1153] * tmp[13];
-    tmp[2] = out[159] + tmp[52];
-    out[159] = q[1] * tmp[2];
-    tmp[52] = pre[1153] * tmp[31];
-    tmp[2] = pre[1146] * tmp[13];
-    out[155] = tmp[52] + tmp[2];
-    tmp[31] = q[2] * out[155];
-    tmp[6] = tmp[9] + out[159] + tmp[31];
+    d[159] = pre[1068] * tmp[31];
+    tmp[52] = pre[1079] * tmp[13];
+    tmp[2] = d[159] + tmp[52];
+    d[159] = q[1] * tmp[2];
+    tmp[52] = pre[1079] * tmp[31];
+    tmp[2] = pre[1072] * tmp[13];
+    d[155] = tmp[52] + tmp[2];
+    tmp[31] = q[2] * d[155];
+    tmp[6] = tmp[9] + d[159] + tmp[31];
     tmp[13] = p[0] * tmp[6];
-    tmp[6] = pre[1231] * tmp[58];
-    tmp[22] = pre[1232] * tmp[10];
-    tmp[2] = pre[1233] * tmp[32];
-    tmp[24] = pre[1234] * tmp[35];
+    tmp[6] = pre[1157] * tmp[58];
+    tmp[22] = pre[1158] * tmp[10];
+    tmp[2] = pre[1159] * tmp[32];
+    tmp[24] = pre[1160] * tmp[35];
     tmp[26] = tmp[22] + tmp[2] + tmp[24];
-    tmp[28] = pre[1235] * tmp[26];
+    tmp[28] = pre[1161] * tmp[26];
     tmp[52] = tmp[6] + tmp[28];
     tmp[9] = tmp[11] * tmp[52];
-    out[155] = tmp[13] + tmp[9];
-    out[159] = pre[1236] * tmp[39];
-    out[12] = qdot[0];
-    out[21] = qdot[1];
-    out[30] = qdot[2];
-    out[69] = out[60];
-    out[78] = out[60];
-    out[8] = pre[1237];
-    out[9] = pre[1238];
-    out[10] = pre[1239];
-    out[11] = pre[1240];
-    out[13] = pre[1241];
-    out[14] = pre[1242];
-    out[15] = pre[1243];
-    out[16] = pre[1244];
-    out[17] = pre[1245];
-    out[18] = pre[1246];
-    out[19] = pre[1247];
-    out[20] = pre[1248];
-    out[22] = pre[1249];
-    out[23] = pre[1250];
-    out[24] = pre[1251];
-    out[25] = pre[1252];
-    out[26] = pre[1253];
-    out[27] = pre[1254];
-    out[28] = pre[1255];
-    out[29] = pre[1256];
-    out[31] = pre[1257];
-    out[34] = pre[1258];
-    out[36] = pre[1259];
-    out[37] = pre[1260];
-    out[38] = pre[1261];
-    out[39] = pre[1262];
-    out[40] = pre[1263];
-    out[44] = pre[1264];
-    out[45] = pre[1265];
-    out[46] = pre[1266];
-    out[47] = pre[1267];
-    out[49] = pre[1268];
-    out[52] = pre[1269];
-    out[53] = pre[1270];
-    out[54] = pre[1271];
-    out[55] = pre[1272];
-    out[56] = pre[1273];
-    out[57] = pre[1274];
-    out[58] = pre[1275];
-    out[59] = pre[1276];
-    out[61] = pre[1277];
-    out[62] = pre[1278];
-    out[64] = pre[1279];
-    out[65] = pre[1280];
-    out[66] = pre[1281];
-    out[67] = pre[1282];
-    out[68] = pre[1283];
-    out[70] = pre[1284];
-    out[72] = pre[1285];
-    out[73] = pre[1286];
-    out[74] = pre[1287];
-    out[75] = pre[1288];
-    out[76] = pre[1289];
-    out[77] = pre[1290];
-    out[80] = pre[1291];
-    out[81] = pre[1292];
-    out[82] = pre[1293];
-    out[84] = pre[1294];
-    out[85] = pre[1295];
-    out[86] = pre[1296];
-    out[87] = pre[1297];
-    out[88] = pre[1298];
-    out[89] = pre[1299];
-    out[90] = pre[1300];
-    out[92] = pre[1301];
-    out[93] = pre[1302];
-    out[94] = pre[1303];
-    out[95] = pre[1304];
-    out[96] = pre[1305];
-    out[97] = pre[1306];
-    out[98] = pre[1307];
-    out[100] = pre[1308];
-    out[101] = pre[1309];
-    out[102] = pre[1310];
-    out[103] = pre[1311];
-    out[105] = pre[1312];
-    out[108] = pre[1313];
-    out[109] = pre[1314];
-    out[110] = pre[1315];
-    out[111] = pre[1316];
-    out[114] = pre[1317];
-    out[116] = pre[1318];
-    out[117] = pre[1319];
-    out[118] = pre[1320];
-    out[119] = pre[1321];
-    out[120] = pre[1322];
-    out[124] = pre[1323];
-    out[125] = pre[1324];
-    out[126] = pre[1325];
-    out[127] = pre[1326];
-    out[128] = pre[1327];
-    out[129] = pre[1328];
-    out[130] = pre[1329];
-    out[132] = pre[1330];
-    out[133] = pre[1331];
-    out[134] = pre[1332];
-    out[135] = pre[1333];
-    out[136] = pre[1334];
-    out[137] = pre[1335];
-    out[138] = pre[1336];
-    out[140] = pre[1337];
-    out[141] = pre[1338];
-    out[142] = pre[1339];
-    out[143] = pre[1340];
-    out[144] = pre[1341];
-    out[145] = pre[1342];
-    out[146] = pre[1343];
-    out[147] = pre[1344];
-    out[148] = pre[1345];
-    out[149] = pre[1346];
-    out[150] = pre[1347];
-    out[156] = pre[1348];
-    out[157] = pre[1349];
-    out[158] = pre[1350];
+    d[155] = tmp[13] + tmp[9];
+    d[159] = pre[1162] * tmp[39];
+    d[12] = qdot[0];
+    d[21] = qdot[1];
+    d[30] = qdot[2];
+    d[69] = d[60];
+    d[78] = d[60];
+    d[8] = pre[1163];
+    d[9] = pre[1164];
+    d[10] = pre[1165];
+    d[11] = pre[1166];
+    d[13] = pre[1167];
+    d[14] = pre[1168];
+    d[15] = pre[1169];
+    d[16] = pre[1170];
+    d[17] = pre[1171];
+    d[18] = pre[1172];
+    d[19] = pre[1173];
+    d[20] = pre[1174];
+    d[22] = pre[1175];
+    d[23] = pre[1176];
+    d[24] = pre[1177];
+    d[25] = pre[1178];
+    d[26] = pre[1179];
+    d[27] = pre[1180];
+    d[28] = pre[1181];
+    d[29] = pre[1182];
+    d[31] = pre[1183];
+    d[34] = pre[1184];
+    d[36] = pre[1185];
+    d[37] = pre[1186];
+    d[38] = pre[1187];
+    d[39] = pre[1188];
+    d[40] = pre[1189];
+    d[44] = pre[1190];
+    d[45] = pre[1191];
+    d[46] = pre[1192];
+    d[47] = pre[1193];
+    d[49] = pre[1194];
+    d[52] = pre[1195];
+    d[53] = pre[1196];
+    d[54] = pre[1197];
+    d[55] = pre[1198];
+    d[56] = pre[1199];
+    d[57] = pre[1200];
+    d[58] = pre[1201];
+    d[59] = pre[1202];
+    d[61] = pre[1203];
+    d[62] = pre[1204];
+    d[64] = pre[1205];
+    d[65] = pre[1206];
+    d[66] = pre[1207];
+    d[67] = pre[1208];
+    d[68] = pre[1209];
+    d[70] = pre[1210];
+    d[72] = pre[1211];
+    d[73] = pre[1212];
+    d[74] = pre[1213];
+    d[75] = pre[1214];
+    d[76] = pre[1215];
+    d[77] = pre[1216];
+    d[80] = pre[1217];
+    d[81] = pre[1218];
+    d[82] = pre[1219];
+    d[84] = pre[1220];
+    d[85] = pre[1221];
+    d[86] = pre[1222];
+    d[87] = pre[1223];
+    d[88] = pre[1224];
+    d[89] = pre[1225];
+    d[90] = pre[1226];
+    d[92] = pre[1227];
+    d[93] = pre[1228];
+    d[94] = pre[1229];
+    d[95] = pre[1230];
+    d[96] = pre[1231];
+    d[97] = pre[1232];
+    d[98] = pre[1233];
+    d[100] = pre[1234];
+    d[101] = pre[1235];
+    d[102] = pre[1236];
+    d[103] = pre[1237];
+    d[105] = pre[1238];
+    d[108] = pre[1239];
+    d[109] = pre[1240];
+    d[110] = pre[1241];
+    d[111] = pre[1242];
+    d[114] = pre[1243];
+    d[116] = pre[1244];
+    d[117] = pre[1245];
+    d[118] = pre[1246];
+    d[119] = pre[1247];
+    d[120] = pre[1248];
+    d[124] = pre[1249];
+    d[125] = pre[1250];
+    d[126] = pre[1251];
+    d[127] = pre[1252];
+    d[128] = pre[1253];
+    d[129] = pre[1254];
+    d[130] = pre[1255];
+    d[132] = pre[1256];
+    d[133] = pre[1257];
+    d[134] = pre[1258];
+    d[135] = pre[1259];
+    d[136] = pre[1260];
+    d[137] = pre[1261];
+    d[138] = pre[1262];
+    d[140] = pre[1263];
+    d[141] = pre[1264];
+    d[142] = pre[1265];
+    d[143] = pre[1266];
+    d[144] = pre[1267];
+    d[145] = pre[1268];
+    d[146] = pre[1269];
+    d[147] = pre[1270];
+    d[148] = pre[1271];
+    d[149] = pre[1272];
+    d[150] = pre[1273];
+    d[156] = pre[1274];
+    d[157] = pre[1275];
+    d[158] = pre[1276];
 }

@@ -1,6 +1,6 @@
 //! The interpreted path: any model's equations IR, run through its tapes.
 
-use super::{GuardInfo, HybridSystem, ModeInfo};
+use super::{GuardInfo, HybridSystem, ModeInfo, SparseLu};
 use crate::equations::{Equations, ModeTapes, Tape, solve_mass};
 
 /// Runs the equations IR directly, without generated code: for models just written.
@@ -14,6 +14,8 @@ pub struct InterpretedSystem {
     parameter_names: Vec<String>,
     /// Per mode, the model-order index of each parameter its sensitivity tape covers.
     sensitivity_parameters: Vec<Vec<usize>>,
+    /// Per mode, M's factorization over its pattern.
+    factors: Vec<SparseLu>,
     input: Vec<f64>,
     temps: Vec<f64>,
     out: Vec<f64>,
@@ -67,7 +69,21 @@ impl InterpretedSystem {
                     .collect()
             })
             .collect();
+        let factors = equations
+            .modes
+            .iter()
+            .map(|m| {
+                let pattern: Vec<(usize, usize)> = m
+                    .mass_matrix
+                    .entries
+                    .iter()
+                    .map(|e| (e.row, e.column))
+                    .collect();
+                SparseLu::new(m.states.len(), &pattern)
+            })
+            .collect();
         InterpretedSystem {
+            factors,
             equations,
             parameters,
             modes,
@@ -196,7 +212,19 @@ impl HybridSystem for InterpretedSystem {
     fn rate(&mut self, mode: usize, t: f64, q: &[f64], u: &[f64], qdot: &mut [f64]) -> bool {
         self.run(|tapes| &tapes.dynamics, mode, t, q, &[], u);
         let n = q.len();
-        match solve_mass(n, &self.out[..n * n], &self.out[n * n..n * n + n]) {
+        let entries = self.equations.modes[mode].mass_matrix.entries.len();
+        let (m, f) = self.out.split_at(entries);
+        qdot.copy_from_slice(&f[..n]);
+        if self.factors[mode].solve(m, qdot) {
+            return true;
+        }
+        // Without pivoting the sparse solve can miss a matrix that only needs rows
+        // swapped; a dense solve with pivoting settles it.
+        let mut dense = vec![0.0; n * n];
+        self.equations.modes[mode]
+            .mass_matrix
+            .scatter(m, &mut dense);
+        match solve_mass(n, &dense, &f[..n]) {
             Some(x) => {
                 qdot.copy_from_slice(&x);
                 true
@@ -216,8 +244,10 @@ impl HybridSystem for InterpretedSystem {
     ) -> bool {
         self.run(|tapes| &tapes.dynamics, mode, t, q, &[], u);
         let n = q.len();
-        m.copy_from_slice(&self.out[..n * n]);
-        f.copy_from_slice(&self.out[n * n..n * n + n]);
+        let mass = &self.equations.modes[mode].mass_matrix;
+        let entries = mass.entries.len();
+        mass.scatter(&self.out[..entries], m);
+        f.copy_from_slice(&self.out[entries..entries + n]);
         true
     }
 
@@ -231,7 +261,15 @@ impl HybridSystem for InterpretedSystem {
         out: &mut [f64],
     ) -> bool {
         self.run(|tapes| &tapes.jacobian, mode, t, q, qdot, u);
-        out.copy_from_slice(&self.out[..out.len()]);
+        let n = q.len();
+        if out.len() != 2 * n * n {
+            return false;
+        }
+        let equations = &self.equations.modes[mode];
+        let (df, dmv) = out.split_at_mut(n * n);
+        let split = equations.jacobian.entries.len();
+        equations.jacobian.scatter(&self.out[..split], df);
+        equations.mass_jacobian.scatter(&self.out[split..], dmv);
         true
     }
 

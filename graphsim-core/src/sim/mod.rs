@@ -11,6 +11,7 @@ mod plan;
 mod runner;
 mod sensitivity;
 mod solve;
+mod sparse;
 mod steady;
 
 pub use interpreted::InterpretedSystem;
@@ -20,6 +21,7 @@ pub use runner::{
 };
 pub use sensitivity::{SensitivitySystem, sensitivity_name};
 pub use solve::{cholesky_solve, lu_solve};
+pub use sparse::SparseLu;
 pub use steady::{
     CharacteristicMap, CharacteristicPoint, SteadyProblem, SteadyState, characteristic,
     solve_steady,

@@ -137,6 +137,9 @@ fn json_form(equations: &Equations, modes: &[&ModeEquations]) -> Value {
     })
 }
 
+/// Up to this many states a mass matrix is shown whole; beyond, entry by entry.
+const DENSE_DISPLAY: usize = 12;
+
 fn text_form(equations: &Equations, modes: &[&ModeEquations]) -> String {
     let mut s = String::new();
     let _ = writeln!(
@@ -152,9 +155,24 @@ fn text_form(equations: &Equations, modes: &[&ModeEquations]) -> String {
         for (st, v) in &m.fixed {
             let _ = writeln!(s, "  held: {} = {v}", st.name);
         }
-        let _ = writeln!(s, "  mass matrix M:");
-        for row in &m.mass_matrix {
-            let _ = writeln!(s, "    [ {} ]", row.join(" | "));
+        if m.states.len() <= DENSE_DISPLAY {
+            let _ = writeln!(s, "  mass matrix M:");
+            for row in m.mass_matrix.dense() {
+                let _ = writeln!(s, "    [ {} ]", row.join(" | "));
+            }
+        } else {
+            let _ = writeln!(
+                s,
+                "  mass matrix M ({} entries not zero; the rest are):",
+                m.mass_matrix.entries.len()
+            );
+            for e in &m.mass_matrix.entries {
+                let _ = writeln!(
+                    s,
+                    "    M[{}, {}] = {}",
+                    names[e.row], names[e.column], e.expression
+                );
+            }
         }
         let _ = writeln!(s, "  right-hand side f:");
         for (name, f) in names.iter().zip(&m.rhs) {
@@ -185,8 +203,25 @@ fn latex_form(modes: &[&ModeEquations]) -> String {
     for m in modes {
         let _ = writeln!(s, "% mode {}", m.name);
         let n = m.states.len();
+        if n > DENSE_DISPLAY {
+            // Too large for one matrix on a page: M entry by entry, then f row by row.
+            let latex_name = |i: usize| m.states[i].name.replace('_', "\\_");
+            for e in &m.latex_mass_matrix.entries {
+                let _ = writeln!(
+                    s,
+                    "M_{{{},{}}} = {} \\\\",
+                    latex_name(e.row),
+                    latex_name(e.column),
+                    e.expression
+                );
+            }
+            for (i, f) in m.latex_rhs.iter().enumerate() {
+                let _ = writeln!(s, "f_{{{}}} = {f} \\\\", latex_name(i));
+            }
+            continue;
+        }
         let _ = writeln!(s, "\\begin{{equation}}\n\\begin{{bmatrix}}");
-        for row in &m.latex_mass_matrix {
+        for row in m.latex_mass_matrix.dense() {
             let _ = writeln!(s, "  {} \\\\", row.join(" & "));
         }
         let _ = writeln!(s, "\\end{{bmatrix}}\n\\begin{{bmatrix}}");
