@@ -32,6 +32,10 @@ fn function(name: &str) -> Result<Function, String> {
     })
 }
 
+/// Beyond this many variables (time, states, rates, inputs, parameters) no Horner
+/// schemes are searched for.
+const HORNER_VARIABLES: usize = 100;
+
 /// Builds one tape computing `exprs` from `params` (in that order), with symbolica's
 /// common-subexpression elimination and Horner schemes, and checks it against
 /// symbolica's own evaluation at `probe` (inputs) before handing it over.
@@ -42,8 +46,17 @@ pub fn build(exprs: &[Atom], params: &[Atom], probe: &[f64]) -> Result<Tape, Str
             ..Tape::default()
         });
     }
+    // Horner schemes pay off where a few variables are shared by many terms (a
+    // torque converter's four states); their search grows with variables times
+    // expressions, which is quadratic in a large model whose expressions each read a
+    // few neighbours. There, common subexpressions are still shared.
+    let settings = if params.len() > HORNER_VARIABLES {
+        OptimizationSettings::default().horner_iterations(0)
+    } else {
+        OptimizationSettings::default()
+    };
     let evaluator = Atom::evaluator_multiple(exprs, params)
-        .optimization_settings(OptimizationSettings::default())
+        .optimization_settings(settings)
         .build()
         .map_err(|e| format!("cannot build an evaluator for the derived equations: {e}"))?;
     let mut evaluator = evaluator.map_coeff(&|c| c.re.to_f64());

@@ -46,11 +46,16 @@ fn acquire_lock() -> Result<File, String> {
     Ok(file)
 }
 
+const WORKER_STACK: usize = 512 << 20;
+
 fn start() -> Result<Mutex<Sender<Job>>, String> {
     let lock = acquire_lock()?;
     let (sender, receiver) = channel::<Job>();
     std::thread::Builder::new()
         .name("graphsim-symbolica".to_owned())
+        // Symbolica recurses over an expression's depth; a large model's expressions
+        // are deep. Address space only: pages are touched as the stack grows.
+        .stack_size(WORKER_STACK)
         .spawn(move || {
             // Held, not used: the lock lives exactly as long as this thread.
             let _lock = lock;
