@@ -6,3 +6,9 @@
 pub mod dc_motor {
     graphsim_core::include_simulator!("dc_motor");
 }
+
+/// An RC ladder of 300 stages, generated from the model file the build script wrote.
+#[allow(clippy::assign_op_pattern, clippy::single_match)]
+pub mod rc_ladder {
+    graphsim_core::include_simulator!("rc_ladder_300");
+}
