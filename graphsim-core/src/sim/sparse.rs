@@ -7,17 +7,22 @@
 //! is stable (it is Cholesky in another scaling), and the rows come signed with a
 //! positive diagonal. A zero or non-finite pivot makes the solve report failure.
 
-/// LU factors of one sparsity pattern, row by row, with a dense work row.
+/// LU factors of one sparsity pattern, stored row by row (compressed rows), with a
+/// dense work row for the rows that eliminate.
 #[derive(Debug, Clone)]
 pub struct SparseLu {
     n: usize,
-    /// For each entry of M in input order: its row, and its place in that factor row.
-    places: Vec<(usize, usize)>,
-    /// Columns of each factor row, increasing; the diagonal is always present.
-    columns: Vec<Vec<usize>>,
-    /// Where the diagonal sits in `columns[i]`.
+    /// Row i's factor entries are `start[i]..start[i + 1]`, columns increasing.
+    start: Vec<usize>,
+    columns: Vec<usize>,
+    values: Vec<f64>,
+    /// Where each row's diagonal sits in `columns`.
     diagonal: Vec<usize>,
-    values: Vec<Vec<f64>>,
+    /// Where each entry of M (in input order) goes in `values`.
+    places: Vec<usize>,
+    /// Every entry is on the diagonal (a chain's masses, a ladder's capacitances):
+    /// then solving is dividing.
+    diagonal_only: bool,
     work: Vec<f64>,
 }
 
@@ -30,44 +35,48 @@ impl SparseLu {
             rows[i].insert(j);
         }
         // Row i takes the upper part of every earlier row it eliminates with, fill included.
-        let mut columns: Vec<Vec<usize>> = Vec::with_capacity(n);
+        let mut start = vec![0];
+        let mut columns: Vec<usize> = Vec::new();
+        let mut diagonal = Vec::with_capacity(n);
         for (i, row) in rows.iter_mut().enumerate() {
             let mut row = std::mem::take(row);
             let mut k = row.first().copied().filter(|&k| k < i);
             while let Some(pivot) = k {
-                let upper: Vec<usize> = columns[pivot]
-                    .iter()
-                    .copied()
-                    .filter(|&j| j > pivot)
-                    .collect();
-                row.extend(upper);
+                row.extend(
+                    columns[diagonal[pivot] + 1..start[pivot + 1]]
+                        .iter()
+                        .copied(),
+                );
                 k = row.range(pivot + 1..i).next().copied();
             }
-            columns.push(row.into_iter().collect());
+            let first = columns.len();
+            columns.extend(row);
+            diagonal.push(first + columns[first..].binary_search(&i).expect("the diagonal is in every row"));
+            start.push(columns.len());
         }
-        let diagonal = columns
-            .iter()
-            .enumerate()
-            .map(|(i, c)| c.binary_search(&i).expect("the diagonal is in every row"))
-            .collect();
-        let values = columns.iter().map(|c| vec![0.0; c.len()]).collect();
         let places = pattern
             .iter()
-            .map(|&(i, j)| (i, columns[i].binary_search(&j).expect("in the pattern")))
+            .map(|&(i, j)| {
+                start[i] + columns[start[i]..start[i + 1]]
+                    .binary_search(&j)
+                    .expect("in the pattern")
+            })
             .collect();
         SparseLu {
             n,
-            places,
+            diagonal_only: columns.len() == n,
+            values: vec![0.0; columns.len()],
+            start,
             columns,
             diagonal,
-            values,
+            places,
             work: vec![0.0; n],
         }
     }
 
     /// The number of stored factor entries (the pattern's plus the fill).
     pub fn factor_entries(&self) -> usize {
-        self.columns.iter().map(Vec::len).sum()
+        self.columns.len()
     }
 
     /// Factors M given by its entry values (in the order of the pattern) and solves
@@ -76,55 +85,55 @@ impl SparseLu {
         if entries.len() != self.places.len() || f.len() != self.n {
             return false;
         }
-        let work = &mut self.work;
-        for values in &mut self.values {
-            values.fill(0.0);
+        self.values.fill(0.0);
+        for (&place, &v) in self.places.iter().zip(entries) {
+            self.values[place] += v;
         }
-        for (&(i, place), &v) in self.places.iter().zip(entries) {
-            self.values[i][place] += v;
+        if self.diagonal_only {
+            for (x, &m) in f.iter_mut().zip(&self.values) {
+                *x /= m;
+            }
+            return f.iter().all(|x| x.is_finite());
         }
         for i in 0..self.n {
-            let columns = &self.columns[i];
-            for (&j, &v) in columns.iter().zip(&self.values[i]) {
-                work[j] = v;
-            }
-            for &k in &columns[..self.diagonal[i]] {
-                let l = work[k] / self.values[k][self.diagonal[k]];
-                work[k] = l;
-                let start = self.diagonal[k] + 1;
-                for (&j, &u) in self.columns[k][start..]
-                    .iter()
-                    .zip(&self.values[k][start..])
-                {
-                    work[j] -= l * u;
+            let (first, d, end) = (self.start[i], self.diagonal[i], self.start[i + 1]);
+            // A row with nothing left of its diagonal (all of a diagonal M) is done.
+            if first < d {
+                for k in first..end {
+                    self.work[self.columns[k]] = self.values[k];
+                }
+                for k in first..d {
+                    let pivot_row = self.columns[k];
+                    let l = self.work[pivot_row] / self.values[self.diagonal[pivot_row]];
+                    self.work[pivot_row] = l;
+                    for m in self.diagonal[pivot_row] + 1..self.start[pivot_row + 1] {
+                        self.work[self.columns[m]] -= l * self.values[m];
+                    }
+                }
+                for k in first..end {
+                    self.values[k] = self.work[self.columns[k]];
                 }
             }
-            let pivot = work[i];
+            let pivot = self.values[d];
             if pivot == 0.0 || !pivot.is_finite() {
                 return false;
-            }
-            for (value, &j) in self.values[i].iter_mut().zip(columns) {
-                *value = work[j];
             }
         }
         // L y = f (unit diagonal), then U x = y.
         for i in 0..self.n {
-            let d = self.diagonal[i];
-            let sum: f64 = self.columns[i][..d]
-                .iter()
-                .zip(&self.values[i][..d])
-                .map(|(&k, &l)| l * f[k])
-                .sum();
+            let mut sum = 0.0;
+            for k in self.start[i]..self.diagonal[i] {
+                sum += self.values[k] * f[self.columns[k]];
+            }
             f[i] -= sum;
         }
         for i in (0..self.n).rev() {
             let d = self.diagonal[i];
-            let sum: f64 = self.columns[i][d + 1..]
-                .iter()
-                .zip(&self.values[i][d + 1..])
-                .map(|(&j, &u)| u * f[j])
-                .sum();
-            f[i] = (f[i] - sum) / self.values[i][d];
+            let mut sum = 0.0;
+            for k in d + 1..self.start[i + 1] {
+                sum += self.values[k] * f[self.columns[k]];
+            }
+            f[i] = (f[i] - sum) / self.values[d];
         }
         f.iter().all(|x| x.is_finite())
     }
