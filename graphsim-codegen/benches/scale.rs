@@ -1,46 +1,148 @@
 //! How the pipeline grows with the model: the RC ladder, the mass-spring-damper chain and
-//! the rotational chain of N stages, through validation with tree selection and the
-//! cutset/circuit matrices (`check`), symbolic derivation, and code generation. After
-//! criterion's report it prints each stage's growth exponent between its two largest N.
+//! the rotational chain of N stages, N = 10 … 10,000, through every stage a user waits
+//! for: tree selection, the cutset and circuit matrices, validation as a whole (`check`),
+//! symbolic derivation, code generation, model file to Rust source (`pipeline`: check,
+//! derivation and generation), rustc's release build of the generated source, one
+//! right-hand side call, and the family's step scenario simulated.
+//!
+//! Criterion times every stage up to N = 1000 (ten samples at least); at N = 10,000 the
+//! symbolic stages take seconds, so they are timed once, in the same run. The compiled
+//! stages build a small crate per model under `target/scale-crates` that links the
+//! generated simulator with graphsim-core and reports its own medians. At the end it
+//! prints each stage's medians and growth exponent from N = 1000 to 10,000.
 //!
 //! `cargo fetch && unshare -n -- cargo bench -p graphsim-codegen --bench scale --offline`
+//! (with `GRAPHSIM_SCALE_QUICK=1`, criterion's part alone).
 
 use criterion::{BenchmarkId, Criterion};
 use graphsim_core::families::{FAMILIES, family};
+use graphsim_core::matrices::{Endpoints, fundamental_matrices};
+use graphsim_core::tree::{TreeEdge, normal_tree};
+use std::collections::BTreeMap;
 use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
 
 #[path = "../../benches/support.rs"]
 mod support;
 use support::median;
 
-/// Tree and matrices are cheap enough to go to 10,000 stages; the derivation is not yet
-/// (its elimination is quadratic in the residuals), so it stops at 80.
-const CHECK_SIZES: [usize; 4] = [10, 100, 1000, 10_000];
-const DERIVE_SIZES: [usize; 4] = [10, 20, 40, 80];
+const SIZES: [usize; 4] = [10, 100, 1000, 10_000];
+/// The largest size criterion samples the symbolic stages at.
+const SAMPLED: usize = 1000;
+/// The symbolic and compiled stages, in the order of the report.
+const STAGES: [&str; 9] = [
+    "tree", "matrices", "check", "derive", "generate", "pipeline", "compile", "rhs", "simulate",
+];
 
-fn check(c: &mut Criterion) {
-    for name in FAMILIES {
-        let mut group = c.benchmark_group(format!("check_{name}"));
-        group.sample_size(10);
-        for n in CHECK_SIZES {
-            let model = family(name, n).expect("a family");
-            group.bench_with_input(BenchmarkId::from_parameter(n), &model, |b, model| {
-                b.iter(|| black_box(graphsim_core::check(model).graph.expect("valid")))
-            });
+/// The edges and endpoints tree selection and the matrix builder take, from a checked graph.
+struct Structure {
+    nodes: usize,
+    ids: Vec<String>,
+    kinds: Vec<graphsim_core::EdgeKind>,
+    endpoints: Vec<Endpoints>,
+}
+
+impl Structure {
+    fn of(graph: &graphsim_core::Graph) -> Structure {
+        let endpoints = graph
+            .topology
+            .edge_indices()
+            .map(|e| {
+                let (from, to) = graph.topology.edge_endpoints(e).expect("an edge");
+                Endpoints {
+                    from: graph.topology[from],
+                    to: graph.topology[to],
+                }
+            })
+            .collect();
+        Structure {
+            nodes: graph.model.nodes.len(),
+            ids: graph.model.edges.iter().map(|e| e.id.clone()).collect(),
+            kinds: graph.kinds.clone(),
+            endpoints,
         }
-        group.finish();
+    }
+
+    fn tree_edges(&self) -> Vec<TreeEdge<'_>> {
+        self.ids
+            .iter()
+            .zip(&self.kinds)
+            .zip(&self.endpoints)
+            .map(|((id, kind), ends)| TreeEdge {
+                id,
+                kind: *kind,
+                from: ends.from,
+                to: ends.to,
+            })
+            .collect()
     }
 }
 
-fn derive_and_generate(c: &mut Criterion) {
+fn graph_of(name: &str, n: usize) -> graphsim_core::Graph {
+    graphsim_core::check(&family(name, n).expect("a family"))
+        .graph
+        .expect("valid")
+}
+
+fn structure(c: &mut Criterion) {
+    for name in FAMILIES {
+        let mut tree = c.benchmark_group(format!("tree_{name}"));
+        tree.sample_size(10);
+        let graphs: Vec<(usize, graphsim_core::Graph)> =
+            SIZES.iter().map(|&n| (n, graph_of(name, n))).collect();
+        for (n, graph) in &graphs {
+            let s = Structure::of(graph);
+            let edges = s.tree_edges();
+            tree.bench_with_input(BenchmarkId::from_parameter(n), &edges, |b, edges| {
+                b.iter(|| black_box(normal_tree(s.nodes, edges, &[])))
+            });
+        }
+        tree.finish();
+        let mut matrices = c.benchmark_group(format!("matrices_{name}"));
+        matrices.sample_size(10);
+        for (n, graph) in &graphs {
+            let s = Structure::of(graph);
+            matrices.bench_with_input(BenchmarkId::from_parameter(n), graph, |b, graph| {
+                b.iter(|| {
+                    black_box(fundamental_matrices(
+                        s.nodes,
+                        &s.endpoints,
+                        &graph.tree.branches,
+                        &graph.tree.chords,
+                    ))
+                })
+            });
+        }
+        matrices.finish();
+        let mut check = c.benchmark_group(format!("check_{name}"));
+        check.sample_size(10);
+        for n in SIZES {
+            let model = family(name, n).expect("a family");
+            check.bench_with_input(BenchmarkId::from_parameter(n), &model, |b, model| {
+                b.iter(|| black_box(graphsim_core::check(model).graph.expect("valid")))
+            });
+        }
+        check.finish();
+    }
+}
+
+fn source_of(model: &graphsim_core::Model) -> String {
+    let graph = graphsim_core::check(model).graph.expect("valid");
+    let equations = graphsim_symbolic::derive(&graph).expect("derives");
+    let text = graphsim_core::write_model(model);
+    graphsim_codegen::source(&equations, &text, "bench").expect("generates")
+}
+
+fn symbolic(c: &mut Criterion) {
+    let sampled: Vec<usize> = SIZES.into_iter().filter(|&n| n <= SAMPLED).collect();
     for name in FAMILIES {
         let mut derive = c.benchmark_group(format!("derive_{name}"));
         derive.sample_size(10);
         let mut derived = Vec::new();
-        for n in DERIVE_SIZES {
-            let graph = graphsim_core::check(&family(name, n).expect("a family"))
-                .graph
-                .expect("valid");
+        for &n in &sampled {
+            let graph = graph_of(name, n);
             derive.bench_with_input(BenchmarkId::from_parameter(n), &graph, |b, graph| {
                 b.iter(|| black_box(graphsim_symbolic::derive(graph).expect("derives")))
             });
@@ -55,43 +157,253 @@ fn derive_and_generate(c: &mut Criterion) {
             });
         }
         generate.finish();
+        let mut pipeline = c.benchmark_group(format!("pipeline_{name}"));
+        pipeline.sample_size(10);
+        for &n in &sampled {
+            let model = family(name, n).expect("a family");
+            pipeline.bench_with_input(BenchmarkId::from_parameter(n), &model, |b, model| {
+                b.iter(|| black_box(source_of(model)))
+            });
+        }
+        pipeline.finish();
     }
 }
 
-fn report() {
-    println!("\nmedians and growth exponents (the latest estimates of each benchmark):");
+/// Every figure of the run: (stage, family) → N → seconds.
+type Figures = BTreeMap<(String, String), BTreeMap<usize, f64>>;
+
+fn record(figures: &mut Figures, stage: &str, family: &str, n: usize, seconds: f64) {
+    figures
+        .entry((stage.to_owned(), family.to_owned()))
+        .or_default()
+        .insert(n, seconds);
+}
+
+fn timed<R>(f: impl FnOnce() -> R) -> (R, f64) {
+    let start = Instant::now();
+    let out = f();
+    (out, start.elapsed().as_secs_f64())
+}
+
+/// The symbolic stages at the sizes criterion does not sample: one timed run each.
+fn symbolic_once(figures: &mut Figures) {
     for name in FAMILIES {
-        for (stage, sizes) in [
-            ("check", &CHECK_SIZES[..]),
-            ("derive", &DERIVE_SIZES[..]),
-            ("generate", &DERIVE_SIZES[..]),
-        ] {
-            let group = format!("{stage}_{name}");
-            let times: Vec<(usize, f64)> = sizes
-                .iter()
-                .filter_map(|&n| median(&group, &n.to_string()).map(|t| (n, t)))
-                .collect();
-            if times.len() < 2 {
-                continue;
-            }
-            let cells: Vec<String> = times
-                .iter()
-                .map(|(n, t)| format!("N={n}: {:.3} ms", t / 1e6))
-                .collect();
-            let [(n1, t1), (n2, t2)] = [times[times.len() - 2], times[times.len() - 1]];
-            let exponent = (t2 / t1).ln() / (n2 as f64 / n1 as f64).ln();
-            println!(
-                "  {group}: {}; exponent {exponent:.2} from N={n1} to N={n2}",
-                cells.join(", ")
+        for n in SIZES.into_iter().filter(|&n| n > SAMPLED) {
+            let model = family(name, n).expect("a family");
+            let (graph, _) = timed(|| graphsim_core::check(&model).graph.expect("valid"));
+            let (equations, derive) = timed(|| graphsim_symbolic::derive(&graph).expect("derives"));
+            let (_, generate) =
+                timed(|| graphsim_codegen::source(&equations, "", "bench").expect("generates"));
+            let (_, pipeline) = timed(|| source_of(&model));
+            record(figures, "derive", name, n, derive);
+            record(figures, "generate", name, n, generate);
+            record(figures, "pipeline", name, n, pipeline);
+            eprintln!(
+                "{name} N={n}: derive {derive:.2} s, generate {generate:.2} s, pipeline {pipeline:.2} s (one run each)"
             );
+        }
+    }
+}
+
+/// The crate that compiles one generated simulator and times it: one right-hand side
+/// call (median of batches of ~10 ms) and the step scenario (median of five runs).
+const PROBE_MAIN: &str = r#"
+#[allow(clippy::all, unused)]
+mod model {
+    include!("model.rs");
+}
+use graphsim_core::sim::{HybridSystem, plan, simulate};
+use std::hint::black_box;
+use std::time::Instant;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let mut sim = model::Simulator::default();
+    let n = sim.modes()[0].states.len();
+    let q: Vec<f64> = (0..n).map(|i| 0.5 + 0.25 * (i as f64).sin()).collect();
+    let u = vec![1.0; sim.input_names().len()];
+    let mut rate = vec![0.0; n];
+    let mut batch = 1u32;
+    loop {
+        let start = Instant::now();
+        for _ in 0..batch {
+            assert!(sim.rate(0, 0.0, black_box(&q), &u, &mut rate));
+            black_box(&rate);
+        }
+        if start.elapsed().as_secs_f64() > 0.01 {
+            break;
+        }
+        batch *= 2;
+    }
+    let rhs = median((0..11).map(|_| {
+        let start = Instant::now();
+        for _ in 0..batch {
+            sim.rate(0, 0.0, black_box(&q), &u, &mut rate);
+            black_box(&rate);
+        }
+        start.elapsed().as_secs_f64() / batch as f64
+    }).collect());
+    let model = graphsim_core::parse_model(std::path::Path::new("model.toml"), model::MODEL_SOURCE)
+        .model
+        .expect("the model reads back");
+    let source = sim.clone();
+    let plan = plan(&model, "step", &sim, &|s, i| source.scenario_input(s, i)).expect("a plan");
+    let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
+    let mut steps = 0;
+    let simulation = median((0..5).map(|_| {
+        let start = Instant::now();
+        let run = simulate(&mut sim, &plan.setup(&inputs)).expect("it runs");
+        steps = run.accepted_steps;
+        start.elapsed().as_secs_f64()
+    }).collect());
+    println!("rhs {rhs:e} simulate {simulation:e} steps {steps}");
+}
+"#;
+
+fn probe_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/scale-crates")
+}
+
+/// Writes the probe crate for `source` into `dir`.
+fn write_probe(dir: &Path, crate_name: &str, source: &str) {
+    std::fs::create_dir_all(dir.join("src")).expect("a probe directory");
+    let core = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../graphsim-core")
+        .canonicalize()
+        .expect("graphsim-core is beside graphsim-codegen");
+    let manifest = format!(
+        "[package]\nname = \"{crate_name}\"\nversion = \"0.0.0\"\nedition = \"2024\"\npublish = false\n\n\
+         [dependencies]\ngraphsim-core = {{ path = {:?} }}\n\n[workspace]\n",
+        core.display().to_string()
+    );
+    std::fs::write(dir.join("Cargo.toml"), manifest).expect("a manifest");
+    std::fs::write(dir.join("src/main.rs"), PROBE_MAIN).expect("a main");
+    std::fs::write(dir.join("src/model.rs"), source).expect("the generated source");
+}
+
+fn cargo_build(dir: &Path) -> f64 {
+    let target = probe_root().join("target");
+    let (status, seconds) = timed(|| {
+        Command::new(env!("CARGO"))
+            .args(["build", "--release", "--offline", "--quiet"])
+            .env("CARGO_TARGET_DIR", &target)
+            .current_dir(dir)
+            .status()
+            .expect("cargo runs")
+    });
+    assert!(status.success(), "the probe in {} builds", dir.display());
+    seconds
+}
+
+/// rustc's release build of each generated source, then the probe's own timings.
+fn compiled(figures: &mut Figures) {
+    // graphsim-core is built once, first, so that each figure is the generated code's.
+    let warm = probe_root().join("warm-up");
+    write_probe(
+        &warm,
+        "warm-up",
+        &source_of(&family("rc-ladder", 1).expect("a family")),
+    );
+    cargo_build(&warm);
+    for name in FAMILIES {
+        for n in SIZES {
+            let crate_name = format!("{name}-{n}");
+            let dir = probe_root().join(&crate_name);
+            write_probe(
+                &dir,
+                &crate_name,
+                &source_of(&family(name, n).expect("a family")),
+            );
+            let compile = cargo_build(&dir);
+            let binary = probe_root().join("target/release").join(&crate_name);
+            let output = Command::new(&binary)
+                .current_dir(&dir)
+                .output()
+                .expect("the probe runs");
+            assert!(
+                output.status.success(),
+                "{crate_name}: {}",
+                String::from_utf8_lossy(&output.stderr)
+            );
+            let text = String::from_utf8_lossy(&output.stdout);
+            let words: Vec<&str> = text.split_whitespace().collect();
+            let value = |key: &str| -> f64 {
+                let at = words
+                    .iter()
+                    .position(|w| *w == key)
+                    .expect("the probe reports it");
+                words[at + 1].parse().expect("a number")
+            };
+            record(figures, "compile", name, n, compile);
+            record(figures, "rhs", name, n, value("rhs"));
+            record(figures, "simulate", name, n, value("simulate"));
+            eprintln!(
+                "{crate_name}: compile {compile:.1} s, rhs {:.3} us, simulate {:.4} s ({} steps)",
+                value("rhs") * 1e6,
+                value("simulate"),
+                value("steps")
+            );
+        }
+    }
+}
+
+fn shown(seconds: f64) -> String {
+    if seconds >= 1.0 {
+        format!("{seconds:.2} s")
+    } else if seconds >= 1e-3 {
+        format!("{:.2} ms", seconds * 1e3)
+    } else {
+        format!("{:.2} us", seconds * 1e6)
+    }
+}
+
+fn report(mut figures: Figures) {
+    for stage in [
+        "tree", "matrices", "check", "derive", "generate", "pipeline",
+    ] {
+        for name in FAMILIES {
+            for n in SIZES {
+                if let Some(ns) = median(&format!("{stage}_{name}"), &n.to_string()) {
+                    record(&mut figures, stage, name, n, ns * 1e-9);
+                }
+            }
+        }
+    }
+    println!("\nmedians and growth exponents from N = 1000 to 10,000 (markdown):\n");
+    println!("| stage | family | N = 10 | 100 | 1000 | 10,000 | exponent |");
+    println!("|---|---|---|---|---|---|---|");
+    for stage in STAGES {
+        for name in FAMILIES {
+            let Some(times) = figures.get(&(stage.to_string(), name.to_string())) else {
+                continue;
+            };
+            let cells: Vec<String> = SIZES
+                .iter()
+                .map(|n| times.get(n).map_or("—".to_owned(), |&t| shown(t)))
+                .collect();
+            let exponent = match (times.get(&1000), times.get(&10_000)) {
+                (Some(a), Some(b)) => format!("{:.2}", (b / a).log10()),
+                _ => "—".to_owned(),
+            };
+            println!("| {stage} | {name} | {} | {exponent} |", cells.join(" | "));
         }
     }
 }
 
 fn main() {
     let mut c = Criterion::default().configure_from_args();
-    check(&mut c);
-    derive_and_generate(&mut c);
+    structure(&mut c);
+    symbolic(&mut c);
     c.final_summary();
-    report();
+    let mut figures = Figures::new();
+    // The one-off and compiled stages take minutes; GRAPHSIM_SCALE_QUICK skips them.
+    if std::env::var_os("GRAPHSIM_SCALE_QUICK").is_none() {
+        symbolic_once(&mut figures);
+        compiled(&mut figures);
+    }
+    report(figures);
 }

@@ -23,6 +23,22 @@ const STATEMENTS_PER_FUNCTION: usize = 400;
 #[derive(Default)]
 struct Hoisted {
     statements: Vec<TokenStream>,
+    /// Each value's place in the table, so that a value hoisted twice (a large model's
+    /// stages share their parameters) is computed once.
+    places: HashMap<String, usize>,
+}
+
+impl Hoisted {
+    /// The table entry holding `value`, added if it is new.
+    fn entry(&mut self, value: TokenStream) -> usize {
+        let next = self.statements.len();
+        let place = *self.places.entry(value.to_string()).or_insert(next);
+        if place == next {
+            let k = index(next);
+            self.statements.push(quote!(pre[#k] = #value;));
+        }
+        place
+    }
 }
 
 /// Which of a function's arguments its body reads.
@@ -211,8 +227,7 @@ fn body(
                             None if signs.len() % 2 == 1 => quote!(-1.0),
                             None => quote!(1.0),
                         };
-                        let k = index(h.statements.len());
-                        h.statements.push(quote!(pre[#k] = #combined;));
+                        let k = index(h.entry(combined));
                         // Every parameter the statement read is now inside the table entry.
                         local.p = false;
                         local.pre = true;
@@ -297,9 +312,7 @@ fn body(
         };
         match (&mut hoisted, constant) {
             (Some(h), true) => {
-                let k = h.statements.len();
-                let ki = index(k);
-                h.statements.push(quote!(pre[#ki] = #value;));
+                let k = h.entry(value);
                 sources.insert(instruction.target, Source::Pre(k));
             }
             _ => {
@@ -856,7 +869,24 @@ pub fn source(
             .unwrap_or(0),
     );
     let (scratch_temps, scratch_values) = (index(scratch_temps), index(scratch_values));
-    let pre_statements = &hoisted.statements;
+    // The table of a large model is filled by parts, as its tapes are written.
+    let pre_parts: Vec<proc_macro2::Ident> =
+        (0..hoisted.statements.len().div_ceil(STATEMENTS_PER_FUNCTION))
+            .map(|k| format_ident!("precompute_part{}", k))
+            .collect();
+    let pre_chunks = hoisted
+        .statements
+        .chunks(STATEMENTS_PER_FUNCTION)
+        .zip(&pre_parts)
+        .map(|(chunk, part)| {
+            quote! {
+                #[inline(never)]
+                fn #part(p: &[f64; #np_lit], pre: &mut [f64; PRE]) {
+                    let _ = (&p, &pre);
+                    #(#chunk)*
+                }
+            }
+        });
     let fields = equations.parameters.iter().map(|p| {
         let f = field(&p.name);
         let doc = format!(" `{}` [{}]", p.name, p.unit);
@@ -959,8 +989,9 @@ pub fn source(
         /// Values that depend on the parameters only, computed once per parameter set.
         fn precompute(p: &[f64; #np_lit], pre: &mut [f64; PRE]) {
             let _ = (&p, &pre);
-            #(#pre_statements)*
+            #(#pre_parts(p, pre);)*
         }
+        #(#pre_chunks)*
 
         /// The generated simulator: one per parameter set; cheap to clone.
         #[derive(Debug, Clone)]

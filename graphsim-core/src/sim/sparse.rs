@@ -51,15 +51,21 @@ impl SparseLu {
             }
             let first = columns.len();
             columns.extend(row);
-            diagonal.push(first + columns[first..].binary_search(&i).expect("the diagonal is in every row"));
+            diagonal.push(
+                first
+                    + columns[first..]
+                        .binary_search(&i)
+                        .expect("the diagonal is in every row"),
+            );
             start.push(columns.len());
         }
         let places = pattern
             .iter()
             .map(|&(i, j)| {
-                start[i] + columns[start[i]..start[i + 1]]
-                    .binary_search(&j)
-                    .expect("in the pattern")
+                start[i]
+                    + columns[start[i]..start[i + 1]]
+                        .binary_search(&j)
+                        .expect("in the pattern")
             })
             .collect();
         SparseLu {
