@@ -6,7 +6,9 @@
 //! `cargo fetch && unshare -n -- cargo bench -p graphsim-generated --bench torque_converter --offline`
 
 use criterion::{BenchmarkId, Criterion};
-use graphsim_core::sim::{HybridSystem, InterpretedSystem, cholesky_solve, plan, simulate};
+use graphsim_core::sim::{
+    HybridSystem, InterpretedSystem, cholesky_factor, cholesky_substitute, plan, simulate,
+};
 use graphsim_generated::{builtin_model, parse_builtin, torque_converter};
 use std::hint::black_box;
 
@@ -15,16 +17,10 @@ mod support;
 use support::median;
 
 /// The spec's section 3 for a free stator and forward flow, written by hand the way a
-/// careful engineer would: parameter-only values computed once, then
-/// M q̇ = Ψ − G q − ξ solved with the same fixed-size Cholesky the generated code uses.
+/// careful engineer would: parameter-only values computed once (M, a matrix of the
+/// parameters alone, factored once), then M q̇ = Ψ − G q − ξ solved with the same
+/// fixed-size Cholesky substitution the generated code uses.
 struct HandWritten {
-    ip: f64,
-    it: f64,
-    is: f64,
-    rho_sp: f64,
-    rho_st: f64,
-    rho_ss: f64,
-    rho_l_over_a: f64,
     rho: f64,
     inv_a: f64,
     rp: f64,
@@ -34,20 +30,24 @@ struct HandWritten {
     friction: [f64; 3],
     shock_angle: [f64; 3],
     half_rho_csh: f64,
+    mass_factor: [[f64; 4]; 4],
+    mass_factored: bool,
 }
 
 impl HandWritten {
     fn new(p: &torque_converter::Params) -> HandWritten {
+        // M is the parameters' alone: factored once, as the generated code does.
+        let (rho_sp, rho_st, rho_ss) = (p.rho * p.Sp, p.rho * p.St, p.rho * p.Ss);
+        let mut mass_factor = [
+            [p.Ip, 0.0, 0.0, rho_sp],
+            [0.0, p.It, 0.0, rho_st],
+            [0.0, 0.0, p.Is, rho_ss],
+            [rho_sp, rho_st, rho_ss, p.rho * p.L / p.A],
+        ];
+        let mass_factored = cholesky_factor(&mut mass_factor);
         let tan_alpha = [p.alpha_p.tan(), p.alpha_t.tan(), p.alpha_s.tan()];
         let tan_beta = [p.beta_p.tan(), p.beta_t.tan(), p.beta_s.tan()];
         HandWritten {
-            ip: p.Ip,
-            it: p.It,
-            is: p.Is,
-            rho_sp: p.rho * p.Sp,
-            rho_st: p.rho * p.St,
-            rho_ss: p.rho * p.Ss,
-            rho_l_over_a: p.rho * p.L / p.A,
             rho: p.rho,
             inv_a: 1.0 / p.A,
             rp: p.Rp,
@@ -63,6 +63,8 @@ impl HandWritten {
                 tan_alpha[1] - tan_beta[2],
             ],
             half_rho_csh: 0.5 * p.rho * p.Csh,
+            mass_factor,
+            mass_factored,
         }
     }
 
@@ -84,21 +86,16 @@ impl HandWritten {
         ];
         let shock = self.half_rho_csh * incidence.iter().map(|x| x * x).sum::<f64>();
         let loss = friction + shock;
-        let mut m = [
-            [self.ip, 0.0, 0.0, self.rho_sp],
-            [0.0, self.it, 0.0, self.rho_st],
-            [0.0, 0.0, self.is, self.rho_ss],
-            [self.rho_sp, self.rho_st, self.rho_ss, self.rho_l_over_a],
-        ];
         let mut f = [
             u[0] - g_p * flow,
             u[1] - g_t * flow,
             -g_s * flow,
             g_p * wp + g_t * wt + g_s * ws - loss,
         ];
-        if !cholesky_solve(&mut m, &mut f) {
+        if !self.mass_factored {
             return false;
         }
+        cholesky_substitute(&self.mass_factor, &mut f);
         *qdot = f;
         true
     }

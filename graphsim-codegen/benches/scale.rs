@@ -12,7 +12,8 @@
 //! prints each stage's medians and growth exponent from N = 1000 to 10,000.
 //!
 //! `cargo fetch && unshare -n -- cargo bench -p graphsim-codegen --bench scale --offline`
-//! (with `GRAPHSIM_SCALE_QUICK=1`, criterion's part alone).
+//! (with `GRAPHSIM_SCALE_QUICK=1`, criterion's part alone; with
+//! `GRAPHSIM_SCALE_LARGEST=1000`, sizes up to 1000 only).
 
 use criterion::{BenchmarkId, Criterion};
 use graphsim_core::families::{FAMILIES, family};
@@ -28,7 +29,16 @@ use std::time::Instant;
 mod support;
 use support::median;
 
-const SIZES: [usize; 4] = [10, 100, 1000, 10_000];
+const ALL_SIZES: [usize; 4] = [10, 100, 1000, 10_000];
+
+/// The sizes of this run: all, or up to `GRAPHSIM_SCALE_LARGEST`.
+fn sizes() -> Vec<usize> {
+    let largest = std::env::var("GRAPHSIM_SCALE_LARGEST")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(usize::MAX);
+    ALL_SIZES.into_iter().filter(|&n| n <= largest).collect()
+}
 /// The largest size criterion samples the symbolic stages at.
 const SAMPLED: usize = 1000;
 /// The symbolic and compiled stages, in the order of the report.
@@ -91,7 +101,7 @@ fn structure(c: &mut Criterion) {
         let mut tree = c.benchmark_group(format!("tree_{name}"));
         tree.sample_size(10);
         let graphs: Vec<(usize, graphsim_core::Graph)> =
-            SIZES.iter().map(|&n| (n, graph_of(name, n))).collect();
+            sizes().iter().map(|&n| (n, graph_of(name, n))).collect();
         for (n, graph) in &graphs {
             let s = Structure::of(graph);
             let edges = s.tree_edges();
@@ -118,7 +128,7 @@ fn structure(c: &mut Criterion) {
         matrices.finish();
         let mut check = c.benchmark_group(format!("check_{name}"));
         check.sample_size(10);
-        for n in SIZES {
+        for n in sizes() {
             let model = family(name, n).expect("a family");
             check.bench_with_input(BenchmarkId::from_parameter(n), &model, |b, model| {
                 b.iter(|| black_box(graphsim_core::check(model).graph.expect("valid")))
@@ -136,7 +146,7 @@ fn source_of(model: &graphsim_core::Model) -> String {
 }
 
 fn symbolic(c: &mut Criterion) {
-    let sampled: Vec<usize> = SIZES.into_iter().filter(|&n| n <= SAMPLED).collect();
+    let sampled: Vec<usize> = sizes().into_iter().filter(|&n| n <= SAMPLED).collect();
     for name in FAMILIES {
         let mut derive = c.benchmark_group(format!("derive_{name}"));
         derive.sample_size(10);
@@ -188,7 +198,7 @@ fn timed<R>(f: impl FnOnce() -> R) -> (R, f64) {
 /// The symbolic stages at the sizes criterion does not sample: one timed run each.
 fn symbolic_once(figures: &mut Figures) {
     for name in FAMILIES {
-        for n in SIZES.into_iter().filter(|&n| n > SAMPLED) {
+        for n in sizes().into_iter().filter(|&n| n > SAMPLED) {
             let model = family(name, n).expect("a family");
             let (graph, _) = timed(|| graphsim_core::check(&model).graph.expect("valid"));
             let (equations, derive) = timed(|| graphsim_symbolic::derive(&graph).expect("derives"));
@@ -310,7 +320,7 @@ fn compiled(figures: &mut Figures) {
     );
     cargo_build(&warm);
     for name in FAMILIES {
-        for n in SIZES {
+        for n in sizes() {
             let crate_name = format!("{name}-{n}");
             let dir = probe_root().join(&crate_name);
             write_probe(
@@ -366,7 +376,7 @@ fn report(mut figures: Figures) {
         "tree", "matrices", "check", "derive", "generate", "pipeline",
     ] {
         for name in FAMILIES {
-            for n in SIZES {
+            for n in sizes() {
                 if let Some(ns) = median(&format!("{stage}_{name}"), &n.to_string()) {
                     record(&mut figures, stage, name, n, ns * 1e-9);
                 }
@@ -381,7 +391,7 @@ fn report(mut figures: Figures) {
             let Some(times) = figures.get(&(stage.to_string(), name.to_string())) else {
                 continue;
             };
-            let cells: Vec<String> = SIZES
+            let cells: Vec<String> = ALL_SIZES
                 .iter()
                 .map(|n| times.get(n).map_or("—".to_owned(), |&t| shown(t)))
                 .collect();

@@ -525,6 +525,9 @@ pub fn source(
     let mut scratch_temps = 0usize;
     let mut scratch_values = 0usize;
     let mut factor_inits = vec![quote!(None); equations.modes.len()];
+    // Mass matrices of the parameters alone, factored once per parameter set.
+    let (mut mass_fields, mut mass_field_inits, mut mass_factorizations) =
+        (Vec::new(), Vec::new(), Vec::new());
     let mut patterns = Vec::new();
     for (k, mode) in equations.modes.iter().enumerate() {
         let n = mode.states.len();
@@ -583,33 +586,89 @@ pub fn source(
                 return false;
             };
         };
-        let rate = if dense {
-            let scatter = entries.iter().enumerate().map(|(k, e)| {
-                let (r, c, k) = (index(e.row), index(e.column), index(k));
-                quote!(mm[#r][#c] = m[#k];)
+        let diagonal = nnz == n && mode.mass_matrix.is_diagonal();
+        let rate = if diagonal && dense {
+            // Each state's own inertia or capacitance: q'_i = f_i / m_i.
+            let divisions = entries.iter().enumerate().map(|(k, e)| {
+                let (i, k) = (index(e.row), index(k));
+                quote!(f[#i] /= m[#k];)
             });
-            let solver = if mode.mass_matrix.is_symmetric() {
-                quote!(graphsim_core::sim::cholesky_solve)
-            } else {
-                quote!(graphsim_core::sim::lu_solve)
-            };
             quote! {
                 let mut m = [0.0f64; #nnz_lit];
                 let mut f = [0.0f64; #n_lit];
                 #name(t, q, zero, u, &self.p, &self.pre, &mut m, &mut f, &mut self.tmp);
-                let mut mm = [[0.0f64; #n_lit]; #n_lit];
-                #(#scatter)*
-                if !#solver(&mut mm, &mut f) {
-                    return false;
-                }
+                #(#divisions)*
                 qdot.copy_from_slice(&f);
-                true
+                f.iter().all(|x| x.is_finite())
+            }
+        } else if dense {
+            let scatter: Vec<TokenStream> = entries
+                .iter()
+                .enumerate()
+                .map(|(k, e)| {
+                    let (r, c, k) = (index(e.row), index(e.column), index(k));
+                    quote!(mm[#r][#c] = m[#k];)
+                })
+                .collect();
+            let symmetric = mode.mass_matrix.is_symmetric();
+            if symmetric && mode.constant_mass {
+                // M of the parameters alone: factored with them, substituted per call.
+                let (factor, factored) = (
+                    format_ident!("mass_factor_{}", k),
+                    format_ident!("mass_factored_{}", k),
+                );
+                mass_fields.push(quote! {
+                    /// The Cholesky factor of this mode's mass matrix (the parameters' alone).
+                    #factor: [[f64; #n_lit]; #n_lit],
+                    #factored: bool,
+                });
+                mass_field_inits.push(quote!(#factor: [[0.0; #n_lit]; #n_lit], #factored: false,));
+                mass_factorizations.push(quote! {
+                    if let Ok(zero) = <&[f64; #n_lit]>::try_from(&ZERO_RATE[..#n_lit]) {
+                        let mut m = [0.0f64; #nnz_lit];
+                        let mut f = [0.0f64; #n_lit];
+                        #name(0.0, zero, zero, &[0.0; #nu_lit], &self.p, &self.pre, &mut m, &mut f, &mut self.tmp);
+                        let mut mm = [[0.0f64; #n_lit]; #n_lit];
+                        #(#scatter)*
+                        self.#factored = graphsim_core::sim::cholesky_factor(&mut mm);
+                        self.#factor = mm;
+                    }
+                });
+                quote! {
+                    let mut m = [0.0f64; #nnz_lit];
+                    let mut f = [0.0f64; #n_lit];
+                    #name(t, q, zero, u, &self.p, &self.pre, &mut m, &mut f, &mut self.tmp);
+                    if !self.#factored {
+                        return false;
+                    }
+                    graphsim_core::sim::cholesky_substitute(&self.#factor, &mut f);
+                    qdot.copy_from_slice(&f);
+                    f.iter().all(|x| x.is_finite())
+                }
+            } else {
+                let solver = if symmetric {
+                    quote!(graphsim_core::sim::cholesky_solve)
+                } else {
+                    quote!(graphsim_core::sim::lu_solve)
+                };
+                quote! {
+                    let mut m = [0.0f64; #nnz_lit];
+                    let mut f = [0.0f64; #n_lit];
+                    #name(t, q, zero, u, &self.p, &self.pre, &mut m, &mut f, &mut self.tmp);
+                    let mut mm = [[0.0f64; #n_lit]; #n_lit];
+                    #(#scatter)*
+                    if !#solver(&mut mm, &mut f) {
+                        return false;
+                    }
+                    qdot.copy_from_slice(&f);
+                    true
+                }
             }
         } else {
             scratch_values = scratch_values.max(nnz);
             factor_inits[k] =
                 quote!(Some(graphsim_core::sim::SparseLu::new(#n_lit, &#pattern_name)));
-            quote! {
+            let fetch = quote! {
                 let (Some(Ok(m)), Ok(f), Some(factor)) = (
                     self.values.get_mut(..#nnz_lit).map(<&mut [f64; #nnz_lit]>::try_from),
                     <&mut [f64; #n_lit]>::try_from(qdot),
@@ -618,7 +677,30 @@ pub fn source(
                     return false;
                 };
                 #name(t, q, zero, u, &self.p, &self.pre, m, f, &mut self.tmp);
-                factor.solve(m, f)
+            };
+            if mode.constant_mass {
+                mass_factorizations.push(quote! {
+                    if let (Ok(zero), Some(Ok(m)), Some(factor)) = (
+                        <&[f64; #n_lit]>::try_from(&ZERO_RATE[..#n_lit]),
+                        self.values.get_mut(..#nnz_lit).map(<&mut [f64; #nnz_lit]>::try_from),
+                        self.factors[#ki].as_mut(),
+                    ) {
+                        let mut f = vec![0.0f64; #n_lit];
+                        if let Ok(f) = <&mut [f64; #n_lit]>::try_from(&mut f[..]) {
+                            #name(0.0, zero, zero, &[0.0; #nu_lit], &self.p, &self.pre, m, f, &mut self.tmp);
+                            factor.factor(m);
+                        }
+                    }
+                });
+                quote! {
+                    #fetch
+                    factor.substitute(f)
+                }
+            } else {
+                quote! {
+                    #fetch
+                    factor.solve(m, f)
+                }
             }
         };
         rate_arms.push(quote! {
@@ -1008,6 +1090,7 @@ pub fn source(
             /// model whose modes are all small).
             #[allow(dead_code)]
             factors: Vec<Option<graphsim_core::sim::SparseLu>>,
+            #(#mass_fields)*
             output_names: Vec<String>,
             input_names: Vec<String>,
             parameter_names: Vec<String>,
@@ -1024,10 +1107,11 @@ pub fn source(
                 let p = params.to_array();
                 let mut pre = [0.0f64; PRE];
                 precompute(&p, &mut pre);
-                Simulator {
+                let mut simulator = Simulator {
                     params,
                     p,
                     pre,
+                    #(#mass_field_inits)*
                     modes: vec![#(#mode_infos),*],
                     tmp: vec![0.0; #scratch_temps],
                     values: vec![0.0; #scratch_values],
@@ -1035,7 +1119,14 @@ pub fn source(
                     output_names: OUTPUT_NAMES.iter().map(|s| (*s).to_owned()).collect(),
                     input_names: INPUT_NAMES.iter().map(|s| (*s).to_owned()).collect(),
                     parameter_names: PARAMETER_NAMES.iter().map(|s| (*s).to_owned()).collect(),
-                }
+                };
+                simulator.factor_masses();
+                simulator
+            }
+
+            /// Factors the mass matrices that depend on the parameters alone.
+            fn factor_masses(&mut self) {
+                #(#mass_factorizations)*
             }
 
             pub fn params(&self) -> &Params {
@@ -1047,6 +1138,7 @@ pub fn source(
                 self.params = params;
                 self.p = params.to_array();
                 precompute(&self.p, &mut self.pre);
+                self.factor_masses();
             }
 
             /// The Jacobians of `mode` at a point; false if the lengths do not fit.

@@ -397,6 +397,9 @@ pub struct ModeEquations {
     /// States of other modes that this mode holds fixed, with their value here.
     pub fixed: Vec<(StateVariable, String)>,
     pub mass_matrix: SparseMatrix,
+    /// M depends on the parameters alone (not on t, q or u): it can be factored once
+    /// per parameter set.
+    pub constant_mass: bool,
     pub rhs: Vec<String>,
     /// The same two in LaTeX (the same entries).
     pub latex_mass_matrix: SparseMatrix,

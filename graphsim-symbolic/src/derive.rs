@@ -1020,6 +1020,11 @@ impl<'g> Deriver<'g> {
                 .map(|(s, v)| (state_variable(*s), print(&substitute_map(v, &resolved))))
                 .collect(),
             mass_matrix: sparse(&mass, Style::Plain),
+            constant_mass: mass.iter().all(|(_, _, m)| {
+                m.get_all_symbols(false)
+                    .iter()
+                    .all(|s| parameter_position.contains_key(s))
+            }),
             rhs: rhs.iter().map(print).collect(),
             latex_mass_matrix: sparse(&mass, Style::Latex),
             latex_rhs: rhs

@@ -540,6 +540,18 @@ pub struct Simulator {
     /// model whose modes are all small).
     #[allow(dead_code)]
     factors: Vec<Option<graphsim_core::sim::SparseLu>>,
+    /// The Cholesky factor of this mode's mass matrix (the parameters' alone).
+    mass_factor_0: [[f64; 3]; 3],
+    mass_factored_0: bool,
+    /// The Cholesky factor of this mode's mass matrix (the parameters' alone).
+    mass_factor_1: [[f64; 3]; 3],
+    mass_factored_1: bool,
+    /// The Cholesky factor of this mode's mass matrix (the parameters' alone).
+    mass_factor_2: [[f64; 4]; 4],
+    mass_factored_2: bool,
+    /// The Cholesky factor of this mode's mass matrix (the parameters' alone).
+    mass_factor_3: [[f64; 4]; 4],
+    mass_factored_3: bool,
     output_names: Vec<String>,
     input_names: Vec<String>,
     parameter_names: Vec<String>,
@@ -554,10 +566,18 @@ impl Simulator {
         let p = params.to_array();
         let mut pre = [0.0f64; PRE];
         precompute(&p, &mut pre);
-        Simulator {
+        let mut simulator = Simulator {
             params,
             p,
             pre,
+            mass_factor_0: [[0.0; 3]; 3],
+            mass_factored_0: false,
+            mass_factor_1: [[0.0; 3]; 3],
+            mass_factored_1: false,
+            mass_factor_2: [[0.0; 4]; 4],
+            mass_factored_2: false,
+            mass_factor_3: [[0.0; 4]; 4],
+            mass_factored_3: false,
             modes: vec![
                 graphsim_core::sim::ModeInfo { name : "22=locked,flow=forward"
                 .to_owned(), elements : vec![("22".to_owned(), "locked".to_owned()),
@@ -618,6 +638,117 @@ impl Simulator {
             output_names: OUTPUT_NAMES.iter().map(|s| (*s).to_owned()).collect(),
             input_names: INPUT_NAMES.iter().map(|s| (*s).to_owned()).collect(),
             parameter_names: PARAMETER_NAMES.iter().map(|s| (*s).to_owned()).collect(),
+        };
+        simulator.factor_masses();
+        simulator
+    }
+    /// Factors the mass matrices that depend on the parameters alone.
+    fn factor_masses(&mut self) {
+        if let Ok(zero) = <&[f64; 3]>::try_from(&ZERO_RATE[..3]) {
+            let mut m = [0.0f64; 7];
+            let mut f = [0.0f64; 3];
+            dynamics_0(
+                0.0,
+                zero,
+                zero,
+                &[0.0; 2],
+                &self.p,
+                &self.pre,
+                &mut m,
+                &mut f,
+                &mut self.tmp,
+            );
+            let mut mm = [[0.0f64; 3]; 3];
+            mm[0][0] = m[0];
+            mm[0][2] = m[1];
+            mm[1][1] = m[2];
+            mm[1][2] = m[3];
+            mm[2][0] = m[4];
+            mm[2][1] = m[5];
+            mm[2][2] = m[6];
+            self.mass_factored_0 = graphsim_core::sim::cholesky_factor(&mut mm);
+            self.mass_factor_0 = mm;
+        }
+        if let Ok(zero) = <&[f64; 3]>::try_from(&ZERO_RATE[..3]) {
+            let mut m = [0.0f64; 7];
+            let mut f = [0.0f64; 3];
+            dynamics_1(
+                0.0,
+                zero,
+                zero,
+                &[0.0; 2],
+                &self.p,
+                &self.pre,
+                &mut m,
+                &mut f,
+                &mut self.tmp,
+            );
+            let mut mm = [[0.0f64; 3]; 3];
+            mm[0][0] = m[0];
+            mm[0][2] = m[1];
+            mm[1][1] = m[2];
+            mm[1][2] = m[3];
+            mm[2][0] = m[4];
+            mm[2][1] = m[5];
+            mm[2][2] = m[6];
+            self.mass_factored_1 = graphsim_core::sim::cholesky_factor(&mut mm);
+            self.mass_factor_1 = mm;
+        }
+        if let Ok(zero) = <&[f64; 4]>::try_from(&ZERO_RATE[..4]) {
+            let mut m = [0.0f64; 10];
+            let mut f = [0.0f64; 4];
+            dynamics_2(
+                0.0,
+                zero,
+                zero,
+                &[0.0; 2],
+                &self.p,
+                &self.pre,
+                &mut m,
+                &mut f,
+                &mut self.tmp,
+            );
+            let mut mm = [[0.0f64; 4]; 4];
+            mm[0][0] = m[0];
+            mm[0][3] = m[1];
+            mm[1][1] = m[2];
+            mm[1][3] = m[3];
+            mm[2][2] = m[4];
+            mm[2][3] = m[5];
+            mm[3][0] = m[6];
+            mm[3][1] = m[7];
+            mm[3][2] = m[8];
+            mm[3][3] = m[9];
+            self.mass_factored_2 = graphsim_core::sim::cholesky_factor(&mut mm);
+            self.mass_factor_2 = mm;
+        }
+        if let Ok(zero) = <&[f64; 4]>::try_from(&ZERO_RATE[..4]) {
+            let mut m = [0.0f64; 10];
+            let mut f = [0.0f64; 4];
+            dynamics_3(
+                0.0,
+                zero,
+                zero,
+                &[0.0; 2],
+                &self.p,
+                &self.pre,
+                &mut m,
+                &mut f,
+                &mut self.tmp,
+            );
+            let mut mm = [[0.0f64; 4]; 4];
+            mm[0][0] = m[0];
+            mm[0][3] = m[1];
+            mm[1][1] = m[2];
+            mm[1][3] = m[3];
+            mm[2][2] = m[4];
+            mm[2][3] = m[5];
+            mm[3][0] = m[6];
+            mm[3][1] = m[7];
+            mm[3][2] = m[8];
+            mm[3][3] = m[9];
+            self.mass_factored_3 = graphsim_core::sim::cholesky_factor(&mut mm);
+            self.mass_factor_3 = mm;
         }
     }
     pub fn params(&self) -> &Params {
@@ -628,6 +759,7 @@ impl Simulator {
         self.params = params;
         self.p = params.to_array();
         precompute(&self.p, &mut self.pre);
+        self.factor_masses();
     }
     /// The Jacobians of `mode` at a point; false if the lengths do not fit.
     #[allow(clippy::too_many_arguments)]
@@ -874,19 +1006,12 @@ impl graphsim_core::sim::HybridSystem for Simulator {
                     &mut f,
                     &mut self.tmp,
                 );
-                let mut mm = [[0.0f64; 3]; 3];
-                mm[0][0] = m[0];
-                mm[0][2] = m[1];
-                mm[1][1] = m[2];
-                mm[1][2] = m[3];
-                mm[2][0] = m[4];
-                mm[2][1] = m[5];
-                mm[2][2] = m[6];
-                if !graphsim_core::sim::cholesky_solve(&mut mm, &mut f) {
+                if !self.mass_factored_0 {
                     return false;
                 }
+                graphsim_core::sim::cholesky_substitute(&self.mass_factor_0, &mut f);
                 qdot.copy_from_slice(&f);
-                true
+                f.iter().all(|x| x.is_finite())
             }
             1 => {
                 let (Ok(q), Ok(u), Ok(zero)) = (
@@ -909,19 +1034,12 @@ impl graphsim_core::sim::HybridSystem for Simulator {
                     &mut f,
                     &mut self.tmp,
                 );
-                let mut mm = [[0.0f64; 3]; 3];
-                mm[0][0] = m[0];
-                mm[0][2] = m[1];
-                mm[1][1] = m[2];
-                mm[1][2] = m[3];
-                mm[2][0] = m[4];
-                mm[2][1] = m[5];
-                mm[2][2] = m[6];
-                if !graphsim_core::sim::cholesky_solve(&mut mm, &mut f) {
+                if !self.mass_factored_1 {
                     return false;
                 }
+                graphsim_core::sim::cholesky_substitute(&self.mass_factor_1, &mut f);
                 qdot.copy_from_slice(&f);
-                true
+                f.iter().all(|x| x.is_finite())
             }
             2 => {
                 let (Ok(q), Ok(u), Ok(zero)) = (
@@ -944,22 +1062,12 @@ impl graphsim_core::sim::HybridSystem for Simulator {
                     &mut f,
                     &mut self.tmp,
                 );
-                let mut mm = [[0.0f64; 4]; 4];
-                mm[0][0] = m[0];
-                mm[0][3] = m[1];
-                mm[1][1] = m[2];
-                mm[1][3] = m[3];
-                mm[2][2] = m[4];
-                mm[2][3] = m[5];
-                mm[3][0] = m[6];
-                mm[3][1] = m[7];
-                mm[3][2] = m[8];
-                mm[3][3] = m[9];
-                if !graphsim_core::sim::cholesky_solve(&mut mm, &mut f) {
+                if !self.mass_factored_2 {
                     return false;
                 }
+                graphsim_core::sim::cholesky_substitute(&self.mass_factor_2, &mut f);
                 qdot.copy_from_slice(&f);
-                true
+                f.iter().all(|x| x.is_finite())
             }
             3 => {
                 let (Ok(q), Ok(u), Ok(zero)) = (
@@ -982,22 +1090,12 @@ impl graphsim_core::sim::HybridSystem for Simulator {
                     &mut f,
                     &mut self.tmp,
                 );
-                let mut mm = [[0.0f64; 4]; 4];
-                mm[0][0] = m[0];
-                mm[0][3] = m[1];
-                mm[1][1] = m[2];
-                mm[1][3] = m[3];
-                mm[2][2] = m[4];
-                mm[2][3] = m[5];
-                mm[3][0] = m[6];
-                mm[3][1] = m[7];
-                mm[3][2] = m[8];
-                mm[3][3] = m[9];
-                if !graphsim_core::sim::cholesky_solve(&mut mm, &mut f) {
+                if !self.mass_factored_3 {
                     return false;
                 }
+                graphsim_core::sim::cholesky_substitute(&self.mass_factor_3, &mut f);
                 qdot.copy_from_slice(&f);
-                true
+                f.iter().all(|x| x.is_finite())
             }
             _ => false,
         }

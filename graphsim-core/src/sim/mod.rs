@@ -20,7 +20,7 @@ pub use runner::{
     Event, EventKind, Method, RunSetup, Sample, Settings, SimError, StopRule, Trajectory, simulate,
 };
 pub use sensitivity::{SensitivitySystem, sensitivity_name};
-pub use solve::{cholesky_solve, lu_solve};
+pub use solve::{cholesky_factor, cholesky_solve, cholesky_substitute, lu_solve};
 pub use sparse::SparseLu;
 pub use steady::{
     CharacteristicMap, CharacteristicPoint, SteadyProblem, SteadyState, characteristic,

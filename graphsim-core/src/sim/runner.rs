@@ -798,6 +798,7 @@ pub fn simulate(
 
     let span = setup.t_end - setup.t_start;
     let mut h = (span * 1e-4).min(1e-2 * (1.0 + at.t.abs()));
+    let mut watches: Vec<Watch> = Vec::new();
     loop {
         let (t, mode) = (at.t, at.mode);
         if t >= setup.t_end {
@@ -874,7 +875,8 @@ pub fn simulate(
         after.copy_from_slice(&out);
 
         // Which watched quantities cross in this step, and where first.
-        let mut watches: Vec<Watch> = (0..modes[mode].guards.len()).map(Watch::Guard).collect();
+        watches.clear();
+        watches.extend((0..modes[mode].guards.len()).map(Watch::Guard));
         if setup.stop.is_some() {
             watches.push(Watch::Stop);
         }

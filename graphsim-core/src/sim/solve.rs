@@ -5,6 +5,17 @@
 /// Solves M x = f in place (x overwrites f) by Cholesky; M must be symmetric positive
 /// definite, which a mass matrix built from kinetic energy is. False if it is not.
 pub fn cholesky_solve<const N: usize>(m: &mut [[f64; N]; N], f: &mut [f64; N]) -> bool {
+    if !cholesky_factor(m) {
+        return false;
+    }
+    cholesky_substitute(m, f);
+    true
+}
+
+/// Overwrites the lower triangle of a symmetric positive definite M with its Cholesky
+/// factor L (M = L Lᵀ). False if M is not positive definite. A mass matrix that depends
+/// on the parameters alone is factored once per parameter set this way.
+pub fn cholesky_factor<const N: usize>(m: &mut [[f64; N]; N]) -> bool {
     for j in 0..N {
         let mut d = m[j][j];
         for k in 0..j {
@@ -23,21 +34,25 @@ pub fn cholesky_solve<const N: usize>(m: &mut [[f64; N]; N], f: &mut [f64; N]) -
             m[i][j] = s / d;
         }
     }
+    true
+}
+
+/// Solves L Lᵀ x = f in place with the factor [`cholesky_factor`] left in `l`.
+pub fn cholesky_substitute<const N: usize>(l: &[[f64; N]; N], f: &mut [f64; N]) {
     for i in 0..N {
         let mut s = f[i];
         for k in 0..i {
-            s -= m[i][k] * f[k];
+            s -= l[i][k] * f[k];
         }
-        f[i] = s / m[i][i];
+        f[i] = s / l[i][i];
     }
     for i in (0..N).rev() {
         let mut s = f[i];
         for k in i + 1..N {
-            s -= m[k][i] * f[k];
+            s -= l[k][i] * f[k];
         }
-        f[i] = s / m[i][i];
+        f[i] = s / l[i][i];
     }
-    true
 }
 
 /// Solves M x = f in place by LU with complete pivoting, for mass matrices that are not

@@ -23,6 +23,8 @@ pub struct SparseLu {
     /// Every entry is on the diagonal (a chain's masses, a ladder's capacitances):
     /// then solving is dividing.
     diagonal_only: bool,
+    /// Whether `values` holds the factors of the last matrix given.
+    factored: bool,
     work: Vec<f64>,
 }
 
@@ -71,6 +73,7 @@ impl SparseLu {
         SparseLu {
             n,
             diagonal_only: columns.len() == n,
+            factored: false,
             values: vec![0.0; columns.len()],
             start,
             columns,
@@ -88,7 +91,16 @@ impl SparseLu {
     /// Factors M given by its entry values (in the order of the pattern) and solves
     /// `M x = f`, x overwriting f. False if a pivot is zero or not finite.
     pub fn solve(&mut self, entries: &[f64], f: &mut [f64]) -> bool {
-        if entries.len() != self.places.len() || f.len() != self.n {
+        self.factor(entries) && self.substitute(f)
+    }
+
+    /// Factors M given by its entry values (in the order of the pattern), for
+    /// [`SparseLu::substitute`] to use as often as it is asked (a mass matrix of the
+    /// parameters alone is factored once per parameter set). False if a pivot is zero
+    /// or not finite.
+    pub fn factor(&mut self, entries: &[f64]) -> bool {
+        self.factored = false;
+        if entries.len() != self.places.len() {
             return false;
         }
         self.values.fill(0.0);
@@ -96,10 +108,8 @@ impl SparseLu {
             self.values[place] += v;
         }
         if self.diagonal_only {
-            for (x, &m) in f.iter_mut().zip(&self.values) {
-                *x /= m;
-            }
-            return f.iter().all(|x| x.is_finite());
+            self.factored = self.values.iter().all(|&m| m != 0.0 && m.is_finite());
+            return self.factored;
         }
         for i in 0..self.n {
             let (first, d, end) = (self.start[i], self.diagonal[i], self.start[i + 1]);
@@ -124,6 +134,22 @@ impl SparseLu {
             if pivot == 0.0 || !pivot.is_finite() {
                 return false;
             }
+        }
+        self.factored = true;
+        true
+    }
+
+    /// Solves `M x = f` with the last factorization, x overwriting f. False if there
+    /// is none or the solution is not finite.
+    pub fn substitute(&self, f: &mut [f64]) -> bool {
+        if !self.factored || f.len() != self.n {
+            return false;
+        }
+        if self.diagonal_only {
+            for (x, &m) in f.iter_mut().zip(&self.values) {
+                *x /= m;
+            }
+            return f.iter().all(|x| x.is_finite());
         }
         // L y = f (unit diagonal), then U x = y.
         for i in 0..self.n {
