@@ -1411,3 +1411,55 @@ pub fn identical(a: &str, b: &str) -> Result<bool, String> {
     let difference = read(a)? - read(b)?;
     Ok(difference.expand().is_zero())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::sparse_rank;
+
+    /// Against nalgebra's dense rank (SVD), on random sparse matrices with rows made
+    /// dependent on purpose, and on a banded one whose elimination fills in.
+    #[test]
+    fn sparse_rank_agrees_with_a_dense_rank() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut random = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for trial in 0..200 {
+            let n = 1 + trial % 9;
+            let mut dense = nalgebra::DMatrix::<f64>::zeros(n, n);
+            for i in 0..n {
+                for j in 0..n {
+                    if random() < 0.35 {
+                        dense[(i, j)] = random() * 4.0 - 2.0;
+                    }
+                }
+            }
+            if n > 2 && trial % 3 == 0 {
+                // Row 0 becomes a combination of rows 1 and 2.
+                let combination = dense.row(1) * 0.5 - dense.row(2) * 1.5;
+                dense.set_row(0, &combination);
+            }
+            let entries: Vec<(usize, usize, f64)> = (0..n)
+                .flat_map(|i| (0..n).map(move |j| (i, j)))
+                .filter(|&(i, j)| dense[(i, j)] != 0.0)
+                .map(|(i, j)| (i, j, dense[(i, j)]))
+                .collect();
+            let expected = dense.rank(1e-12 * dense.amax().max(1e-300));
+            assert_eq!(sparse_rank(n, &entries), expected, "{dense}");
+        }
+        let n = 50;
+        let banded: Vec<(usize, usize, f64)> = (0..n)
+            .flat_map(|i| {
+                [(i, i, 4.0)]
+                    .into_iter()
+                    .chain((i + 1 < n).then(|| (i, i + 1, 1.0)))
+                    .chain((i > 0).then(|| (i, i - 1, 1.0)))
+                    .chain((i + 7 < n).then(|| (i + 7, i, 0.5)))
+            })
+            .collect();
+        assert_eq!(sparse_rank(n, &banded), n);
+    }
+}
