@@ -291,6 +291,29 @@ fn family_writes_a_model_file_that_checks() {
         summary.contains("states the tree implies (25)"),
         "{summary}"
     );
+    // Past a dozen states M is shown entry by entry: one capacitance per node, nothing else.
+    let out = run(&["equations", path.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("mass matrix M (25 entries not zero"),
+        "{text}"
+    );
+    for k in [1, 13, 25] {
+        assert!(text.contains(&format!("M[u_C{k}, u_C{k}] = C\n")), "{text}");
+    }
+    let out = run(&["equations", path.to_str().unwrap(), "--format", "json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mode = &json["modes"][0];
+    let entries = mode["mass_matrix"]["entries"].as_array().unwrap();
+    assert_eq!(entries.len(), 25);
+    assert!(
+        entries
+            .iter()
+            .all(|e| e["row"] == e["column"] && e["expression"] == "C")
+    );
+    assert_eq!(mode["constant_mass"], true);
     let out = run(&["family", "rc-ladder", "--stages", "0"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("rc-ladder, msd-chain, rotational-chain"));

@@ -120,6 +120,7 @@ fn json_form(equations: &Equations, modes: &[&ModeEquations]) -> Value {
                 "states": m.states,
                 "fixed": fixed,
                 "mass_matrix": m.mass_matrix,
+                "constant_mass": m.constant_mass,
                 "rhs": m.rhs,
                 "outputs": outputs,
                 "guards": m.guards,
