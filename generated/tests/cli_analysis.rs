@@ -296,7 +296,7 @@ fn family_writes_a_model_file_that_checks() {
     assert!(out.status.success(), "{}", stderr(&out));
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(
-        text.contains("mass matrix M (25 entries not zero"),
+        text.contains("mass matrix M, its 25 entries that are not zero:"),
         "{text}"
     );
     for k in [1, 13, 25] {

@@ -12,3 +12,9 @@ pub mod dc_motor {
 pub mod rc_ladder {
     graphsim_core::include_simulator!("rc_ladder_300");
 }
+
+/// Ten bodies in a chain, the first one's mass growing with its speed (20 states).
+#[allow(clippy::assign_op_pattern, clippy::single_match)]
+pub mod varying_mass_chain {
+    graphsim_core::include_simulator!("varying_mass_chain");
+}

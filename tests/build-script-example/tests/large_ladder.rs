@@ -136,3 +136,41 @@ fn the_step_response_is_the_exact_solution() {
         .unwrap();
     assert!(end.outputs[first] > end.outputs[last]);
 }
+
+/// A mass matrix that depends on the state, in the large-model form: the rate the
+/// sparse solve gives satisfies M q̇ = f with the M and f the generated code computes,
+/// and the first body's rate is its force over its speed-dependent mass.
+#[test]
+fn a_state_dependent_mass_matrix_is_solved_at_every_call() {
+    use graphsim_build_script_example::varying_mass_chain as chain;
+    let source = include_str!(concat!(env!("OUT_DIR"), "/varying_mass_chain.rs"));
+    assert!(source.contains("factor.solve(m, f)"), "refactored per call");
+    let mut sim = chain::Simulator::default();
+    let n = sim.modes()[0].states.len();
+    assert_eq!(n, 20);
+    let p = *sim.params();
+    for speed in [0.0, 0.7, -2.5] {
+        let mut q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64 - 0.4).collect();
+        let first = sim.modes()[0]
+            .states
+            .iter()
+            .position(|s| s.name == "v_m1")
+            .unwrap();
+        q[first] = speed;
+        let u = [0.8];
+        let mut rate = vec![0.0; n];
+        assert!(sim.rate(0, 0.0, &q, &u, &mut rate));
+        let (mut m, mut f) = (vec![0.0; n * n], vec![0.0; n]);
+        assert!(sim.mass_and_rhs(0, 0.0, &q, &u, &mut m, &mut f));
+        for i in 0..n {
+            let mv: f64 = (0..n).map(|j| m[i * n + j] * rate[j]).sum();
+            assert!(
+                (mv - f[i]).abs() <= 1e-12 * f[i].abs().max(1.0),
+                "row {i}: {mv} vs {}",
+                f[i]
+            );
+        }
+        let mass = p.m * (1.0 + 0.5 * speed * speed);
+        assert!((rate[first] - f[first] / mass).abs() <= 1e-12 * rate[first].abs().max(1.0));
+    }
+}

@@ -164,7 +164,7 @@ fn text_form(equations: &Equations, modes: &[&ModeEquations]) -> String {
         } else {
             let _ = writeln!(
                 s,
-                "  mass matrix M ({} entries not zero; the rest are):",
+                "  mass matrix M, its {} entries that are not zero:",
                 m.mass_matrix.entries.len()
             );
             for e in &m.mass_matrix.entries {
