@@ -51,6 +51,61 @@ struct Uses {
     p: bool,
     pre: bool,
     tmp: bool,
+    /// How many scratch places the temporaries take (see [`temp_slots`]).
+    tmp_slots: usize,
+}
+
+/// A scratch place for each of a tape's temporaries, shared between temporaries whose
+/// lives do not overlap. Symbolica's export gives every intermediate its own temporary,
+/// about five per state of a large model; sharing them keeps the scratch in the cache.
+/// A place is reused only after the instruction of its last use (an instruction may be
+/// written as several statements that read its operands after writing its target).
+fn temp_slots(tape: &Tape) -> (Vec<usize>, usize) {
+    let mut first = vec![usize::MAX; tape.temps];
+    let mut last = vec![0usize; tape.temps];
+    let mut touch = |slot: Slot, k: usize| {
+        if let Slot::Temp(j) = slot {
+            first[j] = first[j].min(k);
+            last[j] = last[j].max(k);
+        }
+    };
+    for (k, instruction) in tape.instructions.iter().enumerate() {
+        touch(instruction.target, k);
+        match &instruction.op {
+            Op::Add(args) | Op::Mul(args) => args.iter().for_each(|&a| touch(a, k)),
+            Op::Powi(a, _) | Op::Call(_, a) | Op::Copy(a) => touch(*a, k),
+            Op::Powf(a, b) => {
+                touch(*a, k);
+                touch(*b, k);
+            }
+        }
+    }
+    let mut order: Vec<usize> = (0..tape.temps)
+        .filter(|&j| first[j] != usize::MAX)
+        .collect();
+    order.sort_by_key(|&j| first[j]);
+    let mut slots = vec![0usize; tape.temps];
+    // (end of life, place), the earliest end first.
+    let mut busy: std::collections::BinaryHeap<std::cmp::Reverse<(usize, usize)>> =
+        std::collections::BinaryHeap::new();
+    let mut free: Vec<usize> = Vec::new();
+    let mut count = 0;
+    for j in order {
+        while let Some(&std::cmp::Reverse((end, place))) = busy.peek() {
+            if end >= first[j] {
+                break;
+            }
+            busy.pop();
+            free.push(place);
+        }
+        let place = free.pop().unwrap_or_else(|| {
+            count += 1;
+            count - 1
+        });
+        slots[j] = place;
+        busy.push(std::cmp::Reverse((last[j], place)));
+    }
+    (slots, count)
 }
 
 #[derive(Clone, Copy)]
@@ -162,6 +217,8 @@ fn body(
     mut hoisted: Option<&mut Hoisted>,
     uses: &mut Uses,
 ) -> Vec<TokenStream> {
+    let (slots, slot_count) = temp_slots(tape);
+    uses.tmp_slots = slot_count;
     let mut sources: HashMap<Slot, Source> = HashMap::new();
     let mut statements = Vec::new();
     for instruction in &tape.instructions {
@@ -179,7 +236,7 @@ fn body(
                     _ => match slot {
                         Slot::Temp(j) => {
                             uses.tmp = true;
-                            let j = index(j);
+                            let j = index(slots[j]);
                             (quote!(tmp[#j]), false)
                         }
                         Slot::Output(o) => (output(o), false),
@@ -262,7 +319,7 @@ fn body(
                 if parts.len() == 2 && !negate {
                     let target = match instruction.target {
                         Slot::Temp(j) => {
-                            let j = index(j);
+                            let j = index(slots[j]);
                             quote!(tmp[#j])
                         }
                         Slot::Output(o) => output(o),
@@ -326,7 +383,7 @@ fn body(
                 let target = match instruction.target {
                     Slot::Temp(j) => {
                         uses.tmp = true;
-                        let j = index(j);
+                        let j = index(slots[j]);
                         quote!(tmp[#j])
                     }
                     Slot::Output(o) => output(o),
@@ -490,7 +547,7 @@ fn mode_tape(
         doc,
         statements,
         &uses,
-        tape.temps,
+        uses.tmp_slots,
         sizes,
         outputs,
         output_names,
@@ -918,7 +975,7 @@ pub fn source(
         );
         let (t, p) = (argument(uses.t, "t"), argument(uses.p, "p"));
         let local = uses.tmp.then(|| {
-            let count = index(s.tape.temps);
+            let count = index(uses.tmp_slots);
             quote!(let mut tmp = [0.0f64; #count];)
         });
         let name = format_ident!("scenario_input_{}", k);
