@@ -669,7 +669,7 @@ impl<'g> Deriver<'g> {
 
         // M at the probe point, once: it decides each row's sign (diagonal positive) and,
         // since negating rows keeps the rank, the full-rank self-check.
-        let entries: Vec<Atom> = mass.iter().map(|(_, _, m)| m.clone()).collect();
+        let entries: Vec<Atom> = entry_values(&mass).collect();
         let m_values = tape::build(&entries, &layout_atoms, &probe)
             .map(|tape| tape.evaluate_alloc(&probe))
             .map_err(|m| fail("symbolica", m))?;
@@ -897,22 +897,17 @@ impl<'g> Deriver<'g> {
             .collect();
         // For each parameter the equations read: ∂f/∂p, ∂(M v)/∂p by row and ∂M/∂p by entry.
         let mut by_parameter: BTreeMap<usize, ParameterDerivatives> = BTreeMap::new();
-        for (i, f) in rhs.iter().enumerate() {
-            for k in positions_in(f, &parameter_position) {
-                let d = f.derivative(self.symbols.parameters[k]);
-                by_parameter.entry(k).or_default().rhs.push((i, d));
-            }
-        }
-        for (i, mv) in mass_times_rate.iter().enumerate() {
-            for k in positions_in(mv, &parameter_position) {
-                let d = mv.derivative(self.symbols.parameters[k]);
-                by_parameter
-                    .entry(k)
-                    .or_default()
-                    .mass_times_rate
-                    .push((i, d));
-            }
-        }
+        let mut by_row =
+            |rows: &[Atom], column: fn(&mut ParameterDerivatives) -> &mut Vec<(usize, Atom)>| {
+                for (i, x) in rows.iter().enumerate() {
+                    for k in positions_in(x, &parameter_position) {
+                        let d = x.derivative(self.symbols.parameters[k]);
+                        column(by_parameter.entry(k).or_default()).push((i, d));
+                    }
+                }
+            };
+        by_row(&rhs, |d| &mut d.rhs);
+        by_row(&mass_times_rate, |d| &mut d.mass_times_rate);
         for (i, j, m) in &mass {
             for k in positions_in(m, &parameter_position) {
                 let d = m.derivative(self.symbols.parameters[k]);
