@@ -219,6 +219,15 @@ fn body(
 ) -> Vec<TokenStream> {
     let (slots, slot_count) = temp_slots(tape);
     uses.tmp_slots = slot_count;
+    // Where a temporary or an output lives in the generated code.
+    let place = |slot: Slot| match slot {
+        Slot::Temp(j) => {
+            let j = index(slots[j]);
+            quote!(tmp[#j])
+        }
+        Slot::Output(o) => output(o),
+        Slot::Input(_) | Slot::Constant(_) => unreachable!("tapes write temporaries and outputs"),
+    };
     let mut sources: HashMap<Slot, Source> = HashMap::new();
     let mut statements = Vec::new();
     for instruction in &tape.instructions {
@@ -233,15 +242,10 @@ fn body(
                         let k = index(*k);
                         (quote!(pre[#k]), true)
                     }
-                    _ => match slot {
-                        Slot::Temp(j) => {
-                            uses.tmp = true;
-                            let j = index(slots[j]);
-                            (quote!(tmp[#j]), false)
-                        }
-                        Slot::Output(o) => (output(o), false),
-                        _ => unreachable!(),
-                    },
+                    _ => {
+                        uses.tmp |= matches!(slot, Slot::Temp(_));
+                        (place(slot), false)
+                    }
                 },
             }
         };
@@ -257,6 +261,7 @@ fn body(
                     args.iter().map(|&a| operand(a, &mut local)).collect();
                 // Folded by hand: `#(#xs)**` in quote is not a product.
                 let add = matches!(instruction.op, Op::Add(_));
+                let minus_one = literal(-1.0).to_string();
                 let join = |items: Vec<TokenStream>| {
                     items.into_iter().reduce(|acc, e| {
                         if add {
@@ -273,7 +278,6 @@ fn body(
                     Some(h) if constants >= 2 && constants < parts.len() => {
                         let (fixed, varying): (Vec<_>, Vec<_>) =
                             parts.into_iter().partition(|(_, c)| *c);
-                        let minus_one = literal(-1.0).to_string();
                         let (signs, factors): (Vec<_>, Vec<_>) = fixed
                             .into_iter()
                             .map(|(e, _)| e)
@@ -296,7 +300,6 @@ fn body(
                 };
                 let constant = parts.iter().all(|(_, c)| *c);
                 // A factor of −1 is a negation (exact, so no bit changes).
-                let minus_one = literal(-1.0).to_string();
                 let negations = if add {
                     0
                 } else {
@@ -317,15 +320,7 @@ fn body(
                     negations % 2 == 1 && !parts.iter().all(|(e, _)| e.to_string() == minus_one);
                 negate_after = negate && parts.len() > LONGEST_OPERATION;
                 if parts.len() == 2 && !negate {
-                    let target = match instruction.target {
-                        Slot::Temp(j) => {
-                            let j = index(slots[j]);
-                            quote!(tmp[#j])
-                        }
-                        Slot::Output(o) => output(o),
-                        _ => unreachable!("tapes write temporaries and outputs"),
-                    }
-                    .to_string();
+                    let target = place(instruction.target).to_string();
                     for (mine, other) in [(0, 1), (1, 0)] {
                         if parts[mine].0.to_string() == target && compound.is_none() {
                             compound = Some((add, parts[mine].0.clone(), parts[other].0.clone()));
@@ -380,15 +375,8 @@ fn body(
                 uses.p |= local.p;
                 uses.tmp |= local.tmp;
                 uses.pre |= local.pre;
-                let target = match instruction.target {
-                    Slot::Temp(j) => {
-                        uses.tmp = true;
-                        let j = index(slots[j]);
-                        quote!(tmp[#j])
-                    }
-                    Slot::Output(o) => output(o),
-                    _ => unreachable!("tapes write temporaries and outputs"),
-                };
+                uses.tmp |= matches!(instruction.target, Slot::Temp(_));
+                let target = place(instruction.target);
                 match &compound {
                     Some((true, _, other)) => statements.push(quote!(#target += #other;)),
                     Some((false, _, other)) => statements.push(quote!(#target *= #other;)),
@@ -467,12 +455,12 @@ fn tape_function(
     doc: &str,
     statements: Vec<TokenStream>,
     uses: &Uses,
-    temps: usize,
     sizes: [usize; 3],
     outputs: TokenStream,
     output_names: TokenStream,
 ) -> Emitted {
     let [n, nu, np] = sizes.map(index);
+    let temps = uses.tmp_slots;
     if statements.len() <= STATEMENTS_PER_FUNCTION {
         let (t, q, qdot, u, p, pre) = (
             argument(uses.t, "t"),
@@ -542,16 +530,7 @@ fn mode_tape(
 ) -> Emitted {
     let mut uses = Uses::default();
     let statements = body(tape, Inputs::Mode(layout), output, Some(hoisted), &mut uses);
-    tape_function(
-        name,
-        doc,
-        statements,
-        &uses,
-        uses.tmp_slots,
-        sizes,
-        outputs,
-        output_names,
-    )
+    tape_function(name, doc, statements, &uses, sizes, outputs, output_names)
 }
 
 /// The Rust source of a simulator for `equations`.
@@ -644,6 +623,12 @@ pub fn source(
             };
         };
         let diagonal = nnz == n && mode.mass_matrix.is_diagonal();
+        // A small mode's M entries and f, on the stack.
+        let evaluate = quote! {
+            let mut m = [0.0f64; #nnz_lit];
+            let mut f = [0.0f64; #n_lit];
+            #name(t, q, zero, u, &self.p, &self.pre, &mut m, &mut f, &mut self.tmp);
+        };
         let rate = if diagonal && dense {
             // Each state's own inertia or capacitance: q'_i = f_i / m_i.
             let divisions = entries.iter().enumerate().map(|(k, e)| {
@@ -651,9 +636,7 @@ pub fn source(
                 quote!(f[#i] /= m[#k];)
             });
             quote! {
-                let mut m = [0.0f64; #nnz_lit];
-                let mut f = [0.0f64; #n_lit];
-                #name(t, q, zero, u, &self.p, &self.pre, &mut m, &mut f, &mut self.tmp);
+                #evaluate
                 #(#divisions)*
                 qdot.copy_from_slice(&f);
                 f.iter().all(|x| x.is_finite())
@@ -692,9 +675,7 @@ pub fn source(
                     }
                 });
                 quote! {
-                    let mut m = [0.0f64; #nnz_lit];
-                    let mut f = [0.0f64; #n_lit];
-                    #name(t, q, zero, u, &self.p, &self.pre, &mut m, &mut f, &mut self.tmp);
+                    #evaluate
                     if !self.#factored {
                         return false;
                     }
@@ -709,9 +690,7 @@ pub fn source(
                     quote!(graphsim_core::sim::lu_solve)
                 };
                 quote! {
-                    let mut m = [0.0f64; #nnz_lit];
-                    let mut f = [0.0f64; #n_lit];
-                    #name(t, q, zero, u, &self.p, &self.pre, &mut m, &mut f, &mut self.tmp);
+                    #evaluate
                     let mut mm = [[0.0f64; #n_lit]; #n_lit];
                     #(#scatter)*
                     if !#solver(&mut mm, &mut f) {
@@ -722,7 +701,6 @@ pub fn source(
                 }
             }
         } else {
-            scratch_values = scratch_values.max(nnz);
             factor_inits[k] =
                 quote!(Some(graphsim_core::sim::SparseLu::new(#n_lit, &#pattern_name)));
             let fetch = quote! {
