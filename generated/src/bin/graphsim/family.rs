@@ -1,7 +1,7 @@
 //! `graphsim family`: a scalable model family written as a model file.
 
 use crate::EXIT_BAD_INPUT;
-use crate::input::write_atomically;
+use crate::input::write_or_print;
 use graphsim_core::families::{FAMILIES, family};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -29,12 +29,6 @@ pub fn run(args: &FamilyArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     };
     let text = graphsim_core::write_model(&model);
-    match &args.out {
-        Some(path) => {
-            write_atomically(path, text.as_bytes())?;
-            println!("wrote {}", path.display());
-        }
-        None => print!("{text}"),
-    }
+    write_or_print(args.out.as_deref(), &text)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -1,7 +1,7 @@
 //! `graphsim generate`: the Rust source a build script would generate, for inspection or vendoring.
 
 use crate::EXIT_BAD_INPUT;
-use crate::input::write_atomically;
+use crate::input::write_or_print;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -31,12 +31,6 @@ pub fn run(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::from(EXIT_BAD_INPUT));
         }
     };
-    match &args.out {
-        Some(out) => {
-            write_atomically(out, source.as_bytes())?;
-            println!("wrote {}", out.display());
-        }
-        None => print!("{source}"),
-    }
+    write_or_print(args.out.as_deref(), &source)?;
     Ok(ExitCode::SUCCESS)
 }

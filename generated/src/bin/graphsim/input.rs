@@ -139,6 +139,18 @@ pub fn load_checked(name: &str) -> Option<graphsim_core::Graph> {
     checked.graph
 }
 
+/// Writes `text` to `out` (atomically, saying so) or, without a path, to standard output.
+pub fn write_or_print(out: Option<&std::path::Path>, text: &str) -> anyhow::Result<()> {
+    match out {
+        Some(path) => {
+            write_atomically(path, text.as_bytes())?;
+            println!("wrote {}", path.display());
+        }
+        None => print!("{text}"),
+    }
+    Ok(())
+}
+
 /// Writes a file so that it is never seen half-written: into a temporary file beside it,
 /// then renamed over it. An interrupted or failed write leaves any earlier file intact.
 pub fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<()> {

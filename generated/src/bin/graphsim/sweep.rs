@@ -4,7 +4,7 @@
 
 use crate::EXIT_BAD_INPUT;
 use crate::characteristic::grid;
-use crate::input::{SystemSource, load_checked, write_atomically};
+use crate::input::{SystemSource, load_checked, write_atomically, write_or_print};
 use crate::simulate::{SolverArgs, csv};
 use graphsim_core::sim::{EventKind, HybridSystem, Trajectory, plan, simulate};
 use rayon::prelude::*;
@@ -216,13 +216,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
         return Err(e);
     }
     let table = summary_csv(&axes, &parameter_names, &output_names, &report, &outcomes);
-    match &args.out {
-        Some(path) => {
-            write_atomically(path, table.as_bytes())?;
-            println!("wrote {}", path.display());
-        }
-        None => print!("{table}"),
-    }
+    write_or_print(args.out.as_deref(), &table)?;
     let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
     let workers: HashSet<usize> = outcomes.iter().filter_map(|o| o.worker).collect();
     let busy: f64 = outcomes.iter().map(|o| o.seconds).sum();
