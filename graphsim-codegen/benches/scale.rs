@@ -100,10 +100,15 @@ fn structure(c: &mut Criterion) {
     for name in FAMILIES {
         let mut tree = c.benchmark_group(format!("tree_{name}"));
         tree.sample_size(10);
-        let graphs: Vec<(usize, graphsim_core::Graph)> =
-            sizes().iter().map(|&n| (n, graph_of(name, n))).collect();
-        for (n, graph) in &graphs {
-            let s = Structure::of(graph);
+        let graphs: Vec<(usize, graphsim_core::Graph, Structure)> = sizes()
+            .iter()
+            .map(|&n| {
+                let graph = graph_of(name, n);
+                let structure = Structure::of(&graph);
+                (n, graph, structure)
+            })
+            .collect();
+        for (n, _, s) in &graphs {
             let edges = s.tree_edges();
             tree.bench_with_input(BenchmarkId::from_parameter(n), &edges, |b, edges| {
                 b.iter(|| black_box(normal_tree(s.nodes, edges, &[])))
@@ -112,8 +117,7 @@ fn structure(c: &mut Criterion) {
         tree.finish();
         let mut matrices = c.benchmark_group(format!("matrices_{name}"));
         matrices.sample_size(10);
-        for (n, graph) in &graphs {
-            let s = Structure::of(graph);
+        for (n, graph, s) in &graphs {
             matrices.bench_with_input(BenchmarkId::from_parameter(n), graph, |b, graph| {
                 b.iter(|| {
                     black_box(fundamental_matrices(
