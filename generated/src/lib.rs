@@ -94,7 +94,12 @@ pub fn parse_builtin(builtin: &BuiltinModel) -> graphsim_core::Loaded {
                 .iter()
                 .find(|b| std::path::Path::new(b.path) == path)
                 .map(|b| b.source.to_owned())
-                .ok_or_else(|| format!("{} is not a built-in model", path.display()))
+                .ok_or_else(|| {
+                    std::io::Error::new(
+                        std::io::ErrorKind::NotFound,
+                        format!("{} is not a built-in model", path.display()),
+                    )
+                })
         },
     )
 }

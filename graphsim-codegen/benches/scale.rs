@@ -57,20 +57,20 @@ struct Structure {
 impl Structure {
     fn of(graph: &graphsim_core::Graph) -> Structure {
         let endpoints = graph
-            .topology
+            .topology()
             .edge_indices()
             .map(|e| {
-                let (from, to) = graph.topology.edge_endpoints(e).expect("an edge");
+                let (from, to) = graph.topology().edge_endpoints(e).expect("an edge");
                 Endpoints {
-                    from: graph.topology[from],
-                    to: graph.topology[to],
+                    from: graph.topology()[from],
+                    to: graph.topology()[to],
                 }
             })
             .collect();
         Structure {
-            nodes: graph.model.nodes.len(),
-            ids: graph.model.edges.iter().map(|e| e.id.clone()).collect(),
-            kinds: graph.kinds.clone(),
+            nodes: graph.model().nodes.len(),
+            ids: graph.model().edges.iter().map(|e| e.id.clone()).collect(),
+            kinds: graph.kinds().to_vec(),
             endpoints,
         }
     }
@@ -123,8 +123,8 @@ fn structure(c: &mut Criterion) {
                     black_box(fundamental_matrices(
                         s.nodes,
                         &s.endpoints,
-                        &graph.tree.branches,
-                        &graph.tree.chords,
+                        &graph.tree().branches,
+                        &graph.tree().chords,
                     ))
                 })
             });

@@ -35,6 +35,13 @@ pub enum VariableKind {
 }
 
 impl VariableKind {
+    pub const ALL: [VariableKind; 2] = [VariableKind::Through, VariableKind::Across];
+
+    /// `"through"` or `"across"` as the kind.
+    pub fn named(name: &str) -> Option<VariableKind> {
+        VariableKind::ALL.into_iter().find(|k| k.as_str() == name)
+    }
+
     pub fn as_str(self) -> &'static str {
         match self {
             VariableKind::Through => "through",

@@ -141,7 +141,7 @@ fn step_scenario(
             when: None,
         },
         solver: Solver {
-            method: "dopri5".to_owned(),
+            method: crate::sim::Method::Dopri5,
             ..Solver::default()
         },
     }

@@ -8,6 +8,7 @@
 //! This crate never links symbolica: what it knows of expressions is their syntax and
 //! the names they use.
 
+pub mod check;
 pub mod diagnostic;
 pub mod domain;
 pub mod equations;
@@ -21,10 +22,11 @@ pub mod sim;
 pub mod states;
 pub mod tree;
 
+pub use check::{Report, check};
 pub use diagnostic::{Diagnostic, Location, Place, Severity, SourceMap};
 pub use domain::{Domain, DomainRegistry, Variable, VariableKind, builtin_domains};
 pub use format::{Loaded, Resolver, parse_model, parse_model_with, read_model_file, write_model};
-pub use graph::{Component, Graph, Report, check};
+pub use graph::{Component, Graph};
 pub use matrices::{FundamentalMatrices, SignedMatrix};
 pub use model::*;
 pub use states::{Mode, State};
@@ -38,9 +40,6 @@ macro_rules! include_simulator {
         include!(concat!(env!("OUT_DIR"), "/", $name, ".rs"));
     };
 }
-
-/// The integration methods a scenario may ask for.
-pub const SOLVER_METHODS: &[&str] = &["rkf45", "dopri5", "ros2"];
 
 /// The README's Rust examples, compiled and run as doctests so they stay true.
 #[cfg(doctest)]

@@ -9,7 +9,7 @@
 
 use crate::domain::VariableKind;
 use crate::graph::Graph;
-use crate::model::{EdgeKind, TransducerKind};
+use crate::model::ElementMode;
 
 /// A primary unknown that appears differentiated: a state of the model.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -28,6 +28,11 @@ pub struct Mode {
 }
 
 impl Mode {
+    /// The mode of one two-mode element or switch here.
+    pub fn element_mode(&self, element: &str) -> Option<&str> {
+        crate::equations::element_mode(&self.elements, element)
+    }
+
     /// `22=locked,flow=forward`; `default` for a model without modes.
     pub fn name(&self) -> String {
         if self.elements.is_empty() {
@@ -44,19 +49,19 @@ impl Mode {
 impl Graph {
     /// The primary unknowns a variable of edge `e` is made of, each with its sign.
     pub fn in_primary_terms(&self, e: usize, variable: VariableKind) -> Vec<(usize, i8)> {
-        let (branch_row, chord_row) = (self.tree.branch_row(e), self.tree.chord_row(e));
+        let (branch_row, chord_row) = (self.tree().branch_row(e), self.tree().chord_row(e));
         match (variable, branch_row, chord_row) {
             (VariableKind::Across, Some(_), _) | (VariableKind::Through, _, Some(_)) => {
                 vec![(e, 1)]
             }
             // across_c + Σ B[c][b] across_b = 0
-            (VariableKind::Across, _, Some(r)) => self.matrices.circuit.rows[r]
+            (VariableKind::Across, _, Some(r)) => self.matrices().circuit.rows[r]
                 .iter()
                 .filter(|&&(col, _)| col != e)
                 .map(|&(col, s)| (col, -s))
                 .collect(),
             // through_b + Σ Q[b][c] through_c = 0
-            (VariableKind::Through, Some(r), _) => self.matrices.cutset.rows[r]
+            (VariableKind::Through, Some(r), _) => self.matrices().cutset.rows[r]
                 .iter()
                 .filter(|&&(col, _)| col != e)
                 .map(|&(col, s)| (col, -s))
@@ -65,22 +70,24 @@ impl Graph {
         }
     }
 
-    /// Edge variables that some terminal equation differentiates.
+    /// Edge variables that some terminal equation differentiates: each storage edge's,
+    /// and the rates a transducer's laws read (an inertial coupling's), by edge.
     fn differentiated(&self) -> Vec<(usize, VariableKind)> {
-        let mut out = Vec::new();
-        for (e, kind) in self.kinds.iter().enumerate() {
-            match kind {
-                EdgeKind::AcrossStorage => out.push((e, VariableKind::Across)),
-                EdgeKind::ThroughStorage | EdgeKind::Spring => out.push((e, VariableKind::Through)),
-                _ => {}
-            }
-        }
-        for t in &self.model.transducers {
-            if t.kind() == Some(TransducerKind::InertialCoupling) {
-                let a = self.edge_index(&t.edges[0]).expect("checked");
-                let b = self.edge_index(&t.edges[1]).expect("checked");
-                out.push((b, VariableKind::Through));
-                out.push((a, VariableKind::Across));
+        let mut out: Vec<(usize, VariableKind)> = self
+            .kinds()
+            .iter()
+            .enumerate()
+            .filter_map(|(e, kind)| kind.stores().map(|v| (e, v)))
+            .collect();
+        for t in &self.model().transducers {
+            let Some(kind) = t.kind() else { continue };
+            for law in kind.laws() {
+                for (port, quantity) in [law.left, law.right] {
+                    if quantity.rate {
+                        let e = self.edge_index(&t.edges[port.index()]).expect("checked");
+                        out.push((e, quantity.variable));
+                    }
+                }
             }
         }
         out
@@ -89,21 +96,21 @@ impl Graph {
     /// The states with every two-mode element free: branch across variables in tree
     /// order, then chord through variables in cotree order.
     pub fn states(&self) -> Vec<State> {
-        let mut is_state = vec![[false; 2]; self.model.edges.len()];
+        let mut is_state = vec![[false; 2]; self.model().edges.len()];
         for (e, variable) in self.differentiated() {
             for (p, _) in self.in_primary_terms(e, variable) {
-                let slot = if self.tree.contains(p) { 0 } else { 1 };
+                let slot = if self.tree().contains(p) { 0 } else { 1 };
                 is_state[p][slot] = true;
             }
         }
         let branch_states = self
-            .tree
+            .tree()
             .branches
             .iter()
             .filter(|&&b| is_state[b][0])
             .map(|&b| (b, VariableKind::Across));
         let chord_states = self
-            .tree
+            .tree()
             .chords
             .iter()
             .filter(|&&c| is_state[c][1])
@@ -118,18 +125,19 @@ impl Graph {
             .collect()
     }
 
-    /// Every combination of modes: two-mode edges first (model order), then switches.
+    /// Every combination of modes: two-mode edges first (model order), then switches;
+    /// within an element its modes in order, the first its default.
     pub fn modes(&self) -> Vec<Mode> {
         let mut elements: Vec<(String, Vec<String>)> = Vec::new();
-        for (e, kind) in self.kinds.iter().enumerate() {
-            if let Some(modes) = kind.modes() {
+        for (e, kind) in self.kinds().iter().enumerate() {
+            if !kind.modes().is_empty() {
                 elements.push((
                     self.edge(e).id.clone(),
-                    modes.iter().map(|m| (*m).to_owned()).collect(),
+                    kind.modes().iter().map(|m| m.name().to_owned()).collect(),
                 ));
             }
         }
-        for s in &self.model.switches {
+        for s in &self.model().switches {
             elements.push((s.name.clone(), s.modes.clone()));
         }
         let mut modes = vec![Mode {
@@ -150,21 +158,32 @@ impl Graph {
         modes
     }
 
-    /// The states of one mode: those of [`Graph::states`] less, for each locked clutch,
-    /// the state its zero across variable fixes (the last state it involves).
+    /// The mode a two-mode edge is in, in `mode`.
+    pub fn element_mode(&self, mode: &Mode, e: usize) -> Option<ElementMode> {
+        let id = &self.edge(e).id;
+        mode.elements
+            .iter()
+            .find(|(element, _)| element == id)
+            .and_then(|(_, m)| ElementMode::named(m))
+    }
+
+    /// The states of one mode: those of [`Graph::states`] less, for each element whose
+    /// mode holds its across variable at zero (a locked clutch), the state that fixes
+    /// (the last state it involves).
     pub fn states_in(&self, mode: &Mode) -> Vec<State> {
         let mut states = self.states();
-        for (element, m) in &mode.elements {
-            let Some(e) = self.edge_index(element) else {
+        for e in 0..self.kinds().len() {
+            if !self
+                .element_mode(mode, e)
+                .is_some_and(ElementMode::holds_across)
+            {
                 continue;
-            };
-            if self.kinds[e] == EdgeKind::OneWayClutch && m == "locked" {
-                let terms = self.in_primary_terms(e, VariableKind::Across);
-                if let Some(pos) = states.iter().rposition(|s| {
-                    s.variable == VariableKind::Across && terms.iter().any(|&(p, _)| p == s.edge)
-                }) {
-                    states.remove(pos);
-                }
+            }
+            let terms = self.in_primary_terms(e, VariableKind::Across);
+            if let Some(pos) = states.iter().rposition(|s| {
+                s.variable == VariableKind::Across && terms.iter().any(|&(p, _)| p == s.edge)
+            }) {
+                states.remove(pos);
             }
         }
         states

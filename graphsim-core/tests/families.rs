@@ -19,7 +19,7 @@ fn every_family_checks_with_the_states_its_structure_implies() {
             let expected = if *name == "rc-ladder" { n } else { 2 * n };
             assert_eq!(states, expected, "{name} {n}");
             // A spanning tree: one branch fewer than the nodes.
-            assert_eq!(graph.tree.branches.len(), model.nodes.len() - 1);
+            assert_eq!(graph.tree().branches.len(), model.nodes.len() - 1);
             let text = write_model(&model);
             let again = parse_model(Path::new("family.toml"), &text).model.unwrap();
             assert_eq!(again, model, "{name} {n} round trip");

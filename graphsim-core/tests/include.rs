@@ -53,14 +53,17 @@ value = "b"
     )
 }
 
-fn files(path: &Path) -> Result<String, String> {
+fn files(path: &Path) -> std::io::Result<String> {
     match path.file_name().and_then(|n| n.to_str()) {
         Some("shaft.toml") => Ok(SHAFT.to_owned()),
         Some("self.toml") => {
             Ok("[model]\nname = \"loop\"\n[[include]]\nfile = \"self.toml\"\n".to_owned())
         }
         Some("broken.toml") => Ok("[model]\nname = \"broken\"\n[[edge]]\nid = 3\n".to_owned()),
-        _ => Err(format!("cannot read {}: no such file", path.display())),
+        _ => Err(std::io::Error::new(
+            std::io::ErrorKind::NotFound,
+            "no such file",
+        )),
     }
 }
 
@@ -86,7 +89,7 @@ fn an_included_graph_joins_at_the_named_nodes() {
     assert_eq!(model.tree, None, "the host has no pinned tree");
     assert_eq!(model.tree_preference, ["J1"]);
     let graph = check(&model).graph.expect("checks");
-    assert_eq!(graph.tree.branches.len(), 1);
+    assert_eq!(graph.tree().branches.len(), 1);
     // Written out, the joined model reads back the same (the include expanded).
     let written = graphsim_core::write_model(&model);
     let again = graphsim_core::parse_model(Path::new("w.toml"), &written)

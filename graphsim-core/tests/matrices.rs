@@ -10,19 +10,19 @@ use proptest::prelude::*;
 #[test]
 fn fig2_tree_and_matrices_by_hand() {
     let graph = load_graph(&models_dir().join("rotational_msd.toml"));
-    let ids: Vec<&str> = graph.model.edges.iter().map(|e| e.id.as_str()).collect();
+    let ids: Vec<&str> = graph.model().edges.iter().map(|e| e.id.as_str()).collect();
     assert_eq!(ids, ["k1", "r2", "I3", "c4", "F5"]);
     // The paper: "the edge marked I3 can be considered as a tree ... the cotree would
     // include the edges k1, r, c4 and F5".
-    assert_eq!(graph.tree.branches, [2]);
-    assert_eq!(graph.tree.chords, [0, 1, 3, 4]);
+    assert_eq!(graph.tree().branches, [2]);
+    assert_eq!(graph.tree().chords, [0, 1, 3, 4]);
     // Torques on the disk node: k1, r2, I3, c4 leave it, F5 enters it.
     // τk + τr + τI + τc − τF = 0.
-    assert_eq!(graph.matrices.cutset.dense_row(0), [1, 1, 1, 1, -1]);
+    assert_eq!(graph.matrices().cutset.dense_row(0), [1, 1, 1, 1, -1]);
     // Each passive chord is parallel to I3 with the same orientation (ω_chord = ω_I3);
     // the driver points the other way (ω_F = −ω_I3).
     let circuit: Vec<Vec<i8>> = (0..4)
-        .map(|r| graph.matrices.circuit.dense_row(r))
+        .map(|r| graph.matrices().circuit.dense_row(r))
         .collect();
     assert_eq!(
         circuit,
@@ -49,8 +49,8 @@ fn every_shipped_model_obeys_the_laws() {
 #[test]
 fn torque_converter_keeps_the_paper_tree() {
     let graph = load_graph(&models_dir().join("torque_converter.toml"));
-    let id = |e: usize| graph.model.edges[e].id.as_str();
-    let tree: Vec<&str> = graph.tree.branches.iter().map(|&e| id(e)).collect();
+    let id = |e: usize| graph.model().edges[e].id.as_str();
+    let tree: Vec<&str> = graph.tree().branches.iter().map(|&e| id(e)).collect();
     assert_eq!(
         tree,
         [
@@ -59,7 +59,7 @@ fn torque_converter_keeps_the_paper_tree() {
         ]
     );
     let hydraulic_chords: Vec<&str> = graph
-        .tree
+        .tree()
         .chords
         .iter()
         .filter(|&&e| graph.domain_of_edge(e).name == "hydraulic")
@@ -69,9 +69,9 @@ fn torque_converter_keeps_the_paper_tree() {
     // One flow through the whole loop: every hydraulic branch's cutset is {branch, 29},
     // with the same orientation, so Q_branch = Q_29.
     let chord29 = graph.edge_index("29").unwrap();
-    for (r, &b) in graph.tree.branches.iter().enumerate() {
+    for (r, &b) in graph.tree().branches.iter().enumerate() {
         if graph.domain_of_edge(b).name == "hydraulic" {
-            let row = &graph.matrices.cutset.rows[r];
+            let row = &graph.matrices().cutset.rows[r];
             assert_eq!(row, &{
                 let mut expected = vec![(b, 1), (chord29, -1)];
                 expected.sort();
@@ -81,23 +81,23 @@ fn torque_converter_keeps_the_paper_tree() {
     }
     // The single hydraulic circuit sums all fifteen pressure drops.
     let r29 = graph
-        .tree
+        .tree()
         .chords
         .iter()
         .position(|&c| c == chord29)
         .unwrap();
-    let row = &graph.matrices.circuit.rows[r29];
+    let row = &graph.matrices().circuit.rows[r29];
     assert_eq!(row.len(), 15);
     assert!(row.iter().all(|&(_, s)| s == 1));
     // The pump node balance (cutset of branch 5): τ5 + τ6 + τ7 + τ3 − τ4 = 0 in
     // graphsim's orientation, where ports 3 and driver 4 point into the pump.
     let r5 = graph
-        .tree
+        .tree()
         .branches
         .iter()
         .position(|&b| id(b) == "5")
         .unwrap();
-    let mut signs: Vec<(&str, i8)> = graph.matrices.cutset.rows[r5]
+    let mut signs: Vec<(&str, i8)> = graph.matrices().cutset.rows[r5]
         .iter()
         .map(|&(e, s)| (id(e), s))
         .collect();
@@ -168,9 +168,9 @@ proptest! {
         match &report.graph {
             Some(graph) => {
                 // A normal tree: every across driver is a branch, no through driver is.
-                for (e, edge) in graph.model.edges.iter().enumerate() {
-                    if edge.type_name == "voltage_source" { prop_assert!(graph.tree.contains(e)); }
-                    if edge.type_name == "current_source" { prop_assert!(!graph.tree.contains(e)); }
+                for (e, edge) in graph.model().edges.iter().enumerate() {
+                    if edge.type_name == "voltage_source" { prop_assert!(graph.tree().contains(e)); }
+                    if edge.type_name == "current_source" { prop_assert!(!graph.tree().contains(e)); }
                 }
                 assert_fundamental_laws(graph, edges.len() as u64);
             }

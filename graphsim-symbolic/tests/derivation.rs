@@ -383,9 +383,7 @@ fn tellegen_holds_in_every_mode_of_every_model() {
         let g = graph(name);
         let eq = graphsim_symbolic::derive_with(
             &g,
-            graphsim_symbolic::Options {
-                all_edge_variables: true,
-            },
+            graphsim_symbolic::Options::default().with_all_edge_variables(),
         )
         .unwrap();
         let params = eq.parameter_values();
@@ -419,7 +417,7 @@ fn tellegen_holds_in_every_mode_of_every_model() {
                         .unwrap_or_else(|| panic!("{n}"))]
                 };
                 let (mut sum, mut scale) = (0.0, 0.0);
-                for e in 0..g.model.edges.len() {
+                for e in 0..g.model().edges.len() {
                     let term = value(&g.edge_variable_name(e, graphsim_core::VariableKind::Across))
                         * value(&g.edge_variable_name(e, graphsim_core::VariableKind::Through));
                     sum += term;

@@ -44,7 +44,7 @@ fn the_converter_comes_in_whole_and_joins_at_the_named_nodes() {
     let graph = check(&driveline).graph.expect("the driveline checks");
     for branch in converter.tree.as_ref().unwrap() {
         let e = graph.edge_index(branch).unwrap();
-        assert!(graph.tree.contains(e), "branch {branch}");
+        assert!(graph.tree().contains(e), "branch {branch}");
     }
     assert!(
         !driveline

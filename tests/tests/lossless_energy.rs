@@ -54,7 +54,7 @@ proptest! {
         }
         let model = builder.build();
         let graph = check(&model).graph.expect("valid");
-        let Ok(equations) = graphsim_symbolic::derive_with(&graph, graphsim_symbolic::Options { all_edge_variables: true }) else {
+        let Ok(equations) = graphsim_symbolic::derive_with(&graph, graphsim_symbolic::Options::default().with_all_edge_variables()) else {
             // A graph whose storage is all dependent has no state of its own; skip it.
             return Ok(());
         };

@@ -40,7 +40,7 @@ fn the_states_the_tree_implies_are_the_states_derived() {
                 .collect();
             assert_eq!(kept, symbolic, "{} mode {}", path.display(), mode.name());
             let has_transformer = graph
-                .model
+                .model()
                 .transducers
                 .iter()
                 .any(|t| t.type_name == "transformer");

@@ -17,7 +17,7 @@ fn graph() -> graphsim_core::Graph {
 #[test]
 fn edges_have_the_paper_numbers_and_roles() {
     let g = graph();
-    let kind = |id: &str| g.kinds[g.edge_index(id).unwrap_or_else(|| panic!("edge {id}"))];
+    let kind = |id: &str| g.kinds()[g.edge_index(id).unwrap_or_else(|| panic!("edge {id}"))];
     let domain = |id: &str| g.domain_of_edge(g.edge_index(id).unwrap()).name.clone();
     // Spec section 1, row by row.
     let table: &[(&str, EdgeKind, &str)] = &[
@@ -51,19 +51,19 @@ fn edges_have_the_paper_numbers_and_roles() {
         ("28", EdgeKind::Loss, "hydraulic"),
         ("29", EdgeKind::Port, "hydraulic"),
     ];
-    assert_eq!(g.model.edges.len(), table.len());
+    assert_eq!(g.model().edges.len(), table.len());
     for (id, k, d) in table {
         assert_eq!(kind(id), *k, "edge {id}");
         assert_eq!(&domain(id), d, "edge {id}");
     }
-    assert_eq!(g.components.len(), 2, "two disconnected subgraphs");
+    assert_eq!(g.components().len(), 2, "two disconnected subgraphs");
 }
 
 #[test]
 fn transducer_pairs_are_the_papers() {
     let g = graph();
     let mut pairs: Vec<(String, String, TransducerKind)> = g
-        .model
+        .model()
         .transducers
         .iter()
         .map(|t| (t.edges[0].clone(), t.edges[1].clone(), t.kind().unwrap()))
@@ -88,7 +88,7 @@ fn transducer_pairs_are_the_papers() {
 fn parameters_and_initial_state_are_appendix_a() {
     let g = graph();
     let p = |name: &str| {
-        g.model
+        g.model()
             .parameters
             .iter()
             .find(|p| p.name == name)
@@ -125,7 +125,7 @@ fn parameters_and_initial_state_are_appendix_a() {
         assert!((p(name) - f64::to_radians(degrees)).abs() < 1e-15, "{name}");
     }
     let forward = g
-        .model
+        .model()
         .scenarios
         .iter()
         .find(|s| s.name == "paper-forward")

@@ -7,6 +7,7 @@
 //! map, and stops on the scenario's condition. Nothing here knows about symbolica.
 
 mod interpreted;
+mod method;
 mod plan;
 mod runner;
 mod sensitivity;
@@ -15,9 +16,10 @@ mod sparse;
 mod steady;
 
 pub use interpreted::InterpretedSystem;
+pub use method::Method;
 pub use plan::{InputPlan, Plan, TimeFunction, plan};
 pub use runner::{
-    Event, EventKind, Method, RunSetup, Sample, Settings, SimError, StopRule, Trajectory, simulate,
+    Event, EventKind, RunSetup, Sample, Settings, SimError, StopRule, Trajectory, simulate,
 };
 pub use sensitivity::{SensitivitySystem, sensitivity_name};
 pub use solve::{cholesky_factor, cholesky_solve, cholesky_substitute, lu_solve};

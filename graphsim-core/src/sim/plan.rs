@@ -1,7 +1,7 @@
 //! From a model's scenario to a [`RunSetup`]: inputs as functions of time, the initial
 //! mode and state, the stop rule and the solver settings.
 
-use super::{HybridSystem, Method, RunSetup, Settings, StopRule};
+use super::{HybridSystem, RunSetup, Settings, StopRule};
 use crate::expr;
 use crate::model::{InputFunction, Model, Scenario};
 
@@ -146,12 +146,6 @@ pub fn plan(
         ),
         None => None,
     };
-    let method = Method::named(&scenario.solver.method).ok_or_else(|| {
-        format!(
-            "scenario `{name}`: unknown solver method `{}`",
-            scenario.solver.method
-        )
-    })?;
     Ok(Plan {
         scenario: name.to_owned(),
         t_start: scenario.t_start,
@@ -161,7 +155,7 @@ pub fn plan(
         inputs,
         stop,
         settings: Settings {
-            method,
+            method: scenario.solver.method,
             rtol: scenario.solver.rtol,
             atol: scenario.solver.atol,
             max_steps: scenario.solver.max_steps,

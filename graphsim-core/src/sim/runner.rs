@@ -2,48 +2,25 @@
 // Stage sums read as the tableau writes them, with indices.
 #![allow(clippy::needless_range_loop)]
 
-use super::{HybridSystem, SwitchPoint};
+use super::{HybridSystem, Method, SwitchPoint};
 use crate::equations::Direction;
 use std::fmt;
 
-/// An embedded Runge-Kutta pair.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Method {
-    /// Runge-Kutta-Fehlberg 4(5), the paper's method (the fifth-order solution is kept).
-    Rkf45,
-    /// Dormand-Prince 5(4).
-    Dopri5,
-    /// ROS2, a linearly implicit Rosenbrock-W method (order 2, L-stable, embedded order 1)
-    /// through the system's Jacobians and mass matrix: for stiff models.
-    Ros2,
+/// The explicit pair, or for ROS2 a stand-in with its stage count (two solves and
+/// two right-hand sides, not FSAL).
+fn tableau(method: Method) -> &'static Tableau {
+    match method {
+        Method::Rkf45 => &RKF45,
+        Method::Dopri5 => &DOPRI5,
+        Method::Ros2 => &ROS2_STAGES,
+    }
 }
 
-impl Method {
-    pub fn named(name: &str) -> Option<Method> {
-        match name {
-            "rkf45" => Some(Method::Rkf45),
-            "dopri5" => Some(Method::Dopri5),
-            "ros2" => Some(Method::Ros2),
-            _ => None,
-        }
-    }
-
-    /// The explicit pair, or for ROS2 a stand-in with its stage count (two solves and
-    /// two right-hand sides, not FSAL).
-    fn tableau(self) -> &'static Tableau {
-        match self {
-            Method::Rkf45 => &RKF45,
-            Method::Dopri5 => &DOPRI5,
-            Method::Ros2 => &ROS2_STAGES,
-        }
-    }
-
-    /// The step-size controller's exponent, 1/(order of the error estimate + 1).
-    fn error_exponent(self) -> f64 {
-        match self {
-            Method::Rkf45 | Method::Dopri5 => 0.2,
-            Method::Ros2 => 0.5,
-        }
+/// The step-size controller's exponent, 1/(order of the error estimate + 1).
+fn error_exponent(method: Method) -> f64 {
+    match method {
+        Method::Rkf45 | Method::Dopri5 => 0.2,
+        Method::Ros2 => 0.5,
     }
 }
 
@@ -219,7 +196,7 @@ fn advance(
 ) -> bool {
     match method {
         Method::Ros2 => ros2_step(system, inputs, s, mode, t, y, h),
-        _ => step(system, inputs, method.tableau(), s, mode, t, y, h),
+        _ => step(system, inputs, tableau(method), s, mode, t, y, h),
     }
 }
 
@@ -617,7 +594,7 @@ pub fn simulate(
     system: &mut dyn HybridSystem,
     setup: &RunSetup<'_>,
 ) -> Result<Trajectory, SimError> {
-    let tableau = setup.settings.method.tableau();
+    let tableau = tableau(setup.settings.method);
     let modes = system.modes().to_vec();
     let output_names = system.output_names().to_vec();
     let n_inputs = system.input_names().len();
@@ -849,7 +826,7 @@ pub fn simulate(
         let factor = if err == 0.0 {
             5.0
         } else {
-            (0.9 * err.powf(-setup.settings.method.error_exponent())).clamp(0.2, 5.0)
+            (0.9 * err.powf(-error_exponent(setup.settings.method))).clamp(0.2, 5.0)
         };
         if err > 1.0 {
             trajectory.rejected_steps += 1;

@@ -57,18 +57,18 @@ pub fn to_f64(m: &DMatrix<i32>) -> DMatrix<f64> {
 /// those of a spanning forest, and Kirchhoff's and Tellegen's laws hold for random
 /// potentials and chord flows.
 pub fn assert_fundamental_laws(graph: &Graph, seed: u64) {
-    let q = to_f64(&graph.matrices.cutset.dense());
-    let b = to_f64(&graph.matrices.circuit.dense());
+    let q = to_f64(&graph.matrices().cutset.dense());
+    let b = to_f64(&graph.matrices().circuit.dense());
     let a = to_f64(&graph.incidence());
     let a_reduced = to_f64(&graph.reduced_incidence());
-    let n_edges = graph.model.edges.len();
-    let n_branches = graph.tree.branches.len();
+    let n_edges = graph.model().edges.len();
+    let n_branches = graph.tree().branches.len();
     assert_eq!(
         n_branches,
-        graph.model.nodes.len() - graph.components.len(),
+        graph.model().nodes.len() - graph.components().len(),
         "spanning forest size"
     );
-    assert_eq!(n_branches + graph.tree.chords.len(), n_edges);
+    assert_eq!(n_branches + graph.tree().chords.len(), n_edges);
     assert_eq!((q.nrows(), q.ncols()), (n_branches, n_edges));
     assert_eq!((b.nrows(), b.ncols()), (n_edges - n_branches, n_edges));
     assert!((&q * b.transpose()).iter().all(|&x| x == 0.0), "Q Bᵀ = 0");
@@ -80,17 +80,17 @@ pub fn assert_fundamental_laws(graph: &Graph, seed: u64) {
         "entries are -1, 0, 1"
     );
     // Each branch row of Q has its own +1; each chord row of B likewise.
-    for (r, &br) in graph.tree.branches.iter().enumerate() {
+    for (r, &br) in graph.tree().branches.iter().enumerate() {
         assert_eq!(q[(r, br)], 1.0);
-        for (r2, &other) in graph.tree.branches.iter().enumerate() {
+        for (r2, &other) in graph.tree().branches.iter().enumerate() {
             if r2 != r {
                 assert_eq!(q[(r, other)], 0.0, "Q is the identity on the branches");
             }
         }
     }
-    for (r, &ch) in graph.tree.chords.iter().enumerate() {
+    for (r, &ch) in graph.tree().chords.iter().enumerate() {
         assert_eq!(b[(r, ch)], 1.0);
-        for (r2, &other) in graph.tree.chords.iter().enumerate() {
+        for (r2, &other) in graph.tree().chords.iter().enumerate() {
             if r2 != r {
                 assert_eq!(b[(r, other)], 0.0, "B is the identity on the chords");
             }
@@ -128,16 +128,16 @@ pub fn assert_fundamental_laws(graph: &Graph, seed: u64) {
             .wrapping_add(1442695040888963407);
         ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     };
-    let x = nalgebra::DVector::from_fn(graph.model.nodes.len(), |_, _| random());
+    let x = nalgebra::DVector::from_fn(graph.model().nodes.len(), |_, _| random());
     let across = a.transpose() * &x;
     assert!((&b * &across).amax() < 1e-12, "circuit law");
     let mut through = nalgebra::DVector::zeros(n_edges);
-    for &c in &graph.tree.chords {
+    for &c in &graph.tree().chords {
         through[c] = random();
     }
-    for (r, &br) in graph.tree.branches.iter().enumerate() {
+    for (r, &br) in graph.tree().branches.iter().enumerate() {
         let rest: f64 = graph
-            .tree
+            .tree()
             .chords
             .iter()
             .map(|&c| q[(r, c)] * through[c])

@@ -65,14 +65,14 @@ pub fn run(args: &CharacteristicArgs) -> anyhow::Result<ExitCode> {
     let Some(graph) = load_checked(&args.model) else {
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     };
-    let Some(spec) = graph.model.characteristic.clone() else {
+    let Some(spec) = graph.model().characteristic.clone() else {
         eprintln!(
             "error: model `{}` has no [characteristic] table naming its input and output shafts; add one, e.g.\n\
              [characteristic]\n\
              input = {{ speed = \"omega_p\", torque = \"pump_torque\" }}\n\
              output = {{ speed = \"omega_t\", torque = \"turbine_torque\" }}\n\
              input_speed = 280",
-            graph.model.name
+            graph.model().name
         );
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     };
@@ -113,7 +113,7 @@ pub fn run(args: &CharacteristicArgs) -> anyhow::Result<ExitCode> {
         println!("wrote {}", out.display());
     }
     if let Some(dir) = &args.plot {
-        for written in figures(dir, &graph.model.name, &map)? {
+        for written in figures(dir, &graph.model().name, &map)? {
             println!("wrote {}", written.display());
         }
     }

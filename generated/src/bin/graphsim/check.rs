@@ -53,14 +53,18 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn summary(graph: &Graph) -> String {
-    let model = &graph.model;
+    let model = &graph.model();
     let mut s = String::new();
     let _ = writeln!(s, "model {}: {}", model.name, model.description);
-    let mut used: Vec<&str> = graph.components.iter().map(|c| c.domain.as_str()).collect();
+    let mut used: Vec<&str> = graph
+        .components()
+        .iter()
+        .map(|c| c.domain.as_str())
+        .collect();
     used.dedup();
     let _ = writeln!(s, "\ndomains:");
     for name in used {
-        let d = graph.domains.get(name).expect("checked");
+        let d = graph.domains().get(name).expect("checked");
         let _ = writeln!(
             s,
             "  {:<14} through {} {} [{}], across {} {} [{}]",
@@ -77,9 +81,9 @@ fn summary(graph: &Graph) -> String {
         s,
         "\nnodes: {} in {} connected subgraph(s)",
         model.nodes.len(),
-        graph.components.len()
+        graph.components().len()
     );
-    for c in &graph.components {
+    for c in graph.components() {
         let names: Vec<&str> = c
             .nodes
             .iter()
@@ -100,7 +104,7 @@ fn summary(graph: &Graph) -> String {
         "id", "type", "domain", "from->to", "tree"
     );
     for (e, edge) in model.edges.iter().enumerate() {
-        let place = if graph.tree.contains(e) {
+        let place = if graph.tree().contains(e) {
             "branch"
         } else {
             "chord"
@@ -123,7 +127,7 @@ fn summary(graph: &Graph) -> String {
             .collect::<Vec<_>>()
             .join(", ")
     };
-    let origin = if graph.tree.pinned {
+    let origin = if graph.tree().pinned {
         "pinned in the model file"
     } else {
         "normal tree, chosen automatically"
@@ -131,14 +135,14 @@ fn summary(graph: &Graph) -> String {
     let _ = writeln!(
         s,
         "\ntree ({origin}), {} branches: {}",
-        graph.tree.branches.len(),
-        ids(&graph.tree.branches)
+        graph.tree().branches.len(),
+        ids(&graph.tree().branches)
     );
     let _ = writeln!(
         s,
         "cotree, {} chords: {}",
-        graph.tree.chords.len(),
-        ids(&graph.tree.chords)
+        graph.tree().chords.len(),
+        ids(&graph.tree().chords)
     );
     let states = graph.states();
     let _ = writeln!(s, "\nstates the tree implies ({}):", states.len());
@@ -190,12 +194,12 @@ fn summary(graph: &Graph) -> String {
     let _ = writeln!(
         s,
         "\ncutset matrix {}x{} and circuit matrix {}x{} ({} and {} nonzeros)",
-        graph.matrices.cutset.rows.len(),
-        graph.matrices.cutset.columns,
-        graph.matrices.circuit.rows.len(),
-        graph.matrices.circuit.columns,
-        graph.matrices.cutset.nonzeros(),
-        graph.matrices.circuit.nonzeros()
+        graph.matrices().cutset.rows.len(),
+        graph.matrices().cutset.columns,
+        graph.matrices().circuit.rows.len(),
+        graph.matrices().circuit.columns,
+        graph.matrices().cutset.nonzeros(),
+        graph.matrices().circuit.nonzeros()
     );
     s
 }
@@ -220,7 +224,7 @@ fn json_report(graph: Option<&Graph>, diagnostics: &[Diagnostic], source: &Sourc
     let Some(graph) = graph else {
         return json!({ "valid": false, "diagnostics": diagnostics });
     };
-    let model = &graph.model;
+    let model = &graph.model();
     let edges: Vec<Value> = model
         .edges
         .iter()
@@ -230,7 +234,7 @@ fn json_report(graph: Option<&Graph>, diagnostics: &[Diagnostic], source: &Sourc
                 "id": edge.id,
                 "name": edge.name,
                 "type": edge.type_name,
-                "kind": graph.kinds[e],
+                "kind": graph.kinds()[e],
                 "domain": graph.domain_of_edge(e).name,
                 "from": edge.from,
                 "to": edge.to,
@@ -270,14 +274,14 @@ fn json_report(graph: Option<&Graph>, diagnostics: &[Diagnostic], source: &Sourc
         "nodes": model.nodes.iter().enumerate().map(|(n, node)| json!({
             "name": node.name,
             "domain": node.domain,
-            "datum": graph.components.iter().any(|c| c.datum == n),
+            "datum": graph.components().iter().any(|c| c.datum == n),
         })).collect::<Vec<_>>(),
         "edges": edges,
-        "tree": ids(&graph.tree.branches),
-        "cotree": ids(&graph.tree.chords),
-        "tree_pinned": graph.tree.pinned,
-        "cutset_matrix": rows(&graph.matrices.cutset),
-        "circuit_matrix": rows(&graph.matrices.circuit),
+        "tree": ids(&graph.tree().branches),
+        "cotree": ids(&graph.tree().chords),
+        "tree_pinned": graph.tree().pinned,
+        "cutset_matrix": rows(&graph.matrices().cutset),
+        "circuit_matrix": rows(&graph.matrices().circuit),
         "states": states(graph.states()),
         "modes": modes,
         "diagnostics": diagnostics,

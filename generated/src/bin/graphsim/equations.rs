@@ -32,9 +32,10 @@ pub fn run(args: &EquationsArgs) -> anyhow::Result<ExitCode> {
     let Some(graph) = load_checked(&args.model) else {
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     };
-    let options = graphsim_symbolic::Options {
-        all_edge_variables: args.all_variables,
-    };
+    let mut options = graphsim_symbolic::Options::default();
+    if args.all_variables {
+        options = options.with_all_edge_variables();
+    }
     crate::symbolica_notice();
     let equations = match graphsim_symbolic::derive_with(&graph, options) {
         Ok(e) => e,

@@ -75,7 +75,7 @@ impl SystemSource {
         graph: &graphsim_core::Graph,
         interpreted: bool,
     ) -> Result<SystemSource, std::process::ExitCode> {
-        if !interpreted && let Some(builtin) = graphsim_generated::builtin_for(&graph.model) {
+        if !interpreted && let Some(builtin) = graphsim_generated::builtin_for(graph.model()) {
             return Ok(SystemSource::Generated(builtin));
         }
         crate::symbolica_notice();

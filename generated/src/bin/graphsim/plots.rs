@@ -13,7 +13,7 @@ pub fn write_figures(
     names: &[String],
     trajectory: &Trajectory,
 ) -> anyhow::Result<Vec<PathBuf>> {
-    let model = graph.model.name.as_str();
+    let model = graph.model().name.as_str();
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let rows = if trajectory.grid.is_empty() {
         &trajectory.samples
@@ -82,14 +82,14 @@ pub fn write_figures(
 
 /// The unit of an output: a named variable's from its edge's domain, an output's as written.
 pub fn unit_of(graph: &graphsim_core::Graph, name: &str) -> Option<String> {
-    if let Some(v) = graph.model.variables.iter().find(|v| v.name == name) {
+    if let Some(v) = graph.model().variables.iter().find(|v| v.name == name) {
         let e = graph.edge_index(&v.edge)?;
         return Some(graph.domain_of_edge(e).variable(v.variable).unit.clone());
     }
-    if let Some(o) = graph.model.outputs.iter().find(|o| o.name == name) {
+    if let Some(o) = graph.model().outputs.iter().find(|o| o.name == name) {
         return Some(o.unit.clone());
     }
-    (0..graph.model.edges.len()).find_map(|e| {
+    (0..graph.model().edges.len()).find_map(|e| {
         [
             graphsim_core::VariableKind::Through,
             graphsim_core::VariableKind::Across,

@@ -82,7 +82,7 @@ pub fn run(args: &SensitivityArgs) -> anyhow::Result<ExitCode> {
         println!("wrote {}", out.display());
     }
     if let Some(dir) = &args.plot {
-        for written in figures(dir, &graph.model.name, &system, &trajectory)? {
+        for written in figures(dir, &graph.model().name, &system, &trajectory)? {
             println!("wrote {}", written.display());
         }
     }

@@ -114,8 +114,13 @@ pub fn prepare(
         eprintln!("error: {message}");
         ExitCode::from(EXIT_BAD_INPUT)
     };
-    let mut plan =
-        plan(&graph.model, scenario, system.as_ref(), expression.as_ref()).map_err(bad)?;
+    let mut plan = plan(
+        graph.model(),
+        scenario,
+        system.as_ref(),
+        expression.as_ref(),
+    )
+    .map_err(bad)?;
     solver.apply(&mut plan).map_err(bad)?;
     Ok(Prepared {
         source,

@@ -107,7 +107,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
     // Everything a run can get wrong in its setup is checked once, here.
     let (probe, expression) = source.make();
     if let Err(message) = plan(
-        &graph.model,
+        graph.model(),
         &args.scenario,
         probe.as_ref(),
         expression.as_ref(),
@@ -188,7 +188,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
                 }
                 let (mut system, expression) = source.make();
                 system.set_parameters(&values);
-                let result = run_one(system.as_mut(), expression.as_ref(), &graph.model, args);
+                let result = run_one(system.as_mut(), expression.as_ref(), graph.model(), args);
                 if let (Some(dir), Ok((trajectory, _))) = (&args.trajectories, &result) {
                     let path = dir.join(format!("run_{:05}.csv", k + 1));
                     if let Err(e) =

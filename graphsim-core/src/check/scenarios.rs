@@ -1,0 +1,332 @@
+//! Scenarios and the characteristic: inputs, initial values, modes, time span, stop
+//! condition and solver settings, each checked against the model.
+
+use super::scope::{Context, Meaning};
+use super::{Checker, closest, did_you_mean};
+use crate::diagnostic::{Diagnostic, Place};
+use crate::expr;
+use crate::model::*;
+use std::collections::HashSet;
+
+impl<'m> Checker<'m> {
+    /// The characteristic's speeds and guesses are named variables, its torques inputs.
+    pub(super) fn characteristic(&mut self) {
+        let model = self.model;
+        let Some(c) = &model.characteristic else {
+            return;
+        };
+        let at = |field: &str| Place::Characteristic(field.to_owned());
+        let variables = || model.variables.iter().map(|v| v.name.as_str());
+        let inputs = || model.inputs.iter().map(|u| u.name.as_str());
+        let mut names: Vec<(String, &str, bool)> = Vec::new();
+        for (side, shaft) in [("input", &c.input), ("output", &c.output)] {
+            names.push((format!("{side}.speed"), shaft.speed.as_str(), true));
+            names.push((format!("{side}.torque"), shaft.torque.as_str(), false));
+        }
+        for (name, _) in &c.guess {
+            names.push((format!("guess.{name}"), name.as_str(), true));
+        }
+        for (field, name, is_variable) in names {
+            let (known, kind, hint) = if is_variable {
+                (
+                    variables().any(|v| v == name),
+                    "named variable",
+                    did_you_mean(closest(name, variables())),
+                )
+            } else {
+                (
+                    inputs().any(|u| u == name),
+                    "input",
+                    did_you_mean(closest(name, inputs())),
+                )
+            };
+            if !known {
+                self.push(
+                    Diagnostic::error(
+                        "unknown-name",
+                        format!("characteristic `{field}` names `{name}`, which is not a {kind} of the model{hint}"),
+                    )
+                    .at(at(&field)),
+                );
+            }
+        }
+        if c.input.speed == c.output.speed || c.input.torque == c.output.torque {
+            self.push(
+                Diagnostic::error(
+                    "bad-characteristic",
+                    "the characteristic's input and output shafts must have different speeds and torques",
+                )
+                .at(at("")),
+            );
+        }
+        if !(c.input_speed.is_finite() && c.input_speed > 0.0) {
+            self.push(
+                Diagnostic::error(
+                    "bad-characteristic",
+                    format!(
+                        "characteristic `input_speed = {}` must be a positive number",
+                        c.input_speed
+                    ),
+                )
+                .at(at("input_speed")),
+            );
+        }
+    }
+
+    pub(super) fn scenarios(&mut self, kinds: &[Option<EdgeKind>]) {
+        let model = self.model;
+        let mut names = HashSet::new();
+        for (i, s) in model.scenarios.iter().enumerate() {
+            if !names.insert(s.name.as_str()) {
+                self.push(
+                    Diagnostic::error(
+                        "duplicate-scenario",
+                        format!("scenario `{}` is declared twice", s.name),
+                    )
+                    .at(Place::Scenario(i, String::new())),
+                );
+            }
+            self.scenario_inputs(i, s);
+            self.scenario_initial(i, s);
+            self.scenario_modes(i, s, kinds);
+            self.scenario_span(i, s);
+            self.scenario_solver(i, s);
+        }
+    }
+
+    fn scenario_inputs(&mut self, i: usize, s: &'m Scenario) {
+        let model = self.model;
+        let at = |field: &str| Place::Scenario(i, field.to_owned());
+        for (input, function) in &s.inputs {
+            if !model.inputs.iter().any(|x| &x.name == input) {
+                let hint =
+                    did_you_mean(closest(input, model.inputs.iter().map(|x| x.name.as_str())));
+                self.push(
+                    Diagnostic::error("unknown-input", format!("scenario `{}` sets input `{input}`, which the model does not declare{hint}", s.name))
+                        .at(at(&format!("inputs.{input}"))),
+                );
+            }
+            match function {
+                InputFunction::Expression(text) => {
+                    let what = format!("scenario `{}` input `{input}`", s.name);
+                    self.expression(
+                        text,
+                        at(&format!("inputs.{input}.expr")),
+                        Context::InputFunction,
+                        &what,
+                        &[],
+                    );
+                }
+                InputFunction::Ramp {
+                    from,
+                    to,
+                    start,
+                    duration,
+                } => {
+                    if ![*from, *to, *start, *duration]
+                        .iter()
+                        .all(|x| x.is_finite())
+                        || *duration <= 0.0
+                    {
+                        self.push(
+                            Diagnostic::error(
+                                "bad-input-function",
+                                format!("scenario `{}` input `{input}`: a ramp needs finite values and a positive duration", s.name),
+                            )
+                            .at(at(&format!("inputs.{input}"))),
+                        );
+                    }
+                }
+                InputFunction::Step {
+                    before,
+                    after,
+                    at: when,
+                } => {
+                    if ![*before, *after, *when].iter().all(|x| x.is_finite()) {
+                        self.push(
+                            Diagnostic::error(
+                                "bad-input-function",
+                                format!(
+                                    "scenario `{}` input `{input}`: a step needs finite values",
+                                    s.name
+                                ),
+                            )
+                            .at(at(&format!("inputs.{input}"))),
+                        );
+                    }
+                }
+                InputFunction::Constant(x) => {
+                    if !x.is_finite() {
+                        self.push(
+                            Diagnostic::error(
+                                "bad-input-function",
+                                format!(
+                                    "scenario `{}` input `{input}` is not a finite number",
+                                    s.name
+                                ),
+                            )
+                            .at(at(&format!("inputs.{input}"))),
+                        );
+                    }
+                }
+            }
+        }
+        for input in &model.inputs {
+            if !s.inputs.iter().any(|(name, _)| name == &input.name) {
+                self.push(
+                    Diagnostic::error(
+                        "missing-input",
+                        format!(
+                            "scenario `{}` gives no function for input `{}`",
+                            s.name, input.name
+                        ),
+                    )
+                    .at(at(""))
+                    .help(format!(
+                        "add `{} = ...` to the scenario's inputs (a number, ramp, step or expr)",
+                        input.name
+                    )),
+                );
+            }
+        }
+    }
+
+    fn scenario_initial(&mut self, i: usize, s: &Scenario) {
+        let at = |field: &str| Place::Scenario(i, field.to_owned());
+        for (name, value) in &s.initial {
+            let place = at(&format!("initial.{name}"));
+            match self.scope.get(name) {
+                Some(Meaning::Variable | Meaning::EdgeVariable) => {}
+                _ => self.push(
+                    Diagnostic::error("unknown-initial", format!("scenario `{}` gives an initial value to `{name}`, which is not a variable", s.name))
+                        .at(place.clone())
+                        .help("initial values name variables (see [variables]) or edge variables such as omega_5"),
+                ),
+            }
+            if !value.is_finite() {
+                self.push(
+                    Diagnostic::error(
+                        "bad-initial",
+                        format!(
+                            "scenario `{}`: the initial value of `{name}` is not a finite number",
+                            s.name
+                        ),
+                    )
+                    .at(place),
+                );
+            }
+        }
+    }
+
+    fn scenario_modes(&mut self, i: usize, s: &Scenario, kinds: &[Option<EdgeKind>]) {
+        let model = self.model;
+        let at = |field: &str| Place::Scenario(i, field.to_owned());
+        for (element, mode) in &s.modes {
+            let place = at(&format!("modes.{element}"));
+            let modes: Option<Vec<&str>> = if let Some(&e) = self.edge_index.get(element.as_str()) {
+                kinds[e]
+                    .map(EdgeKind::modes)
+                    .filter(|m| !m.is_empty())
+                    .map(|m| m.iter().map(|m| m.name()).collect())
+            } else {
+                model
+                    .switches
+                    .iter()
+                    .find(|sw| &sw.name == element)
+                    .map(|sw| sw.modes.iter().map(String::as_str).collect())
+            };
+            match modes {
+                None => self.push(
+                    Diagnostic::error(
+                        "unknown-mode-element",
+                        format!("scenario `{}` sets the mode of `{element}`, which is neither a two-mode edge nor a switch", s.name),
+                    )
+                    .at(place),
+                ),
+                Some(modes) if !modes.contains(&mode.as_str()) => self.push(
+                    Diagnostic::error(
+                        "unknown-mode",
+                        format!("scenario `{}`: `{element}` has modes {}, not `{mode}`", s.name, modes.join(", ")),
+                    )
+                    .at(place),
+                ),
+                Some(_) => {}
+            }
+        }
+    }
+
+    fn scenario_span(&mut self, i: usize, s: &Scenario) {
+        let at = |field: &str| Place::Scenario(i, field.to_owned());
+        if !(s.t_start.is_finite() && s.stop.t_end.is_finite() && s.stop.t_end > s.t_start) {
+            self.push(
+                Diagnostic::error(
+                    "bad-time-span",
+                    format!(
+                        "scenario `{}` ends at t = {} which is not after its start t = {}",
+                        s.name, s.stop.t_end, s.t_start
+                    ),
+                )
+                .at(at("stop")),
+            );
+        }
+        if let Some(when) = &s.stop.when {
+            match expr::comparison(when) {
+                Ok((_, used)) => {
+                    let what = format!("scenario `{}` stop condition", s.name);
+                    self.names_in_scope(
+                        when,
+                        &used,
+                        at("stop.when"),
+                        Context::StopCondition,
+                        &what,
+                        &[],
+                    );
+                }
+                Err(e) => self.push(
+                    Diagnostic::error(
+                        "expression-syntax",
+                        format!(
+                            "scenario `{}` stop condition `{when}`: {}",
+                            s.name, e.message
+                        ),
+                    )
+                    .at(at("stop.when"))
+                    .at_offset(e.offset),
+                ),
+            }
+        }
+    }
+
+    fn scenario_solver(&mut self, i: usize, s: &Scenario) {
+        let at = |field: &str| Place::Scenario(i, field.to_owned());
+        let solver = &s.solver;
+        for (name, value) in [("rtol", solver.rtol), ("atol", solver.atol)] {
+            if !(value.is_finite() && value > 0.0) {
+                self.push(
+                    Diagnostic::error(
+                        "bad-tolerance",
+                        format!(
+                            "scenario `{}`: solver {name} = {value} must be a positive number",
+                            s.name
+                        ),
+                    )
+                    .at(at("")),
+                );
+            }
+        }
+        if let Some(step) = solver.output_step
+            && !(step.is_finite() && step > 0.0)
+        {
+            self.push(
+                Diagnostic::error(
+                    "bad-output-step",
+                    format!(
+                        "scenario `{}`: output_step = {step} must be a positive number",
+                        s.name
+                    ),
+                )
+                .at(at("")),
+            );
+        }
+    }
+}

@@ -1,0 +1,129 @@
+//! `[[include]]`: another model file read, checked on its own and joined in.
+
+use super::read::{Reader, span_of};
+use super::schema::IncludeFile;
+use super::{MAX_INCLUDE_DEPTH, parse_at_depth};
+use crate::diagnostic::{EdgeField, Place, TransducerField};
+use crate::model::Model;
+use std::ops::Range;
+use std::path::Path;
+use toml::Spanned;
+
+impl Reader<'_> {
+    /// Reads an included model and joins it in. Its own problems are reported at the
+    /// `[[include]]` entry with their place in the included file; what comes in from it
+    /// points at the entry too.
+    pub(super) fn include(&mut self, model: &mut Model, k: usize, include: Spanned<IncludeFile>) {
+        let span = span_of(&include);
+        self.mark(Place::Include(k), span.clone());
+        let include = include.into_inner();
+        let name = include.file.into_inner();
+        if self.depth >= MAX_INCLUDE_DEPTH {
+            self.problem(
+                Place::Include(k),
+                "include-depth",
+                format!("`{name}`: includes nest more than {MAX_INCLUDE_DEPTH} deep (does a file include itself?)"),
+            );
+            return;
+        }
+        let path = self
+            .source
+            .file
+            .parent()
+            .unwrap_or(Path::new(""))
+            .join(&name);
+        let text = match (self.resolve)(&path) {
+            Ok(text) => text,
+            Err(e) => {
+                self.problem(
+                    Place::Include(k),
+                    "unreadable-include",
+                    format!("cannot read {}: {e}", path.display()),
+                );
+                return;
+            }
+        };
+        self.included.push(path.clone());
+        let loaded = parse_at_depth(&path, &text, self.resolve, self.depth + 1);
+        self.included.extend(loaded.files);
+        let mut failed = false;
+        for mut d in loaded.diagnostics {
+            failed |= d.is_error();
+            let at = loaded
+                .source
+                .locate(&d)
+                .map_or_else(|| path.display().to_string(), |l| l.to_string());
+            d.message = format!("in included {at}: {}", d.message);
+            d.place = Some(Place::Include(k));
+            d.span = None;
+            d.offset = None;
+            self.diagnostics.push(d);
+        }
+        let Some(other) = loaded.model.filter(|_| !failed) else {
+            return;
+        };
+        let before = Counts::of(model);
+        let nodes: Vec<(String, String)> = include.nodes.into_iter().collect();
+        if let Err(e) = model.join(other, &nodes) {
+            for p in e.problems {
+                self.problem(Place::Include(k), "include-clash", format!("`{name}`: {p}"));
+            }
+            return;
+        }
+        self.mark_joined(before, Counts::of(model), &span);
+    }
+
+    /// Everything that came in points at the `[[include]]` entry.
+    fn mark_joined(&mut self, before: Counts, after: Counts, span: &Range<usize>) {
+        type Mark = (usize, usize, fn(usize) -> Place);
+        let marks: [Mark; 8] = [
+            (before.edges, after.edges, |i| {
+                Place::Edge(i, EdgeField::Whole)
+            }),
+            (before.transducers, after.transducers, |i| {
+                Place::Transducer(i, TransducerField::Whole)
+            }),
+            (before.coefficients, after.coefficients, |i| {
+                Place::Coefficient(i, None)
+            }),
+            (before.parameters, after.parameters, Place::Parameter),
+            (before.variables, after.variables, Place::Variable),
+            (before.outputs, after.outputs, Place::Output),
+            (before.switches, after.switches, Place::Switch),
+            (before.nodes, after.nodes, Place::Node),
+        ];
+        for (from, to, place) in marks {
+            for i in from..to {
+                self.mark(place(i), span.clone());
+            }
+        }
+    }
+}
+
+/// How many entries of each kind a model has.
+#[derive(Clone, Copy)]
+struct Counts {
+    edges: usize,
+    transducers: usize,
+    coefficients: usize,
+    parameters: usize,
+    variables: usize,
+    outputs: usize,
+    switches: usize,
+    nodes: usize,
+}
+
+impl Counts {
+    fn of(model: &Model) -> Counts {
+        Counts {
+            edges: model.edges.len(),
+            transducers: model.transducers.len(),
+            coefficients: model.coefficients.len(),
+            parameters: model.parameters.len(),
+            variables: model.variables.len(),
+            outputs: model.outputs.len(),
+            switches: model.switches.len(),
+            nodes: model.nodes.len(),
+        }
+    }
+}

@@ -1,0 +1,119 @@
+//! The model file format: TOML read with serde, every entry's place in the file kept.
+//!
+//! Reading gives a [`Model`] and a [`SourceMap`]; writing turns a [`Model`] back into
+//! TOML that reads to the same model. The stages are modules: the file's schema (what
+//! serde reads), the reader (schema to [`Model`], one table at a time), the joining of
+//! `[[include]]`d files, and the writer. See `models/` for complete examples and the
+//! README for the reference of every table.
+
+mod include;
+mod read;
+mod schema;
+mod write;
+
+pub use write::write_model;
+
+use crate::diagnostic::{Diagnostic, Place, SourceMap};
+use crate::model::Model;
+use read::Reader;
+use schema::FileModel;
+use std::path::{Path, PathBuf};
+
+/// A model read from text: the model (when the text could be read at all), where its
+/// parts stand in the file, what went wrong while reading, and every file read.
+#[derive(Debug, Clone)]
+#[non_exhaustive]
+pub struct Loaded {
+    pub model: Option<Model>,
+    pub source: SourceMap,
+    pub diagnostics: Vec<Diagnostic>,
+    /// The files the model was read from: its own (when it came from a file), then
+    /// every file its `[[include]]`s pulled in, nested ones too. A build script reruns
+    /// when any of them changes.
+    pub files: Vec<PathBuf>,
+}
+
+/// Reads a model file from disk. An unreadable file is a diagnostic like any other.
+pub fn read_model_file(path: &Path) -> Loaded {
+    let mut loaded = match std::fs::read(path) {
+        Ok(bytes) => match String::from_utf8(bytes) {
+            Ok(text) => parse_model(path, &text),
+            Err(e) => failed(
+                path,
+                "",
+                Diagnostic::error(
+                    "not-utf8",
+                    format!(
+                        "the file is not UTF-8 text (invalid byte at offset {})",
+                        e.utf8_error().valid_up_to()
+                    ),
+                ),
+            ),
+        },
+        Err(e) => failed(
+            path,
+            "",
+            Diagnostic::error(
+                "unreadable-file",
+                format!("cannot read {}: {e}", path.display()),
+            ),
+        ),
+    };
+    loaded.files.insert(0, path.to_owned());
+    loaded
+}
+
+fn failed(path: &Path, text: &str, diagnostic: Diagnostic) -> Loaded {
+    Loaded {
+        model: None,
+        source: SourceMap::new(path, text),
+        diagnostics: vec![diagnostic],
+        files: Vec::new(),
+    }
+}
+
+/// Finds the text of the file an `[[include]]` names (the path is relative to the
+/// including file's directory, joined).
+pub type Resolver<'a> = &'a dyn Fn(&Path) -> std::io::Result<String>;
+
+/// How deep `[[include]]`s may nest (a file including itself would never end).
+const MAX_INCLUDE_DEPTH: usize = 8;
+
+/// Reads a model from TOML text; `path` names the file in diagnostics and locates the
+/// files its `[[include]]`s name, read from disk.
+pub fn parse_model(path: &Path, text: &str) -> Loaded {
+    parse_model_with(path, text, &|p: &Path| std::fs::read_to_string(p))
+}
+
+/// [`parse_model`] with included files found by `resolve` (models embedded in a binary).
+pub fn parse_model_with(path: &Path, text: &str, resolve: Resolver<'_>) -> Loaded {
+    parse_at_depth(path, text, resolve, 0)
+}
+
+fn parse_at_depth(path: &Path, text: &str, resolve: Resolver<'_>, depth: usize) -> Loaded {
+    if text.trim().is_empty() {
+        return failed(
+            path,
+            text,
+            Diagnostic::error("empty-file", "the model file is empty")
+                .help("a model needs at least [model], [nodes] and [[edge]] entries; see models/ for examples"),
+        );
+    }
+    let file: FileModel = match toml::from_str(text) {
+        Ok(file) => file,
+        Err(e) => {
+            let mut d = Diagnostic::error("toml", e.message().trim_end().to_owned());
+            d.span = e.span();
+            d.place = Some(Place::File);
+            return failed(path, text, d);
+        }
+    };
+    let mut reader = Reader::new(SourceMap::new(path, text), resolve, depth);
+    let model = reader.model(file);
+    Loaded {
+        model: Some(model),
+        source: reader.source,
+        diagnostics: reader.diagnostics,
+        files: reader.included,
+    }
+}

@@ -1,0 +1,288 @@
+//! The model: what a user authors, as plain data.
+//!
+//! A [`Model`] comes from a model file ([`crate::format`]) or from the [`ModelBuilder`];
+//! both give the same value. It holds text for every expression: the core only checks
+//! the names an expression uses, the symbolic crate gives it meaning. Nothing here is
+//! validated yet; [`crate::check`] does that and reports every problem it finds.
+
+mod builder;
+mod join;
+mod kinds;
+
+pub use builder::ModelBuilder;
+pub use join::{JoinError, JoinProblem};
+pub use kinds::*;
+
+use crate::domain::{Domain, VariableKind};
+use crate::sim::Method;
+
+/// A linear-graph model of a physical system with its parameters and scenarios.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Model {
+    pub name: String,
+    pub description: String,
+    /// Domains the model declares in addition to the built-in ones.
+    pub domains: Vec<Domain>,
+    pub parameters: Vec<Parameter>,
+    pub inputs: Vec<Input>,
+    pub nodes: Vec<Node>,
+    pub edges: Vec<Edge>,
+    pub transducers: Vec<Transducer>,
+    pub switches: Vec<Switch>,
+    pub coefficients: Vec<Coefficient>,
+    pub variables: Vec<NamedVariable>,
+    pub outputs: Vec<Output>,
+    /// A user-pinned tree: the ids of its branches, in the order the user gave them.
+    pub tree: Option<Vec<String>>,
+    /// Without a pinned tree: edges the normal tree takes first (after the across
+    /// drivers), when they close no loop. An included model's pinned tree comes in as
+    /// this, so its part of the graph keeps its tree and its states their names.
+    pub tree_preference: Vec<String>,
+    pub scenarios: Vec<Scenario>,
+    /// How to compute the model's steady characteristic, if it has one.
+    pub characteristic: Option<Characteristic>,
+}
+
+/// A two-shaft machine's steady characteristic (a torque converter's torque ratio,
+/// capacity factor and efficiency against speed ratio): which speeds are held, and which
+/// inputs are the torques that hold them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Characteristic {
+    pub input: Shaft,
+    pub output: Shaft,
+    /// The input shaft's speed the map is computed at, in SI units.
+    pub input_speed: f64,
+    /// Starting values for the other states at the first point (by name; others start at 0).
+    pub guess: Vec<(String, f64)>,
+}
+
+/// A shaft of a characteristic: its speed (a named variable that is a state) and the
+/// input that applies torque to it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Shaft {
+    pub speed: String,
+    pub torque: String,
+}
+
+/// A named constant, always held in SI units (angles in radians).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Parameter {
+    pub name: String,
+    pub value: f64,
+    pub unit: String,
+    pub description: String,
+}
+
+/// A quantity the scenarios supply as a function of time (a driver's value, say).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Input {
+    pub name: String,
+    pub unit: String,
+    pub description: String,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Node {
+    pub name: String,
+    pub domain: String,
+    /// The reference node of its connected subgraph (ground). At most one per subgraph;
+    /// where none is marked, the subgraph's first node in file order is taken.
+    pub datum: bool,
+    pub description: String,
+}
+
+/// An edge of the linear graph: one element with one through and one across variable.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Edge {
+    /// The id the user chose; unique in the model. The torque converter keeps the paper's numbers.
+    pub id: String,
+    pub name: String,
+    /// The type as the user wrote it (`inertia`, `fluid_inertia`, `through_driver`, ...).
+    pub type_name: String,
+    pub from: String,
+    pub to: String,
+    /// The element's coefficient or value, as an expression; its meaning depends on the type.
+    pub value: Option<String>,
+    /// For a loss: which variable the expression gives.
+    pub gives: Option<VariableKind>,
+}
+
+impl Edge {
+    /// An edge of the given type; `value` and `name` are set with the methods below.
+    pub fn new(id: &str, type_name: &str, from: &str, to: &str) -> Edge {
+        Edge {
+            id: id.to_owned(),
+            name: String::new(),
+            type_name: type_name.to_owned(),
+            from: from.to_owned(),
+            to: to.to_owned(),
+            value: None,
+            gives: None,
+        }
+    }
+
+    pub fn value(mut self, expression: &str) -> Edge {
+        self.value = Some(expression.to_owned());
+        self
+    }
+
+    pub fn named(mut self, name: &str) -> Edge {
+        self.name = name.to_owned();
+        self
+    }
+
+    pub fn gives(mut self, variable: VariableKind) -> Edge {
+        self.gives = Some(variable);
+        self
+    }
+
+    /// The kind behind the edge's type, if the type is known.
+    pub fn kind(&self) -> Option<EdgeKind> {
+        edge_type_named(&self.type_name).map(|t| t.kind)
+    }
+}
+
+/// A multi-port element tying two port edges with its terminal equations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Transducer {
+    pub id: String,
+    pub name: String,
+    /// The kind as the user wrote it.
+    pub type_name: String,
+    /// Ports a and b, by edge id.
+    pub edges: Vec<String>,
+    /// Ratio, modulus or coupling coefficient.
+    pub value: String,
+    /// The domains the ports must be in, if the user states them.
+    pub domains: Option<Vec<String>>,
+}
+
+impl Transducer {
+    pub fn kind(&self) -> Option<TransducerKind> {
+        TransducerKind::named(&self.type_name)
+    }
+}
+
+/// A two-way switch driven by the sign of an expression: the first mode while it is
+/// at or above zero, the second below (the torque converter's flow direction).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Switch {
+    pub name: String,
+    pub condition: String,
+    pub modes: Vec<String>,
+    pub description: String,
+}
+
+/// A named expression, possibly different in each mode of a switch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Coefficient {
+    pub name: String,
+    pub description: String,
+    pub value: CoefficientValue,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum CoefficientValue {
+    Fixed(String),
+    /// One expression per mode of `switch`, in the switch's mode order.
+    PerMode {
+        switch: String,
+        values: Vec<(String, String)>,
+    },
+}
+
+impl CoefficientValue {
+    /// Every expression with the mode it belongs to (`None` for a fixed one).
+    pub fn expressions(&self) -> Vec<(Option<&str>, &str)> {
+        match self {
+            CoefficientValue::Fixed(text) => vec![(None, text.as_str())],
+            CoefficientValue::PerMode { values, .. } => values
+                .iter()
+                .map(|(m, e)| (Some(m.as_str()), e.as_str()))
+                .collect(),
+        }
+    }
+}
+
+/// A name for one edge variable, e.g. `omega_p` for the across variable of edge 5.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NamedVariable {
+    pub name: String,
+    pub edge: String,
+    pub variable: VariableKind,
+    pub description: String,
+}
+
+/// A named output: an expression over the model's variables.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Output {
+    pub name: String,
+    pub expression: String,
+    pub unit: String,
+    pub description: String,
+}
+
+/// How a scenario drives the model, where it starts, and when it stops.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub name: String,
+    pub description: String,
+    pub inputs: Vec<(String, InputFunction)>,
+    /// Initial values by variable name (named variables or edge variables).
+    pub initial: Vec<(String, f64)>,
+    /// Initial mode of each two-mode element (by edge id) or switch (by name).
+    pub modes: Vec<(String, String)>,
+    pub t_start: f64,
+    pub stop: Stop,
+    pub solver: Solver,
+}
+
+/// An input as a function of time.
+#[derive(Debug, Clone, PartialEq)]
+pub enum InputFunction {
+    Constant(f64),
+    /// `from` until `start`, linear to `to` over `duration`, then held.
+    Ramp {
+        from: f64,
+        to: f64,
+        start: f64,
+        duration: f64,
+    },
+    /// `before` until `at`, then `after`.
+    Step {
+        before: f64,
+        after: f64,
+        at: f64,
+    },
+    /// Any expression of `t` and the parameters.
+    Expression(String),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stop {
+    pub t_end: f64,
+    /// Stop earlier when this comparison becomes true, e.g. `omega_s >= 80`.
+    pub when: Option<String>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solver {
+    pub method: Method,
+    pub rtol: f64,
+    pub atol: f64,
+    pub max_steps: u64,
+    /// Spacing of the fixed output grid, if any.
+    pub output_step: Option<f64>,
+}
+
+impl Default for Solver {
+    fn default() -> Self {
+        Solver {
+            method: Method::Rkf45,
+            rtol: 1e-6,
+            atol: 1e-9,
+            max_steps: 1_000_000,
+            output_step: None,
+        }
+    }
+}

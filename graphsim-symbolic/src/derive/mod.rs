@@ -1,0 +1,243 @@
+//! The branch-chord formulation, mode by mode.
+//!
+//! Unknowns are the primary variables: the across variable of every branch and the
+//! through variable of every chord. The cutset and circuit equations give every other
+//! edge variable as a signed sum of primaries. Each edge's terminal equation (a
+//! transducer's two) then becomes one residual in the primaries and the derivatives of
+//! the states. Algebraic primaries are eliminated by solving, preferably, each edge's
+//! own equation for its own primary; a residual that constrains states only (a locked
+//! clutch) removes the state it fixes; what is left is linear in the state
+//! derivatives and reads `M(q) q̇ = f(q, u, t)`.
+//!
+//! The stages of one mode are modules, each taking the [`ModeDerivation`] so far and
+//! adding its part: the residuals of the terminal equations ([`residuals`]), the
+//! elimination ([`eliminate`]), M and f ([`assemble`]), the self-checks ([`checks`]),
+//! outputs and guards ([`outputs`]), the Jacobians and sensitivities ([`derivatives`]),
+//! and the lowering into the symbolica-free IR ([`lower`]).
+
+mod assemble;
+mod checks;
+mod derivatives;
+mod eliminate;
+mod lower;
+mod outputs;
+mod residuals;
+mod symbols;
+
+pub use symbols::identical;
+
+use crate::print::Printer;
+use graphsim_core::diagnostic::Diagnostic;
+use graphsim_core::equations::{Equations, Guard, InputUse, ModeEquations, ParameterValue};
+use graphsim_core::expr;
+use graphsim_core::{Graph, Mode, VariableKind};
+use std::collections::HashMap;
+use symbolica::atom::{Atom, AtomCore, Symbol};
+use symbols::{Symbols, error, special_functions};
+
+/// What the derivation adds to the outputs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct Options {
+    /// Every edge's through and across variable as an output, besides the named ones.
+    pub all_edge_variables: bool,
+}
+
+impl Options {
+    /// Every edge variable among the outputs too.
+    pub fn with_all_edge_variables(mut self) -> Options {
+        self.all_edge_variables = true;
+        self
+    }
+}
+
+/// What the derivation of one graph shares across its modes.
+struct Deriver<'g> {
+    graph: &'g Graph,
+    symbols: Symbols,
+    printer: Printer,
+    /// A user name in expressions → its internal text (modes aside: coefficients are per mode).
+    names: HashMap<String, String>,
+    /// Each edge's primary symbol → the edge.
+    primary_edge: HashMap<Symbol, usize>,
+    options: Options,
+}
+
+/// One mode's derivation as it goes from stage to stage.
+struct ModeDerivation<'m> {
+    mode: &'m Mode,
+    /// `22=locked,flow=forward`, for messages and the IR.
+    name: String,
+    /// Each coefficient's internal text in this mode.
+    coefficients: HashMap<String, String>,
+    /// Within a mode a switch's condition has a known sign: `sign()` and `abs()` of it
+    /// are fixed, which keeps each mode's equations smooth.
+    sign_rules: Vec<(Atom, Atom)>,
+    /// The state edges left once constraints removed theirs, in state order.
+    states: Vec<usize>,
+    /// States the mode holds fixed, each with its value in the remaining states.
+    fixed: Vec<(usize, Atom)>,
+    /// Every eliminated unknown in the states alone.
+    resolved: HashMap<Symbol, Atom>,
+    /// The entries of M that are not zero, as (row, column, value), and f.
+    mass: Vec<(usize, usize, Atom)>,
+    rhs: Vec<Atom>,
+    outputs: Vec<(String, Atom)>,
+    guards: Vec<(Guard, Atom)>,
+}
+
+impl ModeDerivation<'_> {
+    /// A diagnostic of this mode, as the only one.
+    fn fail(&self, code: &'static str, message: String) -> Vec<Diagnostic> {
+        vec![error(code, format!("mode {}: {message}", self.name))]
+    }
+
+    /// `atom` with the switches' signs fixed and every eliminated unknown replaced.
+    fn in_states(&self, atom: &Atom) -> Atom {
+        symbols::substitute_map(&self.fix_signs(atom.clone()), &self.resolved)
+    }
+
+    fn fix_signs(&self, atom: Atom) -> Atom {
+        let mut out = atom;
+        for (pattern, value) in &self.sign_rules {
+            out = out.replace(pattern.clone()).with(value.clone());
+        }
+        out
+    }
+}
+
+/// Derives the equations of every mode of a checked graph.
+pub fn derive(graph: &Graph, options: Options) -> Result<Equations, Vec<Diagnostic>> {
+    let deriver = Deriver::new(graph, options);
+    let mut modes = Vec::new();
+    let mut diagnostics = Vec::new();
+    for mode in graph.modes() {
+        match deriver.mode(&mode) {
+            Ok(m) => modes.push(m),
+            Err(d) => diagnostics.extend(d),
+        }
+    }
+    let scenario_inputs = deriver.scenario_inputs().unwrap_or_else(|d| {
+        diagnostics.extend(d);
+        Vec::new()
+    });
+    if !diagnostics.is_empty() {
+        return Err(diagnostics);
+    }
+    let model = graph.model();
+    Ok(Equations {
+        scenario_inputs,
+        model: model.name.clone(),
+        parameters: model
+            .parameters
+            .iter()
+            .map(|p| ParameterValue {
+                name: p.name.clone(),
+                value: p.value,
+                unit: p.unit.clone(),
+            })
+            .collect(),
+        inputs: model
+            .inputs
+            .iter()
+            .map(|input| InputUse {
+                name: input.name.clone(),
+                edges: model
+                    .edges
+                    .iter()
+                    .filter(|e| {
+                        e.value
+                            .as_deref()
+                            .and_then(|v| expr::names(v).ok())
+                            .is_some_and(|used| used.iter().any(|n| n.name == input.name))
+                    })
+                    .map(|e| e.id.clone())
+                    .collect(),
+            })
+            .collect(),
+        modes,
+    })
+}
+
+impl<'g> Deriver<'g> {
+    fn new(graph: &'g Graph, options: Options) -> Deriver<'g> {
+        let model = graph.model();
+        let symbols = Symbols::new(
+            model.parameters.len(),
+            model.inputs.len(),
+            model.edges.len(),
+        );
+        let (sign, abs) = special_functions();
+        let mut display = HashMap::new();
+        display.insert(symbols.time, "t".to_owned());
+        display.insert(sign, "sign".to_owned());
+        display.insert(abs, "abs".to_owned());
+        for (p, s) in model.parameters.iter().zip(&symbols.parameters) {
+            display.insert(*s, p.name.clone());
+        }
+        for (u, s) in model.inputs.iter().zip(&symbols.inputs) {
+            display.insert(*s, u.name.clone());
+        }
+        for e in 0..model.edges.len() {
+            let name = graph.variable_name(e, primary_kind(graph, e));
+            display.insert(symbols.derivative[e], format!("dot_{name}"));
+            display.insert(symbols.primary[e], name);
+        }
+        let primary_edge = symbols
+            .primary
+            .iter()
+            .enumerate()
+            .map(|(e, &s)| (s, e))
+            .collect();
+        let mut deriver = Deriver {
+            graph,
+            primary_edge,
+            symbols,
+            printer: Printer::new(display),
+            names: HashMap::new(),
+            options,
+        };
+        deriver.names = deriver.name_table();
+        deriver
+    }
+
+    /// One mode, stage by stage.
+    fn mode(&self, mode: &Mode) -> Result<ModeEquations, Vec<Diagnostic>> {
+        let mut d = ModeDerivation {
+            mode,
+            name: mode.name(),
+            coefficients: self.coefficient_texts(mode)?,
+            sign_rules: Vec::new(),
+            states: Vec::new(),
+            fixed: Vec::new(),
+            resolved: HashMap::new(),
+            mass: Vec::new(),
+            rhs: Vec::new(),
+            outputs: Vec::new(),
+            guards: Vec::new(),
+        };
+        let residuals = self.residuals(&d)?;
+        self.sign_rules(&mut d)?;
+        let residuals = residuals
+            .into_iter()
+            .map(|(r, owner)| (d.fix_signs(r), owner))
+            .collect();
+        let rows = self.reduce(&mut d, residuals)?;
+        let layout = self.assemble(&mut d, rows)?;
+        self.check_tellegen(&d)?;
+        self.outputs(&mut d)?;
+        self.guards(&mut d)?;
+        let derivatives = self.derivatives(&d);
+        self.check_resolved(&d)?;
+        self.lower(d, &layout, derivatives)
+    }
+}
+
+/// The kind of an edge's primary unknown: across for a branch, through for a chord.
+fn primary_kind(graph: &Graph, e: usize) -> VariableKind {
+    if graph.tree().contains(e) {
+        VariableKind::Across
+    } else {
+        VariableKind::Through
+    }
+}
