@@ -44,7 +44,7 @@ impl HandWritten {
             [0.0, 0.0, p.Is, rho_ss],
             [rho_sp, rho_st, rho_ss, p.rho * p.L / p.A],
         ];
-        let mass_factored = cholesky_factor(&mut mass_factor);
+        let mass_factored = cholesky_factor(&mut mass_factor).is_ok();
         let tan_alpha = [p.alpha_p.tan(), p.alpha_t.tan(), p.alpha_s.tan()];
         let tan_beta = [p.beta_p.tan(), p.beta_t.tan(), p.beta_s.tan()];
         HandWritten {
@@ -123,9 +123,9 @@ fn right_hand_side(c: &mut Criterion) {
         .expect("the free-stator forward mode");
     // The three compute the same q̇ before any of them is timed.
     let (mut a, mut b, mut d) = ([0.0; 4], [0.0; 4], [0.0; 4]);
-    assert!(generated.rate(mode, 0.0, &Q, &U, &mut a));
+    assert!(generated.rate(mode, 0.0, &Q, &U, &mut a).is_ok());
     assert!(hand.rate(&Q, &U, &mut b));
-    assert!(interpreted.rate(mode, 0.0, &Q, &U, &mut d));
+    assert!(interpreted.rate(mode, 0.0, &Q, &U, &mut d).is_ok());
     for k in 0..4 {
         assert!(
             (a[k] - b[k]).abs() <= 1e-9 * a[k].abs().max(1.0),
@@ -140,7 +140,7 @@ fn right_hand_side(c: &mut Criterion) {
     group.bench_function("generated", |bench| {
         let mut out = [0.0; 4];
         bench.iter(|| {
-            generated.rate(mode, 0.0, black_box(&Q), black_box(&U), &mut out);
+            let _ = generated.rate(mode, 0.0, black_box(&Q), black_box(&U), &mut out);
             black_box(out)
         })
     });
@@ -154,7 +154,7 @@ fn right_hand_side(c: &mut Criterion) {
     group.bench_function("interpreted", |bench| {
         let mut out = [0.0; 4];
         bench.iter(|| {
-            interpreted.rate(mode, 0.0, black_box(&Q), black_box(&U), &mut out);
+            let _ = interpreted.rate(mode, 0.0, black_box(&Q), black_box(&U), &mut out);
             black_box(out)
         })
     });
@@ -177,11 +177,7 @@ fn paper_forward(c: &mut Criterion) {
             ("interpreted", Box::new(interpreted.clone())),
         ];
         for (name, mut system) in systems {
-            let generated = torque_converter::Simulator::default();
-            let mut plan = plan(&model, "paper-forward", system.as_ref(), &|s, i| {
-                generated.scenario_input(s, i)
-            })
-            .expect("plans");
+            let mut plan = plan(&model, "paper-forward", system.as_ref()).expect("plans");
             plan.settings.method = graphsim_core::sim::Method::Rkf45;
             plan.settings.rtol = rtol;
             plan.settings.atol = rtol * 1e-3;
@@ -204,7 +200,8 @@ fn derivation(c: &mut Criterion) {
     group.bench_function("torque_converter", |bench| {
         bench.iter(|| {
             let equations = graphsim_symbolic::derive(&graph).expect("derives");
-            graphsim_codegen::source(&equations, builtin.source, builtin.path).expect("generates")
+            graphsim_codegen::source(&equations, graph.model(), builtin.source, builtin.path)
+                .expect("generates")
         })
     });
     group.finish();

@@ -5,38 +5,26 @@
 //! the same package behind the default `cli` feature; a crate that embeds a model
 //! turns it off with `default-features = false`.
 
-// Statements keep the tape's order, which keeps generated and interpreted runs
-// bit-identical; clippy's rewrites of `x = a + b + x` would reorder the sums.
-#[allow(clippy::assign_op_pattern, clippy::single_match)]
-pub mod torque_converter {
-    //! The automotive torque converter (models/torque_converter.toml).
-    graphsim_core::include_simulator!("torque_converter");
-}
+graphsim_core::include_simulator!(
+    /// The automotive torque converter (models/torque_converter.toml).
+    pub mod torque_converter
+);
 
-// Statements keep the tape's order, which keeps generated and interpreted runs
-// bit-identical; clippy's rewrites of `x = a + b + x` would reorder the sums.
-#[allow(clippy::assign_op_pattern, clippy::single_match)]
-pub mod rotational_msd {
-    //! The paper's Fig. 2 rotational system (models/rotational_msd.toml).
-    graphsim_core::include_simulator!("rotational_msd");
-}
+graphsim_core::include_simulator!(
+    /// The paper's Fig. 2 rotational system (models/rotational_msd.toml).
+    pub mod rotational_msd
+);
 
-// Statements keep the tape's order, which keeps generated and interpreted runs
-// bit-identical; clippy's rewrites of `x = a + b + x` would reorder the sums.
-#[allow(clippy::assign_op_pattern, clippy::single_match)]
-pub mod rlc_network {
-    //! An RLC network (models/rlc_network.toml).
-    graphsim_core::include_simulator!("rlc_network");
-}
+graphsim_core::include_simulator!(
+    /// An RLC network (models/rlc_network.toml).
+    pub mod rlc_network
+);
 
-// Statements keep the tape's order, which keeps generated and interpreted runs
-// bit-identical; clippy's rewrites of `x = a + b + x` would reorder the sums.
-#[allow(clippy::assign_op_pattern, clippy::single_match)]
-pub mod driveline {
-    //! A vehicle launch: engine, the torque converter, gear, final drive, wheels, vehicle
-    //! (models/driveline.toml, which includes models/torque_converter.toml).
-    graphsim_core::include_simulator!("driveline");
-}
+graphsim_core::include_simulator!(
+    /// A vehicle launch: engine, the torque converter, gear, final drive, wheels, vehicle
+    /// (models/driveline.toml, which includes models/torque_converter.toml).
+    pub mod driveline
+);
 
 /// A model file shipped in `models/`, with its generated simulator.
 #[derive(Debug, Clone, Copy)]
@@ -46,12 +34,9 @@ pub struct BuiltinModel {
     /// The path of the file in the repository, used in diagnostics.
     pub path: &'static str,
     pub source: &'static str,
-    /// A fresh generated simulator with the model's parameters, with its scenario inputs.
-    pub simulator: fn() -> (Box<dyn graphsim_core::sim::HybridSystem>, ScenarioInputs),
+    /// A fresh generated simulator with the model's parameters.
+    pub simulator: fn() -> Box<dyn graphsim_core::sim::HybridSystem + Send>,
 }
-
-/// Scenario inputs written as expressions, as functions of time.
-pub type ScenarioInputs = Box<dyn Fn(&str, &str) -> Option<graphsim_core::sim::TimeFunction>>;
 
 macro_rules! builtin {
     ($name:ident) => {
@@ -59,14 +44,7 @@ macro_rules! builtin {
             name: stringify!($name),
             path: concat!("models/", stringify!($name), ".toml"),
             source: $name::MODEL_SOURCE,
-            simulator: || {
-                let simulator = $name::Simulator::default();
-                let inputs = simulator.clone();
-                (
-                    Box::new(simulator),
-                    Box::new(move |s: &str, i: &str| inputs.scenario_input(s, i)),
-                )
-            },
+            simulator: || Box::new($name::Simulator::default()),
         }
     };
 }

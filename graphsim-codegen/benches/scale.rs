@@ -146,7 +146,7 @@ fn source_of(model: &graphsim_core::Model) -> String {
     let graph = graphsim_core::check(model).graph.expect("valid");
     let equations = graphsim_symbolic::derive(&graph).expect("derives");
     let text = graphsim_core::write_model(model);
-    graphsim_codegen::source(&equations, &text, "bench").expect("generates")
+    graphsim_codegen::source(&equations, graph.model(), &text, "bench").expect("generates")
 }
 
 fn symbolic(c: &mut Criterion) {
@@ -160,14 +160,23 @@ fn symbolic(c: &mut Criterion) {
             derive.bench_with_input(BenchmarkId::from_parameter(n), &graph, |b, graph| {
                 b.iter(|| black_box(graphsim_symbolic::derive(graph).expect("derives")))
             });
-            derived.push((n, graphsim_symbolic::derive(&graph).expect("derives")));
+            derived.push((
+                n,
+                graphsim_symbolic::derive(&graph).expect("derives"),
+                graph,
+            ));
         }
         derive.finish();
         let mut generate = c.benchmark_group(format!("generate_{name}"));
         generate.sample_size(10);
-        for (n, equations) in &derived {
+        for (n, equations, graph) in &derived {
             generate.bench_with_input(BenchmarkId::from_parameter(n), equations, |b, eq| {
-                b.iter(|| black_box(graphsim_codegen::source(eq, "", "bench").expect("generates")))
+                b.iter(|| {
+                    black_box(
+                        graphsim_codegen::source(eq, graph.model(), "", "bench")
+                            .expect("generates"),
+                    )
+                })
             });
         }
         generate.finish();
@@ -206,8 +215,9 @@ fn symbolic_once(figures: &mut Figures) {
             let model = family(name, n).expect("a family");
             let (graph, _) = timed(|| graphsim_core::check(&model).graph.expect("valid"));
             let (equations, derive) = timed(|| graphsim_symbolic::derive(&graph).expect("derives"));
-            let (_, generate) =
-                timed(|| graphsim_codegen::source(&equations, "", "bench").expect("generates"));
+            let (_, generate) = timed(|| {
+                graphsim_codegen::source(&equations, graph.model(), "", "bench").expect("generates")
+            });
             let (_, pipeline) = timed(|| source_of(&model));
             record(figures, "derive", name, n, derive);
             record(figures, "generate", name, n, generate);
@@ -245,7 +255,7 @@ fn main() {
     loop {
         let start = Instant::now();
         for _ in 0..batch {
-            assert!(sim.rate(0, 0.0, black_box(&q), &u, &mut rate));
+            assert!(sim.rate(0, 0.0, black_box(&q), &u, &mut rate).is_ok());
             black_box(&rate);
         }
         if start.elapsed().as_secs_f64() > 0.01 {
@@ -256,16 +266,13 @@ fn main() {
     let rhs = median((0..11).map(|_| {
         let start = Instant::now();
         for _ in 0..batch {
-            sim.rate(0, 0.0, black_box(&q), &u, &mut rate);
+            let _ = sim.rate(0, 0.0, black_box(&q), &u, &mut rate);
             black_box(&rate);
         }
         start.elapsed().as_secs_f64() / batch as f64
     }).collect());
-    let model = graphsim_core::parse_model(std::path::Path::new("model.toml"), model::MODEL_SOURCE)
-        .model
-        .expect("the model reads back");
-    let source = sim.clone();
-    let plan = plan(&model, "step", &sim, &|s, i| source.scenario_input(s, i)).expect("a plan");
+    let model = model::model().expect("the model reads back");
+    let plan = plan(model, "step", &sim).expect("a plan");
     let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
     let mut steps = 0;
     let simulation = median((0..5).map(|_| {

@@ -2,26 +2,38 @@
 //!
 //! [`generate`] turns a model file into Rust source (with `quote`, formatted by
 //! `prettyplease`): a `Params` struct with the model's defaults, per-mode functions for
-//! the mass matrix and right-hand side, the outputs and guards and the Jacobian, written
-//! out statement by statement from the IR's tapes (subexpressions shared as the tape
-//! shares them, parameter-only ones hoisted into a table computed once per parameter
-//! set), and a `Simulator` that implements `graphsim_core::sim::HybridSystem`. The
-//! generated code depends on graphsim-core alone and allocates nothing per call.
+//! the mass matrix and right-hand side, the outputs and guards, the Jacobians and the
+//! sensitivity forcing, written out statement by statement from the IR's tapes
+//! (subexpressions shared as the tape shares them, parameter-only ones hoisted into a
+//! table computed once per parameter set), a `Simulator` that implements
+//! `graphsim_core::sim::HybridSystem` (with `ImplicitSystem` and
+//! `ParameterSensitivities`), and `run`/`run_with`, which run one of the model's
+//! scenarios in one call. The generated code depends on graphsim-core alone and
+//! allocates nothing per call.
 //!
-//! In a build script, [`Builder`] does the same for a list of models into `OUT_DIR`,
-//! in the style of `prost-build`; the crate then includes each with
-//! `graphsim_core::include_simulator!("name")`.
+//! In a build script, [`Builder`] does the same for a list of models (files, or models
+//! built in Rust) into `OUT_DIR`, in the style of `prost-build`; the crate then includes
+//! each with `graphsim_core::include_simulator!("name")`.
 
 mod emit;
 
 pub use emit::source;
 
+use graphsim_core::diagnostic::render;
+use graphsim_core::{Diagnostic, Model, SourceMap};
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum CodegenError {
-    #[error("{path}:\n{text}")]
-    Model { path: PathBuf, text: String },
+    /// The model is not valid: every diagnostic, and where they point.
+    #[error("{path}:\n{}", render(.diagnostics, Some(.map)))]
+    Model {
+        path: PathBuf,
+        diagnostics: Vec<Diagnostic>,
+        /// Where the diagnostics point in the model's text.
+        map: Box<SourceMap>,
+    },
     #[error("{path}: {source}")]
     Derive {
         path: PathBuf,
@@ -38,34 +50,82 @@ pub enum CodegenError {
     Syntax(String),
 }
 
+impl CodegenError {
+    /// The model's diagnostics, where the error is about the model.
+    pub fn diagnostics(&self) -> Vec<Diagnostic> {
+        match self {
+            CodegenError::Model { diagnostics, .. } => diagnostics.clone(),
+            CodegenError::Derive { source, .. } => source.diagnostics(),
+            CodegenError::Io { .. } | CodegenError::Syntax(_) => Vec::new(),
+        }
+    }
+}
+
 /// Generates the simulator source of one model file.
 pub fn generate(path: &Path) -> Result<String, CodegenError> {
     let loaded = graphsim_core::read_model_file(path);
-    let fail = |diagnostics: &[graphsim_core::Diagnostic]| CodegenError::Model {
-        path: path.to_owned(),
-        text: graphsim_core::diagnostic::render(diagnostics, Some(&loaded.source)),
-    };
-    if loaded
-        .diagnostics
-        .iter()
-        .any(graphsim_core::Diagnostic::is_error)
-    {
-        return Err(fail(&loaded.diagnostics));
+    generate_loaded(path, &loaded)
+}
+
+/// The source for a model file already read.
+fn generate_loaded(path: &Path, loaded: &graphsim_core::Loaded) -> Result<String, CodegenError> {
+    let model = valid_model(path, loaded)?;
+    let origin = path.file_name().map_or_else(
+        || path.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    generate_from(path, model, &loaded.source.text, &origin)
+}
+
+/// Generates the simulator source of a model built in Rust (no file: its TOML, as
+/// [`graphsim_core::write_model`] writes it, is the model source the module documents).
+pub fn generate_model(model: &Model) -> Result<String, CodegenError> {
+    let origin = format!("{}.toml", model.name);
+    let text = graphsim_core::write_model(model);
+    generate_from(Path::new(&origin), model, &text, &origin)
+}
+
+/// The model of a file read without errors.
+fn valid_model<'l>(
+    path: &Path,
+    loaded: &'l graphsim_core::Loaded,
+) -> Result<&'l Model, CodegenError> {
+    match &loaded.model {
+        Some(model) if !loaded.diagnostics.iter().any(Diagnostic::is_error) => Ok(model),
+        _ => Err(CodegenError::Model {
+            path: path.to_owned(),
+            diagnostics: loaded.diagnostics.clone(),
+            map: Box::new(loaded.source.clone()),
+        }),
     }
-    let model = loaded.model.as_ref().expect("read without errors");
+}
+
+fn generate_from(
+    path: &Path,
+    model: &Model,
+    model_source: &str,
+    origin: &str,
+) -> Result<String, CodegenError> {
     let report = graphsim_core::check(model);
     let Some(graph) = report.graph.as_ref().filter(|_| report.is_ok()) else {
-        return Err(fail(&report.diagnostics));
+        return Err(CodegenError::Model {
+            path: path.to_owned(),
+            diagnostics: report.diagnostics,
+            map: Box::new(SourceMap::new(path, model_source)),
+        });
     };
     let equations = graphsim_symbolic::derive(graph).map_err(|source| CodegenError::Derive {
         path: path.to_owned(),
         source,
     })?;
-    let origin = path.file_name().map_or_else(
-        || path.display().to_string(),
-        |n| n.to_string_lossy().into_owned(),
-    );
-    source(&equations, &loaded.source.text, &origin)
+    source(&equations, graph.model(), model_source, origin)
+}
+
+/// A model to generate a simulator for: a file, or a model built in Rust.
+#[derive(Debug, Clone)]
+enum ModelInput {
+    File(PathBuf),
+    Value(Box<Model>),
 }
 
 /// Generates simulators at build time, like `prost-build` does for protobuf.
@@ -79,12 +139,31 @@ pub fn generate(path: &Path) -> Result<String, CodegenError> {
 ///     .unwrap_or_else(|e| panic!("{e}"));
 /// ```
 ///
-/// and in `src/lib.rs`: `pub mod my_motor { graphsim_core::include_simulator!("my_motor"); }`.
+/// and in `src/lib.rs`: `graphsim_core::include_simulator!(my_motor);`.
 /// `tests/build-script-example` in the graphsim repository is a complete crate doing this.
 #[derive(Debug, Clone, Default)]
 pub struct Builder {
-    models: Vec<PathBuf>,
+    models: Vec<ModelInput>,
     out_dir: Option<PathBuf>,
+}
+
+/// What [`Builder::generate`] did: the sources it wrote, and every model file it read
+/// (includes too), which cargo is told to watch.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub struct Generated {
+    pub written: Vec<PathBuf>,
+    pub read: Vec<PathBuf>,
+}
+
+impl Generated {
+    /// The directives that make cargo rerun the build script when a file read changes.
+    pub fn cargo_directives(&self) -> String {
+        self.read
+            .iter()
+            .map(|p| format!("cargo:rerun-if-changed={}\n", p.display()))
+            .collect()
+    }
 }
 
 impl Builder {
@@ -94,7 +173,14 @@ impl Builder {
 
     /// Adds a model file; the output is `<model name>.rs` (the `[model] name`).
     pub fn model(mut self, path: impl AsRef<Path>) -> Builder {
-        self.models.push(path.as_ref().to_owned());
+        self.models.push(ModelInput::File(path.as_ref().to_owned()));
+        self
+    }
+
+    /// Adds a model built in Rust (with `ModelBuilder`, or read and changed); the
+    /// output is `<model name>.rs`.
+    pub fn model_value(mut self, model: Model) -> Builder {
+        self.models.push(ModelInput::Value(Box::new(model)));
         self
     }
 
@@ -104,9 +190,24 @@ impl Builder {
         self
     }
 
-    /// Writes every model's simulator and tells cargo to rerun when a model changes.
-    /// Returns the files written.
-    pub fn generate(self) -> Result<Vec<PathBuf>, CodegenError> {
+    /// Writes every model's simulator and tells cargo to rerun when any file a model
+    /// was read from changes, its includes too.
+    pub fn generate(self) -> Result<Generated, CodegenError> {
+        let mut printed = 0;
+        self.generate_quietly(&mut |read: &[PathBuf]| {
+            for p in &read[printed..] {
+                println!("cargo:rerun-if-changed={}", p.display());
+            }
+            printed = read.len();
+        })
+    }
+
+    /// [`Builder::generate`] without the cargo directives (`watch` hears the files read
+    /// so far after each model).
+    fn generate_quietly(
+        self,
+        watch: &mut dyn FnMut(&[PathBuf]),
+    ) -> Result<Generated, CodegenError> {
         let out_dir = self
             .out_dir
             .or_else(|| std::env::var_os("OUT_DIR").map(PathBuf::from))
@@ -116,32 +217,46 @@ impl Builder {
                     "OUT_DIR is not set: call out_dir() outside a build script",
                 ),
             })?;
-        let mut written = Vec::new();
-        for path in &self.models {
-            println!("cargo:rerun-if-changed={}", path.display());
-            let text = generate(path)?;
-            let name = model_name(path)?;
-            let target = out_dir.join(format!("{name}.rs"));
-            let temporary = out_dir.join(format!(".{name}.rs.partial"));
-            std::fs::write(&temporary, text)
-                .and_then(|()| std::fs::rename(&temporary, &target))
-                .map_err(|source| CodegenError::Io {
-                    path: target.clone(),
-                    source,
-                })?;
-            written.push(target);
+        let mut generated = Generated::default();
+        for input in &self.models {
+            let (name, text) = match input {
+                ModelInput::File(path) => {
+                    let loaded = graphsim_core::read_model_file(path);
+                    generated.read.extend(loaded.files.iter().cloned());
+                    watch(&generated.read);
+                    let text = generate_loaded(path, &loaded)?;
+                    let name = loaded
+                        .model
+                        .as_ref()
+                        .map_or_else(String::new, |m| m.name.clone());
+                    (name, text)
+                }
+                ModelInput::Value(model) => (model.name.clone(), generate_model(model)?),
+            };
+            generated
+                .written
+                .push(write_source(&out_dir, &name, &text)?);
         }
-        Ok(written)
+        Ok(generated)
+    }
+
+    /// Generates into `out_dir` without printing cargo's directives: for tests and tools
+    /// that read [`Generated`] instead.
+    pub fn generate_without_directives(self) -> Result<Generated, CodegenError> {
+        self.generate_quietly(&mut |_| {})
     }
 }
 
-fn model_name(path: &Path) -> Result<String, CodegenError> {
-    let loaded = graphsim_core::read_model_file(path);
-    loaded
-        .model
-        .map(|m| m.name)
-        .ok_or_else(|| CodegenError::Model {
-            path: path.to_owned(),
-            text: graphsim_core::diagnostic::render(&loaded.diagnostics, Some(&loaded.source)),
-        })
+/// Writes `<name>.rs` into `out_dir` through a temporary file, so that a failed build
+/// never leaves half a source.
+fn write_source(out_dir: &Path, name: &str, text: &str) -> Result<PathBuf, CodegenError> {
+    let target = out_dir.join(format!("{name}.rs"));
+    let temporary = out_dir.join(format!(".{name}.rs.partial"));
+    std::fs::write(&temporary, text)
+        .and_then(|()| std::fs::rename(&temporary, &target))
+        .map_err(|source| CodegenError::Io {
+            path: target.clone(),
+            source,
+        })?;
+    Ok(target)
 }

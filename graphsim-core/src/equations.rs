@@ -9,6 +9,7 @@
 //! Every tape reads one input vector laid out by [`Layout`]:
 //! `[t, q (n), q̇ (n), u (inputs), p (parameters)]`.
 
+use crate::sim::SingularMatrix;
 use serde::{Deserialize, Serialize};
 
 /// A one-argument function a tape can call.
@@ -270,6 +271,16 @@ pub struct StateVariable {
     pub variable: crate::domain::VariableKind,
 }
 
+impl StateVariable {
+    pub fn new(name: &str, edge: &str, variable: crate::domain::VariableKind) -> StateVariable {
+        StateVariable {
+            name: name.to_owned(),
+            edge: edge.to_owned(),
+            variable,
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct NamedExpression {
     pub name: String,
@@ -439,14 +450,20 @@ impl ModeEquations {
     }
 
     /// Solves M q̇ = f at a point (small dense solve; for checks and tools, not the hot path).
-    pub fn state_derivative(&self, t: f64, q: &[f64], u: &[f64], p: &[f64]) -> Option<Vec<f64>> {
+    pub fn state_derivative(
+        &self,
+        t: f64,
+        q: &[f64],
+        u: &[f64],
+        p: &[f64],
+    ) -> Result<Vec<f64>, SingularMatrix> {
         let (m, f) = self.mass_and_rhs(t, q, u, p);
         solve_mass(self.states.len(), &m, &f)
     }
 }
 
 /// Solves M x = f for a row-major n×n mass matrix (see [`MassFactor`]).
-pub fn solve_mass(n: usize, m: &[f64], f: &[f64]) -> Option<Vec<f64>> {
+pub fn solve_mass(n: usize, m: &[f64], f: &[f64]) -> Result<Vec<f64>, SingularMatrix> {
     MassFactor::new(n, m).map(|factor| factor.solve(f))
 }
 
@@ -468,18 +485,21 @@ enum Factor {
 }
 
 impl MassFactor {
-    /// Factors a row-major n×n matrix; `None` if it is singular.
-    pub fn new(n: usize, m: &[f64]) -> Option<MassFactor> {
+    /// Factors a row-major n×n matrix.
+    pub fn new(n: usize, m: &[f64]) -> Result<MassFactor, SingularMatrix> {
         let m = nalgebra::DMatrix::from_row_slice(n, n, m);
         let symmetric = (0..n).all(|i| (0..i).all(|j| m[(i, j)] == m[(j, i)]));
         if symmetric && let Some(cholesky) = m.clone().cholesky() {
-            return Some(MassFactor {
+            return Ok(MassFactor {
                 n,
                 factor: Factor::Cholesky(cholesky),
             });
         }
         let lu = m.full_piv_lu();
-        lu.is_invertible().then_some(MassFactor {
+        if !lu.is_invertible() {
+            return Err(SingularMatrix);
+        }
+        Ok(MassFactor {
             n,
             factor: Factor::Lu(lu),
         })

@@ -32,12 +32,35 @@ pub use model::*;
 pub use states::{Mode, State};
 pub use tree::Tree;
 
-/// Includes a simulator that `graphsim_codegen::Builder` generated into `OUT_DIR`:
-/// `pub mod my_motor { graphsim_core::include_simulator!("my_motor"); }`.
+/// Includes a simulator that `graphsim_codegen::Builder` generated into `OUT_DIR`, as
+/// a module, with the lint allowances its code needs:
+///
+/// ```ignore
+/// graphsim_core::include_simulator!(pub mod dc_motor);                     // dc_motor.rs
+/// graphsim_core::include_simulator!(pub mod ladder = "rc_ladder_300");     // rc_ladder_300.rs
+/// ```
+///
+/// Inside a module of your own, `graphsim_core::include_simulator!("dc_motor");` brings
+/// the simulator's items into it.
 #[macro_export]
 macro_rules! include_simulator {
-    ($name:literal) => {
-        include!(concat!(env!("OUT_DIR"), "/", $name, ".rs"));
+    ($(#[$attr:meta])* $vis:vis mod $module:ident) => {
+        $crate::include_simulator!($(#[$attr])* $vis mod $module = stringify!($module));
+    };
+    ($(#[$attr:meta])* $vis:vis mod $module:ident = $name:expr) => {
+        $(#[$attr])*
+        $vis mod $module {
+            $crate::include_simulator!($name);
+        }
+    };
+    ($name:expr) => {
+        // Statements keep the tape's order, which keeps generated and interpreted runs
+        // bit-identical: clippy's rewrites of `x = a + b + x` would reorder the sums.
+        #[allow(clippy::assign_op_pattern, clippy::single_match, clippy::match_single_binding)]
+        mod generated {
+            include!(concat!(env!("OUT_DIR"), "/", $name, ".rs"));
+        }
+        pub use generated::*;
     };
 }
 

@@ -150,21 +150,11 @@ fn steady_points_are_steady_under_simulation() {
     for p in [&map.points[0], &map.points[40], &map.points[80]] {
         let torques = p.steady.inputs.clone();
         let inputs = move |_: f64, u: &mut [f64]| u.copy_from_slice(&torques);
-        let setup = RunSetup {
-            t_start: 0.0,
-            t_end: 0.2,
-            mode: p.steady.mode,
-            state: p.steady.state.clone(),
-            inputs: &inputs,
-            stop: None,
-            settings: Settings {
-                method: graphsim_core::sim::Method::Dopri5,
-                rtol: 1e-10,
-                atol: 1e-12,
-                max_steps: 100_000,
-                output_step: None,
-            },
-        };
+        let setup = RunSetup::new(0.0, 0.2, p.steady.mode, p.steady.state.clone(), &inputs)
+            .with_settings(
+                Settings::new(graphsim_core::sim::Method::Dopri5, 1e-10, 1e-12)
+                    .with_max_steps(100_000),
+            );
         let run = simulate(&mut system, &setup).unwrap();
         let last = run.last();
         assert_eq!(last.mode, p.steady.mode);

@@ -75,9 +75,7 @@ fn the_vehicle_reflects_through_gear_final_drive_and_wheel_onto_the_turbine() {
 }
 
 fn launch(system: &mut dyn HybridSystem) -> Trajectory {
-    let generated = driveline::Simulator::default();
-    let inputs_source = |s: &str, i: &str| generated.scenario_input(s, i);
-    let mut plan = plan(&model("driveline"), "launch", system, &inputs_source).unwrap();
+    let mut plan = plan(&model("driveline"), "launch", system).unwrap();
     plan.settings.output_step = Some(0.05);
     let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
     simulate(system, &plan.setup(&inputs)).unwrap()

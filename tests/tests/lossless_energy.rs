@@ -63,15 +63,8 @@ proptest! {
         prop_assume!(states > 0);
         let initial: Vec<f64> = (0..states).map(|i| 0.3 + 0.2 * i as f64).collect();
         let no_inputs = |_t: f64, _u: &mut [f64]| {};
-        let setup = RunSetup {
-            t_start: 0.0,
-            t_end: 0.5,
-            mode: 0,
-            state: initial,
-            inputs: &no_inputs,
-            stop: None,
-            settings: Settings { method: Method::Dopri5, rtol: 1e-10, atol: 1e-13, max_steps: 2_000_000, output_step: None },
-        };
+        let setup = RunSetup::new(0.0, 0.5, 0, initial, &no_inputs)
+            .with_settings(Settings::new(Method::Dopri5, 1e-10, 1e-13).with_max_steps(2_000_000));
         let trajectory = simulate(&mut system, &setup).expect("runs");
         let k = system.output_names().iter().position(|n| n == "stored_energy").expect("reported");
         let e0 = trajectory.samples[0].outputs[k];

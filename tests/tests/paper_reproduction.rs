@@ -16,11 +16,7 @@ fn run(
     tolerances: Option<(f64, f64)>,
     output_step: Option<f64>,
 ) -> Trajectory {
-    let generated = torque_converter::Simulator::default();
-    let mut plan = plan(&model("torque_converter"), scenario, system, &|s, i| {
-        generated.scenario_input(s, i)
-    })
-    .unwrap();
+    let mut plan = plan(&model("torque_converter"), scenario, system).unwrap();
     if let Some((rtol, atol)) = tolerances {
         plan.settings.rtol = rtol;
         plan.settings.atol = atol;

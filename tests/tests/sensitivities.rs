@@ -8,7 +8,8 @@ use common::model;
 
 use graphsim_core::parse_model;
 use graphsim_core::sim::{
-    EventKind, HybridSystem, SensitivitySystem, Trajectory, plan, sensitivity_name, simulate,
+    EventKind, HybridSystem, ParameterSensitivities, SensitivitySystem, Trajectory, plan,
+    sensitivity_name, simulate,
 };
 use graphsim_generated::torque_converter;
 use std::path::Path;
@@ -22,14 +23,7 @@ fn run(
     sensitivities: usize,
 ) -> Trajectory {
     let generated = torque_converter::Simulator::default();
-    let scenario_inputs = |s: &str, i: &str| generated.scenario_input(s, i);
-    let mut plan = plan(
-        &model("torque_converter"),
-        scenario,
-        &generated,
-        &scenario_inputs,
-    )
-    .unwrap();
+    let mut plan = plan(&model("torque_converter"), scenario, &generated).unwrap();
     plan.settings.rtol = 1e-11;
     plan.settings.atol = 1e-11;
     plan.settings.output_step = Some(step);
@@ -81,7 +75,7 @@ fn check(
             let mut values = nominal.clone();
             values[p] += sign * h;
             let mut system = torque_converter::Simulator::default();
-            system.set_parameters(&values);
+            system.set_parameters(&values).unwrap();
             run(&mut system, scenario, step, 0)
         };
         let (up, down) = (shifted(1.0), shifted(-1.0));
@@ -236,7 +230,7 @@ fn sensitivities_jump_where_the_rate_jumps() {
     let interpreted = graphsim_core::sim::InterpretedSystem::new(equations);
     let parameters = ["J", "b_low", "b_high", "w_c"];
     let mut system = SensitivitySystem::new(Box::new(interpreted.clone()), &parameters).unwrap();
-    let mut plan = plan(&model, "spin-up", &interpreted, &|_, _| None).unwrap();
+    let mut plan = plan(&model, "spin-up", &interpreted).unwrap();
     plan.settings.rtol = 1e-10;
     plan.settings.atol = 1e-12;
     plan.settings.output_step = Some(0.05);
@@ -292,10 +286,18 @@ fn generated_and_interpreted_parameter_derivatives_agree() {
         let q: Vec<f64> = [420.0, 250.0, 35.0, 0.09][4 - n..].to_vec();
         let u = [310.0, -180.0];
         let mut qdot = vec![0.0; n];
-        assert!(generated.rate(mode, 1.0, &q, &u, &mut qdot));
+        assert!(generated.rate(mode, 1.0, &q, &u, &mut qdot).is_ok());
         let (mut a, mut b) = (vec![0.0; n * np], vec![0.0; n * np]);
-        assert!(generated.parameter_derivatives(mode, 1.0, &q, &qdot, &u, &mut a));
-        assert!(interpreted.parameter_derivatives(mode, 1.0, &q, &qdot, &u, &mut b));
+        assert!(
+            generated
+                .parameter_derivatives(mode, 1.0, &q, &qdot, &u, &mut a)
+                .is_ok()
+        );
+        assert!(
+            interpreted
+                .parameter_derivatives(mode, 1.0, &q, &qdot, &u, &mut b)
+                .is_ok()
+        );
         assert!(a.iter().any(|x| *x != 0.0));
         for (x, y) in a.iter().zip(&b) {
             assert!((x - y).abs() <= 1e-12 * x.abs().max(1.0), "{x} vs {y}");

@@ -34,21 +34,8 @@ fn run(method: Method, rtol: f64) -> (Vec<f64>, u64) {
         .position(|n| n == "u_C2")
         .unwrap();
     let inputs = |_t: f64, u: &mut [f64]| u[0] = 10.0;
-    let setup = RunSetup {
-        t_start: 0.0,
-        t_end: 0.2,
-        mode: 0,
-        state: vec![0.0, 0.0],
-        inputs: &inputs,
-        stop: None,
-        settings: Settings {
-            method,
-            rtol,
-            atol: 1e-9,
-            max_steps: 10_000_000,
-            output_step: None,
-        },
-    };
+    let setup = RunSetup::new(0.0, 0.2, 0, vec![0.0, 0.0], &inputs)
+        .with_settings(Settings::new(method, rtol, 1e-9).with_max_steps(10_000_000));
     let t = simulate(&mut system, &setup).unwrap();
     // Slow capacitor first.
     let mut outputs = t.last().outputs.clone();

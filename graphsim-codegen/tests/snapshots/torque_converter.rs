@@ -2,6 +2,11 @@
 
 /// The model file this simulator was generated from.
 pub const MODEL_SOURCE: &str = "# The automotive torque converter of Banerjee & McPhee (after Hrovat & Tobler, 1985):\n# pump, turbine and stator shafts coupled through one loop of fluid.\n#\n# Edge numbers are the paper's (Fig. 3). Every edge follows graphsim's one sign\n# convention: through flows from `from` to `to`, across is x(from) - x(to), and\n# across * through is the power the element takes in. So passive elements point from\n# their body to the ground, the drivers and the clutch point from the ground to their\n# body (they push torque into it), and the hydro-mechanical ports point the same way\n# as the drivers: with these orientations the derivation gives the paper's\n#   M q' + G q + xi - Psi = 0,   q = (omega_p, omega_t, omega_s, Q).\n# The fifteen hydraulic edges all run the same way round the loop, so one flow Q\n# passes through each and their pressure drops sum to zero.\n\n[model]\nname = \"torque_converter\"\ndescription = \"Automotive torque converter: pump, turbine, stator and the fluid loop, with friction and shock losses, a one-way clutch on the stator, and forward and backward flow.\"\n\n[parameters]\nrho = { value = 840, unit = \"kg/m^3\", description = \"density of the fluid\" }\nIp = { value = 0.106, unit = \"kg*m^2\", description = \"inertia of the pump\" }\nIt = { value = 0.89, unit = \"kg*m^2\", description = \"inertia of the turbine (the extraction reads 0.89 or 0.289; 0.89 chosen)\" }\nIs = { value = 0.05, unit = \"kg*m^2\", description = \"inertia of the stator (0.05 or 0.025; 0.05 chosen)\" }\nRp = { value = 0.115, unit = \"m\", description = \"radius of the pump\" }\nRt = { value = 0.068, unit = \"m\", description = \"radius of the turbine\" }\nRs = { value = 0.088, unit = \"m\", description = \"radius of the stator\" }\nSp = { value = 0.0003, unit = \"m^2\", description = \"pump design constant (vane profile)\" }\nSt = { value = 0.001, unit = \"m^2\", description = \"turbine design constant\" }\nSs = { value = 0.001, unit = \"m^2\", description = \"stator design constant\" }\nalpha_p = { value = 0, unit = \"deg\", description = \"pump blade exit angle\" }\nalpha_t = { value = -58, unit = \"deg\", description = \"turbine blade exit angle\" }\nalpha_s = { value = 65, unit = \"deg\", description = \"stator blade exit angle\" }\nbeta_p = { value = -16, unit = \"deg\", description = \"pump blade entry angle\" }\nbeta_t = { value = 48, unit = \"deg\", description = \"turbine blade entry angle\" }\nbeta_s = { value = -30, unit = \"deg\", description = \"stator blade entry angle\" }\nCf = { value = 0.2, unit = \"1\", description = \"friction loss factor\" }\nCsh = { value = 1, unit = \"1\", description = \"shock loss factor\" }\nL = { value = 0.8, unit = \"m\", description = \"total length of the fluid path (pump + turbine + stator)\" }\nA = { value = 0.01, unit = \"m^2\", description = \"flow area\" }\ntau_eps = { value = 0, unit = \"N*m\", description = \"one-way clutch tolerance: the stator frees once its reaction falls below this\" }\n\n[inputs]\npump_torque = { unit = \"N*m\", description = \"torque the engine applies to the pump, tau_p(t)\" }\nturbine_torque = { unit = \"N*m\", description = \"torque applied to the turbine, tau_t(t); a load is negative\" }\n\n[nodes]\ng = { domain = \"rotational\", datum = true, description = \"ground (the converter housing)\" }\na = { domain = \"rotational\", description = \"pump\" }\nc = { domain = \"rotational\", description = \"turbine\" }\nb = { domain = \"rotational\", description = \"stator\" }\nh1 = { domain = \"hydraulic\", datum = true, description = \"stator exit, pump entry\" }\nh2 = \"hydraulic\"\nh3 = \"hydraulic\"\nh4 = \"hydraulic\"\nh5 = \"hydraulic\"\nh6 = { domain = \"hydraulic\", description = \"pump exit, turbine entry\" }\nh7 = \"hydraulic\"\nh8 = \"hydraulic\"\nh9 = \"hydraulic\"\nh10 = \"hydraulic\"\nh11 = { domain = \"hydraulic\", description = \"turbine exit, stator entry\" }\nh12 = \"hydraulic\"\nh13 = \"hydraulic\"\nh14 = \"hydraulic\"\nh15 = \"hydraulic\"\n\n# --- pump -------------------------------------------------------------------------\n[[edge]]\nid = \"3\"\nname = \"pump hydro-mechanical port\"\ntype = \"port\"\nfrom = \"g\"\nto = \"a\"\n\n[[edge]]\nid = \"4\"\nname = \"engine torque\"\ntype = \"torque_driver\"\nfrom = \"g\"\nto = \"a\"\nvalue = \"pump_torque\"\n\n[[edge]]\nid = \"5\"\nname = \"pump inertia\"\ntype = \"inertia\"\nfrom = \"a\"\nto = \"g\"\nvalue = \"Ip\"\n\n[[edge]]\nid = \"6\"\nname = \"pump revolute joint\"\ntype = \"revolute_joint\"\nfrom = \"a\"\nto = \"g\"\n\n[[edge]]\nid = \"7\"\nname = \"pump inertial coupling, mechanical side\"\ntype = \"port\"\nfrom = \"a\"\nto = \"g\"\n\n[[edge]]\nid = \"1\"\nname = \"fluid inertia in the pump\"\ntype = \"fluid_inertia\"\nfrom = \"h1\"\nto = \"h2\"\nvalue = \"rho*(L/3)/A\"\n\n[[edge]]\nid = \"2\"\nname = \"pump hydro-mechanical port\"\ntype = \"port\"\nfrom = \"h2\"\nto = \"h3\"\n\n[[edge]]\nid = \"8\"\nname = \"pump friction loss\"\ntype = \"loss\"\nfrom = \"h3\"\nto = \"h4\"\nvalue = \"friction_p\"\n\n[[edge]]\nid = \"9\"\nname = \"pump shock loss\"\ntype = \"loss\"\nfrom = \"h4\"\nto = \"h5\"\nvalue = \"shock_p\"\n\n[[edge]]\nid = \"10\"\nname = \"pump inertial coupling, hydraulic side\"\ntype = \"port\"\nfrom = \"h5\"\nto = \"h6\"\n\n# --- turbine ----------------------------------------------------------------------\n[[edge]]\nid = \"13\"\nname = \"turbine hydro-mechanical port\"\ntype = \"port\"\nfrom = \"g\"\nto = \"c\"\n\n[[edge]]\nid = \"14\"\nname = \"load torque\"\ntype = \"torque_driver\"\nfrom = \"g\"\nto = \"c\"\nvalue = \"turbine_torque\"\n\n[[edge]]\nid = \"15\"\nname = \"turbine inertia\"\ntype = \"inertia\"\nfrom = \"c\"\nto = \"g\"\nvalue = \"It\"\n\n[[edge]]\nid = \"16\"\nname = \"turbine revolute joint\"\ntype = \"revolute_joint\"\nfrom = \"c\"\nto = \"g\"\n\n[[edge]]\nid = \"17\"\nname = \"turbine inertial coupling, mechanical side\"\ntype = \"port\"\nfrom = \"c\"\nto = \"g\"\n\n[[edge]]\nid = \"11\"\nname = \"fluid inertia in the turbine\"\ntype = \"fluid_inertia\"\nfrom = \"h6\"\nto = \"h7\"\nvalue = \"rho*(L/3)/A\"\n\n[[edge]]\nid = \"12\"\nname = \"turbine hydro-mechanical port\"\ntype = \"port\"\nfrom = \"h7\"\nto = \"h8\"\n\n[[edge]]\nid = \"18\"\nname = \"turbine friction loss\"\ntype = \"loss\"\nfrom = \"h8\"\nto = \"h9\"\nvalue = \"friction_t\"\n\n[[edge]]\nid = \"19\"\nname = \"turbine shock loss\"\ntype = \"loss\"\nfrom = \"h9\"\nto = \"h10\"\nvalue = \"shock_t\"\n\n[[edge]]\nid = \"20\"\nname = \"turbine inertial coupling, hydraulic side\"\ntype = \"port\"\nfrom = \"h10\"\nto = \"h11\"\n\n# --- stator -----------------------------------------------------------------------\n[[edge]]\nid = \"21\"\nname = \"stator hydro-mechanical port\"\ntype = \"port\"\nfrom = \"g\"\nto = \"b\"\n\n[[edge]]\nid = \"22\"\nname = \"stator one-way clutch\"\ntype = \"one_way_clutch\"\nfrom = \"g\"\nto = \"b\"\nvalue = \"tau_eps\"\n\n[[edge]]\nid = \"23\"\nname = \"stator inertia\"\ntype = \"inertia\"\nfrom = \"b\"\nto = \"g\"\nvalue = \"Is\"\n\n[[edge]]\nid = \"24\"\nname = \"stator inertial coupling, mechanical side\"\ntype = \"port\"\nfrom = \"b\"\nto = \"g\"\n\n[[edge]]\nid = \"25\"\nname = \"fluid inertia in the stator\"\ntype = \"fluid_inertia\"\nfrom = \"h11\"\nto = \"h12\"\nvalue = \"rho*(L/3)/A\"\n\n[[edge]]\nid = \"26\"\nname = \"stator hydro-mechanical port\"\ntype = \"port\"\nfrom = \"h12\"\nto = \"h13\"\n\n[[edge]]\nid = \"27\"\nname = \"stator friction loss\"\ntype = \"loss\"\nfrom = \"h13\"\nto = \"h14\"\nvalue = \"friction_s\"\n\n[[edge]]\nid = \"28\"\nname = \"stator shock loss\"\ntype = \"loss\"\nfrom = \"h14\"\nto = \"h15\"\nvalue = \"shock_s\"\n\n[[edge]]\nid = \"29\"\nname = \"stator inertial coupling, hydraulic side\"\ntype = \"port\"\nfrom = \"h15\"\nto = \"h1\"\n\n# --- transducers: (mechanical port, hydraulic port) -------------------------------\n[[transducer]]\nid = \"pump\"\nname = \"pump momentum exchange\"\ntype = \"modulated_transformer\"\nedges = [\"3\", \"2\"]\nvalue = \"g_p\"\ndomains = [\"rotational\", \"hydraulic\"]\n\n[[transducer]]\nid = \"pump_inertial\"\nname = \"pump inertial coupling\"\ntype = \"inertial_coupling\"\nedges = [\"7\", \"10\"]\nvalue = \"rho*Sp\"\ndomains = [\"rotational\", \"hydraulic\"]\n\n[[transducer]]\nid = \"turbine\"\nname = \"turbine momentum exchange\"\ntype = \"modulated_transformer\"\nedges = [\"13\", \"12\"]\nvalue = \"g_t\"\ndomains = [\"rotational\", \"hydraulic\"]\n\n[[transducer]]\nid = \"turbine_inertial\"\nname = \"turbine inertial coupling\"\ntype = \"inertial_coupling\"\nedges = [\"17\", \"20\"]\nvalue = \"rho*St\"\ndomains = [\"rotational\", \"hydraulic\"]\n\n[[transducer]]\nid = \"stator\"\nname = \"stator momentum exchange\"\ntype = \"modulated_transformer\"\nedges = [\"21\", \"26\"]\nvalue = \"g_s\"\ndomains = [\"rotational\", \"hydraulic\"]\n\n[[transducer]]\nid = \"stator_inertial\"\nname = \"stator inertial coupling\"\ntype = \"inertial_coupling\"\nedges = [\"24\", \"29\"]\nvalue = \"rho*Ss\"\ndomains = [\"rotational\", \"hydraulic\"]\n\n# --- the flow direction switch and the coefficients that depend on it -------------\n[[switch]]\nname = \"flow\"\ncondition = \"Q\"\nmodes = [\"forward\", \"backward\"]\ndescription = \"forward flow while Q >= 0; backward (engine braking) below: exit and entry angles swap\"\n\n[coefficients]\nv = { value = \"Q/A\", description = \"mean flow velocity\" }\n\n[coefficients.g_p]\ndescription = \"pump transducer coefficient\"\nswitch = \"flow\"\nforward = \"rho*(Rp^2*omega_p + Rp*v*tan(alpha_p) - Rs^2*omega_s - Rs*v*tan(alpha_s))\"\nbackward = \"rho*(Rp^2*omega_t + Rp*v*tan(beta_t) - Rs^2*omega_p - Rs*v*tan(beta_p))\"\n\n[coefficients.g_t]\ndescription = \"turbine transducer coefficient\"\nswitch = \"flow\"\nforward = \"rho*(Rt^2*omega_t + Rt*v*tan(alpha_t) - Rp^2*omega_p - Rp*v*tan(alpha_p))\"\nbackward = \"rho*(Rt^2*omega_s + Rt*v*tan(beta_s) - Rp^2*omega_t - Rp*v*tan(beta_t))\"\n\n[coefficients.g_s]\ndescription = \"stator transducer coefficient\"\nswitch = \"flow\"\nforward = \"rho*(Rs^2*omega_s + Rs*v*tan(alpha_s) - Rt^2*omega_t - Rt*v*tan(alpha_t))\"\nbackward = \"rho*(Rs^2*omega_p + Rs*v*tan(beta_p) - Rt^2*omega_s - Rt*v*tan(beta_s))\"\n\n[coefficients.friction_p]\ndescription = \"friction pressure drop in the pump\"\nswitch = \"flow\"\nforward = \"sign(Q)*0.5*rho*Cf*v^2*(1 + tan(alpha_p)^2)\"\nbackward = \"sign(Q)*0.5*rho*Cf*v^2*(1 + tan(beta_p)^2)\"\n\n[coefficients.friction_t]\ndescription = \"friction pressure drop in the turbine\"\nswitch = \"flow\"\nforward = \"sign(Q)*0.5*rho*Cf*v^2*(1 + tan(alpha_t)^2)\"\nbackward = \"sign(Q)*0.5*rho*Cf*v^2*(1 + tan(beta_t)^2)\"\n\n[coefficients.friction_s]\ndescription = \"friction pressure drop in the stator\"\nswitch = \"flow\"\nforward = \"sign(Q)*0.5*rho*Cf*v^2*(1 + tan(alpha_s)^2)\"\nbackward = \"sign(Q)*0.5*rho*Cf*v^2*(1 + tan(beta_s)^2)\"\n\n[coefficients.shock_p]\ndescription = \"shock loss at the pump inlet\"\nswitch = \"flow\"\nforward = \"sign(Q)*0.5*rho*Csh*(Rs*(omega_s - omega_p) + v*(tan(alpha_s) - tan(beta_p)))^2\"\nbackward = \"sign(Q)*0.5*rho*Csh*(Rp*(omega_t - omega_p) + v*(tan(beta_t) - tan(alpha_p)))^2\"\n\n[coefficients.shock_t]\ndescription = \"shock loss at the turbine inlet\"\nswitch = \"flow\"\nforward = \"sign(Q)*0.5*rho*Csh*(Rp*(omega_p - omega_t) + v*(tan(alpha_p) - tan(beta_t)))^2\"\nbackward = \"sign(Q)*0.5*rho*Csh*(Rt*(omega_s - omega_t) + v*(tan(beta_s) - tan(alpha_t)))^2\"\n\n[coefficients.shock_s]\ndescription = \"shock loss at the stator inlet\"\nswitch = \"flow\"\nforward = \"sign(Q)*0.5*rho*Csh*(Rt*(omega_t - omega_s) + v*(tan(alpha_t) - tan(beta_s)))^2\"\nbackward = \"sign(Q)*0.5*rho*Csh*(Rs*(omega_p - omega_s) + v*(tan(beta_p) - tan(alpha_s)))^2\"\n\n[variables]\nomega_p = { edge = \"5\", variable = \"across\", description = \"pump speed\" }\nomega_t = { edge = \"15\", variable = \"across\", description = \"turbine speed\" }\nomega_s = { edge = \"23\", variable = \"across\", description = \"stator speed\" }\nQ = { edge = \"29\", variable = \"through\", description = \"volumetric flow round the loop, positive forward\" }\ntau_p = { edge = \"4\", variable = \"through\", description = \"torque on the pump\" }\ntau_t = { edge = \"14\", variable = \"through\", description = \"torque on the turbine\" }\ntau_s = { edge = \"22\", variable = \"through\", description = \"torque the one-way clutch applies to the stator\" }\n\n[outputs]\nspeed_ratio = { value = \"omega_t/omega_p\", unit = \"1\", description = \"turbine speed over pump speed\" }\nefficiency = { value = \"-tau_t*omega_t/(tau_p*omega_p)\", unit = \"1\", description = \"power out of the turbine over power into the pump\" }\nP_L = { value = \"friction_p + shock_p + friction_t + shock_t + friction_s + shock_s\", unit = \"Pa\", description = \"total pressure drop of the six losses\" }\n\n# The paper's tree: mechanical branches 5, 15, 23; hydraulic branches 1, 2, 8, 9, 10,\n# 11, 12, 18, 19, 20, 25, 26, 27, 28. Edge 29 is the one hydraulic chord.\n[tree]\nbranches = [\"5\", \"15\", \"23\", \"1\", \"2\", \"8\", \"9\", \"10\", \"11\", \"12\", \"18\", \"19\", \"20\", \"25\", \"26\", \"27\", \"28\"]\n\n[scenarios.paper-forward]\ndescription = \"Section 4: a 500 N*m load on the turbine, the engine torque ramped from 200 to 510 N*m over 5 s and held; the stator starts locked; stop when the freed stator reaches 80 rad/s.\"\ninputs = { pump_torque = { ramp = { from = 200, to = 510, start = 0, duration = 5 } }, turbine_torque = -500 }\ninitial = { omega_p = 280, omega_t = 0, omega_s = 0, Q = 0.13 }\nmodes = { \"22\" = \"locked\", flow = \"forward\" }\nstop = { t_end = 60, when = \"omega_s >= 80\" }\nsolver = { method = \"rkf45\", rtol = 1e-5, atol = 1e-8 }\n\n[scenarios.engine-braking]\ndescription = \"Section 3.4: the vehicle drives the turbine while the engine drags; the turbine overtakes the pump and the flow reverses early in the run.\"\ninputs = { pump_torque = -30, turbine_torque = 100 }\ninitial = { omega_p = 300, omega_t = 250, omega_s = 0, Q = 0.03 }\nmodes = { \"22\" = \"locked\", flow = \"forward\" }\nstop = { t_end = 3 }\nsolver = { method = \"rkf45\", rtol = 1e-6, atol = 1e-9 }\n\n# The steady characteristic (`graphsim characteristic torque_converter`): the pump and\n# turbine speeds held, the torques that hold them solved for, Q and the stator from\n# f = 0 with the clutch logic. The characteristic scales with the pump speed (every\n# steady term is quadratic in the speeds and Q), so one input speed gives the map.\n[characteristic]\ninput = { speed = \"omega_p\", torque = \"pump_torque\" }\noutput = { speed = \"omega_t\", torque = \"turbine_torque\" }\ninput_speed = 280\nguess = { Q = 0.13 }\n";
+/// The model whole, its `[[include]]`s joined in: what [`simulation`] runs the
+/// scenarios of.
+pub const MODEL: &str = "[model]\nname = \"torque_converter\"\ndescription = \"Automotive torque converter: pump, turbine, stator and the fluid loop, with friction and shock losses, a one-way clutch on the stator, and forward and backward flow.\"\n\n[parameters.rho]\nvalue = 840.0\nunit = \"kg/m^3\"\ndescription = \"density of the fluid\"\n\n[parameters.Ip]\nvalue = 0.106\nunit = \"kg*m^2\"\ndescription = \"inertia of the pump\"\n\n[parameters.It]\nvalue = 0.89\nunit = \"kg*m^2\"\ndescription = \"inertia of the turbine (the extraction reads 0.89 or 0.289; 0.89 chosen)\"\n\n[parameters.Is]\nvalue = 0.05\nunit = \"kg*m^2\"\ndescription = \"inertia of the stator (0.05 or 0.025; 0.05 chosen)\"\n\n[parameters.Rp]\nvalue = 0.115\nunit = \"m\"\ndescription = \"radius of the pump\"\n\n[parameters.Rt]\nvalue = 0.068\nunit = \"m\"\ndescription = \"radius of the turbine\"\n\n[parameters.Rs]\nvalue = 0.088\nunit = \"m\"\ndescription = \"radius of the stator\"\n\n[parameters.Sp]\nvalue = 0.0003\nunit = \"m^2\"\ndescription = \"pump design constant (vane profile)\"\n\n[parameters.St]\nvalue = 0.001\nunit = \"m^2\"\ndescription = \"turbine design constant\"\n\n[parameters.Ss]\nvalue = 0.001\nunit = \"m^2\"\ndescription = \"stator design constant\"\n\n[parameters.alpha_p]\nvalue = 0.0\nunit = \"rad\"\ndescription = \"pump blade exit angle\"\n\n[parameters.alpha_t]\nvalue = -1.0122909661567112\nunit = \"rad\"\ndescription = \"turbine blade exit angle\"\n\n[parameters.alpha_s]\nvalue = 1.1344640137963142\nunit = \"rad\"\ndescription = \"stator blade exit angle\"\n\n[parameters.beta_p]\nvalue = -0.2792526803190927\nunit = \"rad\"\ndescription = \"pump blade entry angle\"\n\n[parameters.beta_t]\nvalue = 0.8377580409572782\nunit = \"rad\"\ndescription = \"turbine blade entry angle\"\n\n[parameters.beta_s]\nvalue = -0.5235987755982988\nunit = \"rad\"\ndescription = \"stator blade entry angle\"\n\n[parameters.Cf]\nvalue = 0.2\nunit = \"1\"\ndescription = \"friction loss factor\"\n\n[parameters.Csh]\nvalue = 1.0\nunit = \"1\"\ndescription = \"shock loss factor\"\n\n[parameters.L]\nvalue = 0.8\nunit = \"m\"\ndescription = \"total length of the fluid path (pump + turbine + stator)\"\n\n[parameters.A]\nvalue = 0.01\nunit = \"m^2\"\ndescription = \"flow area\"\n\n[parameters.tau_eps]\nvalue = 0.0\nunit = \"N*m\"\ndescription = \"one-way clutch tolerance: the stator frees once its reaction falls below this\"\n\n[inputs.pump_torque]\nunit = \"N*m\"\ndescription = \"torque the engine applies to the pump, tau_p(t)\"\n\n[inputs.turbine_torque]\nunit = \"N*m\"\ndescription = \"torque applied to the turbine, tau_t(t); a load is negative\"\n\n[nodes.g]\ndomain = \"rotational\"\ndatum = true\ndescription = \"ground (the converter housing)\"\n\n[nodes.a]\ndomain = \"rotational\"\ndescription = \"pump\"\n\n[nodes.c]\ndomain = \"rotational\"\ndescription = \"turbine\"\n\n[nodes.b]\ndomain = \"rotational\"\ndescription = \"stator\"\n\n[nodes.h1]\ndomain = \"hydraulic\"\ndatum = true\ndescription = \"stator exit, pump entry\"\n\n[nodes.h2]\ndomain = \"hydraulic\"\n\n[nodes.h3]\ndomain = \"hydraulic\"\n\n[nodes.h4]\ndomain = \"hydraulic\"\n\n[nodes.h5]\ndomain = \"hydraulic\"\n\n[nodes.h6]\ndomain = \"hydraulic\"\ndescription = \"pump exit, turbine entry\"\n\n[nodes.h7]\ndomain = \"hydraulic\"\n\n[nodes.h8]\ndomain = \"hydraulic\"\n\n[nodes.h9]\ndomain = \"hydraulic\"\n\n[nodes.h10]\ndomain = \"hydraulic\"\n\n[nodes.h11]\ndomain = \"hydraulic\"\ndescription = \"turbine exit, stator entry\"\n\n[nodes.h12]\ndomain = \"hydraulic\"\n\n[nodes.h13]\ndomain = \"hydraulic\"\n\n[nodes.h14]\ndomain = \"hydraulic\"\n\n[nodes.h15]\ndomain = \"hydraulic\"\n\n[[edge]]\nid = \"3\"\nname = \"pump hydro-mechanical port\"\ntype = \"port\"\nfrom = \"g\"\nto = \"a\"\n\n[[edge]]\nid = \"4\"\nname = \"engine torque\"\ntype = \"torque_driver\"\nfrom = \"g\"\nto = \"a\"\nvalue = \"pump_torque\"\n\n[[edge]]\nid = \"5\"\nname = \"pump inertia\"\ntype = \"inertia\"\nfrom = \"a\"\nto = \"g\"\nvalue = \"Ip\"\n\n[[edge]]\nid = \"6\"\nname = \"pump revolute joint\"\ntype = \"revolute_joint\"\nfrom = \"a\"\nto = \"g\"\n\n[[edge]]\nid = \"7\"\nname = \"pump inertial coupling, mechanical side\"\ntype = \"port\"\nfrom = \"a\"\nto = \"g\"\n\n[[edge]]\nid = \"1\"\nname = \"fluid inertia in the pump\"\ntype = \"fluid_inertia\"\nfrom = \"h1\"\nto = \"h2\"\nvalue = \"rho*(L/3)/A\"\n\n[[edge]]\nid = \"2\"\nname = \"pump hydro-mechanical port\"\ntype = \"port\"\nfrom = \"h2\"\nto = \"h3\"\n\n[[edge]]\nid = \"8\"\nname = \"pump friction loss\"\ntype = \"loss\"\nfrom = \"h3\"\nto = \"h4\"\nvalue = \"friction_p\"\n\n[[edge]]\nid = \"9\"\nname = \"pump shock loss\"\ntype = \"loss\"\nfrom = \"h4\"\nto = \"h5\"\nvalue = \"shock_p\"\n\n[[edge]]\nid = \"10\"\nname = \"pump inertial coupling, hydraulic side\"\ntype = \"port\"\nfrom = \"h5\"\nto = \"h6\"\n\n[[edge]]\nid = \"13\"\nname = \"turbine hydro-mechanical port\"\ntype = \"port\"\nfrom = \"g\"\nto = \"c\"\n\n[[edge]]\nid = \"14\"\nname = \"load torque\"\ntype = \"torque_driver\"\nfrom = \"g\"\nto = \"c\"\nvalue = \"turbine_torque\"\n\n[[edge]]\nid = \"15\"\nname = \"turbine inertia\"\ntype = \"inertia\"\nfrom = \"c\"\nto = \"g\"\nvalue = \"It\"\n\n[[edge]]\nid = \"16\"\nname = \"turbine revolute joint\"\ntype = \"revolute_joint\"\nfrom = \"c\"\nto = \"g\"\n\n[[edge]]\nid = \"17\"\nname = \"turbine inertial coupling, mechanical side\"\ntype = \"port\"\nfrom = \"c\"\nto = \"g\"\n\n[[edge]]\nid = \"11\"\nname = \"fluid inertia in the turbine\"\ntype = \"fluid_inertia\"\nfrom = \"h6\"\nto = \"h7\"\nvalue = \"rho*(L/3)/A\"\n\n[[edge]]\nid = \"12\"\nname = \"turbine hydro-mechanical port\"\ntype = \"port\"\nfrom = \"h7\"\nto = \"h8\"\n\n[[edge]]\nid = \"18\"\nname = \"turbine friction loss\"\ntype = \"loss\"\nfrom = \"h8\"\nto = \"h9\"\nvalue = \"friction_t\"\n\n[[edge]]\nid = \"19\"\nname = \"turbine shock loss\"\ntype = \"loss\"\nfrom = \"h9\"\nto = \"h10\"\nvalue = \"shock_t\"\n\n[[edge]]\nid = \"20\"\nname = \"turbine inertial coupling, hydraulic side\"\ntype = \"port\"\nfrom = \"h10\"\nto = \"h11\"\n\n[[edge]]\nid = \"21\"\nname = \"stator hydro-mechanical port\"\ntype = \"port\"\nfrom = \"g\"\nto = \"b\"\n\n[[edge]]\nid = \"22\"\nname = \"stator one-way clutch\"\ntype = \"one_way_clutch\"\nfrom = \"g\"\nto = \"b\"\nvalue = \"tau_eps\"\n\n[[edge]]\nid = \"23\"\nname = \"stator inertia\"\ntype = \"inertia\"\nfrom = \"b\"\nto = \"g\"\nvalue = \"Is\"\n\n[[edge]]\nid = \"24\"\nname = \"stator inertial coupling, mechanical side\"\ntype = \"port\"\nfrom = \"b\"\nto = \"g\"\n\n[[edge]]\nid = \"25\"\nname = \"fluid inertia in the stator\"\ntype = \"fluid_inertia\"\nfrom = \"h11\"\nto = \"h12\"\nvalue = \"rho*(L/3)/A\"\n\n[[edge]]\nid = \"26\"\nname = \"stator hydro-mechanical port\"\ntype = \"port\"\nfrom = \"h12\"\nto = \"h13\"\n\n[[edge]]\nid = \"27\"\nname = \"stator friction loss\"\ntype = \"loss\"\nfrom = \"h13\"\nto = \"h14\"\nvalue = \"friction_s\"\n\n[[edge]]\nid = \"28\"\nname = \"stator shock loss\"\ntype = \"loss\"\nfrom = \"h14\"\nto = \"h15\"\nvalue = \"shock_s\"\n\n[[edge]]\nid = \"29\"\nname = \"stator inertial coupling, hydraulic side\"\ntype = \"port\"\nfrom = \"h15\"\nto = \"h1\"\n\n[[transducer]]\nid = \"pump\"\nname = \"pump momentum exchange\"\ntype = \"modulated_transformer\"\nedges = [\"3\", \"2\"]\nvalue = \"g_p\"\ndomains = [\"rotational\", \"hydraulic\"]\n\n[[transducer]]\nid = \"pump_inertial\"\nname = \"pump inertial coupling\"\ntype = \"inertial_coupling\"\nedges = [\"7\", \"10\"]\nvalue = \"rho*Sp\"\ndomains = [\"rotational\", \"hydraulic\"]\n\n[[transducer]]\nid = \"turbine\"\nname = \"turbine momentum exchange\"\ntype = \"modulated_transformer\"\nedges = [\"13\", \"12\"]\nvalue = \"g_t\"\ndomains = [\"rotational\", \"hydraulic\"]\n\n[[transducer]]\nid = \"turbine_inertial\"\nname = \"turbine inertial coupling\"\ntype = \"inertial_coupling\"\nedges = [\"17\", \"20\"]\nvalue = \"rho*St\"\ndomains = [\"rotational\", \"hydraulic\"]\n\n[[transducer]]\nid = \"stator\"\nname = \"stator momentum exchange\"\ntype = \"modulated_transformer\"\nedges = [\"21\", \"26\"]\nvalue = \"g_s\"\ndomains = [\"rotational\", \"hydraulic\"]\n\n[[transducer]]\nid = \"stator_inertial\"\nname = \"stator inertial coupling\"\ntype = \"inertial_coupling\"\nedges = [\"24\", \"29\"]\nvalue = \"rho*Ss\"\ndomains = [\"rotational\", \"hydraulic\"]\n\n[[switch]]\nname = \"flow\"\ncondition = \"Q\"\nmodes = [\"forward\", \"backward\"]\ndescription = \"forward flow while Q >= 0; backward (engine braking) below: exit and entry angles swap\"\n\n[coefficients.v]\ndescription = \"mean flow velocity\"\nvalue = \"Q/A\"\n\n[coefficients.g_p]\ndescription = \"pump transducer coefficient\"\nswitch = \"flow\"\nforward = \"rho*(Rp^2*omega_p + Rp*v*tan(alpha_p) - Rs^2*omega_s - Rs*v*tan(alpha_s))\"\nbackward = \"rho*(Rp^2*omega_t + Rp*v*tan(beta_t) - Rs^2*omega_p - Rs*v*tan(beta_p))\"\n\n[coefficients.g_t]\ndescription = \"turbine transducer coefficient\"\nswitch = \"flow\"\nforward = \"rho*(Rt^2*omega_t + Rt*v*tan(alpha_t) - Rp^2*omega_p - Rp*v*tan(alpha_p))\"\nbackward = \"rho*(Rt^2*omega_s + Rt*v*tan(beta_s) - Rp^2*omega_t - Rp*v*tan(beta_t))\"\n\n[coefficients.g_s]\ndescription = \"stator transducer coefficient\"\nswitch = \"flow\"\nforward = \"rho*(Rs^2*omega_s + Rs*v*tan(alpha_s) - Rt^2*omega_t - Rt*v*tan(alpha_t))\"\nbackward = \"rho*(Rs^2*omega_p + Rs*v*tan(beta_p) - Rt^2*omega_s - Rt*v*tan(beta_s))\"\n\n[coefficients.friction_p]\ndescription = \"friction pressure drop in the pump\"\nswitch = \"flow\"\nforward = \"sign(Q)*0.5*rho*Cf*v^2*(1 + tan(alpha_p)^2)\"\nbackward = \"sign(Q)*0.5*rho*Cf*v^2*(1 + tan(beta_p)^2)\"\n\n[coefficients.friction_t]\ndescription = \"friction pressure drop in the turbine\"\nswitch = \"flow\"\nforward = \"sign(Q)*0.5*rho*Cf*v^2*(1 + tan(alpha_t)^2)\"\nbackward = \"sign(Q)*0.5*rho*Cf*v^2*(1 + tan(beta_t)^2)\"\n\n[coefficients.friction_s]\ndescription = \"friction pressure drop in the stator\"\nswitch = \"flow\"\nforward = \"sign(Q)*0.5*rho*Cf*v^2*(1 + tan(alpha_s)^2)\"\nbackward = \"sign(Q)*0.5*rho*Cf*v^2*(1 + tan(beta_s)^2)\"\n\n[coefficients.shock_p]\ndescription = \"shock loss at the pump inlet\"\nswitch = \"flow\"\nforward = \"sign(Q)*0.5*rho*Csh*(Rs*(omega_s - omega_p) + v*(tan(alpha_s) - tan(beta_p)))^2\"\nbackward = \"sign(Q)*0.5*rho*Csh*(Rp*(omega_t - omega_p) + v*(tan(beta_t) - tan(alpha_p)))^2\"\n\n[coefficients.shock_t]\ndescription = \"shock loss at the turbine inlet\"\nswitch = \"flow\"\nforward = \"sign(Q)*0.5*rho*Csh*(Rp*(omega_p - omega_t) + v*(tan(alpha_p) - tan(beta_t)))^2\"\nbackward = \"sign(Q)*0.5*rho*Csh*(Rt*(omega_s - omega_t) + v*(tan(beta_s) - tan(alpha_t)))^2\"\n\n[coefficients.shock_s]\ndescription = \"shock loss at the stator inlet\"\nswitch = \"flow\"\nforward = \"sign(Q)*0.5*rho*Csh*(Rt*(omega_t - omega_s) + v*(tan(alpha_t) - tan(beta_s)))^2\"\nbackward = \"sign(Q)*0.5*rho*Csh*(Rs*(omega_p - omega_s) + v*(tan(beta_p) - tan(alpha_s)))^2\"\n\n[variables.omega_p]\nedge = \"5\"\nvariable = \"across\"\ndescription = \"pump speed\"\n\n[variables.omega_t]\nedge = \"15\"\nvariable = \"across\"\ndescription = \"turbine speed\"\n\n[variables.omega_s]\nedge = \"23\"\nvariable = \"across\"\ndescription = \"stator speed\"\n\n[variables.Q]\nedge = \"29\"\nvariable = \"through\"\ndescription = \"volumetric flow round the loop, positive forward\"\n\n[variables.tau_p]\nedge = \"4\"\nvariable = \"through\"\ndescription = \"torque on the pump\"\n\n[variables.tau_t]\nedge = \"14\"\nvariable = \"through\"\ndescription = \"torque on the turbine\"\n\n[variables.tau_s]\nedge = \"22\"\nvariable = \"through\"\ndescription = \"torque the one-way clutch applies to the stator\"\n\n[outputs.speed_ratio]\nvalue = \"omega_t/omega_p\"\nunit = \"1\"\ndescription = \"turbine speed over pump speed\"\n\n[outputs.efficiency]\nvalue = \"-tau_t*omega_t/(tau_p*omega_p)\"\nunit = \"1\"\ndescription = \"power out of the turbine over power into the pump\"\n\n[outputs.P_L]\nvalue = \"friction_p + shock_p + friction_t + shock_t + friction_s + shock_s\"\nunit = \"Pa\"\ndescription = \"total pressure drop of the six losses\"\n\n[tree]\nbranches = [\"5\", \"15\", \"23\", \"1\", \"2\", \"8\", \"9\", \"10\", \"11\", \"12\", \"18\", \"19\", \"20\", \"25\", \"26\", \"27\", \"28\"]\n\n[scenarios.paper-forward]\ndescription = \"Section 4: a 500 N*m load on the turbine, the engine torque ramped from 200 to 510 N*m over 5 s and held; the stator starts locked; stop when the freed stator reaches 80 rad/s.\"\nt_start = 0.0\n\n[scenarios.paper-forward.inputs.pump_torque.ramp]\nfrom = 200.0\nto = 510.0\nstart = 0.0\nduration = 5.0\n\n[scenarios.paper-forward.inputs.turbine_torque]\nconstant = -500.0\n\n[scenarios.paper-forward.initial]\nomega_p = 280.0\nomega_t = 0.0\nomega_s = 0.0\nQ = 0.13\n\n[scenarios.paper-forward.modes]\n22 = \"locked\"\nflow = \"forward\"\n\n[scenarios.paper-forward.stop]\nt_end = 60.0\nwhen = \"omega_s >= 80\"\n\n[scenarios.paper-forward.solver]\nmethod = \"rkf45\"\nrtol = 0.00001\natol = 0.00000001\nmax_steps = 1000000\n\n[scenarios.engine-braking]\ndescription = \"Section 3.4: the vehicle drives the turbine while the engine drags; the turbine overtakes the pump and the flow reverses early in the run.\"\nt_start = 0.0\n\n[scenarios.engine-braking.inputs.pump_torque]\nconstant = -30.0\n\n[scenarios.engine-braking.inputs.turbine_torque]\nconstant = 100.0\n\n[scenarios.engine-braking.initial]\nomega_p = 300.0\nomega_t = 250.0\nomega_s = 0.0\nQ = 0.03\n\n[scenarios.engine-braking.modes]\n22 = \"locked\"\nflow = \"forward\"\n\n[scenarios.engine-braking.stop]\nt_end = 3.0\n\n[scenarios.engine-braking.solver]\nmethod = \"rkf45\"\nrtol = 0.000001\natol = 0.000000001\nmax_steps = 1000000\n\n[characteristic]\ninput_speed = 280.0\n\n[characteristic.input]\nspeed = \"omega_p\"\ntorque = \"pump_torque\"\n\n[characteristic.output]\nspeed = \"omega_t\"\ntorque = \"turbine_torque\"\n\n[characteristic.guess]\nQ = 0.13\n";
+/// The name of the model file, in messages about [`MODEL`].
+pub const ORIGIN: &str = "torque_converter.toml";
 /// Parameter names in the order of [`Params::to_array`].
 pub const PARAMETER_NAMES: [&str; 21] = [
     "rho",
@@ -57,6 +62,19 @@ static MASS_PATTERN_0: [(usize, usize); 7] = [
     (2, 1),
     (2, 2),
 ];
+/// Row and column of each entry of df/dq that is not zero.
+static JACOBIAN_PATTERN_0: [(usize, usize); 8] = [
+    (0, 0),
+    (0, 2),
+    (1, 0),
+    (1, 1),
+    (1, 2),
+    (2, 0),
+    (2, 1),
+    (2, 2),
+];
+/// Row and column of each entry of d(M v)/dq that is not zero.
+static MASS_JACOBIAN_PATTERN_0: [(usize, usize); 0] = [];
 /// Each state's name, edge and whether it is an across variable.
 static STATES_0: [(&str, &str, bool); 3] = [
     ("omega_p", "5", true),
@@ -73,6 +91,19 @@ static MASS_PATTERN_1: [(usize, usize); 7] = [
     (2, 1),
     (2, 2),
 ];
+/// Row and column of each entry of df/dq that is not zero.
+static JACOBIAN_PATTERN_1: [(usize, usize); 8] = [
+    (0, 0),
+    (0, 1),
+    (0, 2),
+    (1, 1),
+    (1, 2),
+    (2, 0),
+    (2, 1),
+    (2, 2),
+];
+/// Row and column of each entry of d(M v)/dq that is not zero.
+static MASS_JACOBIAN_PATTERN_1: [(usize, usize); 0] = [];
 /// Each state's name, edge and whether it is an across variable.
 static STATES_1: [(&str, &str, bool); 3] = [
     ("omega_p", "5", true),
@@ -92,6 +123,24 @@ static MASS_PATTERN_2: [(usize, usize); 10] = [
     (3, 2),
     (3, 3),
 ];
+/// Row and column of each entry of df/dq that is not zero.
+static JACOBIAN_PATTERN_2: [(usize, usize); 13] = [
+    (0, 0),
+    (0, 2),
+    (0, 3),
+    (1, 0),
+    (1, 1),
+    (1, 3),
+    (2, 1),
+    (2, 2),
+    (2, 3),
+    (3, 0),
+    (3, 1),
+    (3, 2),
+    (3, 3),
+];
+/// Row and column of each entry of d(M v)/dq that is not zero.
+static MASS_JACOBIAN_PATTERN_2: [(usize, usize); 0] = [];
 /// Each state's name, edge and whether it is an across variable.
 static STATES_2: [(&str, &str, bool); 4] = [
     ("omega_p", "5", true),
@@ -112,6 +161,24 @@ static MASS_PATTERN_3: [(usize, usize); 10] = [
     (3, 2),
     (3, 3),
 ];
+/// Row and column of each entry of df/dq that is not zero.
+static JACOBIAN_PATTERN_3: [(usize, usize); 13] = [
+    (0, 0),
+    (0, 1),
+    (0, 3),
+    (1, 1),
+    (1, 2),
+    (1, 3),
+    (2, 0),
+    (2, 2),
+    (2, 3),
+    (3, 0),
+    (3, 1),
+    (3, 2),
+    (3, 3),
+];
+/// Row and column of each entry of d(M v)/dq that is not zero.
+static MASS_JACOBIAN_PATTERN_3: [(usize, usize); 0] = [];
 /// Each state's name, edge and whether it is an across variable.
 static STATES_3: [(&str, &str, bool); 4] = [
     ("omega_p", "5", true),
@@ -247,8 +314,12 @@ impl Params {
             tau_eps: values[20],
         }
     }
-    /// Sets a parameter by name; false if there is none of that name.
-    pub fn set(&mut self, name: &str, value: f64) -> bool {
+    /// Sets a parameter by name.
+    pub fn set(
+        &mut self,
+        name: &str,
+        value: f64,
+    ) -> Result<(), graphsim_core::sim::UnknownParameter> {
         match name {
             "rho" => self.rho = value,
             "Ip" => self.Ip = value,
@@ -271,9 +342,9 @@ impl Params {
             "L" => self.L = value,
             "A" => self.A = value,
             "tau_eps" => self.tau_eps = value,
-            _ => return false,
+            _ => return Err(graphsim_core::sim::UnknownParameter(name.to_owned())),
         }
-        true
+        Ok(())
     }
 }
 /// Values that depend on the parameters only, computed once per parameter set.
@@ -579,58 +650,54 @@ impl Simulator {
             mass_factor_3: [[0.0; 4]; 4],
             mass_factored_3: false,
             modes: vec![
-                graphsim_core::sim::ModeInfo { name : "22=locked,flow=forward"
-                .to_owned(), elements : vec![("22".to_owned(), "locked".to_owned()),
-                ("flow".to_owned(), "forward".to_owned())], states : STATES_0.iter()
-                .map(| & (name, edge, across) | graphsim_core::equations::StateVariable {
-                name : name.to_owned(), edge : edge.to_owned(), variable : if across {
+                graphsim_core::sim::ModeInfo::new("22=locked,flow=forward", vec![("22"
+                .to_owned(), "locked".to_owned()), ("flow".to_owned(), "forward"
+                .to_owned())], STATES_0.iter().map(| & (name, edge, across) |
+                graphsim_core::equations::StateVariable::new(name, edge, if across {
                 graphsim_core::VariableKind::Across } else {
-                graphsim_core::VariableKind::Through }, }).collect(), guards :
-                vec![graphsim_core::sim::GuardInfo { element : "22".to_owned(), to :
-                "free".to_owned(), direction :
-                graphsim_core::equations::Direction::Falling },
-                graphsim_core::sim::GuardInfo { element : "flow".to_owned(), to :
-                "backward".to_owned(), direction :
-                graphsim_core::equations::Direction::Falling }], },
-                graphsim_core::sim::ModeInfo { name : "22=locked,flow=backward"
-                .to_owned(), elements : vec![("22".to_owned(), "locked".to_owned()),
-                ("flow".to_owned(), "backward".to_owned())], states : STATES_1.iter()
-                .map(| & (name, edge, across) | graphsim_core::equations::StateVariable {
-                name : name.to_owned(), edge : edge.to_owned(), variable : if across {
+                graphsim_core::VariableKind::Through },)).collect(),
+                vec![graphsim_core::sim::GuardInfo::new("22", "free",
+                graphsim_core::equations::Direction::Falling),
+                graphsim_core::sim::GuardInfo::new("flow", "backward",
+                graphsim_core::equations::Direction::Falling)],).with_patterns(&
+                MASS_PATTERN_0[..], & JACOBIAN_PATTERN_0[..], &
+                MASS_JACOBIAN_PATTERN_0[..]),
+                graphsim_core::sim::ModeInfo::new("22=locked,flow=backward", vec![("22"
+                .to_owned(), "locked".to_owned()), ("flow".to_owned(), "backward"
+                .to_owned())], STATES_1.iter().map(| & (name, edge, across) |
+                graphsim_core::equations::StateVariable::new(name, edge, if across {
                 graphsim_core::VariableKind::Across } else {
-                graphsim_core::VariableKind::Through }, }).collect(), guards :
-                vec![graphsim_core::sim::GuardInfo { element : "22".to_owned(), to :
-                "free".to_owned(), direction :
-                graphsim_core::equations::Direction::Falling },
-                graphsim_core::sim::GuardInfo { element : "flow".to_owned(), to :
-                "forward".to_owned(), direction :
-                graphsim_core::equations::Direction::Rising }], },
-                graphsim_core::sim::ModeInfo { name : "22=free,flow=forward".to_owned(),
-                elements : vec![("22".to_owned(), "free".to_owned()), ("flow".to_owned(),
-                "forward".to_owned())], states : STATES_2.iter().map(| & (name, edge,
-                across) | graphsim_core::equations::StateVariable { name : name
-                .to_owned(), edge : edge.to_owned(), variable : if across {
+                graphsim_core::VariableKind::Through },)).collect(),
+                vec![graphsim_core::sim::GuardInfo::new("22", "free",
+                graphsim_core::equations::Direction::Falling),
+                graphsim_core::sim::GuardInfo::new("flow", "forward",
+                graphsim_core::equations::Direction::Rising)],).with_patterns(&
+                MASS_PATTERN_1[..], & JACOBIAN_PATTERN_1[..], &
+                MASS_JACOBIAN_PATTERN_1[..]),
+                graphsim_core::sim::ModeInfo::new("22=free,flow=forward", vec![("22"
+                .to_owned(), "free".to_owned()), ("flow".to_owned(), "forward"
+                .to_owned())], STATES_2.iter().map(| & (name, edge, across) |
+                graphsim_core::equations::StateVariable::new(name, edge, if across {
                 graphsim_core::VariableKind::Across } else {
-                graphsim_core::VariableKind::Through }, }).collect(), guards :
-                vec![graphsim_core::sim::GuardInfo { element : "22".to_owned(), to :
-                "locked".to_owned(), direction :
-                graphsim_core::equations::Direction::Rising },
-                graphsim_core::sim::GuardInfo { element : "flow".to_owned(), to :
-                "backward".to_owned(), direction :
-                graphsim_core::equations::Direction::Falling }], },
-                graphsim_core::sim::ModeInfo { name : "22=free,flow=backward".to_owned(),
-                elements : vec![("22".to_owned(), "free".to_owned()), ("flow".to_owned(),
-                "backward".to_owned())], states : STATES_3.iter().map(| & (name, edge,
-                across) | graphsim_core::equations::StateVariable { name : name
-                .to_owned(), edge : edge.to_owned(), variable : if across {
+                graphsim_core::VariableKind::Through },)).collect(),
+                vec![graphsim_core::sim::GuardInfo::new("22", "locked",
+                graphsim_core::equations::Direction::Rising),
+                graphsim_core::sim::GuardInfo::new("flow", "backward",
+                graphsim_core::equations::Direction::Falling)],).with_patterns(&
+                MASS_PATTERN_2[..], & JACOBIAN_PATTERN_2[..], &
+                MASS_JACOBIAN_PATTERN_2[..]),
+                graphsim_core::sim::ModeInfo::new("22=free,flow=backward", vec![("22"
+                .to_owned(), "free".to_owned()), ("flow".to_owned(), "backward"
+                .to_owned())], STATES_3.iter().map(| & (name, edge, across) |
+                graphsim_core::equations::StateVariable::new(name, edge, if across {
                 graphsim_core::VariableKind::Across } else {
-                graphsim_core::VariableKind::Through }, }).collect(), guards :
-                vec![graphsim_core::sim::GuardInfo { element : "22".to_owned(), to :
-                "locked".to_owned(), direction :
-                graphsim_core::equations::Direction::Rising },
-                graphsim_core::sim::GuardInfo { element : "flow".to_owned(), to :
-                "forward".to_owned(), direction :
-                graphsim_core::equations::Direction::Rising }], }
+                graphsim_core::VariableKind::Through },)).collect(),
+                vec![graphsim_core::sim::GuardInfo::new("22", "locked",
+                graphsim_core::equations::Direction::Rising),
+                graphsim_core::sim::GuardInfo::new("flow", "forward",
+                graphsim_core::equations::Direction::Rising)],).with_patterns(&
+                MASS_PATTERN_3[..], & JACOBIAN_PATTERN_3[..], &
+                MASS_JACOBIAN_PATTERN_3[..])
             ],
             tmp: vec![0.0; 0],
             values: vec![0.0; 160],
@@ -666,7 +733,7 @@ impl Simulator {
             mm[2][0] = m[4];
             mm[2][1] = m[5];
             mm[2][2] = m[6];
-            self.mass_factored_0 = graphsim_core::sim::cholesky_factor(&mut mm);
+            self.mass_factored_0 = graphsim_core::sim::cholesky_factor(&mut mm).is_ok();
             self.mass_factor_0 = mm;
         }
         if let Ok(zero) = <&[f64; 3]>::try_from(&ZERO_RATE[..3]) {
@@ -691,7 +758,7 @@ impl Simulator {
             mm[2][0] = m[4];
             mm[2][1] = m[5];
             mm[2][2] = m[6];
-            self.mass_factored_1 = graphsim_core::sim::cholesky_factor(&mut mm);
+            self.mass_factored_1 = graphsim_core::sim::cholesky_factor(&mut mm).is_ok();
             self.mass_factor_1 = mm;
         }
         if let Ok(zero) = <&[f64; 4]>::try_from(&ZERO_RATE[..4]) {
@@ -719,7 +786,7 @@ impl Simulator {
             mm[3][1] = m[7];
             mm[3][2] = m[8];
             mm[3][3] = m[9];
-            self.mass_factored_2 = graphsim_core::sim::cholesky_factor(&mut mm);
+            self.mass_factored_2 = graphsim_core::sim::cholesky_factor(&mut mm).is_ok();
             self.mass_factor_2 = mm;
         }
         if let Ok(zero) = <&[f64; 4]>::try_from(&ZERO_RATE[..4]) {
@@ -747,7 +814,7 @@ impl Simulator {
             mm[3][1] = m[7];
             mm[3][2] = m[8];
             mm[3][3] = m[9];
-            self.mass_factored_3 = graphsim_core::sim::cholesky_factor(&mut mm);
+            self.mass_factored_3 = graphsim_core::sim::cholesky_factor(&mut mm).is_ok();
             self.mass_factor_3 = mm;
         }
     }
@@ -760,85 +827,6 @@ impl Simulator {
         self.p = params.to_array();
         precompute(&self.p, &mut self.pre);
         self.factor_masses();
-    }
-    /// The Jacobians of `mode` at a point; false if the lengths do not fit.
-    #[allow(clippy::too_many_arguments)]
-    pub fn jacobian(
-        &mut self,
-        mode: usize,
-        t: f64,
-        q: &[f64],
-        qdot: &[f64],
-        u: &[f64],
-        out: &mut [f64],
-    ) -> bool {
-        match mode {
-            0 => {
-                let (Ok(q), Ok(qdot), Ok(u), Ok(out)) = (
-                    <&[f64; 3]>::try_from(q),
-                    <&[f64; 3]>::try_from(qdot),
-                    <&[f64; 2]>::try_from(u),
-                    <&mut [f64; 18]>::try_from(out),
-                ) else {
-                    return false;
-                };
-                out.fill(0.0);
-                jacobian_0(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
-                true
-            }
-            1 => {
-                let (Ok(q), Ok(qdot), Ok(u), Ok(out)) = (
-                    <&[f64; 3]>::try_from(q),
-                    <&[f64; 3]>::try_from(qdot),
-                    <&[f64; 2]>::try_from(u),
-                    <&mut [f64; 18]>::try_from(out),
-                ) else {
-                    return false;
-                };
-                out.fill(0.0);
-                jacobian_1(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
-                true
-            }
-            2 => {
-                let (Ok(q), Ok(qdot), Ok(u), Ok(out)) = (
-                    <&[f64; 4]>::try_from(q),
-                    <&[f64; 4]>::try_from(qdot),
-                    <&[f64; 2]>::try_from(u),
-                    <&mut [f64; 32]>::try_from(out),
-                ) else {
-                    return false;
-                };
-                out.fill(0.0);
-                jacobian_2(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
-                true
-            }
-            3 => {
-                let (Ok(q), Ok(qdot), Ok(u), Ok(out)) = (
-                    <&[f64; 4]>::try_from(q),
-                    <&[f64; 4]>::try_from(qdot),
-                    <&[f64; 2]>::try_from(u),
-                    <&mut [f64; 32]>::try_from(out),
-                ) else {
-                    return false;
-                };
-                out.fill(0.0);
-                jacobian_3(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
-                true
-            }
-            _ => false,
-        }
-    }
-    /// A scenario input written as an expression, as a function of time.
-    pub fn scenario_input(
-        &self,
-        scenario: &str,
-        input: &str,
-    ) -> Option<graphsim_core::sim::TimeFunction> {
-        let _p = self.p;
-        {
-            let _ = (scenario, input);
-            None
-        }
     }
 }
 impl graphsim_core::sim::HybridSystem for Simulator {
@@ -857,124 +845,13 @@ impl graphsim_core::sim::HybridSystem for Simulator {
     fn parameters(&self) -> &[f64] {
         &self.p
     }
-    fn set_parameters(&mut self, values: &[f64]) {
-        if let Ok(values) = <&[f64; 21]>::try_from(values) {
-            self.set_params(Params::from_array(values));
-        }
-    }
-    #[allow(clippy::too_many_arguments)]
-    fn parameter_derivatives(
+    fn set_parameters(
         &mut self,
-        mode: usize,
-        t: f64,
-        q: &[f64],
-        qdot: &[f64],
-        u: &[f64],
-        out: &mut [f64],
-    ) -> bool {
-        match mode {
-            0 => {
-                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(d))) = (
-                    <&[f64; 3]>::try_from(q),
-                    <&[f64; 3]>::try_from(qdot),
-                    <&[f64; 2]>::try_from(u),
-                    self.values.get_mut(..108).map(<&mut [f64; 108]>::try_from),
-                ) else {
-                    return false;
-                };
-                if out.len() != 3 * 21 {
-                    return false;
-                }
-                sensitivity_0(t, q, qdot, u, &self.p, &self.pre, d, &mut self.tmp);
-                out.fill(0.0);
-                let columns: [usize; 18] = [
-                    0, 1, 2, 4, 5, 6, 7, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
-                ];
-                for (slot, column) in columns.into_iter().enumerate() {
-                    for j in 0..3 {
-                        out[column * 3 + j] = d[2 * 3 * slot + j]
-                            - d[2 * 3 * slot + 3 + j];
-                    }
-                }
-                true
-            }
-            1 => {
-                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(d))) = (
-                    <&[f64; 3]>::try_from(q),
-                    <&[f64; 3]>::try_from(qdot),
-                    <&[f64; 2]>::try_from(u),
-                    self.values.get_mut(..108).map(<&mut [f64; 108]>::try_from),
-                ) else {
-                    return false;
-                };
-                if out.len() != 3 * 21 {
-                    return false;
-                }
-                sensitivity_1(t, q, qdot, u, &self.p, &self.pre, d, &mut self.tmp);
-                out.fill(0.0);
-                let columns: [usize; 18] = [
-                    0, 1, 2, 4, 5, 6, 7, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
-                ];
-                for (slot, column) in columns.into_iter().enumerate() {
-                    for j in 0..3 {
-                        out[column * 3 + j] = d[2 * 3 * slot + j]
-                            - d[2 * 3 * slot + 3 + j];
-                    }
-                }
-                true
-            }
-            2 => {
-                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(d))) = (
-                    <&[f64; 4]>::try_from(q),
-                    <&[f64; 4]>::try_from(qdot),
-                    <&[f64; 2]>::try_from(u),
-                    self.values.get_mut(..160).map(<&mut [f64; 160]>::try_from),
-                ) else {
-                    return false;
-                };
-                if out.len() != 4 * 21 {
-                    return false;
-                }
-                sensitivity_2(t, q, qdot, u, &self.p, &self.pre, d, &mut self.tmp);
-                out.fill(0.0);
-                let columns: [usize; 20] = [
-                    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
-                ];
-                for (slot, column) in columns.into_iter().enumerate() {
-                    for j in 0..4 {
-                        out[column * 4 + j] = d[2 * 4 * slot + j]
-                            - d[2 * 4 * slot + 4 + j];
-                    }
-                }
-                true
-            }
-            3 => {
-                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(d))) = (
-                    <&[f64; 4]>::try_from(q),
-                    <&[f64; 4]>::try_from(qdot),
-                    <&[f64; 2]>::try_from(u),
-                    self.values.get_mut(..160).map(<&mut [f64; 160]>::try_from),
-                ) else {
-                    return false;
-                };
-                if out.len() != 4 * 21 {
-                    return false;
-                }
-                sensitivity_3(t, q, qdot, u, &self.p, &self.pre, d, &mut self.tmp);
-                out.fill(0.0);
-                let columns: [usize; 20] = [
-                    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
-                ];
-                for (slot, column) in columns.into_iter().enumerate() {
-                    for j in 0..4 {
-                        out[column * 4 + j] = d[2 * 4 * slot + j]
-                            - d[2 * 4 * slot + 4 + j];
-                    }
-                }
-                true
-            }
-            _ => false,
-        }
+        values: &[f64],
+    ) -> Result<(), graphsim_core::sim::SystemError> {
+        let values = graphsim_core::sim::array::<21>("the parameters", values)?;
+        self.set_params(Params::from_array(values));
+        Ok(())
     }
     fn rate(
         &mut self,
@@ -983,16 +860,12 @@ impl graphsim_core::sim::HybridSystem for Simulator {
         q: &[f64],
         u: &[f64],
         qdot: &mut [f64],
-    ) -> bool {
+    ) -> Result<(), graphsim_core::sim::SystemError> {
         match mode {
             0 => {
-                let (Ok(q), Ok(u), Ok(zero)) = (
-                    <&[f64; 3]>::try_from(q),
-                    <&[f64; 2]>::try_from(u),
-                    <&[f64; 3]>::try_from(&ZERO_RATE[..3]),
-                ) else {
-                    return false;
-                };
+                let q = graphsim_core::sim::array::<3>("the state", q)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let zero = graphsim_core::sim::array::<3>("q'", &ZERO_RATE[..3])?;
                 let mut m = [0.0f64; 7];
                 let mut f = [0.0f64; 3];
                 dynamics_0(
@@ -1007,20 +880,16 @@ impl graphsim_core::sim::HybridSystem for Simulator {
                     &mut self.tmp,
                 );
                 if !self.mass_factored_0 {
-                    return false;
+                    return Err(graphsim_core::sim::SystemError::SingularMass);
                 }
                 graphsim_core::sim::cholesky_substitute(&self.mass_factor_0, &mut f);
-                qdot.copy_from_slice(&f);
-                f.iter().all(|x| x.is_finite())
+                *graphsim_core::sim::array_mut::<3>("the state's rate", qdot)? = f;
+                graphsim_core::sim::finite_rate(&f)
             }
             1 => {
-                let (Ok(q), Ok(u), Ok(zero)) = (
-                    <&[f64; 3]>::try_from(q),
-                    <&[f64; 2]>::try_from(u),
-                    <&[f64; 3]>::try_from(&ZERO_RATE[..3]),
-                ) else {
-                    return false;
-                };
+                let q = graphsim_core::sim::array::<3>("the state", q)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let zero = graphsim_core::sim::array::<3>("q'", &ZERO_RATE[..3])?;
                 let mut m = [0.0f64; 7];
                 let mut f = [0.0f64; 3];
                 dynamics_1(
@@ -1035,20 +904,16 @@ impl graphsim_core::sim::HybridSystem for Simulator {
                     &mut self.tmp,
                 );
                 if !self.mass_factored_1 {
-                    return false;
+                    return Err(graphsim_core::sim::SystemError::SingularMass);
                 }
                 graphsim_core::sim::cholesky_substitute(&self.mass_factor_1, &mut f);
-                qdot.copy_from_slice(&f);
-                f.iter().all(|x| x.is_finite())
+                *graphsim_core::sim::array_mut::<3>("the state's rate", qdot)? = f;
+                graphsim_core::sim::finite_rate(&f)
             }
             2 => {
-                let (Ok(q), Ok(u), Ok(zero)) = (
-                    <&[f64; 4]>::try_from(q),
-                    <&[f64; 2]>::try_from(u),
-                    <&[f64; 4]>::try_from(&ZERO_RATE[..4]),
-                ) else {
-                    return false;
-                };
+                let q = graphsim_core::sim::array::<4>("the state", q)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let zero = graphsim_core::sim::array::<4>("q'", &ZERO_RATE[..4])?;
                 let mut m = [0.0f64; 10];
                 let mut f = [0.0f64; 4];
                 dynamics_2(
@@ -1063,20 +928,16 @@ impl graphsim_core::sim::HybridSystem for Simulator {
                     &mut self.tmp,
                 );
                 if !self.mass_factored_2 {
-                    return false;
+                    return Err(graphsim_core::sim::SystemError::SingularMass);
                 }
                 graphsim_core::sim::cholesky_substitute(&self.mass_factor_2, &mut f);
-                qdot.copy_from_slice(&f);
-                f.iter().all(|x| x.is_finite())
+                *graphsim_core::sim::array_mut::<4>("the state's rate", qdot)? = f;
+                graphsim_core::sim::finite_rate(&f)
             }
             3 => {
-                let (Ok(q), Ok(u), Ok(zero)) = (
-                    <&[f64; 4]>::try_from(q),
-                    <&[f64; 2]>::try_from(u),
-                    <&[f64; 4]>::try_from(&ZERO_RATE[..4]),
-                ) else {
-                    return false;
-                };
+                let q = graphsim_core::sim::array::<4>("the state", q)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let zero = graphsim_core::sim::array::<4>("q'", &ZERO_RATE[..4])?;
                 let mut m = [0.0f64; 10];
                 let mut f = [0.0f64; 4];
                 dynamics_3(
@@ -1091,13 +952,13 @@ impl graphsim_core::sim::HybridSystem for Simulator {
                     &mut self.tmp,
                 );
                 if !self.mass_factored_3 {
-                    return false;
+                    return Err(graphsim_core::sim::SystemError::SingularMass);
                 }
                 graphsim_core::sim::cholesky_substitute(&self.mass_factor_3, &mut f);
-                qdot.copy_from_slice(&f);
-                f.iter().all(|x| x.is_finite())
+                *graphsim_core::sim::array_mut::<4>("the state's rate", qdot)? = f;
+                graphsim_core::sim::finite_rate(&f)
             }
-            _ => false,
+            _ => Err(graphsim_core::sim::SystemError::NoSuchMode(mode)),
         }
     }
     fn outputs(
@@ -1108,55 +969,64 @@ impl graphsim_core::sim::HybridSystem for Simulator {
         qdot: &[f64],
         u: &[f64],
         out: &mut [f64],
-    ) {
+    ) -> Result<(), graphsim_core::sim::SystemError> {
         match mode {
             0 => {
-                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(out))) = (
-                    <&[f64; 3]>::try_from(q),
-                    <&[f64; 3]>::try_from(qdot),
-                    <&[f64; 2]>::try_from(u),
-                    out.get_mut(..15).map(<&mut [f64; 15]>::try_from),
-                ) else {
-                    return;
-                };
+                let q = graphsim_core::sim::array::<3>("the state", q)?;
+                let qdot = graphsim_core::sim::array::<3>("the state's rate", qdot)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let out = graphsim_core::sim::prefix_mut::<15>("the outputs", out)?;
                 outputs_0(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
+                Ok(())
             }
             1 => {
-                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(out))) = (
-                    <&[f64; 3]>::try_from(q),
-                    <&[f64; 3]>::try_from(qdot),
-                    <&[f64; 2]>::try_from(u),
-                    out.get_mut(..15).map(<&mut [f64; 15]>::try_from),
-                ) else {
-                    return;
-                };
+                let q = graphsim_core::sim::array::<3>("the state", q)?;
+                let qdot = graphsim_core::sim::array::<3>("the state's rate", qdot)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let out = graphsim_core::sim::prefix_mut::<15>("the outputs", out)?;
                 outputs_1(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
+                Ok(())
             }
             2 => {
-                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(out))) = (
-                    <&[f64; 4]>::try_from(q),
-                    <&[f64; 4]>::try_from(qdot),
-                    <&[f64; 2]>::try_from(u),
-                    out.get_mut(..15).map(<&mut [f64; 15]>::try_from),
-                ) else {
-                    return;
-                };
+                let q = graphsim_core::sim::array::<4>("the state", q)?;
+                let qdot = graphsim_core::sim::array::<4>("the state's rate", qdot)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let out = graphsim_core::sim::prefix_mut::<15>("the outputs", out)?;
                 outputs_2(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
+                Ok(())
             }
             3 => {
-                let (Ok(q), Ok(qdot), Ok(u), Some(Ok(out))) = (
-                    <&[f64; 4]>::try_from(q),
-                    <&[f64; 4]>::try_from(qdot),
-                    <&[f64; 2]>::try_from(u),
-                    out.get_mut(..15).map(<&mut [f64; 15]>::try_from),
-                ) else {
-                    return;
-                };
+                let q = graphsim_core::sim::array::<4>("the state", q)?;
+                let qdot = graphsim_core::sim::array::<4>("the state's rate", qdot)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let out = graphsim_core::sim::prefix_mut::<15>("the outputs", out)?;
                 outputs_3(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
+                Ok(())
             }
-            _ => {}
+            _ => Err(graphsim_core::sim::SystemError::NoSuchMode(mode)),
         }
     }
+    fn scenario_input(
+        &self,
+        scenario: &str,
+        input: &str,
+    ) -> Option<graphsim_core::sim::TimeFunction> {
+        let _p = self.p;
+        {
+            let _ = (scenario, input);
+            None
+        }
+    }
+    fn implicit(&mut self) -> Option<&mut dyn graphsim_core::sim::ImplicitSystem> {
+        Some(self)
+    }
+    fn sensitivities(
+        &mut self,
+    ) -> Option<&mut dyn graphsim_core::sim::ParameterSensitivities> {
+        Some(self)
+    }
+}
+impl graphsim_core::sim::ImplicitSystem for Simulator {
     fn mass_and_rhs(
         &mut self,
         mode: usize,
@@ -1165,107 +1035,48 @@ impl graphsim_core::sim::HybridSystem for Simulator {
         u: &[f64],
         m: &mut [f64],
         f: &mut [f64],
-    ) -> bool {
+    ) -> Result<(), graphsim_core::sim::SystemError> {
         match mode {
             0 => {
-                let (Ok(q), Ok(u), Ok(zero)) = (
-                    <&[f64; 3]>::try_from(q),
-                    <&[f64; 2]>::try_from(u),
-                    <&[f64; 3]>::try_from(&ZERO_RATE[..3]),
-                ) else {
-                    return false;
-                };
-                let (Some(Ok(values)), Ok(ff)) = (
-                    self.values.get_mut(..7).map(<&mut [f64; 7]>::try_from),
-                    <&mut [f64; 3]>::try_from(f),
-                ) else {
-                    return false;
-                };
-                dynamics_0(t, q, zero, u, &self.p, &self.pre, values, ff, &mut self.tmp);
-                if m.len() != 3 * 3 {
-                    return false;
-                }
-                m.fill(0.0);
-                for (&(r, c), value) in MASS_PATTERN_0.iter().zip(values.iter()) {
-                    m[r * 3 + c] = *value;
-                }
-                true
+                let q = graphsim_core::sim::array::<3>("the state", q)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let zero = graphsim_core::sim::array::<3>("q'", &ZERO_RATE[..3])?;
+                let m = graphsim_core::sim::array_mut::<7>("M's entries", m)?;
+                let f = graphsim_core::sim::array_mut::<3>("f", f)?;
+                dynamics_0(t, q, zero, u, &self.p, &self.pre, m, f, &mut self.tmp);
+                Ok(())
             }
             1 => {
-                let (Ok(q), Ok(u), Ok(zero)) = (
-                    <&[f64; 3]>::try_from(q),
-                    <&[f64; 2]>::try_from(u),
-                    <&[f64; 3]>::try_from(&ZERO_RATE[..3]),
-                ) else {
-                    return false;
-                };
-                let (Some(Ok(values)), Ok(ff)) = (
-                    self.values.get_mut(..7).map(<&mut [f64; 7]>::try_from),
-                    <&mut [f64; 3]>::try_from(f),
-                ) else {
-                    return false;
-                };
-                dynamics_1(t, q, zero, u, &self.p, &self.pre, values, ff, &mut self.tmp);
-                if m.len() != 3 * 3 {
-                    return false;
-                }
-                m.fill(0.0);
-                for (&(r, c), value) in MASS_PATTERN_1.iter().zip(values.iter()) {
-                    m[r * 3 + c] = *value;
-                }
-                true
+                let q = graphsim_core::sim::array::<3>("the state", q)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let zero = graphsim_core::sim::array::<3>("q'", &ZERO_RATE[..3])?;
+                let m = graphsim_core::sim::array_mut::<7>("M's entries", m)?;
+                let f = graphsim_core::sim::array_mut::<3>("f", f)?;
+                dynamics_1(t, q, zero, u, &self.p, &self.pre, m, f, &mut self.tmp);
+                Ok(())
             }
             2 => {
-                let (Ok(q), Ok(u), Ok(zero)) = (
-                    <&[f64; 4]>::try_from(q),
-                    <&[f64; 2]>::try_from(u),
-                    <&[f64; 4]>::try_from(&ZERO_RATE[..4]),
-                ) else {
-                    return false;
-                };
-                let (Some(Ok(values)), Ok(ff)) = (
-                    self.values.get_mut(..10).map(<&mut [f64; 10]>::try_from),
-                    <&mut [f64; 4]>::try_from(f),
-                ) else {
-                    return false;
-                };
-                dynamics_2(t, q, zero, u, &self.p, &self.pre, values, ff, &mut self.tmp);
-                if m.len() != 4 * 4 {
-                    return false;
-                }
-                m.fill(0.0);
-                for (&(r, c), value) in MASS_PATTERN_2.iter().zip(values.iter()) {
-                    m[r * 4 + c] = *value;
-                }
-                true
+                let q = graphsim_core::sim::array::<4>("the state", q)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let zero = graphsim_core::sim::array::<4>("q'", &ZERO_RATE[..4])?;
+                let m = graphsim_core::sim::array_mut::<10>("M's entries", m)?;
+                let f = graphsim_core::sim::array_mut::<4>("f", f)?;
+                dynamics_2(t, q, zero, u, &self.p, &self.pre, m, f, &mut self.tmp);
+                Ok(())
             }
             3 => {
-                let (Ok(q), Ok(u), Ok(zero)) = (
-                    <&[f64; 4]>::try_from(q),
-                    <&[f64; 2]>::try_from(u),
-                    <&[f64; 4]>::try_from(&ZERO_RATE[..4]),
-                ) else {
-                    return false;
-                };
-                let (Some(Ok(values)), Ok(ff)) = (
-                    self.values.get_mut(..10).map(<&mut [f64; 10]>::try_from),
-                    <&mut [f64; 4]>::try_from(f),
-                ) else {
-                    return false;
-                };
-                dynamics_3(t, q, zero, u, &self.p, &self.pre, values, ff, &mut self.tmp);
-                if m.len() != 4 * 4 {
-                    return false;
-                }
-                m.fill(0.0);
-                for (&(r, c), value) in MASS_PATTERN_3.iter().zip(values.iter()) {
-                    m[r * 4 + c] = *value;
-                }
-                true
+                let q = graphsim_core::sim::array::<4>("the state", q)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let zero = graphsim_core::sim::array::<4>("q'", &ZERO_RATE[..4])?;
+                let m = graphsim_core::sim::array_mut::<10>("M's entries", m)?;
+                let f = graphsim_core::sim::array_mut::<4>("f", f)?;
+                dynamics_3(t, q, zero, u, &self.p, &self.pre, m, f, &mut self.tmp);
+                Ok(())
             }
-            _ => false,
+            _ => Err(graphsim_core::sim::SystemError::NoSuchMode(mode)),
         }
     }
+    #[allow(clippy::too_many_arguments)]
     fn jacobians(
         &mut self,
         mode: usize,
@@ -1273,10 +1084,178 @@ impl graphsim_core::sim::HybridSystem for Simulator {
         q: &[f64],
         qdot: &[f64],
         u: &[f64],
-        out: &mut [f64],
-    ) -> bool {
-        self.jacobian(mode, t, q, qdot, u, out)
+        df: &mut [f64],
+        dmv: &mut [f64],
+    ) -> Result<(), graphsim_core::sim::SystemError> {
+        match mode {
+            0 => {
+                let q = graphsim_core::sim::array::<3>("the state", q)?;
+                let qdot = graphsim_core::sim::array::<3>("the state's rate", qdot)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let df = graphsim_core::sim::array_mut::<8>("df/dq's entries", df)?;
+                let dmv = graphsim_core::sim::array_mut::<0>("d(Mv)/dq's entries", dmv)?;
+                jacobian_0(t, q, qdot, u, &self.p, &self.pre, df, dmv, &mut self.tmp);
+                Ok(())
+            }
+            1 => {
+                let q = graphsim_core::sim::array::<3>("the state", q)?;
+                let qdot = graphsim_core::sim::array::<3>("the state's rate", qdot)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let df = graphsim_core::sim::array_mut::<8>("df/dq's entries", df)?;
+                let dmv = graphsim_core::sim::array_mut::<0>("d(Mv)/dq's entries", dmv)?;
+                jacobian_1(t, q, qdot, u, &self.p, &self.pre, df, dmv, &mut self.tmp);
+                Ok(())
+            }
+            2 => {
+                let q = graphsim_core::sim::array::<4>("the state", q)?;
+                let qdot = graphsim_core::sim::array::<4>("the state's rate", qdot)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let df = graphsim_core::sim::array_mut::<13>("df/dq's entries", df)?;
+                let dmv = graphsim_core::sim::array_mut::<0>("d(Mv)/dq's entries", dmv)?;
+                jacobian_2(t, q, qdot, u, &self.p, &self.pre, df, dmv, &mut self.tmp);
+                Ok(())
+            }
+            3 => {
+                let q = graphsim_core::sim::array::<4>("the state", q)?;
+                let qdot = graphsim_core::sim::array::<4>("the state's rate", qdot)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let df = graphsim_core::sim::array_mut::<13>("df/dq's entries", df)?;
+                let dmv = graphsim_core::sim::array_mut::<0>("d(Mv)/dq's entries", dmv)?;
+                jacobian_3(t, q, qdot, u, &self.p, &self.pre, df, dmv, &mut self.tmp);
+                Ok(())
+            }
+            _ => Err(graphsim_core::sim::SystemError::NoSuchMode(mode)),
+        }
     }
+}
+impl graphsim_core::sim::ParameterSensitivities for Simulator {
+    fn parameter_derivatives(
+        &mut self,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        qdot: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), graphsim_core::sim::SystemError> {
+        match mode {
+            0 => {
+                let q = graphsim_core::sim::array::<3>("the state", q)?;
+                let qdot = graphsim_core::sim::array::<3>("the state's rate", qdot)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let d = graphsim_core::sim::prefix_mut::<
+                    108,
+                >("the forcing scratch", &mut self.values)?;
+                graphsim_core::sim::expect_len("the forcing", out.len(), 3 * 21)?;
+                sensitivity_0(t, q, qdot, u, &self.p, &self.pre, d, &mut self.tmp);
+                out.fill(0.0);
+                let columns: [usize; 18] = [
+                    0, 1, 2, 4, 5, 6, 7, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+                ];
+                for (slot, column) in columns.into_iter().enumerate() {
+                    for j in 0..3 {
+                        out[column * 3 + j] = d[2 * 3 * slot + j]
+                            - d[2 * 3 * slot + 3 + j];
+                    }
+                }
+                Ok(())
+            }
+            1 => {
+                let q = graphsim_core::sim::array::<3>("the state", q)?;
+                let qdot = graphsim_core::sim::array::<3>("the state's rate", qdot)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let d = graphsim_core::sim::prefix_mut::<
+                    108,
+                >("the forcing scratch", &mut self.values)?;
+                graphsim_core::sim::expect_len("the forcing", out.len(), 3 * 21)?;
+                sensitivity_1(t, q, qdot, u, &self.p, &self.pre, d, &mut self.tmp);
+                out.fill(0.0);
+                let columns: [usize; 18] = [
+                    0, 1, 2, 4, 5, 6, 7, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+                ];
+                for (slot, column) in columns.into_iter().enumerate() {
+                    for j in 0..3 {
+                        out[column * 3 + j] = d[2 * 3 * slot + j]
+                            - d[2 * 3 * slot + 3 + j];
+                    }
+                }
+                Ok(())
+            }
+            2 => {
+                let q = graphsim_core::sim::array::<4>("the state", q)?;
+                let qdot = graphsim_core::sim::array::<4>("the state's rate", qdot)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let d = graphsim_core::sim::prefix_mut::<
+                    160,
+                >("the forcing scratch", &mut self.values)?;
+                graphsim_core::sim::expect_len("the forcing", out.len(), 4 * 21)?;
+                sensitivity_2(t, q, qdot, u, &self.p, &self.pre, d, &mut self.tmp);
+                out.fill(0.0);
+                let columns: [usize; 20] = [
+                    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+                ];
+                for (slot, column) in columns.into_iter().enumerate() {
+                    for j in 0..4 {
+                        out[column * 4 + j] = d[2 * 4 * slot + j]
+                            - d[2 * 4 * slot + 4 + j];
+                    }
+                }
+                Ok(())
+            }
+            3 => {
+                let q = graphsim_core::sim::array::<4>("the state", q)?;
+                let qdot = graphsim_core::sim::array::<4>("the state's rate", qdot)?;
+                let u = graphsim_core::sim::array::<2>("the inputs", u)?;
+                let d = graphsim_core::sim::prefix_mut::<
+                    160,
+                >("the forcing scratch", &mut self.values)?;
+                graphsim_core::sim::expect_len("the forcing", out.len(), 4 * 21)?;
+                sensitivity_3(t, q, qdot, u, &self.p, &self.pre, d, &mut self.tmp);
+                out.fill(0.0);
+                let columns: [usize; 20] = [
+                    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+                ];
+                for (slot, column) in columns.into_iter().enumerate() {
+                    for j in 0..4 {
+                        out[column * 4 + j] = d[2 * 4 * slot + j]
+                            - d[2 * 4 * slot + 4 + j];
+                    }
+                }
+                Ok(())
+            }
+            _ => Err(graphsim_core::sim::SystemError::NoSuchMode(mode)),
+        }
+    }
+}
+/// The model read from [`MODEL`] (once per process).
+pub fn model() -> Result<&'static graphsim_core::Model, graphsim_core::sim::RunError> {
+    static READ: std::sync::OnceLock<
+        Result<graphsim_core::Model, graphsim_core::sim::RunError>,
+    > = std::sync::OnceLock::new();
+    READ.get_or_init(|| graphsim_core::sim::embedded_model(ORIGIN, MODEL))
+        .as_ref()
+        .map_err(Clone::clone)
+}
+/// The model's scenarios on a simulator with the model's parameters.
+pub fn simulation() -> Result<
+    graphsim_core::sim::Simulation<Simulator>,
+    graphsim_core::sim::RunError,
+> {
+    Ok(graphsim_core::sim::Simulation::new(Simulator::default(), model()?.clone()))
+}
+/// Runs one of the model's scenarios as the model file states it.
+pub fn run(
+    scenario: &str,
+) -> Result<graphsim_core::sim::Run, graphsim_core::sim::RunError> {
+    simulation()?.run(scenario)
+}
+/// Runs one of the model's scenarios with some parameters, inputs, initial values
+/// or solver settings changed.
+pub fn run_with(
+    scenario: &str,
+    overrides: &graphsim_core::sim::Overrides,
+) -> Result<graphsim_core::sim::Run, graphsim_core::sim::RunError> {
+    simulation()?.run_with(scenario, overrides)
 }
 /// Mode `22=locked,flow=forward`: the entries of the mass matrix M and the right-hand side f of M q' = f.
 #[allow(clippy::too_many_arguments)]
@@ -1423,7 +1402,7 @@ fn outputs_0(
     out[14] = q[2];
     out[2] = pre[56];
 }
-/// Mode `22=locked,flow=forward`: df/dq row by row, then d(M v)/dq with v = q' (dense, n x n each).
+/// Mode `22=locked,flow=forward`: the entries of df/dq, then those of d(M v)/dq with v = q'.
 #[allow(clippy::too_many_arguments)]
 fn jacobian_0(
     _t: f64,
@@ -1432,46 +1411,47 @@ fn jacobian_0(
     _u: &[f64; 2],
     p: &[f64; 21],
     pre: &[f64; PRE],
-    out: &mut [f64; 18],
+    df: &mut [f64; 8],
+    _dmv: &mut [f64; 0],
     _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 14];
-    out[7] = q[2] * pre[12];
-    out[0] = pre[57] * out[7];
+    df[6] = q[2] * pre[12];
+    df[0] = pre[57] * df[6];
     tmp[4] = q[2] * pre[2];
     tmp[5] = pre[42] * tmp[4];
-    out[3] = tmp[4] * pre[9];
-    out[2] = q[2] * pre[11];
+    df[2] = tmp[4] * pre[9];
+    df[1] = q[2] * pre[11];
     tmp[0] = q[0] * pre[12];
     tmp[0] += tmp[5];
-    tmp[5] = out[3] + tmp[0];
-    out[3] = out[2] + tmp[5];
-    out[2] = pre[57] * out[3];
-    out[3] = p[0] * out[7];
-    out[4] = pre[58] * q[2];
-    out[5] = tmp[4] * pre[15];
+    tmp[5] = df[2] + tmp[0];
+    df[2] = df[1] + tmp[5];
+    df[1] = pre[57] * df[2];
+    df[2] = p[0] * df[6];
+    df[3] = pre[58] * q[2];
+    df[4] = tmp[4] * pre[15];
     tmp[10] = q[2] * pre[17];
     tmp[0] = -(tmp[0]);
-    out[7] = q[1] * pre[18];
-    tmp[0] += out[7];
-    out[7] = out[5] + tmp[0];
-    tmp[0] = tmp[10] + out[7];
-    out[5] = pre[57] * tmp[0];
+    df[6] = q[1] * pre[18];
+    tmp[0] += df[6];
+    df[6] = df[4] + tmp[0];
+    tmp[0] = tmp[10] + df[6];
+    df[4] = pre[57] * tmp[0];
     tmp[10] = -(q[1]);
     tmp[0] = q[0] + tmp[10];
     tmp[1] = p[4] * tmp[0];
     tmp[0] = tmp[4] * pre[40];
     tmp[0] += tmp[1];
     tmp[11] = p[17] * tmp[0];
-    out[6] = -(tmp[11]);
-    tmp[1] += out[6];
-    out[6] = p[4] * tmp[1];
+    df[5] = -(tmp[11]);
+    tmp[1] += df[5];
+    df[5] = p[4] * tmp[1];
     tmp[1] = q[0] * pre[8];
     tmp[12] = tmp[4] * pre[37];
     tmp[1] += tmp[12];
     tmp[12] = pre[59] * tmp[1];
-    tmp[5] = tmp[5] + out[6] + tmp[12];
-    out[6] = p[0] * tmp[5];
+    tmp[5] = tmp[5] + df[5] + tmp[12];
+    df[5] = p[0] * tmp[5];
     tmp[12] = p[4] * tmp[11];
     tmp[5] = q[1] * p[5];
     tmp[4] *= pre[34];
@@ -1479,8 +1459,8 @@ fn jacobian_0(
     tmp[13] = pre[60] * tmp[4];
     tmp[5] += tmp[13];
     tmp[13] = p[5] * tmp[5];
-    tmp[5] = out[7] + tmp[12] + tmp[13];
-    out[7] = p[0] * tmp[5];
+    tmp[5] = df[6] + tmp[12] + tmp[13];
+    df[6] = p[0] * tmp[5];
     tmp[12] = q[0] * pre[11];
     tmp[13] = q[1] * pre[17];
     tmp[5] = pre[61] * q[2];
@@ -1492,7 +1472,7 @@ fn jacobian_0(
     tmp[4] = tmp[5] + tmp[8];
     tmp[11] = -(tmp[4]);
     tmp[1] = tmp[12] + tmp[13] + tmp[11];
-    out[8] = p[0] * tmp[1];
+    df[7] = p[0] * tmp[1];
 }
 /// Mode `22=locked,flow=forward`: for each parameter it depends on, df/dp, then d(M v)/dp with v = q'.
 #[allow(clippy::too_many_arguments)]
@@ -1871,7 +1851,7 @@ fn outputs_1(
     out[14] = q[2];
     out[2] = pre[56];
 }
-/// Mode `22=locked,flow=backward`: df/dq row by row, then d(M v)/dq with v = q' (dense, n x n each).
+/// Mode `22=locked,flow=backward`: the entries of df/dq, then those of d(M v)/dq with v = q'.
 #[allow(clippy::too_many_arguments)]
 fn jacobian_1(
     _t: f64,
@@ -1880,45 +1860,46 @@ fn jacobian_1(
     _u: &[f64; 2],
     p: &[f64; 21],
     pre: &[f64; PRE],
-    out: &mut [f64; 18],
+    df: &mut [f64; 8],
+    _dmv: &mut [f64; 0],
     _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 17];
     tmp[1] = q[2] * p[0];
-    out[0] = pre[125] * tmp[1];
-    out[1] = pre[155] * q[2];
+    df[0] = pre[125] * tmp[1];
+    df[1] = pre[155] * q[2];
     tmp[6] = q[2] * pre[2];
     tmp[7] = pre[149] * tmp[6];
-    out[4] = q[2] * pre[124];
-    out[6] = tmp[6] * pre[122];
+    df[3] = q[2] * pre[124];
+    df[5] = tmp[6] * pre[122];
     tmp[0] = q[0] * pre[125];
-    out[2] = out[6] + tmp[0];
-    out[2] = -(out[2]);
-    out[7] = q[1] * pre[12];
-    tmp[11] = tmp[7] + out[7];
-    out[4] = out[4] + out[2] + tmp[11];
-    out[2] = pre[57] * out[4];
-    out[4] = tmp[1] * pre[12];
+    df[2] = df[5] + tmp[0];
+    df[2] = -(df[2]);
+    df[6] = q[1] * pre[12];
+    tmp[11] = tmp[7] + df[6];
+    df[3] = df[3] + df[2] + tmp[11];
+    df[2] = pre[57] * df[3];
+    df[3] = tmp[1] * pre[12];
     tmp[13] = tmp[6] * pre[127];
     tmp[12] = q[2] * pre[129];
-    out[5] = -(tmp[11]);
-    tmp[12] = tmp[13] + tmp[12] + out[5];
-    out[5] = pre[57] * tmp[12];
+    df[4] = -(tmp[11]);
+    tmp[12] = tmp[13] + tmp[12] + df[4];
+    df[4] = pre[57] * tmp[12];
     tmp[3] = q[0] * p[6];
     tmp[14] = tmp[6] * pre[142];
     tmp[3] += tmp[14];
     tmp[14] = pre[59] * tmp[3];
-    out[8] = -(q[0]);
-    out[8] += q[1];
-    out[8] *= p[4];
+    df[7] = -(q[0]);
+    df[7] += q[1];
+    df[7] *= p[4];
     tmp[16] = tmp[6] * pre[147];
-    out[8] += tmp[16];
-    tmp[16] = pre[156] * out[8];
-    out[6] += tmp[16];
-    out[6] = -(out[6]);
+    df[7] += tmp[16];
+    tmp[16] = pre[156] * df[7];
+    df[5] += tmp[16];
+    df[5] = -(df[5]);
     tmp[0] *= -2.0;
-    tmp[0] = tmp[11] + tmp[14] + out[6] + tmp[0];
-    out[6] = p[0] * tmp[0];
+    tmp[0] = tmp[11] + tmp[14] + df[5] + tmp[0];
+    df[5] = p[0] * tmp[0];
     tmp[11] = pre[143] * q[1];
     tmp[0] = tmp[6] * pre[145];
     tmp[6] = tmp[11] + tmp[0];
@@ -1926,11 +1907,11 @@ fn jacobian_1(
     tmp[11] = tmp[7] + tmp[0];
     tmp[0] = -(tmp[11]);
     tmp[7] = q[0] * pre[12];
-    tmp[11] = -2.0 * out[7];
+    tmp[11] = -2.0 * df[6];
     tmp[2] = tmp[13] + tmp[16] + tmp[0] + tmp[7] + tmp[11];
-    out[7] = p[0] * tmp[2];
+    df[6] = p[0] * tmp[2];
     tmp[0] = pre[158] * q[2];
-    tmp[1] = pre[159] * out[8];
+    tmp[1] = pre[159] * df[7];
     tmp[11] = pre[160] * tmp[6];
     tmp[7] = pre[161] * tmp[3];
     tmp[13] = tmp[1] + tmp[11] + tmp[7];
@@ -1938,7 +1919,7 @@ fn jacobian_1(
     tmp[9] = q[0] * pre[124];
     tmp[16] = q[1] * pre[129];
     tmp[2] = tmp[0] + tmp[5] + tmp[9] + tmp[16];
-    out[8] = p[0] * tmp[2];
+    df[7] = p[0] * tmp[2];
 }
 /// Mode `22=locked,flow=backward`: for each parameter it depends on, df/dp, then d(M v)/dp with v = q'.
 #[allow(clippy::too_many_arguments)]
@@ -2332,7 +2313,7 @@ fn outputs_2(
     out[14] = q[3];
     out[6] = pre[56];
 }
-/// Mode `22=free,flow=forward`: df/dq row by row, then d(M v)/dq with v = q' (dense, n x n each).
+/// Mode `22=free,flow=forward`: the entries of df/dq, then those of d(M v)/dq with v = q'.
 #[allow(clippy::too_many_arguments)]
 fn jacobian_2(
     _t: f64,
@@ -2341,76 +2322,77 @@ fn jacobian_2(
     _u: &[f64; 2],
     p: &[f64; 21],
     pre: &[f64; PRE],
-    out: &mut [f64; 32],
+    df: &mut [f64; 13],
+    _dmv: &mut [f64; 0],
     _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 17];
     tmp[1] = q[3] * pre[57];
-    out[0] = pre[12] * tmp[1];
+    df[0] = pre[12] * tmp[1];
     tmp[3] = q[3] * p[0];
-    out[2] = pre[125] * tmp[3];
+    df[1] = pre[125] * tmp[3];
     tmp[6] = q[3] * pre[2];
-    out[9] = pre[42] * tmp[6];
-    out[3] = q[3] * pre[199];
-    out[15] = pre[49] * tmp[6];
-    out[4] = q[2] * pre[125];
-    out[15] += out[4];
-    out[4] = -(out[15]);
+    df[6] = pre[42] * tmp[6];
+    df[2] = q[3] * pre[199];
+    df[12] = pre[49] * tmp[6];
+    df[3] = q[2] * pre[125];
+    df[12] += df[3];
+    df[3] = -(df[12]);
     tmp[11] = q[0] * pre[12];
-    out[9] += tmp[11];
-    tmp[11] = out[4] + out[9];
-    out[4] = out[3] + tmp[11];
-    out[3] = pre[57] * out[4];
-    out[4] = pre[12] * tmp[3];
-    out[5] = tmp[1] * pre[18];
-    out[11] = pre[15] * tmp[6];
-    out[7] = q[3] * pre[202];
-    out[9] = -(out[9]);
-    out[13] = q[1] * pre[18];
-    out[11] += out[13];
-    out[13] = out[9] + out[11];
-    out[9] = out[7] + out[13];
-    out[7] = pre[57] * out[9];
-    out[9] = tmp[3] * pre[18];
-    out[10] = tmp[1] * pre[125];
+    df[6] += tmp[11];
+    tmp[11] = df[3] + df[6];
+    df[3] = df[2] + tmp[11];
+    df[2] = pre[57] * df[3];
+    df[3] = pre[12] * tmp[3];
+    df[4] = tmp[1] * pre[18];
+    df[8] = pre[15] * tmp[6];
+    df[5] = q[3] * pre[202];
+    df[6] = -(df[6]);
+    df[10] = q[1] * pre[18];
+    df[8] += df[10];
+    df[10] = df[6] + df[8];
+    df[6] = df[5] + df[10];
+    df[5] = pre[57] * df[6];
+    df[6] = tmp[3] * pre[18];
+    df[7] = tmp[1] * pre[125];
     tmp[2] = q[3] * pre[204];
-    out[12] = -(out[11]);
-    tmp[3] = out[15] + out[12];
+    df[9] = -(df[8]);
+    tmp[3] = df[12] + df[9];
     tmp[9] = tmp[2] + tmp[3];
-    out[11] = pre[57] * tmp[9];
-    out[15] = -(q[1]);
-    out[12] = q[0] + out[15];
-    tmp[2] = p[4] * out[12];
-    out[12] = tmp[6] * pre[40];
-    tmp[0] = tmp[2] + out[12];
-    out[12] = tmp[0] * pre[60];
-    tmp[2] += out[12];
-    out[12] = p[4] * tmp[2];
+    df[8] = pre[57] * tmp[9];
+    df[12] = -(q[1]);
+    df[9] = q[0] + df[12];
+    tmp[2] = p[4] * df[9];
+    df[9] = tmp[6] * pre[40];
+    tmp[0] = tmp[2] + df[9];
+    df[9] = tmp[0] * pre[60];
+    tmp[2] += df[9];
+    df[9] = p[4] * tmp[2];
     tmp[2] = -(q[0]);
     tmp[2] += q[2];
     tmp[2] *= p[6];
     tmp[14] = tmp[6] * pre[37];
     tmp[14] += tmp[2];
     tmp[15] = pre[59] * tmp[14];
-    tmp[11] = tmp[11] + out[12] + tmp[15];
-    out[12] = p[0] * tmp[11];
+    tmp[11] = tmp[11] + df[9] + tmp[15];
+    df[9] = p[0] * tmp[11];
     tmp[15] = pre[156] * tmp[0];
     tmp[11] = -(q[2]);
     tmp[11] += q[1];
     tmp[11] *= p[5];
     tmp[6] *= pre[34];
     tmp[6] += tmp[11];
-    out[14] = pre[60] * tmp[6];
-    tmp[11] += out[14];
-    out[14] = p[5] * tmp[11];
-    tmp[11] = out[13] + tmp[15] + out[14];
-    out[13] = p[0] * tmp[11];
+    df[11] = pre[60] * tmp[6];
+    tmp[11] += df[11];
+    df[11] = p[5] * tmp[11];
+    tmp[11] = df[10] + tmp[15] + df[11];
+    df[10] = p[0] * tmp[11];
     tmp[15] = pre[157] * tmp[6];
-    out[14] = pre[60] * tmp[14];
-    tmp[11] = tmp[2] + out[14];
+    df[11] = pre[60] * tmp[14];
+    tmp[11] = tmp[2] + df[11];
     tmp[9] = p[6] * tmp[11];
     tmp[2] = tmp[3] + tmp[15] + tmp[9];
-    out[14] = p[0] * tmp[2];
+    df[11] = p[0] * tmp[2];
     tmp[11] = q[0] * pre[199];
     tmp[3] = q[1] * pre[202];
     tmp[9] = q[2] * pre[204];
@@ -2423,7 +2405,7 @@ fn jacobian_2(
     tmp[15] = tmp[8] + tmp[10];
     tmp[5] = -(tmp[15]);
     tmp[0] = tmp[11] + tmp[3] + tmp[9] + tmp[5];
-    out[15] = p[0] * tmp[0];
+    df[12] = p[0] * tmp[0];
 }
 /// Mode `22=free,flow=forward`: for each parameter it depends on, df/dp, then d(M v)/dp with v = q'.
 #[allow(clippy::too_many_arguments)]
@@ -2904,7 +2886,7 @@ fn outputs_3(
     out[14] = q[3];
     out[6] = pre[56];
 }
-/// Mode `22=free,flow=backward`: df/dq row by row, then d(M v)/dq with v = q' (dense, n x n each).
+/// Mode `22=free,flow=backward`: the entries of df/dq, then those of d(M v)/dq with v = q'.
 #[allow(clippy::too_many_arguments)]
 fn jacobian_3(
     _t: f64,
@@ -2913,42 +2895,43 @@ fn jacobian_3(
     _u: &[f64; 2],
     p: &[f64; 21],
     pre: &[f64; PRE],
-    out: &mut [f64; 32],
+    df: &mut [f64; 13],
+    _dmv: &mut [f64; 0],
     _tmp: &mut [f64],
 ) {
     let mut tmp = [0.0f64; 19];
     tmp[0] = q[3] * p[0];
-    out[0] = pre[125] * tmp[0];
-    out[11] = q[3] * pre[57];
-    out[1] = pre[12] * out[11];
+    df[0] = pre[125] * tmp[0];
+    df[8] = q[3] * pre[57];
+    df[1] = pre[12] * df[8];
     tmp[4] = q[3] * pre[2];
     tmp[5] = pre[149] * tmp[4];
-    out[3] = q[3] * pre[224];
+    df[2] = q[3] * pre[224];
     tmp[10] = pre[122] * tmp[4];
-    out[5] = q[0] * pre[125];
-    tmp[10] += out[5];
-    out[5] = -(tmp[10]);
-    out[14] = q[1] * pre[12];
-    tmp[5] += out[14];
-    out[14] = out[3] + out[5] + tmp[5];
-    out[3] = pre[57] * out[14];
-    out[5] = tmp[0] * pre[12];
-    out[6] = out[11] * pre[18];
+    df[3] = q[0] * pre[125];
+    tmp[10] += df[3];
+    df[3] = -(tmp[10]);
+    df[11] = q[1] * pre[12];
+    tmp[5] += df[11];
+    df[11] = df[2] + df[3] + tmp[5];
+    df[2] = pre[57] * df[11];
+    df[3] = tmp[0] * pre[12];
+    df[4] = df[8] * pre[18];
     tmp[12] = pre[127] * tmp[4];
-    out[8] = q[3] * pre[227];
-    out[7] = -(tmp[5]);
+    df[6] = q[3] * pre[227];
+    df[5] = -(tmp[5]);
     tmp[13] = q[2] * pre[18];
-    out[13] = tmp[12] + tmp[13];
-    out[8] = out[8] + out[7] + out[13];
-    out[7] = pre[57] * out[8];
-    out[8] = pre[125] * out[11];
-    out[10] = tmp[0] * pre[18];
-    out[15] = q[3] * pre[229];
-    out[11] = -(out[13]);
-    tmp[8] = tmp[10] + out[15] + out[11];
-    out[11] = pre[57] * tmp[8];
-    out[15] = -(q[0]);
-    tmp[1] = q[2] + out[15];
+    df[10] = tmp[12] + tmp[13];
+    df[6] = df[6] + df[5] + df[10];
+    df[5] = pre[57] * df[6];
+    df[6] = pre[125] * df[8];
+    df[7] = tmp[0] * pre[18];
+    df[12] = q[3] * pre[229];
+    df[8] = -(df[10]);
+    tmp[8] = tmp[10] + df[12] + df[8];
+    df[8] = pre[57] * tmp[8];
+    df[12] = -(q[0]);
+    tmp[1] = q[2] + df[12];
     tmp[8] = p[6] * tmp[1];
     tmp[1] = -(q[2]);
     tmp[1] += q[0];
@@ -2958,16 +2941,16 @@ fn jacobian_3(
     tmp[15] = p[17] * tmp[1];
     tmp[8] += tmp[15];
     tmp[8] *= p[6];
-    out[15] += q[1];
-    out[15] *= p[4];
+    df[12] += q[1];
+    df[12] *= p[4];
     tmp[17] = tmp[4] * pre[147];
-    out[15] += tmp[17];
-    tmp[17] = p[17] * out[15];
-    out[12] = p[4] * tmp[17];
-    out[12] += tmp[10];
-    out[12] = -(out[12]);
-    tmp[8] = tmp[5] + tmp[8] + out[12];
-    out[12] = p[0] * tmp[8];
+    df[12] += tmp[17];
+    tmp[17] = p[17] * df[12];
+    df[9] = p[4] * tmp[17];
+    df[9] += tmp[10];
+    df[9] = -(df[9]);
+    tmp[8] = tmp[5] + tmp[8] + df[9];
+    df[9] = p[0] * tmp[8];
     tmp[8] = -(q[1]);
     tmp[18] = q[0] + tmp[8];
     tmp[18] *= p[4];
@@ -2980,17 +2963,17 @@ fn jacobian_3(
     tmp[8] = pre[157] * tmp[4];
     tmp[5] += tmp[8];
     tmp[5] = -(tmp[5]);
-    tmp[5] = out[13] + tmp[18] + tmp[5];
-    out[13] = p[0] * tmp[5];
+    tmp[5] = df[10] + tmp[18] + tmp[5];
+    df[10] = p[0] * tmp[5];
     tmp[18] = p[6] * tmp[15];
     tmp[5] = tmp[12] + tmp[18];
     tmp[15] = -(tmp[5]);
     tmp[12] = q[1] * pre[18];
     tmp[18] = -2.0 * tmp[13];
     tmp[5] = tmp[10] + tmp[8] + tmp[15] + tmp[12] + tmp[18];
-    out[14] = p[0] * tmp[5];
+    df[11] = p[0] * tmp[5];
     tmp[18] = pre[158] * q[3];
-    tmp[5] = pre[159] * out[15];
+    tmp[5] = pre[159] * df[12];
     tmp[11] = pre[160] * tmp[4];
     tmp[7] = pre[161] * tmp[1];
     tmp[8] = tmp[5] + tmp[11] + tmp[7];
@@ -2999,7 +2982,7 @@ fn jacobian_3(
     tmp[13] = q[1] * pre[227];
     tmp[15] = q[2] * pre[229];
     tmp[3] = tmp[18] + tmp[10] + tmp[12] + tmp[13] + tmp[15];
-    out[15] = p[0] * tmp[3];
+    df[12] = p[0] * tmp[3];
 }
 /// Mode `22=free,flow=backward`: for each parameter it depends on, df/dp, then d(M v)/dp with v = q'.
 #[allow(clippy::too_many_arguments)]

@@ -1,7 +1,10 @@
 //! The interpreted path: any model's equations IR, run through its tapes.
 
-use super::{GuardInfo, HybridSystem, ModeInfo, SparseLu};
-use crate::equations::{Equations, ModeTapes, Tape, solve_mass};
+use super::{
+    GuardInfo, HybridSystem, ImplicitSystem, ModeInfo, ParameterSensitivities, SparseLu,
+    SystemError, TimeFunction, expect_len,
+};
+use crate::equations::{Equations, ModeEquations, ModeTapes, Tape, solve_mass};
 
 /// Runs the equations IR directly, without generated code: for models just written.
 #[derive(Debug, Clone)]
@@ -21,28 +24,28 @@ pub struct InterpretedSystem {
     out: Vec<f64>,
 }
 
+/// What the runtime needs of one mode of the IR.
+fn mode_info(m: &ModeEquations) -> ModeInfo {
+    let guards = m
+        .guards
+        .iter()
+        .map(|g| GuardInfo::new(g.element.clone(), g.to.clone(), g.direction))
+        .collect();
+    let pattern = |matrix: &crate::equations::SparseMatrix| -> Vec<(usize, usize)> {
+        matrix.entries.iter().map(|e| (e.row, e.column)).collect()
+    };
+    ModeInfo::new(m.name.clone(), m.elements.clone(), m.states.clone(), guards).with_patterns(
+        pattern(&m.mass_matrix),
+        pattern(&m.jacobian),
+        pattern(&m.mass_jacobian),
+    )
+}
+
 impl InterpretedSystem {
     /// With the model's parameter values.
     pub fn new(equations: Equations) -> InterpretedSystem {
         let parameters = equations.parameter_values();
-        let modes = equations
-            .modes
-            .iter()
-            .map(|m| ModeInfo {
-                name: m.name.clone(),
-                elements: m.elements.clone(),
-                states: m.states.clone(),
-                guards: m
-                    .guards
-                    .iter()
-                    .map(|g| GuardInfo {
-                        element: g.element.clone(),
-                        to: g.to.clone(),
-                        direction: g.direction,
-                    })
-                    .collect(),
-            })
-            .collect();
+        let modes: Vec<ModeInfo> = equations.modes.iter().map(mode_info).collect();
         let output_names = equations
             .modes
             .first()
@@ -69,18 +72,9 @@ impl InterpretedSystem {
                     .collect()
             })
             .collect();
-        let factors = equations
-            .modes
+        let factors = modes
             .iter()
-            .map(|m| {
-                let pattern: Vec<(usize, usize)> = m
-                    .mass_matrix
-                    .entries
-                    .iter()
-                    .map(|e| (e.row, e.column))
-                    .collect();
-                SparseLu::new(m.states.len(), &pattern)
-            })
+            .map(|m| SparseLu::new(m.states.len(), &m.mass.entries))
             .collect();
         InterpretedSystem {
             factors,
@@ -101,44 +95,15 @@ impl InterpretedSystem {
         &self.equations
     }
 
-    /// Sets a parameter by name; false if the model has no such parameter.
-    pub fn set_parameter(&mut self, name: &str, value: f64) -> bool {
-        match self
-            .equations
-            .parameters
+    /// Sets a parameter by name.
+    pub fn set_parameter(&mut self, name: &str, value: f64) -> Result<(), UnknownParameter> {
+        let i = self
+            .parameter_names
             .iter()
-            .position(|p| p.name == name)
-        {
-            Some(i) => {
-                self.parameters[i] = value;
-                true
-            }
-            None => false,
-        }
-    }
-
-    /// A scenario input written as an expression, as a function of time (its IR tape).
-    pub fn scenario_input(&self, scenario: &str, input: &str) -> Option<super::TimeFunction> {
-        let entry = self
-            .equations
-            .scenario_inputs
-            .iter()
-            .find(|s| s.scenario == scenario && s.input == input)?;
-        let tape = entry.tape.clone();
-        let parameters = self.parameters.clone();
-        let scratch = std::cell::RefCell::new((
-            vec![0.0; 1 + parameters.len()],
-            vec![0.0; tape.temps],
-            vec![0.0; tape.outputs],
-        ));
-        Some(Box::new(move |t| {
-            let mut guard = scratch.borrow_mut();
-            let (input, temps, out) = &mut *guard;
-            input[0] = t;
-            input[1..].copy_from_slice(&parameters);
-            tape.evaluate(input, temps, out);
-            out[0]
-        }))
+            .position(|p| p == name)
+            .ok_or_else(|| UnknownParameter(name.to_owned()))?;
+        self.parameters[i] = value;
+        Ok(())
     }
 
     /// Runs one of a mode's tapes into `self.out`. The tape is borrowed from the
@@ -151,8 +116,17 @@ impl InterpretedSystem {
         q: &[f64],
         qdot: &[f64],
         u: &[f64],
-    ) {
-        let equations = &self.equations.modes[mode];
+    ) -> Result<(), SystemError> {
+        let equations = self
+            .equations
+            .modes
+            .get(mode)
+            .ok_or(SystemError::NoSuchMode(mode))?;
+        expect_len("the state", q.len(), equations.layout.states)?;
+        expect_len("the inputs", u.len(), equations.layout.inputs)?;
+        if !qdot.is_empty() {
+            expect_len("the state's rate", qdot.len(), equations.layout.states)?;
+        }
         let tape = which(&equations.tapes);
         equations
             .layout
@@ -160,8 +134,14 @@ impl InterpretedSystem {
         self.temps.resize(tape.temps, 0.0);
         self.out.resize(tape.outputs, 0.0);
         tape.evaluate(&self.input, &mut self.temps, &mut self.out);
+        Ok(())
     }
 }
+
+/// A parameter name the model does not have.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("the model has no parameter `{0}`")]
+pub struct UnknownParameter(pub String);
 
 impl HybridSystem for InterpretedSystem {
     fn modes(&self) -> &[ModeInfo] {
@@ -184,93 +164,35 @@ impl HybridSystem for InterpretedSystem {
         &self.parameters
     }
 
-    fn set_parameters(&mut self, values: &[f64]) {
+    fn set_parameters(&mut self, values: &[f64]) -> Result<(), SystemError> {
+        expect_len("the parameters", values.len(), self.parameters.len())?;
         self.parameters.copy_from_slice(values);
+        Ok(())
     }
 
-    fn parameter_derivatives(
+    fn rate(
         &mut self,
         mode: usize,
         t: f64,
         q: &[f64],
-        qdot: &[f64],
         u: &[f64],
-        out: &mut [f64],
-    ) -> bool {
-        self.run(|tapes| &tapes.sensitivity, mode, t, q, qdot, u);
+        qdot: &mut [f64],
+    ) -> Result<(), SystemError> {
+        self.run(|tapes| &tapes.dynamics, mode, t, q, &[], u)?;
         let n = q.len();
-        out.fill(0.0);
-        for (slot, &p) in self.sensitivity_parameters[mode].iter().enumerate() {
-            let (df, dmv) = (&self.out[2 * n * slot..], &self.out[2 * n * slot + n..]);
-            for j in 0..n {
-                out[p * n + j] = df[j] - dmv[j];
-            }
-        }
-        true
-    }
-
-    fn rate(&mut self, mode: usize, t: f64, q: &[f64], u: &[f64], qdot: &mut [f64]) -> bool {
-        self.run(|tapes| &tapes.dynamics, mode, t, q, &[], u);
-        let n = q.len();
-        let entries = self.equations.modes[mode].mass_matrix.entries.len();
+        expect_len("the state's rate", qdot.len(), n)?;
+        let entries = self.modes[mode].mass.len();
         let (m, f) = self.out.split_at(entries);
         qdot.copy_from_slice(&f[..n]);
-        if self.factors[mode].solve(m, qdot) {
-            return true;
+        if self.factors[mode].solve(m, qdot).is_ok() {
+            return Ok(());
         }
         // Without pivoting the sparse solve can miss a matrix that only needs rows
         // swapped; a dense solve with pivoting settles it.
-        let mut dense = vec![0.0; n * n];
-        self.equations.modes[mode]
-            .mass_matrix
-            .scatter(m, &mut dense);
-        match solve_mass(n, &dense, &f[..n]) {
-            Some(x) => {
-                qdot.copy_from_slice(&x);
-                true
-            }
-            None => false,
-        }
-    }
-
-    fn mass_and_rhs(
-        &mut self,
-        mode: usize,
-        t: f64,
-        q: &[f64],
-        u: &[f64],
-        m: &mut [f64],
-        f: &mut [f64],
-    ) -> bool {
-        self.run(|tapes| &tapes.dynamics, mode, t, q, &[], u);
-        let n = q.len();
-        let mass = &self.equations.modes[mode].mass_matrix;
-        let entries = mass.entries.len();
-        mass.scatter(&self.out[..entries], m);
-        f.copy_from_slice(&self.out[entries..entries + n]);
-        true
-    }
-
-    fn jacobians(
-        &mut self,
-        mode: usize,
-        t: f64,
-        q: &[f64],
-        qdot: &[f64],
-        u: &[f64],
-        out: &mut [f64],
-    ) -> bool {
-        self.run(|tapes| &tapes.jacobian, mode, t, q, qdot, u);
-        let n = q.len();
-        if out.len() != 2 * n * n {
-            return false;
-        }
-        let equations = &self.equations.modes[mode];
-        let (df, dmv) = out.split_at_mut(n * n);
-        let split = equations.jacobian.entries.len();
-        equations.jacobian.scatter(&self.out[..split], df);
-        equations.mass_jacobian.scatter(&self.out[split..], dmv);
-        true
+        let dense = self.modes[mode].mass.dense(m);
+        let x = solve_mass(n, &dense, &f[..n])?;
+        qdot.copy_from_slice(&x);
+        Ok(())
     }
 
     fn outputs(
@@ -281,8 +203,113 @@ impl HybridSystem for InterpretedSystem {
         qdot: &[f64],
         u: &[f64],
         out: &mut [f64],
-    ) {
-        self.run(|tapes| &tapes.outputs, mode, t, q, qdot, u);
-        out[..self.out.len()].copy_from_slice(&self.out);
+    ) -> Result<(), SystemError> {
+        self.run(|tapes| &tapes.outputs, mode, t, q, qdot, u)?;
+        let written = self.out.len();
+        if out.len() < written {
+            return Err(SystemError::Length {
+                what: "the outputs",
+                expected: written,
+                got: out.len(),
+            });
+        }
+        out[..written].copy_from_slice(&self.out);
+        Ok(())
+    }
+
+    /// The IR's tape for the expression, over the parameters in use now.
+    fn scenario_input(&self, scenario: &str, input: &str) -> Option<TimeFunction> {
+        let entry = self
+            .equations
+            .scenario_inputs
+            .iter()
+            .find(|s| s.scenario == scenario && s.input == input)?;
+        let tape = entry.tape.clone();
+        let parameters = self.parameters.clone();
+        let scratch = std::cell::RefCell::new((
+            vec![0.0; 1 + parameters.len()],
+            vec![0.0; tape.temps],
+            vec![0.0; tape.outputs],
+        ));
+        Some(Box::new(move |t| {
+            let mut guard = scratch.borrow_mut();
+            let (input, temps, out) = &mut *guard;
+            input[0] = t;
+            input[1..].copy_from_slice(&parameters);
+            tape.evaluate(input, temps, out);
+            out[0]
+        }))
+    }
+
+    fn implicit(&mut self) -> Option<&mut dyn ImplicitSystem> {
+        Some(self)
+    }
+
+    fn sensitivities(&mut self) -> Option<&mut dyn ParameterSensitivities> {
+        Some(self)
+    }
+}
+
+impl ImplicitSystem for InterpretedSystem {
+    fn mass_and_rhs(
+        &mut self,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+    ) -> Result<(), SystemError> {
+        self.run(|tapes| &tapes.dynamics, mode, t, q, &[], u)?;
+        let entries = self.modes[mode].mass.len();
+        expect_len("M's entries", m.len(), entries)?;
+        expect_len("f", f.len(), q.len())?;
+        m.copy_from_slice(&self.out[..entries]);
+        f.copy_from_slice(&self.out[entries..entries + q.len()]);
+        Ok(())
+    }
+
+    fn jacobians(
+        &mut self,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        qdot: &[f64],
+        u: &[f64],
+        df: &mut [f64],
+        dmv: &mut [f64],
+    ) -> Result<(), SystemError> {
+        self.run(|tapes| &tapes.jacobian, mode, t, q, qdot, u)?;
+        let info = &self.modes[mode];
+        expect_len("df/dq's entries", df.len(), info.jacobian.len())?;
+        expect_len("d(Mv)/dq's entries", dmv.len(), info.mass_jacobian.len())?;
+        let split = df.len();
+        df.copy_from_slice(&self.out[..split]);
+        dmv.copy_from_slice(&self.out[split..split + dmv.len()]);
+        Ok(())
+    }
+}
+
+impl ParameterSensitivities for InterpretedSystem {
+    fn parameter_derivatives(
+        &mut self,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        qdot: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), SystemError> {
+        self.run(|tapes| &tapes.sensitivity, mode, t, q, qdot, u)?;
+        let n = q.len();
+        expect_len("the forcing", out.len(), n * self.parameters.len())?;
+        out.fill(0.0);
+        for (slot, &p) in self.sensitivity_parameters[mode].iter().enumerate() {
+            let (df, dmv) = (&self.out[2 * n * slot..], &self.out[2 * n * slot + n..]);
+            for j in 0..n {
+                out[p * n + j] = df[j] - dmv[j];
+            }
+        }
+        Ok(())
     }
 }

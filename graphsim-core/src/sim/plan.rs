@@ -1,12 +1,9 @@
 //! From a model's scenario to a [`RunSetup`]: inputs as functions of time, the initial
 //! mode and state, the stop rule and the solver settings.
 
-use super::{HybridSystem, RunSetup, Settings, StopRule};
+use super::{HybridSystem, RunSetup, Settings, StopRule, TimeFunction};
 use crate::expr;
 use crate::model::{InputFunction, Model, Scenario};
-
-/// A scenario input as a function of time.
-pub type TimeFunction = Box<dyn Fn(f64) -> f64>;
 
 /// The inputs of a scenario, evaluated at any time.
 pub struct InputPlan {
@@ -20,16 +17,26 @@ impl std::fmt::Debug for InputPlan {
 }
 
 impl InputPlan {
+    pub fn new(functions: Vec<TimeFunction>) -> InputPlan {
+        InputPlan { functions }
+    }
+
     pub fn evaluate(&self, t: f64, out: &mut [f64]) {
         for (o, f) in out.iter_mut().zip(&self.functions) {
             *o = f(t);
         }
     }
+
+    /// Replaces input `k`'s function.
+    pub fn replace(&mut self, k: usize, function: TimeFunction) {
+        self.functions[k] = function;
+    }
 }
 
+/// A scenario input's function of time; an expression is the system's to give.
 fn time_function(
     function: &InputFunction,
-    expression: impl FnOnce(&str) -> Option<TimeFunction>,
+    expression: Option<TimeFunction>,
 ) -> Option<TimeFunction> {
     Some(match *function {
         InputFunction::Constant(x) => Box::new(move |_| x),
@@ -50,12 +57,13 @@ fn time_function(
         InputFunction::Step { before, after, at } => {
             Box::new(move |t| if t < at { before } else { after })
         }
-        InputFunction::Expression(ref text) => return expression(text),
+        InputFunction::Expression(_) => return expression,
     })
 }
 
 /// A scenario ready to run, apart from the settings a caller may override.
 #[derive(Debug)]
+#[non_exhaustive]
 pub struct Plan {
     pub scenario: String,
     pub t_start: f64,
@@ -82,67 +90,78 @@ impl Plan {
     }
 }
 
-/// Builds the plan of scenario `name` of `model` for `system`. `expression` turns an
-/// input written as an expression into a function of time (the equations IR has a tape
-/// for it; generated code has a function).
-pub fn plan(
-    model: &Model,
-    name: &str,
-    system: &dyn HybridSystem,
-    expression: &dyn Fn(&str, &str) -> Option<TimeFunction>,
-) -> Result<Plan, String> {
-    let Some(scenario) = model.scenarios.iter().find(|s| s.name == name) else {
-        let names: Vec<&str> = model.scenarios.iter().map(|s| s.name.as_str()).collect();
-        return Err(format!(
-            "model `{}` has no scenario `{name}`; its scenarios are: {}",
-            model.name,
-            if names.is_empty() {
-                "none".to_owned()
-            } else {
-                names.join(", ")
-            }
-        ));
-    };
-    let inputs = input_plan(scenario, system, expression)?;
-    let modes = system.modes();
-    let first = modes.first().ok_or("the system has no modes")?;
-    let wanted: Vec<(String, String)> = first
-        .elements
-        .iter()
-        .map(|(element, default)| {
-            let mode = scenario
-                .modes
-                .iter()
-                .find(|(e, _)| e == element)
-                .map_or(default, |(_, m)| m);
-            (element.clone(), mode.clone())
-        })
-        .collect();
-    let mode = system.find_mode(&wanted).ok_or_else(|| {
-        format!("scenario `{name}`: no mode has the initial element modes {wanted:?}")
-    })?;
-    let mut state = Vec::new();
-    for st in &modes[mode].states {
-        match scenario.initial.iter().find(|(n, _)| n == &st.name) {
-            Some((_, v)) if v.is_finite() => state.push(*v),
-            Some((_, v)) => {
-                return Err(format!(
-                    "scenario `{name}`: the initial value of {} is {v}",
-                    st.name
-                ));
-            }
-            None => {
-                return Err(format!(
-                    "scenario `{name}` gives no initial value for state {} (mode {})",
-                    st.name, modes[mode].name
-                ));
-            }
-        }
+/// Why a scenario cannot be planned for a system.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlanError {
+    #[error("model `{model}` has no scenario `{scenario}`; its scenarios are: {}", list(.known))]
+    UnknownScenario {
+        model: String,
+        scenario: String,
+        known: Vec<String>,
+    },
+    #[error("scenario `{scenario}` gives no function for input `{input}`")]
+    MissingInput { scenario: String, input: String },
+    #[error("scenario `{scenario}` input `{input}`: its expression has no compiled form")]
+    NoCompiledInput { scenario: String, input: String },
+    #[error("the system has no modes")]
+    NoModes,
+    #[error("scenario `{scenario}`: no mode has the initial element modes {wanted:?}")]
+    NoInitialMode {
+        scenario: String,
+        wanted: Vec<(String, String)>,
+    },
+    #[error("scenario `{scenario}`: the initial value of {state} is {value}")]
+    BadInitial {
+        scenario: String,
+        state: String,
+        value: f64,
+    },
+    #[error("scenario `{scenario}` gives no initial value for state {state} (mode {mode})")]
+    MissingInitial {
+        scenario: String,
+        state: String,
+        mode: String,
+    },
+    #[error(
+        "scenario `{scenario}` stop condition `{condition}`: one side must be an output ({}) and the other a number",
+        .outputs.join(", ")
+    )]
+    StopCondition {
+        scenario: String,
+        condition: String,
+        outputs: Vec<String>,
+    },
+}
+
+fn list(names: &[String]) -> String {
+    if names.is_empty() {
+        "none".to_owned()
+    } else {
+        names.join(", ")
     }
+}
+
+/// Builds the plan of scenario `name` of `model` for `system`; inputs written as
+/// expressions come from [`HybridSystem::scenario_input`].
+pub fn plan(model: &Model, name: &str, system: &dyn HybridSystem) -> Result<Plan, PlanError> {
+    let Some(scenario) = model.scenarios.iter().find(|s| s.name == name) else {
+        return Err(PlanError::UnknownScenario {
+            model: model.name.clone(),
+            scenario: name.to_owned(),
+            known: model.scenarios.iter().map(|s| s.name.clone()).collect(),
+        });
+    };
+    let inputs = input_plan(scenario, system)?;
+    let mode = initial_mode(scenario, system)?;
+    let state = initial_state(scenario, system, mode)?;
     let stop = match &scenario.stop.when {
         Some(when) => Some(
-            stop_rule(when, system)
-                .map_err(|m| format!("scenario `{name}` stop condition `{when}`: {m}"))?,
+            stop_rule(when, system).ok_or_else(|| PlanError::StopCondition {
+                scenario: name.to_owned(),
+                condition: when.clone(),
+                outputs: system.output_names().to_vec(),
+            })?,
         ),
         None => None,
     };
@@ -164,34 +183,81 @@ pub fn plan(
     })
 }
 
-fn input_plan(
+/// The mode the scenario starts in: each element in the scenario's mode, else in its
+/// first.
+fn initial_mode(scenario: &Scenario, system: &dyn HybridSystem) -> Result<usize, PlanError> {
+    let first = system.modes().first().ok_or(PlanError::NoModes)?;
+    let wanted: Vec<(String, String)> = first
+        .elements
+        .iter()
+        .map(|(element, default)| {
+            let mode = scenario
+                .modes
+                .iter()
+                .find(|(e, _)| e == element)
+                .map_or(default, |(_, m)| m);
+            (element.clone(), mode.clone())
+        })
+        .collect();
+    system
+        .find_mode(&wanted)
+        .ok_or_else(|| PlanError::NoInitialMode {
+            scenario: scenario.name.clone(),
+            wanted,
+        })
+}
+
+fn initial_state(
     scenario: &Scenario,
     system: &dyn HybridSystem,
-    expression: &dyn Fn(&str, &str) -> Option<TimeFunction>,
-) -> Result<InputPlan, String> {
+    mode: usize,
+) -> Result<Vec<f64>, PlanError> {
+    let info = &system.modes()[mode];
+    let mut state = Vec::with_capacity(info.states.len());
+    for st in &info.states {
+        match scenario.initial.iter().find(|(n, _)| n == &st.name) {
+            Some((_, v)) if v.is_finite() => state.push(*v),
+            Some((_, v)) => {
+                return Err(PlanError::BadInitial {
+                    scenario: scenario.name.clone(),
+                    state: st.name.clone(),
+                    value: *v,
+                });
+            }
+            None => {
+                return Err(PlanError::MissingInitial {
+                    scenario: scenario.name.clone(),
+                    state: st.name.clone(),
+                    mode: info.name.clone(),
+                });
+            }
+        }
+    }
+    Ok(state)
+}
+
+fn input_plan(scenario: &Scenario, system: &dyn HybridSystem) -> Result<InputPlan, PlanError> {
     let mut functions = Vec::new();
     for input in system.input_names() {
         let Some((_, function)) = scenario.inputs.iter().find(|(n, _)| n == input) else {
-            return Err(format!(
-                "scenario `{}` gives no function for input `{input}`",
-                scenario.name
-            ));
+            return Err(PlanError::MissingInput {
+                scenario: scenario.name.clone(),
+                input: input.clone(),
+            });
         };
-        let f =
-            time_function(function, |_| expression(&scenario.name, input)).ok_or_else(|| {
-                format!(
-                    "scenario `{}` input `{input}`: its expression has no compiled form",
-                    scenario.name
-                )
-            })?;
+        let expression = system.scenario_input(&scenario.name, input);
+        let f = time_function(function, expression).ok_or_else(|| PlanError::NoCompiledInput {
+            scenario: scenario.name.clone(),
+            input: input.clone(),
+        })?;
         functions.push(f);
     }
     Ok(InputPlan { functions })
 }
 
 /// `output >= number` (or `<=`, or with the sides swapped) as a stop rule.
-fn stop_rule(when: &str, system: &dyn HybridSystem) -> Result<StopRule, String> {
-    let (cmp, _) = expr::comparison(when).map_err(|e| e.to_string())?;
+pub(crate) fn stop_rule(when: &str, system: &dyn HybridSystem) -> Option<StopRule> {
+    let (cmp, _) = expr::comparison(when).ok()?;
     let (lhs, rhs) = (cmp.lhs.trim(), cmp.rhs.trim());
     let output = |name: &str| system.output_names().iter().position(|n| n == name);
     let rising = matches!(
@@ -206,17 +272,7 @@ fn stop_rule(when: &str, system: &dyn HybridSystem) -> Result<StopRule, String> 
     ) {
         (Some(i), Ok(x), _, _) => (i, x, rising),
         (_, _, Some(i), Ok(x)) => (i, x, !rising),
-        _ => {
-            return Err(format!(
-                "one side must be an output ({}) and the other a number",
-                system.output_names().join(", ")
-            ));
-        }
+        _ => return None,
     };
-    Ok(StopRule {
-        output: index,
-        threshold,
-        rising,
-        description: when.to_owned(),
-    })
+    Some(StopRule::new(index, threshold, rising, when))
 }

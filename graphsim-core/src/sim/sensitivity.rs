@@ -13,7 +13,7 @@
 //! central differences of the system's own guard evaluation (the guard may read q̇, so
 //! it is evaluated with q̇ solved from the mode's equations); this happens once per event.
 
-use super::{HybridSystem, ModeInfo, SwitchPoint};
+use super::{HybridSystem, ModeInfo, SwitchPoint, SystemError};
 use crate::equations::{MassFactor, StateVariable};
 
 /// A hybrid system whose state is `[q, ∂q/∂p₁, ∂q/∂p₂, ...]` for chosen parameters.
@@ -47,23 +47,26 @@ pub fn sensitivity_name(state: &str, parameter: &str) -> String {
 }
 
 impl SensitivitySystem {
-    /// Wraps `inner` for the named parameters; an error names an unknown parameter.
+    /// Wraps `inner` for the named parameters.
     pub fn new(
-        inner: Box<dyn HybridSystem>,
+        mut inner: Box<dyn HybridSystem>,
         parameters: &[&str],
-    ) -> Result<SensitivitySystem, String> {
+    ) -> Result<SensitivitySystem, SensitivityError> {
         let mut chosen = Vec::with_capacity(parameters.len());
         for name in parameters {
             let Some(i) = inner.parameter_names().iter().position(|p| p == name) else {
-                return Err(format!(
-                    "the model has no parameter `{name}`; it has {}",
-                    inner.parameter_names().join(", ")
-                ));
+                return Err(SensitivityError::UnknownParameter {
+                    name: (*name).to_owned(),
+                    known: inner.parameter_names().to_vec(),
+                });
             };
             if chosen.contains(&i) {
-                return Err(format!("parameter `{name}` is listed twice"));
+                return Err(SensitivityError::Repeated((*name).to_owned()));
             }
             chosen.push(i);
+        }
+        if inner.implicit().is_none() || inner.sensitivities().is_none() {
+            return Err(SensitivityError::Unsupported);
         }
         let mut all_states: Vec<String> = Vec::new();
         for mode in inner.modes() {
@@ -88,17 +91,14 @@ impl SensitivitySystem {
             .modes()
             .iter()
             .map(|m| {
-                let mut mode = m.clone();
+                let mut states = m.states.clone();
                 let own: Vec<&str> = m.states.iter().map(|s| s.name.as_str()).collect();
                 for (k, name) in names(&own).into_iter().enumerate() {
                     let of = &m.states[k % m.states.len()];
-                    mode.states.push(StateVariable {
-                        name,
-                        edge: of.edge.clone(),
-                        variable: of.variable,
-                    });
+                    states.push(StateVariable::new(&name, &of.edge, of.variable));
                 }
-                mode
+                // No patterns: the wrapped system has no M or Jacobians of its own.
+                ModeInfo::new(m.name.clone(), m.elements.clone(), states, m.guards.clone())
             })
             .collect();
         let slots = inner
@@ -156,9 +156,16 @@ impl SensitivitySystem {
     }
 
     /// q̇ of the plain system at a point.
-    fn plain_rate(&mut self, mode: usize, t: f64, q: &[f64], u: &[f64]) -> Option<Vec<f64>> {
+    fn plain_rate(
+        &mut self,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        u: &[f64],
+    ) -> Result<Vec<f64>, SystemError> {
         let mut qdot = vec![0.0; q.len()];
-        self.inner.rate(mode, t, q, u, &mut qdot).then_some(qdot)
+        self.inner.rate(mode, t, q, u, &mut qdot)?;
+        Ok(qdot)
     }
 
     /// The value of guard `g` of `mode` at (t, q), with q̇ from the mode's equations.
@@ -168,18 +175,16 @@ impl SensitivitySystem {
         t: f64,
         q: &[f64],
         u: &mut [f64],
-    ) -> Result<f64, String> {
+    ) -> Result<f64, SystemError> {
         (at.inputs)(t, u);
-        let qdot = self
-            .plain_rate(at.from, t, q, u)
-            .ok_or_else(|| format!("the mass matrix is singular at the switch at t = {t}"))?;
+        let qdot = self.plain_rate(at.from, t, q, u)?;
         let guards = self.inner.modes()[at.from].guards.len();
         self.scratch.resize(self.inner_outputs + guards, 0.0);
         let mut out = std::mem::take(&mut self.scratch);
-        self.inner.outputs(at.from, t, q, &qdot, u, &mut out);
+        let evaluated = self.inner.outputs(at.from, t, q, &qdot, u, &mut out);
         let value = out[self.inner_outputs + at.guard];
         self.scratch = out;
-        Ok(value)
+        evaluated.map(|()| value)
     }
 }
 
@@ -196,8 +201,8 @@ impl HybridSystem for SensitivitySystem {
         self.inner.parameters()
     }
 
-    fn set_parameters(&mut self, values: &[f64]) {
-        self.inner.set_parameters(values);
+    fn set_parameters(&mut self, values: &[f64]) -> Result<(), SystemError> {
+        self.inner.set_parameters(values)
     }
 
     fn output_names(&self) -> &[String] {
@@ -208,29 +213,43 @@ impl HybridSystem for SensitivitySystem {
         self.inner.input_names()
     }
 
-    fn rate(&mut self, mode: usize, t: f64, y: &[f64], u: &[f64], ydot: &mut [f64]) -> bool {
+    fn rate(
+        &mut self,
+        mode: usize,
+        t: f64,
+        y: &[f64],
+        u: &[f64],
+        ydot: &mut [f64],
+    ) -> Result<(), SystemError> {
         let n = self.states_of(mode);
         let np = self.inner.parameter_names().len();
         let q = &y[..n];
-        let (mut m, mut f) = (vec![0.0; n * n], vec![0.0; n]);
-        if !self.inner.mass_and_rhs(mode, t, q, u, &mut m, &mut f) {
-            return false;
-        }
+        let info = &self.inner.modes()[mode];
+        let (mass_pattern, jacobian_pattern, mass_jacobian_pattern) = (
+            info.mass.clone(),
+            info.jacobian.clone(),
+            info.mass_jacobian.clone(),
+        );
+        let implicit = self
+            .inner
+            .implicit()
+            .ok_or(SystemError::Unsupported("the mass matrix and Jacobians"))?;
+        let (mut m, mut f) = (vec![0.0; mass_pattern.len()], vec![0.0; n]);
+        implicit.mass_and_rhs(mode, t, q, u, &mut m, &mut f)?;
         // M is factored once: q̇ first (the Jacobians and forcing are taken at it), then
         // every sensitivity block against the same factor.
-        let Some(mass) = MassFactor::new(n, &m) else {
-            return false;
-        };
+        let mass = MassFactor::new(n, &mass_pattern.dense(&m))?;
         let qdot = mass.solve(&f);
-        let mut jacobians = vec![0.0; 2 * n * n];
+        let mut df = vec![0.0; jacobian_pattern.len()];
+        let mut dmv = vec![0.0; mass_jacobian_pattern.len()];
+        implicit.jacobians(mode, t, q, &qdot, u, &mut df, &mut dmv)?;
         let mut forcing = vec![0.0; n * np];
-        if !self.inner.jacobians(mode, t, q, &qdot, u, &mut jacobians)
-            || !self
-                .inner
-                .parameter_derivatives(mode, t, q, &qdot, u, &mut forcing)
-        {
-            return false;
-        }
+        self.inner
+            .sensitivities()
+            .ok_or(SystemError::Unsupported("the sensitivity forcing"))?
+            .parameter_derivatives(mode, t, q, &qdot, u, &mut forcing)?;
+        let mut jacobians = jacobian_pattern.dense(&df);
+        jacobians.extend(mass_jacobian_pattern.dense(&dmv));
         let (df_dq, dmv_dq) = jacobians.split_at(n * n);
         let mut rhs = vec![0.0; n * self.chosen.len()];
         for (k, &p) in self.chosen.iter().enumerate() {
@@ -245,7 +264,7 @@ impl HybridSystem for SensitivitySystem {
         }
         ydot[..n].copy_from_slice(&qdot);
         ydot[n..n * (1 + self.chosen.len())].copy_from_slice(&mass.solve(&rhs));
-        true
+        Ok(())
     }
 
     fn outputs(
@@ -256,14 +275,19 @@ impl HybridSystem for SensitivitySystem {
         ydot: &[f64],
         u: &[f64],
         out: &mut [f64],
-    ) {
+    ) -> Result<(), SystemError> {
         let n = self.states_of(mode);
         let guards = self.inner.modes()[mode].guards.len();
         let inner_outputs = self.inner_outputs;
         self.scratch.resize(inner_outputs + guards, 0.0);
         let mut plain = std::mem::take(&mut self.scratch);
-        self.inner
+        let evaluated = self
+            .inner
             .outputs(mode, t, &y[..n], &ydot[..n], u, &mut plain);
+        if let Err(e) = evaluated {
+            self.scratch = plain;
+            return Err(e);
+        }
         out[..inner_outputs].copy_from_slice(&plain[..inner_outputs]);
         let total = self.all_states.len();
         for k in 0..self.chosen.len() {
@@ -274,9 +298,10 @@ impl HybridSystem for SensitivitySystem {
         let sensitivity_end = inner_outputs + total * self.chosen.len();
         out[sensitivity_end..sensitivity_end + guards].copy_from_slice(&plain[inner_outputs..]);
         self.scratch = plain;
+        Ok(())
     }
 
-    fn after_switch(&mut self, at: &SwitchPoint<'_>, state: &mut [f64]) -> Result<(), String> {
+    fn after_switch(&mut self, at: &SwitchPoint<'_>, state: &mut [f64]) -> Result<(), SystemError> {
         if !at.crossing {
             return Ok(());
         }
@@ -284,13 +309,8 @@ impl HybridSystem for SensitivitySystem {
         let mut u = vec![0.0; self.inner.input_names().len()];
         (at.inputs)(at.t, &mut u);
         let q_before = &at.before[..n_before];
-        let singular = || format!("the mass matrix is singular at the switch at t = {}", at.t);
-        let rate_before = self
-            .plain_rate(at.from, at.t, q_before, &u)
-            .ok_or_else(singular)?;
-        let rate_after = self
-            .plain_rate(at.to, at.t, &state[..n_after], &u)
-            .ok_or_else(singular)?;
+        let rate_before = self.plain_rate(at.from, at.t, q_before, &u)?;
+        let rate_after = self.plain_rate(at.to, at.t, &state[..n_after], &u)?;
         // q̇⁻ in the new mode's state order; a state the old mode held fixed had rate 0.
         let before_states = &self.inner.modes()[at.from].states;
         let rate_before_mapped: Vec<f64> = self.inner.modes()[at.to]
@@ -314,10 +334,7 @@ impl HybridSystem for SensitivitySystem {
             self.guard_value(at, at.t - dt, &along(q_before, &rate_before, -dt), &mut u)?;
         let guard_rate = (ahead - behind) / (2.0 * dt);
         if guard_rate == 0.0 || !guard_rate.is_finite() {
-            return Err(format!(
-                "the guard touches zero without crossing at t = {}: the switch time has no sensitivity",
-                at.t
-            ));
+            return Err(SystemError::TangentGuard { t: at.t });
         }
         let nominal = self.inner.parameters().to_vec();
         for k in 0..self.chosen.len() {
@@ -331,12 +348,12 @@ impl HybridSystem for SensitivitySystem {
                 };
             let mut shifted = nominal.clone();
             shifted[p] = nominal[p] + h;
-            self.inner.set_parameters(&shifted);
+            self.inner.set_parameters(&shifted)?;
             let up = self.guard_value(at, at.t, &along(q_before, s_before, h), &mut u);
             shifted[p] = nominal[p] - h;
-            self.inner.set_parameters(&shifted);
+            self.inner.set_parameters(&shifted)?;
             let down = self.guard_value(at, at.t, &along(q_before, s_before, -h), &mut u);
-            self.inner.set_parameters(&nominal);
+            self.inner.set_parameters(&nominal)?;
             let guard_sensitivity = (up? - down?) / (2.0 * h);
             let time_shift = -guard_sensitivity / guard_rate;
 
@@ -347,4 +364,18 @@ impl HybridSystem for SensitivitySystem {
         }
         Ok(())
     }
+}
+
+/// Why a sensitivity system cannot be made.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SensitivityError {
+    #[error("the model has no parameter `{name}`; it has {}", .known.join(", "))]
+    UnknownParameter { name: String, known: Vec<String> },
+    #[error("parameter `{0}` is listed twice")]
+    Repeated(String),
+    #[error(
+        "the system does not provide the mass matrix, Jacobians and parameter derivatives the sensitivity equations need"
+    )]
+    Unsupported,
 }

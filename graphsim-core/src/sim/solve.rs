@@ -2,27 +2,40 @@
 // Matrix kernels read as the textbook writes them, with indices.
 #![allow(clippy::needless_range_loop)]
 
-/// Solves M x = f in place (x overwrites f) by Cholesky; M must be symmetric positive
-/// definite, which a mass matrix built from kinetic energy is. False if it is not.
-pub fn cholesky_solve<const N: usize>(m: &mut [[f64; N]; N], f: &mut [f64; N]) -> bool {
-    if !cholesky_factor(m) {
-        return false;
+/// A matrix that could not be factored: singular, or not positive definite where
+/// Cholesky was asked for, or with a non-finite entry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("the matrix is singular (or, for Cholesky, not positive definite)")]
+pub struct SingularMatrix;
+
+impl From<SingularMatrix> for super::SystemError {
+    fn from(_: SingularMatrix) -> super::SystemError {
+        super::SystemError::SingularMass
     }
+}
+
+/// Solves M x = f in place (x overwrites f) by Cholesky; M must be symmetric positive
+/// definite, which a mass matrix built from kinetic energy is.
+pub fn cholesky_solve<const N: usize>(
+    m: &mut [[f64; N]; N],
+    f: &mut [f64; N],
+) -> Result<(), SingularMatrix> {
+    cholesky_factor(m)?;
     cholesky_substitute(m, f);
-    true
+    Ok(())
 }
 
 /// Overwrites the lower triangle of a symmetric positive definite M with its Cholesky
-/// factor L (M = L Lᵀ). False if M is not positive definite. A mass matrix that depends
+/// factor L (M = L Lᵀ); an error if M is not positive definite. A mass matrix that depends
 /// on the parameters alone is factored once per parameter set this way.
-pub fn cholesky_factor<const N: usize>(m: &mut [[f64; N]; N]) -> bool {
+pub fn cholesky_factor<const N: usize>(m: &mut [[f64; N]; N]) -> Result<(), SingularMatrix> {
     for j in 0..N {
         let mut d = m[j][j];
         for k in 0..j {
             d -= m[j][k] * m[j][k];
         }
         if d <= 0.0 || !d.is_finite() {
-            return false;
+            return Err(SingularMatrix);
         }
         let d = d.sqrt();
         m[j][j] = d;
@@ -34,7 +47,7 @@ pub fn cholesky_factor<const N: usize>(m: &mut [[f64; N]; N]) -> bool {
             m[i][j] = s / d;
         }
     }
-    true
+    Ok(())
 }
 
 /// Solves L Lᵀ x = f in place with the factor [`cholesky_factor`] left in `l`.
@@ -56,8 +69,11 @@ pub fn cholesky_substitute<const N: usize>(l: &[[f64; N]; N], f: &mut [f64; N]) 
 }
 
 /// Solves M x = f in place by LU with complete pivoting, for mass matrices that are not
-/// symmetric. False if M is singular.
-pub fn lu_solve<const N: usize>(m: &mut [[f64; N]; N], f: &mut [f64; N]) -> bool {
+/// symmetric.
+pub fn lu_solve<const N: usize>(
+    m: &mut [[f64; N]; N],
+    f: &mut [f64; N],
+) -> Result<(), SingularMatrix> {
     let mut columns = [0usize; N];
     for (i, c) in columns.iter_mut().enumerate() {
         *c = i;
@@ -72,7 +88,7 @@ pub fn lu_solve<const N: usize>(m: &mut [[f64; N]; N], f: &mut [f64; N]) -> bool
             }
         }
         if best == 0.0 || !best.is_finite() {
-            return false;
+            return Err(SingularMatrix);
         }
         m.swap(k, pr);
         f.swap(k, pr);
@@ -99,7 +115,7 @@ pub fn lu_solve<const N: usize>(m: &mut [[f64; N]; N], f: &mut [f64; N]) -> bool
     for (k, &c) in columns.iter().enumerate() {
         f[c] = x[k];
     }
-    true
+    Ok(())
 }
 
 #[cfg(test)]
@@ -121,14 +137,14 @@ mod tests {
         }
         for solve in [cholesky_solve::<4>, lu_solve::<4>] {
             let (mut a, mut b) = (m, f);
-            assert!(solve(&mut a, &mut b));
+            assert!(solve(&mut a, &mut b).is_ok());
             for i in 0..4 {
                 assert!((b[i] - x[i]).abs() <= 1e-13 * x[i].abs(), "{b:?}");
             }
         }
         let mut singular = [[1.0, 2.0], [2.0, 4.0]];
-        assert!(!lu_solve(&mut singular, &mut [1.0, 1.0]));
+        assert!(lu_solve(&mut singular, &mut [1.0, 1.0]).is_err());
         let mut indefinite = [[1.0, 2.0], [2.0, 1.0]];
-        assert!(!cholesky_solve(&mut indefinite, &mut [1.0, 1.0]));
+        assert!(cholesky_solve(&mut indefinite, &mut [1.0, 1.0]).is_err());
     }
 }

@@ -7,6 +7,8 @@
 //! is stable (it is Cholesky in another scaling), and the rows come signed with a
 //! positive diagonal. A zero or non-finite pivot makes the solve report failure.
 
+use super::SingularMatrix;
+
 /// LU factors of one sparsity pattern, stored row by row (compressed rows), with a
 /// dense work row for the rows that eliminate.
 #[derive(Debug, Clone)]
@@ -89,19 +91,20 @@ impl SparseLu {
     }
 
     /// Factors M given by its entry values (in the order of the pattern) and solves
-    /// `M x = f`, x overwriting f. False if a pivot is zero or not finite.
-    pub fn solve(&mut self, entries: &[f64], f: &mut [f64]) -> bool {
-        self.factor(entries) && self.substitute(f)
+    /// `M x = f`, x overwriting f; an error if a pivot is zero or not finite.
+    pub fn solve(&mut self, entries: &[f64], f: &mut [f64]) -> Result<(), SingularMatrix> {
+        self.factor(entries)?;
+        self.substitute(f)
     }
 
     /// Factors M given by its entry values (in the order of the pattern), for
     /// [`SparseLu::substitute`] to use as often as it is asked (a mass matrix of the
-    /// parameters alone is factored once per parameter set). False if a pivot is zero
-    /// or not finite.
-    pub fn factor(&mut self, entries: &[f64]) -> bool {
+    /// parameters alone is factored once per parameter set). An error if a pivot is
+    /// zero or not finite (or the values do not fit the pattern).
+    pub fn factor(&mut self, entries: &[f64]) -> Result<(), SingularMatrix> {
         self.factored = false;
         if entries.len() != self.places.len() {
-            return false;
+            return Err(SingularMatrix);
         }
         self.values.fill(0.0);
         for (&place, &v) in self.places.iter().zip(entries) {
@@ -109,7 +112,11 @@ impl SparseLu {
         }
         if self.diagonal_only {
             self.factored = self.values.iter().all(|&m| m != 0.0 && m.is_finite());
-            return self.factored;
+            return if self.factored {
+                Ok(())
+            } else {
+                Err(SingularMatrix)
+            };
         }
         for i in 0..self.n {
             let (first, d, end) = (self.start[i], self.diagonal[i], self.start[i + 1]);
@@ -132,24 +139,24 @@ impl SparseLu {
             }
             let pivot = self.values[d];
             if pivot == 0.0 || !pivot.is_finite() {
-                return false;
+                return Err(SingularMatrix);
             }
         }
         self.factored = true;
-        true
+        Ok(())
     }
 
-    /// Solves `M x = f` with the last factorization, x overwriting f. False if there
+    /// Solves `M x = f` with the last factorization, x overwriting f; an error if there
     /// is none or the solution is not finite.
-    pub fn substitute(&self, f: &mut [f64]) -> bool {
+    pub fn substitute(&self, f: &mut [f64]) -> Result<(), SingularMatrix> {
         if !self.factored || f.len() != self.n {
-            return false;
+            return Err(SingularMatrix);
         }
         if self.diagonal_only {
             for (x, &m) in f.iter_mut().zip(&self.values) {
                 *x /= m;
             }
-            return f.iter().all(|x| x.is_finite());
+            return finite(f);
         }
         // L y = f (unit diagonal), then U x = y.
         for i in 0..self.n {
@@ -167,7 +174,15 @@ impl SparseLu {
             }
             f[i] = (f[i] - sum) / self.values[d];
         }
-        f.iter().all(|x| x.is_finite())
+        finite(f)
+    }
+}
+
+fn finite(x: &[f64]) -> Result<(), SingularMatrix> {
+    if x.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(SingularMatrix)
     }
 }
 
@@ -207,7 +222,7 @@ mod tests {
         assert!(lu.factor_entries() > pattern.len(), "the pattern fills in");
         for _ in 0..2 {
             let mut x = f.clone();
-            assert!(lu.solve(&values, &mut x));
+            assert!(lu.solve(&values, &mut x).is_ok());
             for i in 0..n {
                 assert!(
                     (x[i] - expected[i]).abs() < 1e-13,
@@ -223,6 +238,6 @@ mod tests {
     fn a_zero_pivot_is_reported() {
         let mut lu = SparseLu::new(2, &[(0, 1), (1, 0)]);
         let mut f = [1.0, 2.0];
-        assert!(!lu.solve(&[1.0, 1.0], &mut f));
+        assert!(lu.solve(&[1.0, 1.0], &mut f).is_err());
     }
 }

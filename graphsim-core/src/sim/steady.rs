@@ -7,7 +7,8 @@
 //! (a locked clutch with a reaction of the wrong sign, a free one turning backwards).
 
 use super::HybridSystem;
-use super::runner::inconsistent_guard;
+use super::SystemError;
+use super::switching::inconsistent_guard;
 use crate::model::Characteristic;
 
 /// A steady operating point.
@@ -34,6 +35,134 @@ pub struct SteadyProblem {
 
 const MAX_NEWTON_STEPS: usize = 100;
 
+/// Why no steady state was found.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SteadyError {
+    #[error(
+        "mode {mode} has {equations} equations but {unknowns} unknowns ({states} states, {inputs} inputs)"
+    )]
+    Unbalanced {
+        mode: String,
+        equations: usize,
+        unknowns: usize,
+        states: usize,
+        inputs: usize,
+    },
+    #[error("the equations cannot be evaluated at the starting point")]
+    Unevaluable,
+    #[error("the steady equations are singular here")]
+    Singular,
+    #[error("Newton's method stalled")]
+    Stalled,
+    #[error("Newton's method did not converge in {0} steps")]
+    NotConverged(usize),
+    #[error("the characteristic's {what} `{name}` is not one of the system's")]
+    UnknownName { what: &'static str, name: String },
+    #[error("`{name}` is not a state of mode {mode}")]
+    NotAState { name: String, mode: String },
+    #[error(transparent)]
+    System(#[from] SystemError),
+}
+
+/// The unknowns of a steady problem: the free states, then the free inputs.
+struct Unknowns<'p> {
+    free_states: Vec<usize>,
+    free_inputs: &'p [usize],
+}
+
+impl Unknowns<'_> {
+    /// Takes `scale` times `step` off the unknowns.
+    fn apply(&self, q: &mut [f64], u: &mut [f64], step: &nalgebra::DVector<f64>, scale: f64) {
+        for (k, &i) in self.free_states.iter().enumerate() {
+            q[i] -= scale * step[k];
+        }
+        for (k, &j) in self.free_inputs.iter().enumerate() {
+            u[j] -= scale * step[self.free_states.len() + k];
+        }
+    }
+
+    /// Whether the step (scaled) is negligible against the unknowns' values.
+    fn step_is_small(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        step: &nalgebra::DVector<f64>,
+        scale: f64,
+    ) -> bool {
+        self.free_states
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| (step[k] * scale, q[i]))
+            .chain(
+                self.free_inputs
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &j)| (step[self.free_states.len() + k] * scale, u[j])),
+            )
+            .all(|(dz, z)| dz.abs() <= 1e-12 * z.abs().max(1e-9))
+    }
+}
+
+/// f at (q, u) with q̇ = 0, if it can be evaluated and is finite.
+fn residual(system: &mut dyn HybridSystem, mode: usize, q: &[f64], u: &[f64]) -> Option<Vec<f64>> {
+    let entries = system.modes()[mode].mass.len();
+    let (mut m, mut f) = (vec![0.0; entries], vec![0.0; q.len()]);
+    let implicit = system.implicit()?;
+    (implicit
+        .mass_and_rhs(mode, 0.0, q, u, &mut m, &mut f)
+        .is_ok()
+        && f.iter().all(|x| x.is_finite()))
+    .then_some(f)
+}
+
+fn norm(r: &[f64]) -> f64 {
+    r.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// ∂f/∂(unknowns): ∂f/∂q from the generated Jacobian (q̇ = 0, so ∂(M q̇)/∂q vanishes);
+/// ∂f/∂u by central differences (drivers enter f linearly, so these are exact to
+/// rounding).
+fn newton_matrix(
+    system: &mut dyn HybridSystem,
+    mode: usize,
+    unknowns: &Unknowns<'_>,
+    q: &[f64],
+    u: &[f64],
+) -> Result<nalgebra::DMatrix<f64>, SteadyError> {
+    let n = q.len();
+    let info = &system.modes()[mode];
+    let (jacobian, mass_jacobian) = (info.jacobian.clone(), info.mass_jacobian.clone());
+    let (mut df, mut dmv) = (vec![0.0; jacobian.len()], vec![0.0; mass_jacobian.len()]);
+    system
+        .implicit()
+        .ok_or(SystemError::Unsupported("the Jacobians"))?
+        .jacobians(mode, 0.0, q, &vec![0.0; n], u, &mut df, &mut dmv)?;
+    let jacobians = jacobian.dense(&df);
+    let mut a = nalgebra::DMatrix::<f64>::zeros(n, n);
+    for (column, &j) in unknowns.free_states.iter().enumerate() {
+        for i in 0..n {
+            a[(i, column)] = jacobians[i * n + j];
+        }
+    }
+    for (k, &j) in unknowns.free_inputs.iter().enumerate() {
+        let h = 1e-6 * u[j].abs().max(1.0);
+        let (mut up, mut down) = (u.to_vec(), u.to_vec());
+        up[j] += h;
+        down[j] -= h;
+        let (Some(fu), Some(fd)) = (
+            residual(system, mode, q, &up),
+            residual(system, mode, q, &down),
+        ) else {
+            return Err(SteadyError::Unevaluable);
+        };
+        for i in 0..n {
+            a[(i, unknowns.free_states.len() + k)] = (fu[i] - fd[i]) / (2.0 * h);
+        }
+    }
+    Ok(a)
+}
+
 /// Solves for a steady state from the starting point (`state`, `inputs`); the held
 /// states and the fixed inputs keep their values. An error says why Newton failed.
 pub fn solve_steady(
@@ -41,119 +170,89 @@ pub fn solve_steady(
     problem: &SteadyProblem,
     state: &[f64],
     inputs: &[f64],
-) -> Result<SteadyState, String> {
+) -> Result<SteadyState, SteadyError> {
     let mode = problem.mode;
     let n = system.modes()[mode].states.len();
-    let free_states: Vec<usize> = (0..n).filter(|i| !problem.held.contains(i)).collect();
-    if free_states.len() + problem.free_inputs.len() != n {
-        return Err(format!(
-            "mode {} has {n} equations but {} unknowns ({} states, {} inputs)",
-            system.modes()[mode].name,
-            free_states.len() + problem.free_inputs.len(),
-            free_states.len(),
-            problem.free_inputs.len()
-        ));
+    let unknowns = Unknowns {
+        free_states: (0..n).filter(|i| !problem.held.contains(i)).collect(),
+        free_inputs: &problem.free_inputs,
+    };
+    let count = unknowns.free_states.len() + problem.free_inputs.len();
+    if count != n {
+        return Err(SteadyError::Unbalanced {
+            mode: system.modes()[mode].name.clone(),
+            equations: n,
+            unknowns: count,
+            states: unknowns.free_states.len(),
+            inputs: problem.free_inputs.len(),
+        });
     }
     let (mut q, mut u) = (state.to_vec(), inputs.to_vec());
-    let zero_rate = vec![0.0; n];
-    let residual = |system: &mut dyn HybridSystem, q: &[f64], u: &[f64]| -> Option<Vec<f64>> {
-        let (mut m, mut f) = (vec![0.0; n * n], vec![0.0; n]);
-        (system.mass_and_rhs(mode, 0.0, q, u, &mut m, &mut f) && f.iter().all(|x| x.is_finite()))
-            .then_some(f)
-    };
-    let norm = |r: &[f64]| r.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let Some(mut r) = residual(system, &q, &u) else {
-        return Err("the equations cannot be evaluated at the starting point".to_owned());
-    };
+    let mut r = residual(system, mode, &q, &u).ok_or(SteadyError::Unevaluable)?;
     let mut converged = false;
     for _ in 0..MAX_NEWTON_STEPS {
-        // ∂f/∂q from the generated Jacobian (q̇ = 0, so ∂(M q̇)/∂q vanishes); ∂f/∂u by
-        // central differences (drivers enter f linearly, so these are exact to rounding).
-        let mut jacobians = vec![0.0; 2 * n * n];
-        if !system.jacobians(mode, 0.0, &q, &zero_rate, &u, &mut jacobians) {
-            return Err("the system has no Jacobian".to_owned());
-        }
-        let mut a = nalgebra::DMatrix::<f64>::zeros(n, n);
-        for (column, &j) in free_states.iter().enumerate() {
-            for i in 0..n {
-                a[(i, column)] = jacobians[i * n + j];
-            }
-        }
-        for (k, &j) in problem.free_inputs.iter().enumerate() {
-            let h = 1e-6 * u[j].abs().max(1.0);
-            let (mut up, mut down) = (u.clone(), u.clone());
-            up[j] += h;
-            down[j] -= h;
-            let (Some(fu), Some(fd)) = (residual(system, &q, &up), residual(system, &q, &down))
-            else {
-                return Err("the equations cannot be evaluated".to_owned());
-            };
-            for i in 0..n {
-                a[(i, free_states.len() + k)] = (fu[i] - fd[i]) / (2.0 * h);
-            }
-        }
-        let Some(step) = a
+        let a = newton_matrix(system, mode, &unknowns, &q, &u)?;
+        let step = a
             .full_piv_lu()
             .solve(&nalgebra::DVector::from_column_slice(&r))
-        else {
-            return Err("the steady equations are singular here".to_owned());
-        };
-        // Backtracking: halve the step until the residual falls.
-        let mut scale = 1.0;
-        let before = norm(&r);
-        let apply = |q: &mut [f64], u: &mut [f64], s: f64| {
-            for (k, &i) in free_states.iter().enumerate() {
-                q[i] -= s * step[k];
-            }
-            for (k, &j) in problem.free_inputs.iter().enumerate() {
-                u[j] -= s * step[free_states.len() + k];
-            }
-        };
-        let (q0, u0) = (q.clone(), u.clone());
-        loop {
-            apply(&mut q, &mut u, scale);
-            match residual(system, &q, &u) {
-                Some(next) if norm(&next) <= before || scale < 1e-4 => {
-                    r = next;
-                    break;
-                }
-                _ => {
-                    q.copy_from_slice(&q0);
-                    u.copy_from_slice(&u0);
-                    scale *= 0.5;
-                    if scale < 1e-4 {
-                        return Err("Newton's method stalled".to_owned());
-                    }
-                }
-            }
-        }
-        let small = free_states
-            .iter()
-            .enumerate()
-            .map(|(k, &i)| (step[k] * scale, q[i]))
-            .chain(
-                problem
-                    .free_inputs
-                    .iter()
-                    .enumerate()
-                    .map(|(k, &j)| (step[free_states.len() + k] * scale, u[j])),
-            )
-            .all(|(dz, z)| dz.abs() <= 1e-12 * z.abs().max(1e-9));
-        if small {
+            .ok_or(SteadyError::Singular)?;
+        let scale = backtrack(system, mode, &unknowns, &mut q, &mut u, &mut r, &step)?;
+        if unknowns.step_is_small(&q, &u, &step, scale) {
             converged = true;
             break;
         }
     }
     if !converged {
-        return Err(format!(
-            "Newton's method did not converge in {MAX_NEWTON_STEPS} steps"
-        ));
+        return Err(SteadyError::NotConverged(MAX_NEWTON_STEPS));
     }
+    steady_state(system, mode, q, u)
+}
+
+/// Backtracking: halves the Newton step until the residual falls; returns the scale
+/// taken, with the unknowns and the residual moved there.
+fn backtrack(
+    system: &mut dyn HybridSystem,
+    mode: usize,
+    unknowns: &Unknowns<'_>,
+    q: &mut [f64],
+    u: &mut [f64],
+    r: &mut Vec<f64>,
+    step: &nalgebra::DVector<f64>,
+) -> Result<f64, SteadyError> {
+    let mut scale = 1.0;
+    let before = norm(r);
+    let (q0, u0) = (q.to_vec(), u.to_vec());
+    loop {
+        unknowns.apply(q, u, step, scale);
+        match residual(system, mode, q, u) {
+            Some(next) if norm(&next) <= before || scale < 1e-4 => {
+                *r = next;
+                return Ok(scale);
+            }
+            _ => {
+                q.copy_from_slice(&q0);
+                u.copy_from_slice(&u0);
+                scale *= 0.5;
+                if scale < 1e-4 {
+                    return Err(SteadyError::Stalled);
+                }
+            }
+        }
+    }
+}
+
+/// The steady state at (q, u) with its outputs, and whether its mode holds there.
+fn steady_state(
+    system: &mut dyn HybridSystem,
+    mode: usize,
+    q: Vec<f64>,
+    u: Vec<f64>,
+) -> Result<SteadyState, SteadyError> {
     let n_out = system.output_names().len();
     let guards = system.modes()[mode].guards.len();
     let mut out = vec![0.0; n_out + guards];
-    system.outputs(mode, 0.0, &q, &zero_rate, &u, &mut out);
-    let holds = inconsistent_guard(system, mode, &out, n_out, None).is_none();
+    system.outputs(mode, 0.0, &q, &vec![0.0; q.len()], &u, &mut out)?;
+    let holds = inconsistent_guard(&system.modes()[mode], &out, n_out, None).is_none();
     out.truncate(n_out);
     Ok(SteadyState {
         mode,
@@ -209,11 +308,14 @@ fn named_state(system: &dyn HybridSystem, mode: usize, state: &[f64]) -> Vec<(St
         .collect()
 }
 
-fn position(names: &[String], name: &str, what: &str) -> Result<usize, String> {
+fn position(names: &[String], name: &str, what: &'static str) -> Result<usize, SteadyError> {
     names
         .iter()
         .position(|n| n == name)
-        .ok_or_else(|| format!("the characteristic's {what} `{name}` is not one of the system's"))
+        .ok_or_else(|| SteadyError::UnknownName {
+            what,
+            name: name.to_owned(),
+        })
 }
 
 /// The steady characteristic at `input_speed` over the speed ratios, continuing each
@@ -223,7 +325,7 @@ pub fn characteristic(
     spec: &Characteristic,
     input_speed: f64,
     ratios: &[f64],
-) -> Result<CharacteristicMap, String> {
+) -> Result<CharacteristicMap, SteadyError> {
     let inputs = system.input_names().to_vec();
     let names = Names {
         input_torque: position(&inputs, &spec.input.torque, "input torque")?,
@@ -325,15 +427,16 @@ fn steady_at(
     ratio: f64,
     guess_state: &[(String, f64)],
     guess_inputs: &[f64],
-) -> Result<SteadyState, String> {
+) -> Result<SteadyState, SteadyError> {
     let states = &system.modes()[mode].states;
     let index = |name: &str| {
-        states.iter().position(|s| s.name == name).ok_or_else(|| {
-            format!(
-                "`{name}` is not a state of mode {}",
-                system.modes()[mode].name
-            )
-        })
+        states
+            .iter()
+            .position(|s| s.name == name)
+            .ok_or_else(|| SteadyError::NotAState {
+                name: name.to_owned(),
+                mode: system.modes()[mode].name.clone(),
+            })
     };
     let (a, b) = (index(&spec.input.speed)?, index(&spec.output.speed)?);
     let mut q: Vec<f64> = states

@@ -64,7 +64,7 @@ fn every_node_obeys_kirchhoffs_current_law() {
             q[slot] = voltages[k];
         }
         let mut rate = vec![0.0; N];
-        assert!(ladder.rate(0, 0.0, &q, &[source], &mut rate));
+        assert!(ladder.rate(0, 0.0, &q, &[source], &mut rate).is_ok());
         let expected = kirchhoff(&voltages, source, p.R, p.C);
         for (k, &slot) in order.iter().enumerate() {
             let scale = expected.iter().fold(1.0f64, |m, x| m.max(x.abs()));
@@ -91,11 +91,7 @@ fn the_step_response_is_the_exact_solution() {
     .unwrap();
     let mut ladder = rc_ladder::Simulator::default();
     let p = *ladder.params();
-    let inputs_source = ladder.clone();
-    let mut plan = plan(&model, "step", &ladder, &|s, i| {
-        inputs_source.scenario_input(s, i)
-    })
-    .unwrap();
+    let mut plan = plan(&model, "step", &ladder).unwrap();
     plan.settings.rtol = 1e-9;
     plan.settings.atol = 1e-12;
     let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
@@ -159,9 +155,16 @@ fn a_state_dependent_mass_matrix_is_solved_at_every_call() {
         q[first] = speed;
         let u = [0.8];
         let mut rate = vec![0.0; n];
-        assert!(sim.rate(0, 0.0, &q, &u, &mut rate));
-        let (mut m, mut f) = (vec![0.0; n * n], vec![0.0; n]);
-        assert!(sim.mass_and_rhs(0, 0.0, &q, &u, &mut m, &mut f));
+        assert!(sim.rate(0, 0.0, &q, &u, &mut rate).is_ok());
+        let pattern = sim.modes()[0].mass.clone();
+        let (mut entries, mut f) = (vec![0.0; pattern.len()], vec![0.0; n]);
+        assert!(
+            sim.implicit()
+                .expect("generated code has M")
+                .mass_and_rhs(0, 0.0, &q, &u, &mut entries, &mut f)
+                .is_ok()
+        );
+        let m = pattern.dense(&entries);
         for i in 0..n {
             let mv: f64 = (0..n).map(|j| m[i * n + j] * rate[j]).sum();
             assert!(

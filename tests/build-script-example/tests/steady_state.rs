@@ -13,11 +13,7 @@ fn the_motor_spins_up_to_its_steady_speed() {
     .model
     .unwrap();
     let mut motor = dc_motor::Simulator::default();
-    let inputs_source = motor.clone();
-    let plan = plan(&model, "spin-up", &motor, &|s, i| {
-        inputs_source.scenario_input(s, i)
-    })
-    .unwrap();
+    let plan = plan(&model, "spin-up", &motor).unwrap();
     let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
     let run = simulate(&mut motor, &plan.setup(&inputs)).unwrap();
     let p = dc_motor::Params::default();

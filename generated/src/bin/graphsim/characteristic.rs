@@ -92,7 +92,7 @@ pub fn run(args: &CharacteristicArgs) -> anyhow::Result<ExitCode> {
         Ok(s) => s,
         Err(code) => return Ok(code),
     };
-    let (mut system, _) = source.make();
+    let mut system = source.make();
     let map = match characteristic(system.as_mut(), &spec, speed, &ratios) {
         Ok(m) => m,
         Err(message) => {

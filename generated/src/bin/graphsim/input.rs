@@ -93,22 +93,11 @@ impl SystemSource {
         }
     }
 
-    /// A fresh system with the model's parameters, and its scenario inputs.
-    pub fn make(
-        &self,
-    ) -> (
-        Box<dyn graphsim_core::sim::HybridSystem>,
-        graphsim_generated::ScenarioInputs,
-    ) {
+    /// A fresh system with the model's parameters.
+    pub fn make(&self) -> Box<dyn graphsim_core::sim::HybridSystem + Send> {
         match self {
             SystemSource::Generated(builtin) => (builtin.simulator)(),
-            SystemSource::Interpreted(system) => {
-                let inputs = system.clone();
-                (
-                    Box::new(system.as_ref().clone()),
-                    Box::new(move |s: &str, i: &str| inputs.scenario_input(s, i)),
-                )
-            }
+            SystemSource::Interpreted(system) => Box::new(system.as_ref().clone()),
         }
     }
 

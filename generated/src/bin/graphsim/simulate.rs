@@ -11,19 +11,12 @@ use std::time::Instant;
 /// Exit code for a run that failed numerically (step underflow, non-finite state, chattering).
 pub const EXIT_NUMERICAL: u8 = 3;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum MethodArg {
-    Rkf45,
-    Dopri5,
-    Ros2,
-}
-
 /// The solver flags `simulate`, `sensitivity` and `sweep` share; each overrides the scenario's.
 #[derive(Debug, Clone, clap::Args)]
 pub struct SolverArgs {
     /// The integration method (default: the scenario's).
     #[arg(long, value_enum)]
-    pub method: Option<MethodArg>,
+    pub method: Option<Method>,
     /// Relative tolerance (default: the scenario's).
     #[arg(long)]
     pub rtol: Option<f64>,
@@ -39,11 +32,7 @@ impl SolverArgs {
     /// Applies the flags given to a scenario's plan; an error names the bad flag.
     pub fn apply(&self, plan: &mut Plan) -> Result<(), String> {
         if let Some(m) = self.method {
-            plan.settings.method = match m {
-                MethodArg::Rkf45 => Method::Rkf45,
-                MethodArg::Dopri5 => Method::Dopri5,
-                MethodArg::Ros2 => Method::Ros2,
-            };
+            plan.settings.method = m;
         }
         for (flag, value, slot) in [
             ("--rtol", self.rtol, &mut plan.settings.rtol),
@@ -96,7 +85,7 @@ pub struct SimulateArgs {
 /// A scenario ready to run on a model's system.
 pub struct Prepared {
     pub source: SystemSource,
-    pub system: Box<dyn HybridSystem>,
+    pub system: Box<dyn HybridSystem + Send>,
     pub plan: Plan,
 }
 
@@ -109,18 +98,13 @@ pub fn prepare(
     solver: &SolverArgs,
 ) -> Result<Prepared, ExitCode> {
     let source = SystemSource::for_graph(graph, interpreted)?;
-    let (system, expression) = source.make();
+    let system = source.make();
     let bad = |message: String| {
         eprintln!("error: {message}");
         ExitCode::from(EXIT_BAD_INPUT)
     };
-    let mut plan = plan(
-        graph.model(),
-        scenario,
-        system.as_ref(),
-        expression.as_ref(),
-    )
-    .map_err(bad)?;
+    let mut plan =
+        plan(graph.model(), scenario, system.as_ref()).map_err(|e| bad(e.to_string()))?;
     solver.apply(&mut plan).map_err(bad)?;
     Ok(Prepared {
         source,
@@ -238,6 +222,9 @@ pub fn summary(
             }
             EventKind::Stop => {
                 let _ = writeln!(s, "  stop   t = {:.6}: the stop condition holds", e.t);
+            }
+            other => {
+                let _ = writeln!(s, "  event  t = {:.6}: {other:?}", e.t);
             }
         }
     }

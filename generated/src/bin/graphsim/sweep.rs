@@ -105,14 +105,10 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
         Err(code) => return Ok(code),
     };
     // Everything a run can get wrong in its setup is checked once, here.
-    let (probe, expression) = source.make();
-    if let Err(message) = plan(
-        graph.model(),
-        &args.scenario,
-        probe.as_ref(),
-        expression.as_ref(),
-    )
-    .and_then(|mut p| args.solver.apply(&mut p))
+    let probe = source.make();
+    if let Err(message) = plan(graph.model(), &args.scenario, probe.as_ref())
+        .map_err(|e| e.to_string())
+        .and_then(|mut p| args.solver.apply(&mut p))
     {
         return bad(message);
     }
@@ -186,9 +182,11 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
                 for &(index, value) in assignment {
                     values[index] = value;
                 }
-                let (mut system, expression) = source.make();
-                system.set_parameters(&values);
-                let result = run_one(system.as_mut(), expression.as_ref(), graph.model(), args);
+                let mut system = source.make();
+                let result = system
+                    .set_parameters(&values)
+                    .map_err(|e| e.to_string())
+                    .and_then(|()| run_one(system.as_mut(), graph.model(), args));
                 if let (Some(dir), Ok((trajectory, _))) = (&args.trajectories, &result) {
                     let path = dir.join(format!("run_{:05}.csv", k + 1));
                     if let Err(e) =
@@ -233,11 +231,10 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
 
 fn run_one(
     system: &mut dyn HybridSystem,
-    expression: &dyn Fn(&str, &str) -> Option<graphsim_core::sim::TimeFunction>,
     model: &graphsim_core::Model,
     args: &SweepArgs,
 ) -> Result<(Trajectory, RunSummary), String> {
-    let mut plan = plan(model, &args.scenario, system, expression)?;
+    let mut plan = plan(model, &args.scenario, system).map_err(|e| e.to_string())?;
     args.solver.apply(&mut plan)?;
     let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
     let trajectory = simulate(system, &plan.setup(&inputs)).map_err(|e| e.to_string())?;
@@ -248,7 +245,7 @@ fn run_one(
         .iter()
         .filter_map(|e| match &e.kind {
             EventKind::Switch { element, .. } => Some((element.clone(), e.t)),
-            EventKind::Stop => None,
+            _ => None,
         })
         .collect();
     let summary = RunSummary {

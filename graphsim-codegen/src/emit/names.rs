@@ -1,0 +1,61 @@
+//! Names and literals in generated code.
+
+use proc_macro2::{Literal, TokenStream};
+use quote::{format_ident, quote};
+
+/// A number as a Rust literal (non-finite values as `f64`'s constants).
+pub(super) fn literal(x: f64) -> TokenStream {
+    if x.is_nan() {
+        quote!(f64::NAN)
+    } else if x == f64::INFINITY {
+        quote!(f64::INFINITY)
+    } else if x == f64::NEG_INFINITY {
+        quote!(f64::NEG_INFINITY)
+    } else if x < 0.0 {
+        let l = Literal::f64_unsuffixed(-x);
+        quote!(-#l)
+    } else {
+        let l = Literal::f64_unsuffixed(x);
+        quote!(#l)
+    }
+}
+
+/// An index or a length as an unsuffixed literal.
+pub(super) fn index(i: usize) -> Literal {
+    Literal::usize_unsuffixed(i)
+}
+
+/// An operand as a method receiver: only a negative literal needs parentheses.
+pub(super) fn receiver(x: TokenStream) -> TokenStream {
+    if x.to_string().starts_with('-') {
+        quote!((#x))
+    } else {
+        x
+    }
+}
+
+/// A function argument, `_`-prefixed where the body does not read it.
+pub(super) fn argument(used: bool, name: &str) -> proc_macro2::Ident {
+    if used {
+        format_ident!("{}", name)
+    } else {
+        format_ident!("_{}", name)
+    }
+}
+
+const KEYWORDS: &[&str] = &[
+    "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for",
+    "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return",
+    "self", "Self", "static", "struct", "super", "trait", "true", "type", "unsafe", "use", "where",
+    "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro",
+    "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen",
+];
+
+/// A parameter's name as a field of `Params`.
+pub(super) fn field(name: &str) -> proc_macro2::Ident {
+    if KEYWORDS.contains(&name) {
+        format_ident!("r#{}", name)
+    } else {
+        format_ident!("{}", name)
+    }
+}

@@ -1,0 +1,89 @@
+//! The fixed output grid: point k at t_start + k·step (no accumulated rounding), the
+//! last one on t_end within rounding, each sampled on the dense output of the step it
+//! falls in.
+
+use super::events::hermite;
+use super::integrator::{Integrator, RunSetup, failure};
+use super::{Sample, SimError};
+
+/// Where the grid stands: the next point to sample.
+pub(super) struct OutputGrid {
+    step: Option<f64>,
+    index: u64,
+    t_start: f64,
+    t_end: f64,
+    /// Rounding allowed at the ends.
+    slack: f64,
+}
+
+impl OutputGrid {
+    pub(super) fn new(setup: &RunSetup<'_>) -> OutputGrid {
+        OutputGrid {
+            step: setup.settings.output_step,
+            index: 0,
+            t_start: setup.t_start,
+            t_end: setup.t_end,
+            slack: 1e-9 * (setup.t_end - setup.t_start),
+        }
+    }
+
+    /// The next grid point at or before `until` (within rounding), taken.
+    pub(super) fn next_until(&mut self, until: f64) -> Option<f64> {
+        let step = self.step?;
+        let nominal = self.t_start + self.index as f64 * step;
+        let g = nominal.min(self.t_end.max(self.t_start));
+        if nominal > self.t_end + self.slack || g > until + self.slack {
+            return None;
+        }
+        self.index += 1;
+        Some(g.min(until))
+    }
+
+    pub(super) fn is_on(&self) -> bool {
+        self.step.is_some()
+    }
+}
+
+impl Integrator<'_, '_> {
+    pub(super) fn push_grid(&mut self, t: f64, outputs: Vec<f64>) {
+        let mode = self.trajectory.samples.last().map_or(0, |s| s.mode);
+        self.trajectory.grid.push(Sample { t, mode, outputs });
+    }
+
+    /// Grid points inside the accepted step (t, t + h) up to `until`, from its dense
+    /// output with the exact rate at each.
+    pub(super) fn sample_grid_in_step(
+        &mut self,
+        t: f64,
+        h: f64,
+        mode: usize,
+        until: f64,
+    ) -> Result<(), SimError> {
+        if !self.grid.is_on() {
+            return Ok(());
+        }
+        let mut grid_out = vec![0.0; self.out.len()];
+        while let Some(g) = self.grid.next_until(until) {
+            hermite(
+                &self.at.y,
+                &self.f0,
+                self.stepper.y_new(),
+                &self.f1,
+                h,
+                (g - t) / h,
+                &mut self.scratch,
+            );
+            let problem = &mut self.problem;
+            if let Err(e) = problem
+                .rate(mode, g, &self.scratch, &mut self.scratch_rate)
+                .and_then(|()| {
+                    problem.outputs(mode, g, &self.scratch, &self.scratch_rate, &mut grid_out)
+                })
+            {
+                return Err(failure(&self.modes, e, g, mode, &self.scratch));
+            }
+            self.push_grid(g, grid_out[..self.n_out].to_vec());
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,485 @@
+//! A run: the [`Integrator`] steps a hybrid system with one method (a [`Stepper`]),
+//! controls the step size, watches the guards and the stop rule on every accepted step
+//! ([`super::events`]), switches modes where they fire ([`super::switching`]) and
+//! samples the output grid ([`super::grid`]).
+
+use super::grid::OutputGrid;
+use super::method::{Problem, Stepper};
+use super::{
+    HybridSystem, Method, ModeInfo, Sample, SimError, SystemError, Trajectory, events::Watch,
+};
+use std::fmt;
+
+/// Stop early when an output crosses a threshold.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct StopRule {
+    /// Index into the system's outputs.
+    pub output: usize,
+    pub threshold: f64,
+    /// Stop when the output rises to the threshold (`>=`), or falls to it (`<=`).
+    pub rising: bool,
+    pub description: String,
+}
+
+impl StopRule {
+    pub fn new(output: usize, threshold: f64, rising: bool, description: &str) -> StopRule {
+        StopRule {
+            output,
+            threshold,
+            rising,
+            description: description.to_owned(),
+        }
+    }
+
+    /// Whether the rule holds for the outputs `out`.
+    pub fn holds(&self, out: &[f64]) -> bool {
+        let v = out[self.output] - self.threshold;
+        (self.rising && v >= 0.0) || (!self.rising && v <= 0.0)
+    }
+}
+
+/// Everything one run needs besides the system.
+#[non_exhaustive]
+pub struct RunSetup<'a> {
+    pub t_start: f64,
+    pub t_end: f64,
+    pub mode: usize,
+    /// The initial state, in the initial mode's state order.
+    pub state: Vec<f64>,
+    /// The inputs at time t, in the system's input order.
+    pub inputs: &'a dyn Fn(f64, &mut [f64]),
+    pub stop: Option<StopRule>,
+    pub settings: Settings,
+}
+
+impl<'a> RunSetup<'a> {
+    /// A run from `t_start` to `t_end` in `mode` from `state`, with the default settings
+    /// and no stop rule.
+    pub fn new(
+        t_start: f64,
+        t_end: f64,
+        mode: usize,
+        state: Vec<f64>,
+        inputs: &'a dyn Fn(f64, &mut [f64]),
+    ) -> RunSetup<'a> {
+        RunSetup {
+            t_start,
+            t_end,
+            mode,
+            state,
+            inputs,
+            stop: None,
+            settings: Settings::default(),
+        }
+    }
+}
+
+impl fmt::Debug for RunSetup<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("RunSetup")
+            .field("t_start", &self.t_start)
+            .field("t_end", &self.t_end)
+            .field("mode", &self.mode)
+            .field("state", &self.state)
+            .field("settings", &self.settings)
+            .finish_non_exhaustive()
+    }
+}
+
+/// How to integrate: the method, its tolerances and limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct Settings {
+    pub method: Method,
+    pub rtol: f64,
+    pub atol: f64,
+    pub max_steps: u64,
+    /// Also sample the outputs on this fixed grid (dense output between steps).
+    pub output_step: Option<f64>,
+}
+
+impl Default for Settings {
+    /// A scenario's defaults (see [`crate::Solver`]).
+    fn default() -> Settings {
+        let solver = crate::Solver::default();
+        Settings {
+            method: solver.method,
+            rtol: solver.rtol,
+            atol: solver.atol,
+            max_steps: solver.max_steps,
+            output_step: solver.output_step,
+        }
+    }
+}
+
+impl Settings {
+    pub fn new(method: Method, rtol: f64, atol: f64) -> Settings {
+        Settings {
+            method,
+            rtol,
+            atol,
+            ..Settings::default()
+        }
+    }
+
+    pub fn with_max_steps(mut self, steps: u64) -> Settings {
+        self.max_steps = steps;
+        self
+    }
+
+    pub fn with_output_step(mut self, step: f64) -> Settings {
+        self.output_step = Some(step);
+        self
+    }
+}
+
+impl<'a> RunSetup<'a> {
+    pub fn with_settings(mut self, settings: Settings) -> RunSetup<'a> {
+        self.settings = settings;
+        self
+    }
+
+    pub fn with_stop(mut self, stop: StopRule) -> RunSetup<'a> {
+        self.stop = Some(stop);
+        self
+    }
+}
+
+/// Integrates a hybrid system from `setup` until `t_end` or the stop rule.
+pub fn simulate(
+    system: &mut dyn HybridSystem,
+    setup: &RunSetup<'_>,
+) -> Result<Trajectory, SimError> {
+    Integrator::new(system, setup)?.run()
+}
+
+/// Where a run stands between steps.
+pub(super) struct Position {
+    pub(super) mode: usize,
+    pub(super) t: f64,
+    pub(super) y: Vec<f64>,
+    /// Switches since time last advanced (chattering is more than a few).
+    pub(super) switches_here: usize,
+    pub(super) last_event_t: f64,
+}
+
+/// What a step attempt leads to.
+pub(super) enum Flow {
+    Continue,
+    Stopped,
+}
+
+/// One run in progress: the problem, the method, where it stands, what it has found.
+pub(super) struct Integrator<'s, 'a> {
+    pub(super) problem: Problem<'s, 'a>,
+    pub(super) setup: &'s RunSetup<'a>,
+    pub(super) modes: Vec<ModeInfo>,
+    pub(super) output_names: Vec<String>,
+    pub(super) n_out: usize,
+    pub(super) stepper: Box<dyn Stepper>,
+    pub(super) at: Position,
+    pub(super) trajectory: Trajectory,
+    /// Outputs and guards at the last point evaluated.
+    pub(super) out: Vec<f64>,
+    /// Outputs and guards at the current step's start and end.
+    pub(super) before: Vec<f64>,
+    pub(super) after: Vec<f64>,
+    /// q̇ at the step's start and end, and scratch for points inside it.
+    pub(super) f0: Vec<f64>,
+    pub(super) f1: Vec<f64>,
+    pub(super) scratch: Vec<f64>,
+    pub(super) scratch_rate: Vec<f64>,
+    pub(super) grid: OutputGrid,
+    pub(super) watches: Vec<Watch>,
+}
+
+impl<'s, 'a> Integrator<'s, 'a> {
+    fn new(
+        system: &'s mut dyn HybridSystem,
+        setup: &'s RunSetup<'a>,
+    ) -> Result<Integrator<'s, 'a>, SimError> {
+        let modes = system.modes().to_vec();
+        let Some(first) = modes.get(setup.mode) else {
+            return Err(SimError::NoSuchMode(setup.mode));
+        };
+        if setup.state.len() != first.states.len() {
+            return Err(SimError::InitialState {
+                mode: first.name.clone(),
+                expected: first.states.len(),
+                got: setup.state.len(),
+            });
+        }
+        if setup.t_end.is_nan() || setup.t_start.is_nan() || setup.t_end <= setup.t_start {
+            return Err(SimError::TimeSpan {
+                t_start: setup.t_start,
+                t_end: setup.t_end,
+            });
+        }
+        let (rtol, atol) = (setup.settings.rtol, setup.settings.atol);
+        if rtol.is_nan() || atol.is_nan() || rtol <= 0.0 || atol <= 0.0 {
+            return Err(SimError::Tolerance { rtol, atol });
+        }
+        let n = setup.state.len();
+        let stepper = setup.settings.method.stepper(n);
+        stepper
+            .supports(system)
+            .map_err(|source| SimError::Unsupported {
+                method: setup.settings.method,
+                source,
+            })?;
+        let output_names = system.output_names().to_vec();
+        let n_out = output_names.len();
+        let guards = modes.iter().map(|m| m.guards.len()).max().unwrap_or(0);
+        let inputs = system.input_names().len();
+        Ok(Integrator {
+            problem: Problem {
+                system,
+                inputs: setup.inputs,
+                u: vec![0.0; inputs],
+            },
+            setup,
+            modes,
+            output_names,
+            n_out,
+            stepper,
+            at: Position {
+                mode: setup.mode,
+                t: setup.t_start,
+                y: setup.state.clone(),
+                switches_here: 0,
+                last_event_t: f64::NEG_INFINITY,
+            },
+            trajectory: Trajectory::default(),
+            out: vec![0.0; n_out + guards],
+            before: Vec::new(),
+            after: Vec::new(),
+            f0: vec![0.0; n],
+            f1: vec![0.0; n],
+            scratch: vec![0.0; n],
+            scratch_rate: vec![0.0; n],
+            grid: OutputGrid::new(setup),
+            watches: Vec::new(),
+        })
+    }
+
+    fn run(mut self) -> Result<Trajectory, SimError> {
+        self.before = self.enter_mode(None)?;
+        self.after = self.before.clone();
+        if self
+            .setup
+            .stop
+            .as_ref()
+            .is_some_and(|r| r.holds(&self.before))
+        {
+            let outputs = self.before[..self.n_out].to_vec();
+            self.push_stop(outputs);
+            return Ok(self.trajectory);
+        }
+        let start_outputs = self.before[..self.n_out].to_vec();
+        while let Some(g) = self.grid.next_until(self.at.t) {
+            self.push_grid(g, start_outputs.clone());
+        }
+        let span = self.setup.t_end - self.setup.t_start;
+        let mut h = (span * 1e-4).min(1e-2 * (1.0 + self.at.t.abs()));
+        while self.at.t < self.setup.t_end {
+            let attempts = self.trajectory.accepted_steps + self.trajectory.rejected_steps;
+            if attempts >= self.setup.settings.max_steps {
+                return Err(SimError::TooManySteps {
+                    steps: self.setup.settings.max_steps,
+                    t: self.at.t,
+                    mode: self.mode_name(self.at.mode),
+                    state: self.at.y.clone(),
+                });
+            }
+            if let Flow::Stopped = self.attempt(&mut h)? {
+                break;
+            }
+        }
+        Ok(self.trajectory)
+    }
+
+    /// One step attempt of size `h` (adapted in place): rejected, or accepted up to the
+    /// first event inside it.
+    fn attempt(&mut self, h: &mut f64) -> Result<Flow, SimError> {
+        let (t, mode) = (self.at.t, self.at.mode);
+        let h_min = 16.0 * f64::EPSILON * t.abs().max(1.0);
+        *h = h.min(self.setup.t_end - t);
+        let stepped = self
+            .stepper
+            .step(&mut self.problem, mode, t, &self.at.y, *h);
+        if let Err(source @ SystemError::Unsupported(_)) = stepped {
+            return Err(SimError::Unsupported {
+                method: self.setup.settings.method,
+                source,
+            });
+        }
+        self.trajectory.rate_evaluations += self.stepper.evaluations();
+        let finite = stepped.is_ok()
+            && self.stepper.y_new().iter().all(|v| v.is_finite())
+            && self.stepper.error().iter().all(|v| v.is_finite());
+        if !finite {
+            *h *= 0.25;
+            self.trajectory.rejected_steps += 1;
+            if *h < h_min {
+                return Err(SimError::NonFinite {
+                    t,
+                    mode: self.mode_name(mode),
+                    state: self.stepper.y_new().to_vec(),
+                });
+            }
+            return Ok(Flow::Continue);
+        }
+        let settings = &self.setup.settings;
+        let err = error_norm(
+            &self.at.y,
+            self.stepper.y_new(),
+            self.stepper.error(),
+            settings.rtol,
+            settings.atol,
+        );
+        let factor = if err == 0.0 {
+            5.0
+        } else {
+            (0.9 * err.powf(-self.stepper.error_exponent())).clamp(0.2, 5.0)
+        };
+        if err > 1.0 {
+            self.trajectory.rejected_steps += 1;
+            *h *= factor.min(1.0);
+            if *h < h_min {
+                return Err(SimError::StepUnderflow {
+                    t,
+                    h: *h,
+                    mode: self.mode_name(mode),
+                    state: self.at.y.clone(),
+                });
+            }
+            return Ok(Flow::Continue);
+        }
+        self.accepted(*h, factor).map(|(flow, next)| {
+            *h = next;
+            flow
+        })
+    }
+
+    /// An accepted step of size `h` from the current position: its end evaluated, the
+    /// first event inside it found, the grid inside it sampled, then the position moved
+    /// to its end or to the event. Returns what follows and the next step size.
+    fn accepted(&mut self, h: f64, factor: f64) -> Result<(Flow, f64), SimError> {
+        let (t, mode) = (self.at.t, self.at.mode);
+        // The rate at the new point (the last stage of an FSAL pair).
+        match self.stepper.end_rate() {
+            Some(end) => self.f1.copy_from_slice(end),
+            None => {
+                self.trajectory.rate_evaluations += 1;
+                let y_new = self.stepper.y_new();
+                if let Err(e) = self.problem.rate(mode, t + h, y_new, &mut self.f1) {
+                    return Err(failure(&self.modes, e, t + h, mode, y_new));
+                }
+            }
+        }
+        self.f0.copy_from_slice(self.stepper.start_rate());
+        let y_new = self.stepper.y_new();
+        if let Err(e) = self
+            .problem
+            .outputs(mode, t + h, y_new, &self.f1, &mut self.out)
+        {
+            return Err(failure(&self.modes, e, t + h, mode, y_new));
+        }
+        self.after.copy_from_slice(&self.out);
+        let first = self.first_crossing(t, h, mode)?;
+        let step_end = first.map_or(t + h, |(te, _)| te);
+        self.sample_grid_in_step(t, h, mode, step_end)?;
+        let Some((t_event, watch)) = first else {
+            self.at.t = t + h;
+            self.at.y.copy_from_slice(self.stepper.y_new());
+            self.stepper.start_rate_mut().copy_from_slice(&self.f1);
+            std::mem::swap(&mut self.before, &mut self.after);
+            self.trajectory.accepted_steps += 1;
+            self.trajectory.samples.push(Sample {
+                t: self.at.t,
+                mode,
+                outputs: self.before[..self.n_out].to_vec(),
+            });
+            self.at.switches_here = 0;
+            return Ok((Flow::Continue, h * factor));
+        };
+        let flow = self.event(t, t_event, watch)?;
+        Ok((flow, h))
+    }
+
+    /// q̇ at a point, counted; a singular mass matrix there ends the run.
+    pub(super) fn rate_at(
+        &mut self,
+        mode: usize,
+        t: f64,
+        y: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), SimError> {
+        self.trajectory.rate_evaluations += 1;
+        self.problem
+            .rate(mode, t, y, out)
+            .map_err(|e| failure(&self.modes, e, t, mode, y))
+    }
+
+    /// The outputs and guards at a point (q̇ given), into `self.out`.
+    pub(super) fn watch(
+        &mut self,
+        mode: usize,
+        t: f64,
+        y: &[f64],
+        qdot: &[f64],
+    ) -> Result<(), SimError> {
+        let mut out = std::mem::take(&mut self.out);
+        let result = self.problem.outputs(mode, t, y, qdot, &mut out);
+        self.out = out;
+        result.map_err(|e| failure(&self.modes, e, t, mode, y))
+    }
+
+    pub(super) fn mode_name(&self, mode: usize) -> String {
+        self.modes[mode].name.clone()
+    }
+
+    pub(super) fn push_stop(&mut self, outputs: Vec<f64>) {
+        self.trajectory.events.push(super::Event {
+            t: self.at.t,
+            kind: super::EventKind::Stop,
+            outputs,
+        });
+    }
+}
+
+/// A system failure as the run's error, with where it stood.
+pub(super) fn failure(
+    modes: &[ModeInfo],
+    e: SystemError,
+    t: f64,
+    mode: usize,
+    y: &[f64],
+) -> SimError {
+    let mode = modes[mode].name.clone();
+    match e {
+        SystemError::SingularMass => SimError::SingularMass {
+            t,
+            mode,
+            state: y.to_vec(),
+        },
+        source => SimError::System { t, mode, source },
+    }
+}
+
+fn error_norm(y: &[f64], y_new: &[f64], error: &[f64], rtol: f64, atol: f64) -> f64 {
+    if y.is_empty() {
+        return 0.0;
+    }
+    let sum: f64 = y
+        .iter()
+        .zip(y_new)
+        .zip(error)
+        .map(|((a, b), e)| {
+            let scale = atol + rtol * a.abs().max(b.abs());
+            (e / scale).powi(2)
+        })
+        .sum();
+    (sum / y.len() as f64).sqrt()
+}

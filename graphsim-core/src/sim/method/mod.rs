@@ -1,0 +1,144 @@
+//! The integration methods: the list of them by name ([`Method`]), and each behind one
+//! trait ([`Stepper`]) that takes one step of a problem ([`Problem`]: the system with its
+//! inputs), apart from everything a run does between steps.
+
+mod explicit;
+mod rosenbrock;
+
+use super::{HybridSystem, SystemError};
+use serde::{Deserialize, Serialize};
+
+/// An adaptive integration method. The enum is the one list of methods: the model
+/// file's `solver.method` reads it through serde, the command line's `--method` through
+/// clap (feature `clap`), and [`Method::name`] spells it for both.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "lowercase")]
+#[non_exhaustive]
+pub enum Method {
+    /// Runge-Kutta-Fehlberg 4(5), the paper's method (the fifth-order solution is kept).
+    Rkf45,
+    /// Dormand-Prince 5(4).
+    Dopri5,
+    /// ROS2, a linearly implicit Rosenbrock-W method (order 2, L-stable, embedded order 1)
+    /// through the system's Jacobians and mass matrix: for stiff models.
+    Ros2,
+}
+
+impl Method {
+    pub const ALL: [Method; 3] = [Method::Rkf45, Method::Dopri5, Method::Ros2];
+
+    /// The method's name in model files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Rkf45 => "rkf45",
+            Method::Dopri5 => "dopri5",
+            Method::Ros2 => "ros2",
+        }
+    }
+
+    pub fn named(name: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == name)
+    }
+}
+
+impl Method {
+    /// A stepper of this method for systems of `n` states.
+    pub(crate) fn stepper(self, n: usize) -> Box<dyn Stepper> {
+        match self {
+            Method::Rkf45 => Box::new(explicit::ExplicitRk::new(&explicit::RKF45, n)),
+            Method::Dopri5 => Box::new(explicit::ExplicitRk::new(&explicit::DOPRI5, n)),
+            Method::Ros2 => Box::new(rosenbrock::Ros2::new(n)),
+        }
+    }
+}
+
+/// What a method steps: a system with its inputs as functions of time.
+pub(crate) struct Problem<'s, 'i> {
+    pub(crate) system: &'s mut dyn HybridSystem,
+    pub(crate) inputs: &'i dyn Fn(f64, &mut [f64]),
+    /// The inputs at the time last asked for.
+    pub(crate) u: Vec<f64>,
+}
+
+impl Problem<'_, '_> {
+    /// q̇ at (t, y), with the inputs at t.
+    pub(crate) fn rate(
+        &mut self,
+        mode: usize,
+        t: f64,
+        y: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), SystemError> {
+        (self.inputs)(t, &mut self.u);
+        self.system.rate(mode, t, y, &self.u, out)
+    }
+
+    /// The outputs and guards at (t, y) with q̇ given, with the inputs at t.
+    pub(crate) fn outputs(
+        &mut self,
+        mode: usize,
+        t: f64,
+        y: &[f64],
+        qdot: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), SystemError> {
+        (self.inputs)(t, &mut self.u);
+        self.system.outputs(mode, t, y, qdot, &self.u, out)
+    }
+}
+
+/// One adaptive method: a step with its error estimate, its buffers sized once per mode.
+pub(crate) trait Stepper {
+    /// Rate evaluations a step makes besides the one at its start.
+    fn evaluations(&self) -> u64;
+    /// The step-size controller's exponent, 1/(order of the error estimate + 1).
+    fn error_exponent(&self) -> f64;
+    /// Sizes the buffers for `n` states (a mode switch changes the count).
+    fn resize(&mut self, n: usize);
+    /// q̇ at the start of the next step, which the integrator provides.
+    fn start_rate(&self) -> &[f64];
+    fn start_rate_mut(&mut self) -> &mut [f64];
+    /// A step of size `h` from (t, y); leaves the new state and the error estimate.
+    fn step(
+        &mut self,
+        problem: &mut Problem<'_, '_>,
+        mode: usize,
+        t: f64,
+        y: &[f64],
+        h: f64,
+    ) -> Result<(), SystemError>;
+    fn y_new(&self) -> &[f64];
+    fn error(&self) -> &[f64];
+    /// q̇ at the step's end where the method has it for free (first same as last).
+    fn end_rate(&self) -> Option<&[f64]>;
+    /// Whether the method can step this system at all (an implicit method needs M and
+    /// the Jacobians).
+    fn supports(&self, _system: &mut dyn HybridSystem) -> Result<(), SystemError> {
+        Ok(())
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Method;
+
+    #[test]
+    fn serde_reads_every_method_by_its_name() {
+        #[derive(serde::Deserialize)]
+        struct Wrapper {
+            method: Method,
+        }
+        for method in Method::ALL {
+            let read: Wrapper = toml::from_str(&format!("method = \"{}\"", method.name()))
+                .expect("serde reads the name");
+            assert_eq!(read.method, method);
+        }
+    }
+}

@@ -1,0 +1,428 @@
+//! The embedding API: one of a model's scenarios on a system in one call, with
+//! optional overrides, and a result whose outputs are found by name.
+//!
+//! ```no_run
+//! # fn demo(system: graphsim_core::sim::InterpretedSystem, model: graphsim_core::Model)
+//! # -> Result<(), graphsim_core::sim::RunError> {
+//! use graphsim_core::sim::{Overrides, Simulation};
+//! let mut simulation = Simulation::new(system, model);
+//! let run = simulation.run_with("step", &Overrides::new().parameter("k", 25.0).t_end(2.0))?;
+//! let omega = run.output("omega").expect("an output of the model");
+//! println!("{} samples, last {}", run.time().len(), omega[omega.len() - 1]);
+//! # Ok(()) }
+//! ```
+
+use super::{
+    EventKind, HybridSystem, Method, PlanError, SimError, SystemError, TimeFunction, Trajectory,
+    plan, simulate,
+};
+use crate::model::Model;
+
+/// A model's scenarios on one system (generated code or the interpreted IR).
+#[derive(Debug)]
+pub struct Simulation<S> {
+    system: S,
+    model: Model,
+}
+
+impl<S: HybridSystem> Simulation<S> {
+    /// `model` is the model the system was made from: its scenarios are what [`run`]
+    /// runs.
+    ///
+    /// [`run`]: Simulation::run
+    pub fn new(system: S, model: Model) -> Simulation<S> {
+        Simulation { system, model }
+    }
+
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    pub fn system(&self) -> &S {
+        &self.system
+    }
+
+    pub fn system_mut(&mut self) -> &mut S {
+        &mut self.system
+    }
+
+    /// The names of the model's scenarios.
+    pub fn scenarios(&self) -> Vec<&str> {
+        self.model
+            .scenarios
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect()
+    }
+
+    /// Runs a scenario as the model file states it.
+    pub fn run(&mut self, scenario: &str) -> Result<Run, RunError> {
+        self.run_with(scenario, &Overrides::default())
+    }
+
+    /// Runs a scenario with some of its parameters, inputs, initial values, end time or
+    /// solver settings changed. The system's parameters are as before afterwards.
+    pub fn run_with(&mut self, scenario: &str, overrides: &Overrides) -> Result<Run, RunError> {
+        let nominal = self.system.parameters().to_vec();
+        let outcome = self.run_overridden(scenario, overrides);
+        self.system.set_parameters(&nominal)?;
+        outcome
+    }
+
+    fn run_overridden(&mut self, scenario: &str, overrides: &Overrides) -> Result<Run, RunError> {
+        let system = &mut self.system;
+        if !overrides.parameters.is_empty() {
+            let mut values = system.parameters().to_vec();
+            for (name, value) in &overrides.parameters {
+                let k = find(system.parameter_names(), name, NameKind::Parameter)?;
+                values[k] = *value;
+            }
+            system.set_parameters(&values)?;
+        }
+        let mut plan = plan(&self.model, scenario, system)?;
+        for (name, input) in &overrides.inputs {
+            let k = find(system.input_names(), name, NameKind::Input)?;
+            plan.inputs.replace(k, input.function());
+        }
+        let states: Vec<String> = system.modes()[plan.mode]
+            .states
+            .iter()
+            .map(|s| s.name.clone())
+            .collect();
+        for (name, value) in &overrides.initial {
+            let k = find(&states, name, NameKind::State)?;
+            plan.state[k] = *value;
+        }
+        overrides.apply_settings(&mut plan)?;
+        let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
+        let trajectory = simulate(system, &plan.setup(&inputs))?;
+        Ok(Run::new(scenario, &*system, trajectory))
+    }
+}
+
+/// Reads the model a generated module embeds (its `MODEL`, written by graphsim from a
+/// valid model, includes joined in), for the module's [`Simulation`].
+pub fn embedded_model(origin: &str, text: &str) -> Result<Model, RunError> {
+    let loaded = crate::parse_model(std::path::Path::new(origin), text);
+    let failed = loaded.diagnostics.iter().any(crate::Diagnostic::is_error);
+    match loaded.model {
+        Some(model) if !failed => Ok(model),
+        _ => Err(RunError::EmbeddedModel(crate::diagnostic::render(
+            &loaded.diagnostics,
+            Some(&loaded.source),
+        ))),
+    }
+}
+
+/// What a name in [`Overrides`] should be.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NameKind {
+    Parameter,
+    Input,
+    State,
+    Output,
+}
+
+impl std::fmt::Display for NameKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            NameKind::Parameter => "parameter",
+            NameKind::Input => "input",
+            NameKind::State => "state of the initial mode",
+            NameKind::Output => "output",
+        })
+    }
+}
+
+fn find(names: &[String], name: &str, kind: NameKind) -> Result<usize, RunError> {
+    names
+        .iter()
+        .position(|n| n == name)
+        .ok_or_else(|| RunError::UnknownName {
+            kind,
+            name: name.to_owned(),
+            known: names.to_vec(),
+        })
+}
+
+/// Why a run did not happen or did not finish.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum RunError {
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    #[error(transparent)]
+    Simulation(#[from] SimError),
+    #[error(transparent)]
+    System(#[from] SystemError),
+    #[error("the model has no {kind} `{name}`; it has {}", .known.join(", "))]
+    UnknownName {
+        kind: NameKind,
+        name: String,
+        known: Vec<String>,
+    },
+    #[error("{setting} = {value} must be a positive number")]
+    BadSetting { setting: &'static str, value: f64 },
+    /// A generated module's embedded model did not read back (it always should).
+    #[error("the embedded model does not read: {0}")]
+    EmbeddedModel(String),
+}
+
+/// An input's function of time for one run, in place of the scenario's.
+pub enum InputOverride {
+    Constant(f64),
+    Function(std::sync::Arc<dyn Fn(f64) -> f64 + Send + Sync>),
+}
+
+impl std::fmt::Debug for InputOverride {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            InputOverride::Constant(x) => write!(f, "Constant({x})"),
+            InputOverride::Function(_) => f.write_str("Function(..)"),
+        }
+    }
+}
+
+impl InputOverride {
+    fn function(&self) -> TimeFunction {
+        match self {
+            InputOverride::Constant(x) => {
+                let x = *x;
+                Box::new(move |_| x)
+            }
+            InputOverride::Function(f) => {
+                let f = f.clone();
+                Box::new(move |t| f(t))
+            }
+        }
+    }
+}
+
+/// Changes to a scenario for one run; every name is checked against the system.
+#[derive(Debug, Default)]
+#[non_exhaustive]
+pub struct Overrides {
+    pub parameters: Vec<(String, f64)>,
+    pub inputs: Vec<(String, InputOverride)>,
+    /// Initial values of states of the scenario's initial mode.
+    pub initial: Vec<(String, f64)>,
+    pub t_end: Option<f64>,
+    pub method: Option<Method>,
+    pub rtol: Option<f64>,
+    pub atol: Option<f64>,
+    pub output_step: Option<f64>,
+    pub max_steps: Option<u64>,
+}
+
+impl Overrides {
+    pub fn new() -> Overrides {
+        Overrides::default()
+    }
+
+    /// A parameter's value, in SI units (radians for angles).
+    pub fn parameter(mut self, name: &str, value: f64) -> Overrides {
+        self.parameters.push((name.to_owned(), value));
+        self
+    }
+
+    pub fn input(mut self, name: &str, input: InputOverride) -> Overrides {
+        self.inputs.push((name.to_owned(), input));
+        self
+    }
+
+    /// An input as a function of time.
+    pub fn input_fn(self, name: &str, f: impl Fn(f64) -> f64 + Send + Sync + 'static) -> Overrides {
+        self.input(name, InputOverride::Function(std::sync::Arc::new(f)))
+    }
+
+    pub fn initial(mut self, state: &str, value: f64) -> Overrides {
+        self.initial.push((state.to_owned(), value));
+        self
+    }
+
+    pub fn t_end(mut self, t: f64) -> Overrides {
+        self.t_end = Some(t);
+        self
+    }
+
+    pub fn method(mut self, method: Method) -> Overrides {
+        self.method = Some(method);
+        self
+    }
+
+    pub fn tolerances(mut self, rtol: f64, atol: f64) -> Overrides {
+        self.rtol = Some(rtol);
+        self.atol = Some(atol);
+        self
+    }
+
+    pub fn output_step(mut self, step: f64) -> Overrides {
+        self.output_step = Some(step);
+        self
+    }
+
+    pub fn max_steps(mut self, steps: u64) -> Overrides {
+        self.max_steps = Some(steps);
+        self
+    }
+
+    /// The solver settings and the end time into a plan, each checked.
+    fn apply_settings(&self, plan: &mut super::Plan) -> Result<(), RunError> {
+        let positive = |setting: &'static str, value: f64| {
+            if value.is_finite() && value > 0.0 {
+                Ok(value)
+            } else {
+                Err(RunError::BadSetting { setting, value })
+            }
+        };
+        if let Some(t) = self.t_end {
+            if !(t.is_finite() && t > plan.t_start) {
+                return Err(RunError::BadSetting {
+                    setting: "t_end",
+                    value: t,
+                });
+            }
+            plan.t_end = t;
+        }
+        if let Some(m) = self.method {
+            plan.settings.method = m;
+        }
+        if let Some(r) = self.rtol {
+            plan.settings.rtol = positive("rtol", r)?;
+        }
+        if let Some(a) = self.atol {
+            plan.settings.atol = positive("atol", a)?;
+        }
+        if let Some(s) = self.output_step {
+            plan.settings.output_step = Some(positive("output_step", s)?);
+        }
+        if let Some(steps) = self.max_steps {
+            plan.settings.max_steps = steps;
+        }
+        Ok(())
+    }
+}
+
+/// A mode switch or the stop, with mode names.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct RunEvent {
+    pub t: f64,
+    /// The element that switched (a two-mode edge's id or a switch's name); `None` for
+    /// the stop.
+    pub element: Option<String>,
+    pub from: String,
+    pub to: String,
+}
+
+/// How much work a run took.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub struct RunStats {
+    pub accepted_steps: u64,
+    pub rejected_steps: u64,
+    pub rate_evaluations: u64,
+}
+
+/// A finished run: time and every output by name, the mode at each sample, the events.
+/// The samples are the output grid's when the run had one, else every accepted step's
+/// and both sides of every event.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Run {
+    scenario: String,
+    output_names: Vec<String>,
+    mode_names: Vec<String>,
+    time: Vec<f64>,
+    /// One column per output.
+    columns: Vec<Vec<f64>>,
+    modes: Vec<usize>,
+    events: Vec<RunEvent>,
+    stats: RunStats,
+    trajectory: Trajectory,
+}
+
+impl Run {
+    /// The run of `scenario` on `system` that gave `trajectory`.
+    pub fn new(scenario: &str, system: &dyn HybridSystem, trajectory: Trajectory) -> Run {
+        let output_names = system.output_names().to_vec();
+        let mode_names: Vec<String> = system.modes().iter().map(|m| m.name.clone()).collect();
+        let rows = trajectory.rows();
+        let columns = (0..output_names.len())
+            .map(|k| rows.iter().map(|r| r.outputs[k]).collect())
+            .collect();
+        let events = trajectory
+            .events
+            .iter()
+            .map(|e| {
+                let last = rows.last().map_or(0, |r| r.mode);
+                let (element, from, to) = match &e.kind {
+                    EventKind::Switch { element, from, to } => (Some(element.clone()), *from, *to),
+                    EventKind::Stop => (None, last, last),
+                };
+                RunEvent {
+                    t: e.t,
+                    element,
+                    from: mode_names[from].clone(),
+                    to: mode_names[to].clone(),
+                }
+            })
+            .collect();
+        Run {
+            scenario: scenario.to_owned(),
+            time: rows.iter().map(|r| r.t).collect(),
+            modes: rows.iter().map(|r| r.mode).collect(),
+            columns,
+            events,
+            stats: RunStats {
+                accepted_steps: trajectory.accepted_steps,
+                rejected_steps: trajectory.rejected_steps,
+                rate_evaluations: trajectory.rate_evaluations,
+            },
+            output_names,
+            mode_names,
+            trajectory,
+        }
+    }
+
+    pub fn scenario(&self) -> &str {
+        &self.scenario
+    }
+
+    /// The sample times.
+    pub fn time(&self) -> &[f64] {
+        &self.time
+    }
+
+    /// An output at every sample, by name.
+    pub fn output(&self, name: &str) -> Option<&[f64]> {
+        let k = self.output_names.iter().position(|n| n == name)?;
+        Some(&self.columns[k])
+    }
+
+    /// An output at the end of the run.
+    pub fn final_value(&self, name: &str) -> Option<f64> {
+        self.output(name).and_then(|c| c.last().copied())
+    }
+
+    pub fn output_names(&self) -> &[String] {
+        &self.output_names
+    }
+
+    /// The mode's name at each sample.
+    pub fn modes(&self) -> impl Iterator<Item = &str> + '_ {
+        self.modes.iter().map(|&m| self.mode_names[m].as_str())
+    }
+
+    pub fn events(&self) -> &[RunEvent] {
+        &self.events
+    }
+
+    pub fn stats(&self) -> RunStats {
+        self.stats
+    }
+
+    /// Everything the integrator recorded, every step included.
+    pub fn trajectory(&self) -> &Trajectory {
+        &self.trajectory
+    }
+}
