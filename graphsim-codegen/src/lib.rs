@@ -222,7 +222,11 @@ impl Builder {
             let (name, text) = match input {
                 ModelInput::File(path) => {
                     let loaded = graphsim_core::read_model_file(path);
-                    generated.read.extend(loaded.files.iter().cloned());
+                    for file in &loaded.files {
+                        if !generated.read.contains(file) {
+                            generated.read.push(file.clone());
+                        }
+                    }
                     watch(&generated.read);
                     let text = generate_loaded(path, &loaded)?;
                     let name = loaded

@@ -10,6 +10,7 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[non_exhaustive]
 pub enum Severity {
     Warning,
     Error,
@@ -17,6 +18,7 @@ pub enum Severity {
 
 /// A part of a model that a diagnostic can point at.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum Place {
     /// The file as a whole (syntax errors carry their own span).
     File,
@@ -41,6 +43,7 @@ pub enum Place {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum EdgeField {
     Whole,
     Id,
@@ -51,6 +54,7 @@ pub enum EdgeField {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum TransducerField {
     Whole,
     Type,
@@ -61,6 +65,7 @@ pub enum TransducerField {
 
 /// One finding about a model.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Diagnostic {
     pub severity: Severity,
     /// A stable kebab-case name for the kind of problem, for tests and tools.
@@ -126,8 +131,19 @@ impl Diagnostic {
     }
 }
 
+/// The diagnostic as a compiler would print it without the file's text: severity,
+/// code, message, edges and hint.
+impl fmt::Display for Diagnostic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(render(std::slice::from_ref(self), None).trim_end())
+    }
+}
+
+impl std::error::Error for Diagnostic {}
+
 /// Line and column (both from 1) in a file.
 #[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct Location {
     pub file: PathBuf,
     pub line: usize,

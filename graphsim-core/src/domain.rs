@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 /// One of the two complementary variables of a domain.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct Variable {
     /// Long name, e.g. "torque".
     pub name: String,
@@ -20,6 +21,7 @@ pub struct Variable {
 
 /// A physical domain with its through and across variable.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct Domain {
     pub name: String,
     pub through: Variable,
@@ -105,6 +107,11 @@ pub fn builtin_domains() -> Vec<Domain> {
     ]
 }
 
+/// A domain name already in a registry.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("domain `{0}` is declared twice or is built in")]
+pub struct DomainTaken(pub String);
+
 /// The domains a model may use: the built-in ones plus those the model declares.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct DomainRegistry {
@@ -120,13 +127,13 @@ impl Default for DomainRegistry {
 }
 
 impl DomainRegistry {
-    /// Adds a domain; returns false (and changes nothing) if the name is taken.
-    pub fn add(&mut self, domain: Domain) -> bool {
+    /// Adds a domain; an error (and no change) if the name is taken.
+    pub fn add(&mut self, domain: Domain) -> Result<(), DomainTaken> {
         if self.get(&domain.name).is_some() {
-            return false;
+            return Err(DomainTaken(domain.name));
         }
         self.domains.push(domain);
-        true
+        Ok(())
     }
 
     pub fn get(&self, name: &str) -> Option<&Domain> {

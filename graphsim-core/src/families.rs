@@ -6,16 +6,26 @@ use crate::model::{Edge, InputFunction, Model, ModelBuilder, Scenario, Solver, S
 /// The families, by the name `graphsim family` takes.
 pub const FAMILIES: &[&str] = &["rc-ladder", "msd-chain", "rotational-chain"];
 
-/// A family by name with `stages` stages; `None` for an unknown name or zero stages.
-pub fn family(name: &str, stages: usize) -> Option<Model> {
+/// Why a family cannot be built.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum FamilyError {
+    #[error("`{0}` is not a family graphsim builds; the families are {families}", families = FAMILIES.join(", "))]
+    Unknown(String),
+    #[error("a family needs at least one stage")]
+    NoStages,
+}
+
+/// A family by name with `stages` stages.
+pub fn family(name: &str, stages: usize) -> Result<Model, FamilyError> {
     if stages == 0 {
-        return None;
+        return Err(FamilyError::NoStages);
     }
     match name {
-        "rc-ladder" => Some(rc_ladder(stages)),
-        "msd-chain" => Some(chain(stages, &TRANSLATIONAL)),
-        "rotational-chain" => Some(chain(stages, &ROTATIONAL)),
-        _ => None,
+        "rc-ladder" => Ok(rc_ladder(stages)),
+        "msd-chain" => Ok(chain(stages, &TRANSLATIONAL)),
+        "rotational-chain" => Ok(chain(stages, &ROTATIONAL)),
+        _ => Err(FamilyError::Unknown(name.to_owned())),
     }
 }
 

@@ -24,7 +24,7 @@ pub mod tree;
 
 pub use check::{Report, check};
 pub use diagnostic::{Diagnostic, Location, Place, Severity, SourceMap};
-pub use domain::{Domain, DomainRegistry, Variable, VariableKind, builtin_domains};
+pub use domain::{Domain, DomainRegistry, DomainTaken, Variable, VariableKind, builtin_domains};
 pub use format::{Loaded, Resolver, parse_model, parse_model_with, read_model_file, write_model};
 pub use graph::{Component, Graph};
 pub use matrices::{FundamentalMatrices, SignedMatrix};

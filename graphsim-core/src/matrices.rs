@@ -10,6 +10,7 @@ use nalgebra::DMatrix;
 
 /// A matrix of −1/0/+1 entries stored row by row as (column, sign) pairs.
 #[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct SignedMatrix {
     pub rows: Vec<Vec<(usize, i8)>>,
     pub columns: usize,
@@ -42,6 +43,7 @@ impl SignedMatrix {
 
 /// The tree's circuit and cutset matrices. Columns are edges in model order.
 #[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct FundamentalMatrices {
     /// One row per chord, in cotree order: Σ B[c][e] · across_e = 0.
     pub circuit: SignedMatrix,

@@ -13,6 +13,7 @@ use crate::model::ElementMode;
 
 /// A primary unknown that appears differentiated: a state of the model.
 #[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct State {
     pub edge: usize,
     pub variable: VariableKind,
@@ -22,6 +23,7 @@ pub struct State {
 
 /// One combination of the two-mode elements' and switches' modes.
 #[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct Mode {
     /// (edge id or switch name, mode) for every element with modes, in model order.
     pub elements: Vec<(String, String)>,

@@ -13,6 +13,7 @@ use petgraph::unionfind::UnionFind;
 /// Branches and chords of a spanning tree (a forest when the graph has several
 /// connected subgraphs, as the torque converter's mechanical and hydraulic parts are).
 #[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct Tree {
     /// Branch edges, in the order they were chosen (or the user listed them).
     pub branches: Vec<usize>,

@@ -25,6 +25,6 @@ fn every_family_checks_with_the_states_its_structure_implies() {
             assert_eq!(again, model, "{name} {n} round trip");
         }
     }
-    assert!(family("rc-ladder", 0).is_none());
-    assert!(family("nope", 3).is_none());
+    assert!(family("rc-ladder", 0).is_err());
+    assert!(family("nope", 3).is_err());
 }

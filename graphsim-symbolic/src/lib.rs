@@ -14,28 +14,46 @@ mod tape;
 mod worker;
 
 pub use derive::Options;
-pub use worker::lock_path;
+pub use worker::{WorkerError, lock_path};
 
 use graphsim_core::equations::Equations;
-use graphsim_core::{Diagnostic, Graph};
+use graphsim_core::sim::{InterpretedSystem, Simulation};
+use graphsim_core::{Diagnostic, Graph, Model};
 
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum DeriveError {
-    /// The model cannot be reduced to `M q̇ = f` (each diagnostic names the mode and edges).
+    /// The model is not valid, or cannot be reduced to `M q̇ = f` (each diagnostic
+    /// names the mode and edges).
     #[error("the equations cannot be derived: {}", .0.iter().map(|d| d.message.as_str()).collect::<Vec<_>>().join("; "))]
     Model(Vec<Diagnostic>),
     /// The symbolica worker could not run the derivation.
-    #[error("{0}")]
-    Worker(String),
+    #[error(transparent)]
+    Worker(#[from] WorkerError),
 }
 
 impl DeriveError {
     pub fn diagnostics(&self) -> Vec<Diagnostic> {
         match self {
             DeriveError::Model(d) => d.clone(),
-            DeriveError::Worker(m) => vec![Diagnostic::error("symbolica", m.clone())],
+            DeriveError::Worker(e) => vec![Diagnostic::error("symbolica", e.to_string())],
         }
     }
+}
+
+/// A model's scenarios on the interpreted path: the model checked, its equations
+/// derived (symbolica, once) and run through the IR's tapes, with no code generated.
+/// The interpreted twin of a generated module's `simulation()`.
+pub fn interpreted(model: &Model) -> Result<Simulation<InterpretedSystem>, DeriveError> {
+    let report = graphsim_core::check(model);
+    let Some(graph) = report.graph.as_ref().filter(|_| report.is_ok()) else {
+        return Err(DeriveError::Model(report.diagnostics));
+    };
+    let equations = derive(graph)?;
+    Ok(Simulation::new(
+        InterpretedSystem::new(equations),
+        graph.model().clone(),
+    ))
 }
 
 /// Derives every mode's equations with the default options.
@@ -46,9 +64,7 @@ pub fn derive(graph: &Graph) -> Result<Equations, DeriveError> {
 /// Derives every mode's equations.
 pub fn derive_with(graph: &Graph, options: Options) -> Result<Equations, DeriveError> {
     let graph = graph.clone();
-    worker::run(move || derive::derive(&graph, options))
-        .map_err(DeriveError::Worker)?
-        .map_err(DeriveError::Model)
+    worker::run(move || derive::derive(&graph, options))?.map_err(DeriveError::Model)
 }
 
 /// Whether two expressions in graphsim's syntax are the same function of their names,
@@ -60,7 +76,6 @@ pub fn derive_with(graph: &Graph, options: Options) -> Result<Equations, DeriveE
 /// ```
 pub fn identical(a: &str, b: &str) -> Result<bool, DeriveError> {
     let (a, b) = (a.to_owned(), b.to_owned());
-    worker::run(move || derive::identical(&a, &b))
-        .map_err(DeriveError::Worker)?
+    worker::run(move || derive::identical(&a, &b))?
         .map_err(|m| DeriveError::Model(vec![Diagnostic::error("expression", m)]))
 }

@@ -18,7 +18,7 @@ use std::sync::{Mutex, OnceLock};
 
 type Job = Box<dyn FnOnce() + Send>;
 
-static WORKER: OnceLock<Result<Mutex<Sender<Job>>, String>> = OnceLock::new();
+static WORKER: OnceLock<Result<Mutex<Sender<Job>>, WorkerError>> = OnceLock::new();
 
 /// The lock file every graphsim process on this machine agrees on.
 /// `GRAPHSIM_SYMBOLICA_LOCK` overrides it (for machines whose temporary directory is not shared).
@@ -28,27 +28,43 @@ pub fn lock_path() -> PathBuf {
         .unwrap_or_else(|| std::env::temp_dir().join("graphsim-symbolica.lock"))
 }
 
-fn acquire_lock() -> Result<File, String> {
+/// Why the symbolica worker could not run a job.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum WorkerError {
+    #[error("cannot open the symbolica lock file {path}: {message}")]
+    LockFile { path: PathBuf, message: String },
+    #[error("cannot lock {path}: {message}")]
+    Lock { path: PathBuf, message: String },
+    #[error("cannot start the symbolica worker thread: {0}")]
+    Spawn(String),
+    #[error("the symbolic derivation failed unexpectedly: {0}")]
+    Panicked(String),
+    #[error("the symbolica worker has stopped")]
+    Stopped,
+}
+
+fn acquire_lock() -> Result<File, WorkerError> {
     let path = lock_path();
     let file = File::options()
         .create(true)
         .truncate(false)
         .write(true)
         .open(&path)
-        .map_err(|e| {
-            format!(
-                "cannot open the symbolica lock file {}: {e}",
-                path.display()
-            )
+        .map_err(|e| WorkerError::LockFile {
+            path: path.clone(),
+            message: e.to_string(),
         })?;
-    file.lock()
-        .map_err(|e| format!("cannot lock {}: {e}", path.display()))?;
+    file.lock().map_err(|e| WorkerError::Lock {
+        path,
+        message: e.to_string(),
+    })?;
     Ok(file)
 }
 
 const WORKER_STACK: usize = 512 << 20;
 
-fn start() -> Result<Mutex<Sender<Job>>, String> {
+fn start() -> Result<Mutex<Sender<Job>>, WorkerError> {
     let lock = acquire_lock()?;
     let (sender, receiver) = channel::<Job>();
     std::thread::Builder::new()
@@ -63,13 +79,13 @@ fn start() -> Result<Mutex<Sender<Job>>, String> {
                 job();
             }
         })
-        .map_err(|e| format!("cannot start the symbolica worker thread: {e}"))?;
+        .map_err(|e| WorkerError::Spawn(e.to_string()))?;
     Ok(Mutex::new(sender))
 }
 
 /// Runs `f` on the worker thread and returns its result. A panic inside `f` comes
 /// back as an error; the worker itself carries on.
-pub fn run<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> Result<R, String> {
+pub fn run<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> Result<R, WorkerError> {
     let sender = WORKER.get_or_init(start).as_ref().map_err(Clone::clone)?;
     let (reply, answer) = channel();
     let job: Job = Box::new(move || {
@@ -78,9 +94,9 @@ pub fn run<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> Result<
     });
     sender
         .lock()
-        .map_err(|_| "the symbolica worker queue is poisoned".to_owned())?
+        .map_err(|_| WorkerError::Stopped)?
         .send(job)
-        .map_err(|_| "the symbolica worker has stopped".to_owned())?;
+        .map_err(|_| WorkerError::Stopped)?;
     match answer.recv() {
         Ok(Ok(value)) => Ok(value),
         Ok(Err(panic)) => {
@@ -89,10 +105,8 @@ pub fn run<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> Result<
                 .cloned()
                 .or_else(|| panic.downcast_ref::<&str>().map(|s| (*s).to_owned()))
                 .unwrap_or_else(|| "unknown panic".to_owned());
-            Err(format!(
-                "the symbolic derivation failed unexpectedly: {message}"
-            ))
+            Err(WorkerError::Panicked(message))
         }
-        Err(_) => Err("the symbolica worker stopped before answering".to_owned()),
+        Err(_) => Err(WorkerError::Stopped),
     }
 }

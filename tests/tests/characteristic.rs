@@ -105,11 +105,7 @@ fn efficiency_peaks_below_one_and_the_coupling_point_is_where_the_stator_torque_
         .collect();
     let forced = solve_steady(
         &mut system,
-        &SteadyProblem {
-            mode: locked,
-            held,
-            free_inputs: vec![0, 1],
-        },
+        &SteadyProblem::new(locked, held, vec![0, 1]),
         &q,
         &beyond.steady.inputs,
     )

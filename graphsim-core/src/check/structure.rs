@@ -33,7 +33,7 @@ impl<'m> Checker<'m> {
                     .at(Place::Domain(i)),
                 );
             }
-            if !self.domains.add(d.clone()) {
+            if self.domains.add(d.clone()).is_err() {
                 self.push(
                     Diagnostic::error(
                         "duplicate-domain",

@@ -268,15 +268,14 @@ impl EdgeKind {
         }
     }
 
-    /// The terminal equation, written out for people.
+    /// The terminal equation, written out for people (with the alternative a kind's
+    /// `gives` chooses, for a loss).
     pub fn terminal_equation(self) -> String {
-        match self {
-            EdgeKind::Loss => format!(
-                "{} (or {})",
-                self.law(None).describe(),
-                self.law(Some(VariableKind::Through)).describe()
-            ),
-            _ => self.law(None).describe(),
+        let (usual, through) = (self.law(None), self.law(Some(VariableKind::Through)));
+        if usual == through {
+            usual.describe()
+        } else {
+            format!("{} (or {})", usual.describe(), through.describe())
         }
     }
 

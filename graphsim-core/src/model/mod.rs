@@ -18,6 +18,7 @@ use crate::sim::Method;
 
 /// A linear-graph model of a physical system with its parameters and scenarios.
 #[derive(Debug, Clone, PartialEq, Default)]
+#[non_exhaustive]
 pub struct Model {
     pub name: String,
     pub description: String,
@@ -47,6 +48,7 @@ pub struct Model {
 /// capacity factor and efficiency against speed ratio): which speeds are held, and which
 /// inputs are the torques that hold them.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Characteristic {
     pub input: Shaft,
     pub output: Shaft,
@@ -59,6 +61,7 @@ pub struct Characteristic {
 /// A shaft of a characteristic: its speed (a named variable that is a state) and the
 /// input that applies torque to it.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Shaft {
     pub speed: String,
     pub torque: String,
@@ -66,6 +69,7 @@ pub struct Shaft {
 
 /// A named constant, always held in SI units (angles in radians).
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Parameter {
     pub name: String,
     pub value: f64,
@@ -75,6 +79,7 @@ pub struct Parameter {
 
 /// A quantity the scenarios supply as a function of time (a driver's value, say).
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Input {
     pub name: String,
     pub unit: String,
@@ -82,6 +87,7 @@ pub struct Input {
 }
 
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Node {
     pub name: String,
     pub domain: String,
@@ -93,6 +99,7 @@ pub struct Node {
 
 /// An edge of the linear graph: one element with one through and one across variable.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Edge {
     /// The id the user chose; unique in the model. The torque converter keeps the paper's numbers.
     pub id: String,
@@ -144,6 +151,7 @@ impl Edge {
 
 /// A multi-port element tying two port edges with its terminal equations.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Transducer {
     pub id: String,
     pub name: String,
@@ -166,6 +174,7 @@ impl Transducer {
 /// A two-way switch driven by the sign of an expression: the first mode while it is
 /// at or above zero, the second below (the torque converter's flow direction).
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Switch {
     pub name: String,
     pub condition: String,
@@ -175,6 +184,7 @@ pub struct Switch {
 
 /// A named expression, possibly different in each mode of a switch.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Coefficient {
     pub name: String,
     pub description: String,
@@ -206,6 +216,7 @@ impl CoefficientValue {
 
 /// A name for one edge variable, e.g. `omega_p` for the across variable of edge 5.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct NamedVariable {
     pub name: String,
     pub edge: String,
@@ -215,6 +226,7 @@ pub struct NamedVariable {
 
 /// A named output: an expression over the model's variables.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Output {
     pub name: String,
     pub expression: String,
@@ -224,6 +236,7 @@ pub struct Output {
 
 /// How a scenario drives the model, where it starts, and when it stops.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Scenario {
     pub name: String,
     pub description: String,
@@ -239,6 +252,7 @@ pub struct Scenario {
 
 /// An input as a function of time.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum InputFunction {
     Constant(f64),
     /// `from` until `start`, linear to `to` over `duration`, then held.
@@ -259,6 +273,7 @@ pub enum InputFunction {
 }
 
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Stop {
     pub t_end: f64,
     /// Stop earlier when this comparison becomes true, e.g. `omega_s >= 80`.
@@ -266,6 +281,7 @@ pub struct Stop {
 }
 
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Solver {
     pub method: Method,
     pub rtol: f64,
@@ -284,5 +300,99 @@ impl Default for Solver {
             max_steps: 1_000_000,
             output_step: None,
         }
+    }
+}
+
+impl Scenario {
+    /// A scenario from t = 0 to `t_end` with the default solver, no inputs, no initial
+    /// values and every element in its first mode; the methods below fill it in.
+    pub fn new(name: &str, t_end: f64) -> Scenario {
+        Scenario {
+            name: name.to_owned(),
+            description: String::new(),
+            inputs: Vec::new(),
+            initial: Vec::new(),
+            modes: Vec::new(),
+            t_start: 0.0,
+            stop: Stop::at(t_end),
+            solver: Solver::default(),
+        }
+    }
+
+    pub fn description(mut self, text: &str) -> Scenario {
+        self.description = text.to_owned();
+        self
+    }
+
+    pub fn input(mut self, name: &str, function: InputFunction) -> Scenario {
+        self.inputs.push((name.to_owned(), function));
+        self
+    }
+
+    pub fn initial(mut self, variable: &str, value: f64) -> Scenario {
+        self.initial.push((variable.to_owned(), value));
+        self
+    }
+
+    /// The initial mode of a two-mode edge (by id) or a switch (by name).
+    pub fn mode(mut self, element: &str, mode: &str) -> Scenario {
+        self.modes.push((element.to_owned(), mode.to_owned()));
+        self
+    }
+
+    /// Stop earlier when `condition` (e.g. `omega_s >= 80`) becomes true.
+    pub fn stop_when(mut self, condition: &str) -> Scenario {
+        self.stop.when = Some(condition.to_owned());
+        self
+    }
+
+    pub fn solver(mut self, solver: Solver) -> Scenario {
+        self.solver = solver;
+        self
+    }
+}
+
+impl Stop {
+    /// At `t_end`, with no stop condition.
+    pub fn at(t_end: f64) -> Stop {
+        Stop { t_end, when: None }
+    }
+}
+
+impl Solver {
+    pub fn new(method: Method, rtol: f64, atol: f64) -> Solver {
+        Solver {
+            method,
+            rtol,
+            atol,
+            ..Solver::default()
+        }
+    }
+}
+
+impl Shaft {
+    /// A shaft whose speed is the named variable `speed`, held by the input `torque`.
+    pub fn new(speed: &str, torque: &str) -> Shaft {
+        Shaft {
+            speed: speed.to_owned(),
+            torque: torque.to_owned(),
+        }
+    }
+}
+
+impl Characteristic {
+    pub fn new(input: Shaft, output: Shaft, input_speed: f64) -> Characteristic {
+        Characteristic {
+            input,
+            output,
+            input_speed,
+            guess: Vec::new(),
+        }
+    }
+
+    /// Where Newton starts for a state at the first point.
+    pub fn guess(mut self, state: &str, value: f64) -> Characteristic {
+        self.guess.push((state.to_owned(), value));
+        self
     }
 }

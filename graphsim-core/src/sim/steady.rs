@@ -13,6 +13,7 @@ use crate::model::Characteristic;
 
 /// A steady operating point.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct SteadyState {
     pub mode: usize,
     pub state: Vec<f64>,
@@ -25,12 +26,23 @@ pub struct SteadyState {
 
 /// What to hold and what to solve for.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct SteadyProblem {
     pub mode: usize,
     /// States fixed at their values in the starting state, by index in the mode.
     pub held: Vec<usize>,
     /// Inputs that are unknowns, by index.
     pub free_inputs: Vec<usize>,
+}
+
+impl SteadyProblem {
+    pub fn new(mode: usize, held: Vec<usize>, free_inputs: Vec<usize>) -> SteadyProblem {
+        SteadyProblem {
+            mode,
+            held,
+            free_inputs,
+        }
+    }
 }
 
 const MAX_NEWTON_STEPS: usize = 100;
@@ -265,6 +277,7 @@ fn steady_state(
 
 /// One point of a characteristic.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct CharacteristicPoint {
     pub speed_ratio: f64,
     /// Output torque carried per input torque, −τ_out/τ_in.
@@ -279,6 +292,7 @@ pub struct CharacteristicPoint {
 
 /// A characteristic over speed ratios, with where the mode changes along it.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct CharacteristicMap {
     pub input_speed: f64,
     pub points: Vec<CharacteristicPoint>,

@@ -1,20 +1,22 @@
-//! A user's crate with a generated simulator: a DC motor, electrical and rotational
-//! domains coupled by a transformer (u = K ω, τ = K i).
+//! A user's crate with generated simulators: each is one line.
 
-// Statements keep the tape's order (bit-identical to the interpreted path).
-#[allow(clippy::assign_op_pattern, clippy::single_match)]
-pub mod dc_motor {
-    graphsim_core::include_simulator!("dc_motor");
-}
+graphsim_core::include_simulator!(
+    /// A DC motor, electrical and rotational domains coupled by a transformer
+    /// (u = K ω, τ = K i).
+    pub mod dc_motor
+);
 
-/// An RC ladder of 300 stages, generated from the model file the build script wrote.
-#[allow(clippy::assign_op_pattern, clippy::single_match)]
-pub mod rc_ladder {
-    graphsim_core::include_simulator!("rc_ladder_300");
-}
+graphsim_core::include_simulator!(
+    /// The DC motor (included from its own file) through a gear onto a loaded drum.
+    pub mod winch
+);
 
-/// Ten bodies in a chain, the first one's mass growing with its speed (20 states).
-#[allow(clippy::assign_op_pattern, clippy::single_match)]
-pub mod varying_mass_chain {
-    graphsim_core::include_simulator!("varying_mass_chain");
-}
+graphsim_core::include_simulator!(
+    /// An RC ladder of 300 stages, built in Rust and generated without a model file.
+    pub mod rc_ladder = "rc_ladder_300"
+);
+
+graphsim_core::include_simulator!(
+    /// Ten bodies in a chain, the first one's mass growing with its speed (20 states).
+    pub mod varying_mass_chain
+);

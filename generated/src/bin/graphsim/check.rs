@@ -53,9 +53,17 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn summary(graph: &Graph) -> String {
-    let model = &graph.model();
     let mut s = String::new();
+    let model = graph.model();
     let _ = writeln!(s, "model {}: {}", model.name, model.description);
+    for section in [domains, nodes, edges, tree, states, modes, matrices] {
+        section(&mut s, graph);
+    }
+    s
+}
+
+/// The domains the graph uses, with their variables.
+fn domains(s: &mut String, graph: &Graph) {
     let mut used: Vec<&str> = graph
         .components()
         .iter()
@@ -77,6 +85,11 @@ fn summary(graph: &Graph) -> String {
             d.across.unit
         );
     }
+}
+
+/// The nodes by connected subgraph, with each one's datum.
+fn nodes(s: &mut String, graph: &Graph) {
+    let model = graph.model();
     let _ = writeln!(
         s,
         "\nnodes: {} in {} connected subgraph(s)",
@@ -97,6 +110,11 @@ fn summary(graph: &Graph) -> String {
             names.join(" ")
         );
     }
+}
+
+/// Every edge with its type, domain, ends and place in the tree.
+fn edges(s: &mut String, graph: &Graph) {
+    let model = graph.model();
     let _ = writeln!(s, "\nedges: {}", model.edges.len());
     let _ = writeln!(
         s,
@@ -120,6 +138,11 @@ fn summary(graph: &Graph) -> String {
             edge.name
         );
     }
+}
+
+/// The tree's branches and the cotree's chords.
+fn tree(s: &mut String, graph: &Graph) {
+    let model = graph.model();
     let ids = |edges: &[usize]| {
         edges
             .iter()
@@ -144,6 +167,11 @@ fn summary(graph: &Graph) -> String {
         graph.tree().chords.len(),
         ids(&graph.tree().chords)
     );
+}
+
+/// The states the tree implies.
+fn states(s: &mut String, graph: &Graph) {
+    let model = graph.model();
     let states = graph.states();
     let _ = writeln!(s, "\nstates the tree implies ({}):", states.len());
     for st in &states {
@@ -166,13 +194,17 @@ fn summary(graph: &Graph) -> String {
     if model
         .transducers
         .iter()
-        .any(|t| t.type_name == "transformer")
+        .any(|t| t.kind().is_some_and(|k| !k.value_may_vary()))
     {
         let _ = writeln!(
             s,
             "  (an ideal transformer between two of these makes one of them follow the other:              `graphsim equations` lists it as held)"
         );
     }
+}
+
+/// Each mode with its states.
+fn modes(s: &mut String, graph: &Graph) {
     let modes = graph.modes();
     if modes.len() > 1 {
         let _ = writeln!(s, "\nmodes ({}):", modes.len());
@@ -191,6 +223,10 @@ fn summary(graph: &Graph) -> String {
             );
         }
     }
+}
+
+/// The sizes of the fundamental matrices.
+fn matrices(s: &mut String, graph: &Graph) {
     let _ = writeln!(
         s,
         "\ncutset matrix {}x{} and circuit matrix {}x{} ({} and {} nonzeros)",
@@ -201,7 +237,6 @@ fn summary(graph: &Graph) -> String {
         graph.matrices().cutset.nonzeros(),
         graph.matrices().circuit.nonzeros()
     );
-    s
 }
 
 fn json_report(graph: Option<&Graph>, diagnostics: &[Diagnostic], source: &SourceMap) -> Value {

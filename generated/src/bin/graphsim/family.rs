@@ -19,14 +19,17 @@ pub struct FamilyArgs {
 }
 
 pub fn run(args: &FamilyArgs) -> anyhow::Result<ExitCode> {
-    let Some(model) = family(&args.kind, args.stages) else {
-        eprintln!(
-            "error: `{}` with {} stages is not a family graphsim builds; the families are {} (1 stage or more)",
-            args.kind,
-            args.stages,
-            FAMILIES.join(", ")
-        );
-        return Ok(ExitCode::from(EXIT_BAD_INPUT));
+    let model = match family(&args.kind, args.stages) {
+        Ok(model) => model,
+        Err(_) => {
+            eprintln!(
+                "error: `{}` with {} stages is not a family graphsim builds; the families are {} (1 stage or more)",
+                args.kind,
+                args.stages,
+                FAMILIES.join(", ")
+            );
+            return Ok(ExitCode::from(EXIT_BAD_INPUT));
+        }
     };
     let text = graphsim_core::write_model(&model);
     write_or_print(args.out.as_deref(), &text)?;
