@@ -208,7 +208,7 @@ pub fn pinned_tree(
             continue;
         }
         seen[e] = true;
-        if edge.kind == EdgeKind::ThroughDriver {
+        if edge.kind.tree_class() == TreeClass::ThroughDriver {
             diagnostics.push(
                 Diagnostic::error(
                     "pinned-tree-through-driver",
@@ -263,7 +263,7 @@ pub fn pinned_tree(
         );
     }
     for (e, edge) in edges.iter().enumerate() {
-        if edge.kind == EdgeKind::AcrossDriver && !seen[e] {
+        if edge.kind.tree_class() == TreeClass::AcrossDriver && !seen[e] {
             diagnostics.push(
                 Diagnostic::warning(
                     "pinned-tree-not-normal",

@@ -288,7 +288,7 @@ impl<'m> Checker<'m> {
             ),
             _ => {}
         }
-        if e.gives.is_some() && kind != EdgeKind::Loss {
+        if e.gives.is_some() && !kind.has_choice_of_variable() {
             self.push(
                 Diagnostic::error(
                     "unexpected-gives",
@@ -320,7 +320,7 @@ impl<'m> Checker<'m> {
             }
         }
         for (e, edge) in model.edges.iter().enumerate() {
-            if kinds[e] == Some(EdgeKind::Port) && !owner.contains_key(edge.id.as_str()) {
+            if kinds[e].is_some_and(EdgeKind::is_port) && !owner.contains_key(edge.id.as_str()) {
                 self.push(
                     Diagnostic::error(
                         "orphan-port",
@@ -420,7 +420,7 @@ impl<'m> Checker<'m> {
             );
             return;
         };
-        if kinds[e] != Some(EdgeKind::Port) {
+        if !kinds[e].is_some_and(EdgeKind::is_port) {
             self.push(
                 Diagnostic::error(
                     "transducer-edge-not-port",

@@ -215,6 +215,16 @@ impl EdgeKind {
         }
     }
 
+    /// A port of a transducer: its law is the transducer's.
+    pub fn is_port(self) -> bool {
+        self.law(None) == Law::Transducer
+    }
+
+    /// Whether the edge's `gives` chooses which variable its value is (a loss's).
+    pub fn has_choice_of_variable(self) -> bool {
+        self.law(Some(VariableKind::Across)) != self.law(Some(VariableKind::Through))
+    }
+
     /// The variable the kind differentiates, which makes it a storage element.
     pub fn stores(self) -> Option<VariableKind> {
         self.law(None).differentiates()
