@@ -33,14 +33,41 @@ impl fmt::Display for SyntaxError {
     }
 }
 
-/// Checks `text` and returns every name it uses (not the function names).
+/// A power of anything but a constant may have a constant exponent of at most this
+/// size: symbolica expands `(a + b)^n` into n + 1 terms, and derivatives multiply them.
+pub const MAX_POWER: f64 = 100.0;
+
+/// A power of a constant may have an exponent of at most this size: symbolica computes it
+/// exactly (`(1/2)^n` has an n-bit denominator).
+pub const MAX_CONSTANT_POWER: f64 = 10_000.0;
+
+/// The longest number literal, in bytes.
+const MAX_LITERAL: usize = 64;
+
+/// Checks `text` and returns every name it uses (not the function names). Besides the
+/// syntax it checks every size a text controls: its length and nesting depth against
+/// [`crate::Limits`], the range of each number, and the exponents of powers
+/// ([`MAX_POWER`], [`MAX_CONSTANT_POWER`]).
 pub fn names(text: &str) -> Result<Vec<NameUse>, SyntaxError> {
+    let limits = crate::Limits::current();
+    if let Err(over) = limits.check(
+        "expression_bytes",
+        "the expression's length",
+        text.len() as u64,
+    ) {
+        return Err(SyntaxError {
+            offset: 0,
+            message: over.to_string(),
+        });
+    }
     let tokens = tokenize(text)?;
     let mut parser = Parser {
         tokens: &tokens,
         pos: 0,
         end: text.len(),
         names: Vec::new(),
+        depth: 0,
+        max_depth: limits.expression_depth,
     };
     parser.expression()?;
     if let Some(token) = parser.peek() {
@@ -287,7 +314,13 @@ struct Parser<'t, 'a> {
     pos: usize,
     end: usize,
     names: Vec<NameUse>,
+    /// How deep the descent is now, and how deep it may go.
+    depth: usize,
+    max_depth: usize,
 }
+
+/// A parsed subexpression: its value where it is a constant (no names in it).
+type Parsed = Option<f64>;
 
 impl<'a> Parser<'_, 'a> {
     fn peek(&self) -> Option<&Token<'a>> {
@@ -297,6 +330,10 @@ impl<'a> Parser<'_, 'a> {
     fn at_operator(&self, ops: &[&str]) -> bool {
         self.peek()
             .is_some_and(|t| t.kind == TokenKind::Operator && ops.contains(&t.text))
+    }
+
+    fn offset(&self) -> usize {
+        self.peek().map_or(self.end, |t| t.offset)
     }
 
     fn error_here(&self, what: &str) -> SyntaxError {
@@ -312,92 +349,164 @@ impl<'a> Parser<'_, 'a> {
         }
     }
 
-    fn expression(&mut self) -> Result<(), SyntaxError> {
-        self.term()?;
-        while self.at_operator(&["+", "-"]) {
-            self.pos += 1;
-            self.term()?;
+    /// Runs `step` one level deeper; a text nested beyond the limit is an error, not a
+    /// stack overflow.
+    fn deeper(
+        &mut self,
+        step: impl FnOnce(&mut Self) -> Result<Parsed, SyntaxError>,
+    ) -> Result<Parsed, SyntaxError> {
+        if self.depth >= self.max_depth {
+            return Err(SyntaxError {
+                offset: self.offset(),
+                message: format!(
+                    "the expression is nested more than {} deep (raise it with --limit expression_depth=N)",
+                    self.max_depth
+                ),
+            });
         }
-        Ok(())
+        self.depth += 1;
+        let parsed = step(self);
+        self.depth -= 1;
+        parsed
     }
 
-    fn term(&mut self) -> Result<(), SyntaxError> {
-        self.unary()?;
-        while self.at_operator(&["*", "/"]) {
-            self.pos += 1;
-            self.unary()?;
-        }
-        Ok(())
+    fn expression(&mut self) -> Result<Parsed, SyntaxError> {
+        self.deeper(|p| {
+            let mut value = p.term()?;
+            while let Some(op) = p.peek().filter(|_| p.at_operator(&["+", "-"])) {
+                let minus = op.text == "-";
+                p.pos += 1;
+                let right = p.term()?;
+                value = constant(value, right, |a, b| if minus { a - b } else { a + b });
+            }
+            Ok(value)
+        })
     }
 
-    fn unary(&mut self) -> Result<(), SyntaxError> {
+    fn term(&mut self) -> Result<Parsed, SyntaxError> {
+        let mut value = self.unary()?;
+        while let Some(op) = self.peek().filter(|_| self.at_operator(&["*", "/"])) {
+            let divide = op.text == "/";
+            self.pos += 1;
+            let right = self.unary()?;
+            value = constant(value, right, |a, b| if divide { a / b } else { a * b });
+        }
+        Ok(value)
+    }
+
+    fn unary(&mut self) -> Result<Parsed, SyntaxError> {
         if self.at_operator(&["+", "-"]) {
+            let minus = self.peek().is_some_and(|t| t.text == "-");
             self.pos += 1;
-            return self.unary();
+            let value = self.deeper(Self::unary)?;
+            return Ok(value.map(|v| if minus { -v } else { v }));
         }
-        self.atom()?;
-        if self.at_operator(&["^"]) {
-            self.pos += 1;
-            self.unary()?;
+        let base = self.atom()?;
+        if !self.at_operator(&["^"]) {
+            return Ok(base);
         }
-        Ok(())
+        let at = self.offset();
+        self.pos += 1;
+        let exponent = self.deeper(Self::unary)?;
+        self.power(base, exponent, at)
     }
 
-    fn atom(&mut self) -> Result<(), SyntaxError> {
+    /// `base^exponent`, with the exponent's size checked where it is a constant.
+    fn power(&self, base: Parsed, exponent: Parsed, at: usize) -> Result<Parsed, SyntaxError> {
+        let Some(e) = exponent else {
+            return Ok(None);
+        };
+        let limit = if base.is_some() {
+            MAX_CONSTANT_POWER
+        } else {
+            MAX_POWER
+        };
+        if e.is_nan() || e.abs() > limit {
+            return Err(SyntaxError {
+                offset: at,
+                message: format!(
+                    "the exponent {e} is larger than {limit}, the most graphsim takes for a power of {}",
+                    if base.is_some() {
+                        "a number"
+                    } else {
+                        "anything but a number"
+                    }
+                ),
+            });
+        }
+        let value = base.map(|b| b.powf(e));
+        match value {
+            Some(v) if !v.is_finite() && base.is_some_and(f64::is_finite) => Err(SyntaxError {
+                offset: at,
+                message:
+                    "this power of numbers is out of the range of numbers graphsim computes with"
+                        .to_owned(),
+            }),
+            _ => Ok(value),
+        }
+    }
+
+    fn atom(&mut self) -> Result<Parsed, SyntaxError> {
         let Some(token) = self.peek().cloned() else {
             return Err(self.error_here("a number, a name or `(`"));
         };
         match token.kind {
             TokenKind::Number => {
                 self.pos += 1;
-                Ok(())
+                number(&token).map(Some)
             }
             TokenKind::Open => {
                 self.pos += 1;
-                self.expression()?;
-                self.close()
+                let value = self.expression()?;
+                self.close()?;
+                Ok(value)
             }
-            TokenKind::Name => {
-                self.pos += 1;
-                let is_call = self.peek().is_some_and(|t| t.kind == TokenKind::Open);
-                if is_call {
-                    if !FUNCTIONS.contains(&token.text) {
-                        return Err(SyntaxError {
-                            offset: token.offset,
-                            message: format!(
-                                "`{}` is not a known function (known: {})",
-                                token.text,
-                                FUNCTIONS.join(", ")
-                            ),
-                        });
-                    }
-                    self.pos += 1;
-                    self.expression()?;
-                    if self.peek().is_some_and(|t| t.kind == TokenKind::Comma) {
-                        return Err(SyntaxError {
-                            offset: self.tokens[self.pos].offset,
-                            message: format!("`{}` takes one argument", token.text),
-                        });
-                    }
-                    self.close()
-                } else if FUNCTIONS.contains(&token.text) {
-                    Err(SyntaxError {
-                        offset: token.offset,
-                        message: format!(
-                            "the function `{}` needs an argument in parentheses",
-                            token.text
-                        ),
-                    })
-                } else {
-                    self.names.push(NameUse {
-                        name: token.text.to_owned(),
-                        offset: token.offset,
-                    });
-                    Ok(())
-                }
-            }
+            TokenKind::Name => self.name_or_call(&token),
             _ => Err(self.error_here("a number, a name or `(`")),
         }
+    }
+
+    fn name_or_call(&mut self, token: &Token<'a>) -> Result<Parsed, SyntaxError> {
+        self.pos += 1;
+        let is_call = self.peek().is_some_and(|t| t.kind == TokenKind::Open);
+        if !is_call {
+            if FUNCTIONS.contains(&token.text) {
+                return Err(SyntaxError {
+                    offset: token.offset,
+                    message: format!(
+                        "the function `{}` needs an argument in parentheses",
+                        token.text
+                    ),
+                });
+            }
+            self.names.push(NameUse {
+                name: token.text.to_owned(),
+                offset: token.offset,
+            });
+            return Ok(None);
+        }
+        if !FUNCTIONS.contains(&token.text) {
+            return Err(SyntaxError {
+                offset: token.offset,
+                message: format!(
+                    "`{}` is not a known function (known: {})",
+                    token.text,
+                    FUNCTIONS.join(", ")
+                ),
+            });
+        }
+        self.pos += 1;
+        self.expression()?;
+        if self.peek().is_some_and(|t| t.kind == TokenKind::Comma) {
+            return Err(SyntaxError {
+                offset: self.tokens[self.pos].offset,
+                message: format!("`{}` takes one argument", token.text),
+            });
+        }
+        self.close()?;
+        // A function of a constant is a constant, but its value is symbolica's to
+        // compute; nothing here needs it.
+        Ok(None)
     }
 
     fn close(&mut self) -> Result<(), SyntaxError> {
@@ -407,6 +516,34 @@ impl<'a> Parser<'_, 'a> {
         } else {
             Err(self.error_here("`)`"))
         }
+    }
+}
+
+/// `a op b` where both are constants.
+fn constant(a: Parsed, b: Parsed, op: impl FnOnce(f64, f64) -> f64) -> Parsed {
+    a.zip(b).map(|(a, b)| op(a, b))
+}
+
+/// A number literal's value; one too long or out of range is an error.
+fn number(token: &Token<'_>) -> Result<f64, SyntaxError> {
+    if token.text.len() > MAX_LITERAL {
+        return Err(SyntaxError {
+            offset: token.offset,
+            message: format!(
+                "a number of {} characters is longer than the {MAX_LITERAL} graphsim reads",
+                token.text.len()
+            ),
+        });
+    }
+    match token.text.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(SyntaxError {
+            offset: token.offset,
+            message: format!(
+                "`{}` is out of the range of numbers graphsim computes with",
+                token.text
+            ),
+        }),
     }
 }
 
@@ -453,6 +590,68 @@ mod tests {
         assert_eq!(exact_fraction("2.5E2").as_deref(), Some("(250)"));
         assert_eq!(exact_fraction(".5").as_deref(), Some("(5/10)"));
         assert_eq!(exact_fraction("0").as_deref(), Some("(0)"));
+    }
+
+    /// Every size a text controls is refused with its offset, never a stack overflow or
+    /// an exponent symbolica would spend forever on.
+    #[test]
+    fn refuses_what_would_not_end() {
+        let deep = format!("{}x{}", "(".repeat(100_000), ")".repeat(100_000));
+        let e = names(&deep).unwrap_err();
+        assert!(e.message.contains("nested more than"), "{e}");
+        let signs = format!("{}x", "- ".repeat(100_000));
+        assert!(
+            names(&signs)
+                .unwrap_err()
+                .message
+                .contains("nested more than")
+        );
+        let powers = format!("x{}", "^x".repeat(100_000));
+        assert!(
+            names(&powers)
+                .unwrap_err()
+                .message
+                .contains("nested more than")
+        );
+        let nested_within_the_limit = format!("{}x{}", "(".repeat(150), ")".repeat(150));
+        assert!(names(&nested_within_the_limit).is_ok());
+        let e = names("2*1e999").unwrap_err();
+        assert_eq!(e.offset, 2);
+        assert!(e.message.contains("out of the range"), "{e}");
+        assert!(
+            names(&"1".repeat(65))
+                .unwrap_err()
+                .message
+                .contains("longer than")
+        );
+        assert!(names(&"1".repeat(64)).is_ok());
+        assert_eq!(names("x^1000").unwrap_err().offset, 1);
+        assert!(names("(1/2)^100000").is_err());
+        assert!(names("2^(10^10)").is_err());
+        assert!(
+            names("10^400")
+                .unwrap_err()
+                .message
+                .contains("out of the range")
+        );
+        for fine in [
+            "x^2",
+            "x^-2",
+            "x^0.5",
+            "2^10",
+            "(1/2)^1000",
+            "x^y",
+            "x^(2*3)",
+        ] {
+            assert!(names(fine).is_ok(), "{fine}");
+        }
+        let long = "x+".repeat(600_000) + "x";
+        assert!(
+            names(&long)
+                .unwrap_err()
+                .message
+                .contains("expression_bytes")
+        );
     }
 
     #[test]

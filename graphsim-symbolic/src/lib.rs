@@ -14,7 +14,7 @@ mod tape;
 mod worker;
 
 pub use derive::Options;
-pub use worker::{WorkerError, lock_path};
+pub use worker::{LockHolder, LockOptions, WorkerError, lock_path, release, set_lock_options};
 
 use graphsim_core::equations::Equations;
 use graphsim_core::sim::{InterpretedSystem, Simulation};

@@ -36,7 +36,7 @@ impl Printer {
         out
     }
 
-    fn name(&self, symbol: Symbol, style: Style) -> String {
+    pub fn name(&self, symbol: Symbol, style: Style) -> String {
         let plain = self
             .names
             .get(&symbol)

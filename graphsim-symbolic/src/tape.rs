@@ -116,7 +116,9 @@ pub fn build(exprs: &[Atom], params: &[Atom], probe: &[f64]) -> Result<Tape, Str
     let got = tape.evaluate_alloc(probe);
     for (k, (a, b)) in got.iter().zip(&expected).enumerate() {
         let scale = a.abs().max(b.abs()).max(1.0);
-        if !((a - b).abs() <= 1e-12 * scale || (a.is_nan() && b.is_nan())) {
+        // Equal infinities (a division by zero at the probe point) agree too: the
+        // numeric checks say what is wrong with such a model, not this one.
+        if !(a == b || (a - b).abs() <= 1e-12 * scale || (a.is_nan() && b.is_nan())) {
             return Err(format!(
                 "internal error: the translated tape gives {a} for output {k} where symbolica's evaluator gives {b}"
             ));

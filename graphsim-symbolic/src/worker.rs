@@ -4,21 +4,96 @@
 //! thread or process that uses it aborts. So every call into symbolica in this crate
 //! is sent to a single worker thread, started on first use. Before starting it the
 //! process takes an exclusive lock on a file shared by every graphsim process on the
-//! machine, blocking until any other holder is done; the lock is held for as long as
-//! the worker lives, which is until the process exits (the operating system releases
-//! it then, also on a crash). Concurrent derivations inside a process queue on the
-//! worker; concurrent processes (test binaries, doctests, build scripts, two
-//! `graphsim` runs) queue on the lock. Nothing here works around symbolica's limits:
-//! it only makes graphsim wait its turn.
+//! machine, waiting while another holder is at work (and saying so, with the holder's
+//! process id, which each holder writes into the file); the lock is held for as long as
+//! the worker lives: until [`release`] ends it, or the process exits (the operating
+//! system releases it then, also on a crash). Concurrent derivations inside a process
+//! queue on the worker; concurrent processes (test binaries, doctests, build scripts,
+//! two `graphsim` runs) queue on the lock. Nothing here works around symbolica's
+//! limits: it only makes graphsim wait its turn.
 
 use std::fs::File;
+use std::io::{Read as _, Seek as _, Write as _};
 use std::path::PathBuf;
 use std::sync::mpsc::{Sender, channel};
-use std::sync::{Mutex, OnceLock};
+use std::sync::{Mutex, PoisonError};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 type Job = Box<dyn FnOnce() + Send>;
 
-static WORKER: OnceLock<Result<Mutex<Sender<Job>>, WorkerError>> = OnceLock::new();
+/// The worker while it runs: its queue and its thread.
+struct Worker {
+    sender: Sender<Job>,
+    thread: JoinHandle<()>,
+}
+
+static WORKER: Mutex<Option<Worker>> = Mutex::new(None);
+
+/// How long to wait for the lock, and whom to tell that we wait.
+#[derive(Debug, Clone, Copy)]
+pub struct LockOptions {
+    /// Give up after this long (`None`: wait as long as it takes).
+    pub timeout: Option<Duration>,
+    /// Called once when the lock is held elsewhere, with what the holder wrote.
+    pub on_wait: fn(&LockHolder),
+}
+
+/// Who holds the lock, as far as the lock file tells.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LockHolder {
+    pub path: PathBuf,
+    /// The holder's process id and command line, where the file names a live process.
+    pub process: Option<(u32, String)>,
+}
+
+impl std::fmt::Display for LockHolder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.process {
+            Some((pid, command)) if command.is_empty() => {
+                write!(f, "{} (held by process {pid})", self.path.display())
+            }
+            Some((pid, command)) => {
+                write!(
+                    f,
+                    "{} (held by process {pid}: {command})",
+                    self.path.display()
+                )
+            }
+            None => write!(f, "{} (held by another process)", self.path.display()),
+        }
+    }
+}
+
+fn say_on_stderr(holder: &LockHolder) {
+    eprintln!(
+        "graphsim: waiting for the symbolica lock {holder}; Symbolica runs one derivation per machine at a time"
+    );
+}
+
+static OPTIONS: Mutex<Option<LockOptions>> = Mutex::new(None);
+
+/// Sets how long derivations wait for the lock and what they say while they wait. The
+/// default waits for `GRAPHSIM_LOCK_TIMEOUT` seconds if that is set, else as long as it
+/// takes, and says so on stderr.
+pub fn set_lock_options(options: LockOptions) {
+    *OPTIONS.lock().unwrap_or_else(PoisonError::into_inner) = Some(options);
+}
+
+fn lock_options() -> LockOptions {
+    if let Some(options) = *OPTIONS.lock().unwrap_or_else(PoisonError::into_inner) {
+        return options;
+    }
+    let timeout = std::env::var("GRAPHSIM_LOCK_TIMEOUT")
+        .ok()
+        .and_then(|s| s.trim().parse::<f64>().ok())
+        .filter(|s| s.is_finite() && *s >= 0.0)
+        .map(Duration::from_secs_f64);
+    LockOptions {
+        timeout,
+        on_wait: say_on_stderr,
+    }
+}
 
 /// The lock file every graphsim process on this machine agrees on.
 /// `GRAPHSIM_SYMBOLICA_LOCK` overrides it (for machines whose temporary directory is not shared).
@@ -29,13 +104,17 @@ pub fn lock_path() -> PathBuf {
 }
 
 /// Why the symbolica worker could not run a job.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum WorkerError {
     #[error("cannot open the symbolica lock file {path}: {message}")]
     LockFile { path: PathBuf, message: String },
     #[error("cannot lock {path}: {message}")]
     Lock { path: PathBuf, message: String },
+    #[error(
+        "gave up after {seconds} s waiting for the symbolica lock {holder} (GRAPHSIM_LOCK_TIMEOUT or --lock-timeout sets how long)"
+    )]
+    LockTimeout { holder: LockHolder, seconds: f64 },
     #[error("cannot start the symbolica worker thread: {0}")]
     Spawn(String),
     #[error("the symbolic derivation failed unexpectedly: {0}")]
@@ -44,30 +123,84 @@ pub enum WorkerError {
     Stopped,
 }
 
+/// The holder as the lock file names it: a process id this process can see alive.
+fn holder(file: &mut File, path: &std::path::Path) -> LockHolder {
+    let mut text = String::new();
+    let _ = file
+        .rewind()
+        .and_then(|()| file.take(64).read_to_string(&mut text));
+    let process = text.trim().parse::<u32>().ok().and_then(|pid| {
+        let command = std::fs::read(format!("/proc/{pid}/cmdline")).ok()?;
+        let command: String = String::from_utf8_lossy(&command)
+            .split('\0')
+            .filter(|part| !part.is_empty())
+            .collect::<Vec<_>>()
+            .join(" ");
+        Some((pid, command.chars().take(200).collect()))
+    });
+    LockHolder {
+        path: path.to_owned(),
+        process,
+    }
+}
+
 fn acquire_lock() -> Result<File, WorkerError> {
     let path = lock_path();
-    let file = File::options()
+    let mut file = File::options()
         .create(true)
         .truncate(false)
+        .read(true)
         .write(true)
         .open(&path)
         .map_err(|e| WorkerError::LockFile {
             path: path.clone(),
             message: e.to_string(),
         })?;
-    file.lock().map_err(|e| WorkerError::Lock {
-        path,
-        message: e.to_string(),
-    })?;
+    let options = lock_options();
+    let started = Instant::now();
+    let mut told = false;
+    loop {
+        match file.try_lock() {
+            Ok(()) => break,
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let holder = holder(&mut file, &path);
+                if !told {
+                    (options.on_wait)(&holder);
+                    told = true;
+                }
+                if let Some(timeout) = options.timeout
+                    && started.elapsed() >= timeout
+                {
+                    return Err(WorkerError::LockTimeout {
+                        holder,
+                        seconds: timeout.as_secs_f64(),
+                    });
+                }
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(WorkerError::Lock {
+                    path,
+                    message: e.to_string(),
+                });
+            }
+        }
+    }
+    // Who holds it, for whoever waits next.
+    let _ = file
+        .set_len(0)
+        .and_then(|()| file.rewind())
+        .and_then(|()| write!(file, "{}", std::process::id()))
+        .and_then(|()| file.flush());
     Ok(file)
 }
 
 const WORKER_STACK: usize = 512 << 20;
 
-fn start() -> Result<Mutex<Sender<Job>>, WorkerError> {
+fn start() -> Result<Worker, WorkerError> {
     let lock = acquire_lock()?;
     let (sender, receiver) = channel::<Job>();
-    std::thread::Builder::new()
+    let thread = std::thread::Builder::new()
         .name("graphsim-symbolica".to_owned())
         // Symbolica recurses over an expression's depth; a large model's expressions
         // are deep. Address space only: pages are touched as the stack grows.
@@ -80,23 +213,26 @@ fn start() -> Result<Mutex<Sender<Job>>, WorkerError> {
             }
         })
         .map_err(|e| WorkerError::Spawn(e.to_string()))?;
-    Ok(Mutex::new(sender))
+    Ok(Worker { sender, thread })
 }
 
 /// Runs `f` on the worker thread and returns its result. A panic inside `f` comes
 /// back as an error; the worker itself carries on.
 pub fn run<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> Result<R, WorkerError> {
-    let sender = WORKER.get_or_init(start).as_ref().map_err(Clone::clone)?;
+    let sender = {
+        let mut worker = WORKER.lock().unwrap_or_else(PoisonError::into_inner);
+        if worker.is_none() {
+            *worker = Some(start()?);
+        }
+        worker.as_ref().map(|w| w.sender.clone())
+    }
+    .ok_or(WorkerError::Stopped)?;
     let (reply, answer) = channel();
     let job: Job = Box::new(move || {
         let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
         let _ = reply.send(outcome);
     });
-    sender
-        .lock()
-        .map_err(|_| WorkerError::Stopped)?
-        .send(job)
-        .map_err(|_| WorkerError::Stopped)?;
+    sender.send(job).map_err(|_| WorkerError::Stopped)?;
     match answer.recv() {
         Ok(Ok(value)) => Ok(value),
         Ok(Err(panic)) => {
@@ -108,5 +244,17 @@ pub fn run<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> Result<
             Err(WorkerError::Panicked(message))
         }
         Err(_) => Err(WorkerError::Stopped),
+    }
+}
+
+/// Ends the worker once its queue is done and gives the lock back, so that another
+/// process can derive while this one goes on with what it derived (a program that
+/// prints equations into a pager, a sweep). A later derivation starts a worker again,
+/// waiting for the lock as the first one did.
+pub fn release() {
+    let worker = WORKER.lock().unwrap_or_else(PoisonError::into_inner).take();
+    if let Some(Worker { sender, thread }) = worker {
+        drop(sender);
+        let _ = thread.join();
     }
 }

@@ -72,10 +72,12 @@ pub fn check(model: &Model) -> Report {
         edge_index: HashMap::new(),
         scope: HashMap::new(),
     };
+    c.model_name();
     c.domains();
     c.nodes();
     let kinds = c.edges();
     c.transducers(&kinds);
+    c.mode_count(&kinds);
     // The tree needs only nodes and edges; problems in expressions and scenarios do not
     // keep it from being chosen, so loops of drivers are reported alongside them.
     let structure_ok = !c.has_errors();
@@ -104,9 +106,62 @@ pub fn check(model: &Model) -> Report {
     }
 }
 
+/// Whether `name` can name a model: it becomes the file a build script writes and the
+/// module a crate includes, so letters, digits, `_` and `-` only, not starting with `-`.
+pub fn is_safe_model_name(name: &str) -> bool {
+    const LONGEST: usize = 100;
+    !name.is_empty()
+        && name.len() <= LONGEST
+        && !name.starts_with('-')
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-')
+}
+
 impl Checker<'_> {
     fn push(&mut self, d: Diagnostic) {
         self.diagnostics.push(d);
+    }
+
+    fn model_name(&mut self) {
+        let name = &self.model.name;
+        if !is_safe_model_name(name) {
+            self.push(
+                Diagnostic::error(
+                    "bad-model-name",
+                    format!("the model's name `{name}` can only have letters, digits, `_` and `-` (up to 100, not starting with `-`)"),
+                )
+                .at(crate::diagnostic::Place::File)
+                .help("the name becomes the file a build script writes and the figures' names; write it as an identifier, e.g. `my_motor`"),
+            );
+        }
+    }
+
+    /// Two-mode elements and switches multiply into modes, each derived on its own: their
+    /// number is bounded before any is made.
+    fn mode_count(&mut self, kinds: &[Option<EdgeKind>]) {
+        let model = self.model;
+        let per_edge = kinds.iter().flatten().map(|k| k.modes().len().max(1));
+        let per_switch = model.switches.iter().map(|s| s.modes.len().max(1));
+        let count = per_edge
+            .chain(per_switch)
+            .fold(1u64, |n, m| n.saturating_mul(m as u64));
+        if let Err(over) = crate::Limits::current().check("modes", "the number of modes", count) {
+            let elements = kinds
+                .iter()
+                .flatten()
+                .filter(|k| !k.modes().is_empty())
+                .count()
+                + model.switches.len();
+            self.push(
+                Diagnostic::error(
+                    "too-many-modes",
+                    format!("the model's {elements} two-mode elements and switches multiply into modes: {over}"),
+                )
+                .at(crate::diagnostic::Place::File)
+                .help("each mode's equations are derived on their own; group switches that always change together into one"),
+            );
+        }
     }
 
     fn has_errors(&self) -> bool {

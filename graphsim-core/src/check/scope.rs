@@ -64,6 +64,10 @@ impl Context {
     }
 }
 
+/// Names Rust takes for itself even as raw identifiers (`r#self` is not one), or that are
+/// no name at all: no parameter may have them.
+const NOT_A_FIELD: [&str; 5] = ["self", "Self", "super", "crate", "_"];
+
 impl Checker<'_> {
     fn declare(&mut self, name: &str, meaning: Meaning, place: Place) {
         if !expr::is_identifier(name) {
@@ -103,6 +107,16 @@ impl Checker<'_> {
         self.scope.insert(expr::TIME.to_owned(), Meaning::Time);
         for (i, p) in model.parameters.iter().enumerate() {
             self.declare(&p.name, Meaning::Parameter, Place::Parameter(i));
+            if NOT_A_FIELD.contains(&p.name.as_str()) {
+                self.push(
+                    Diagnostic::error(
+                        "reserved-name",
+                        format!("`{}` cannot name a parameter: generated code makes each parameter a field of `Params`, and Rust allows no field of that name", p.name),
+                    )
+                    .at(Place::Parameter(i))
+                    .help("rename it (keywords such as `type` or `fn` are fine: they become raw identifiers)"),
+                );
+            }
             if !p.value.is_finite() {
                 self.push(
                     Diagnostic::error(

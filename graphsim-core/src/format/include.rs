@@ -26,6 +26,16 @@ impl Reader<'_> {
             );
             return;
         }
+        if self.budget.get() == 0 {
+            let limit = crate::Limits::current().include_files;
+            self.problem(
+                Place::Include(k),
+                "include-count",
+                format!("`{name}`: the includes read more than {limit} files in all (raise it with --limit include_files=N)"),
+            );
+            return;
+        }
+        self.budget.set(self.budget.get() - 1);
         let path = self
             .source
             .file
@@ -44,7 +54,7 @@ impl Reader<'_> {
             }
         };
         self.included.push(path.clone());
-        let loaded = parse_at_depth(&path, &text, self.resolve, self.depth + 1);
+        let loaded = parse_at_depth(&path, &text, self.resolve, self.depth + 1, self.budget);
         self.included.extend(loaded.files);
         let mut failed = false;
         for mut d in loaded.diagnostics {

@@ -33,9 +33,47 @@ pub struct Loaded {
     pub files: Vec<PathBuf>,
 }
 
+/// Reads a whole file, refusing one larger than the `file_bytes` limit before reading
+/// more than that (a device or a growing file ends at the limit too).
+pub fn read_bounded(path: &Path) -> std::io::Result<Vec<u8>> {
+    use std::io::Read as _;
+    let limit = crate::Limits::current().file_bytes;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?
+        .take(limit.saturating_add(1))
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        let over = crate::Limits::current()
+            .check(
+                "file_bytes",
+                format!("{}'s size", path.display()),
+                bytes.len() as u64,
+            )
+            .expect_err("over the limit");
+        return Err(std::io::Error::other(format!(
+            "{} (read stopped there)",
+            over
+        )));
+    }
+    Ok(bytes)
+}
+
+/// [`read_bounded`] as UTF-8 text.
+fn read_text(path: &Path) -> std::io::Result<String> {
+    String::from_utf8(read_bounded(path)?).map_err(|e| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "the file is not UTF-8 text (invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ),
+        )
+    })
+}
+
 /// Reads a model file from disk. An unreadable file is a diagnostic like any other.
 pub fn read_model_file(path: &Path) -> Loaded {
-    let mut loaded = match std::fs::read(path) {
+    let mut loaded = match read_bounded(path) {
         Ok(bytes) => match String::from_utf8(bytes) {
             Ok(text) => parse_model(path, &text),
             Err(e) => failed(
@@ -82,15 +120,38 @@ const MAX_INCLUDE_DEPTH: usize = 8;
 /// Reads a model from TOML text; `path` names the file in diagnostics and locates the
 /// files its `[[include]]`s name, read from disk.
 pub fn parse_model(path: &Path, text: &str) -> Loaded {
-    parse_model_with(path, text, &|p: &Path| std::fs::read_to_string(p))
+    parse_model_with(path, text, &read_text)
 }
 
 /// [`parse_model`] with included files found by `resolve` (models embedded in a binary).
 pub fn parse_model_with(path: &Path, text: &str, resolve: Resolver<'_>) -> Loaded {
-    parse_at_depth(path, text, resolve, 0)
+    let budget = std::cell::Cell::new(crate::Limits::current().include_files);
+    let mut loaded = parse_at_depth(path, text, resolve, 0, &budget);
+    if let Some(model) = &loaded.model
+        && let Err(over) = crate::Limits::current().check(
+            "edges",
+            "the number of edges, includes joined",
+            model.edges.len() as u64,
+        )
+    {
+        loaded.diagnostics.push(
+            Diagnostic::error("too-large", over.to_string())
+                .at(Place::File)
+                .help("a model this large is likely a mistake (an include repeated); split it, or raise the limit"),
+        );
+    }
+    loaded
 }
 
-fn parse_at_depth(path: &Path, text: &str, resolve: Resolver<'_>, depth: usize) -> Loaded {
+/// `budget` is the number of files `[[include]]`s may still read, shared by the whole
+/// tree of includes (so that neither depth nor breadth can multiply it).
+fn parse_at_depth(
+    path: &Path,
+    text: &str,
+    resolve: Resolver<'_>,
+    depth: usize,
+    budget: &std::cell::Cell<usize>,
+) -> Loaded {
     if text.trim().is_empty() {
         return failed(
             path,
@@ -108,7 +169,7 @@ fn parse_at_depth(path: &Path, text: &str, resolve: Resolver<'_>, depth: usize) 
             return failed(path, text, d);
         }
     };
-    let mut reader = Reader::new(SourceMap::new(path, text), resolve, depth);
+    let mut reader = Reader::new(SourceMap::new(path, text), resolve, depth, budget);
     let model = reader.model(file);
     Loaded {
         model: Some(model),

@@ -16,6 +16,8 @@ pub(super) struct Reader<'a> {
     pub(super) diagnostics: Vec<Diagnostic>,
     pub(super) resolve: Resolver<'a>,
     pub(super) depth: usize,
+    /// Files the tree of includes may still read.
+    pub(super) budget: &'a std::cell::Cell<usize>,
     /// Every file an `[[include]]` read, nested ones too.
     pub(super) included: Vec<PathBuf>,
 }
@@ -25,12 +27,18 @@ pub(super) fn span_of<T>(s: &Spanned<T>) -> Range<usize> {
 }
 
 impl<'a> Reader<'a> {
-    pub(super) fn new(source: SourceMap, resolve: Resolver<'a>, depth: usize) -> Reader<'a> {
+    pub(super) fn new(
+        source: SourceMap,
+        resolve: Resolver<'a>,
+        depth: usize,
+        budget: &'a std::cell::Cell<usize>,
+    ) -> Reader<'a> {
         Reader {
             source,
             diagnostics: Vec::new(),
             resolve,
             depth,
+            budget,
             included: Vec::new(),
         }
     }

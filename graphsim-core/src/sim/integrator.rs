@@ -192,6 +192,8 @@ pub(super) struct Integrator<'s, 'a> {
     pub(super) scratch_rate: Vec<f64>,
     pub(super) grid: OutputGrid,
     pub(super) watches: Vec<Watch>,
+    /// The most samples the run may store (the `stored_values` limit over the outputs).
+    max_samples: usize,
 }
 
 impl<'s, 'a> Integrator<'s, 'a> {
@@ -220,6 +222,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
         if rtol.is_nan() || atol.is_nan() || rtol <= 0.0 || atol <= 0.0 {
             return Err(SimError::Tolerance { rtol, atol });
         }
+        check_sizes(setup, system.output_names().len())?;
         let n = setup.state.len();
         let stepper = setup.settings.method.stepper(n);
         stepper
@@ -260,6 +263,10 @@ impl<'s, 'a> Integrator<'s, 'a> {
             scratch_rate: vec![0.0; n],
             grid: OutputGrid::new(setup),
             watches: Vec::new(),
+            max_samples: usize::try_from(
+                crate::Limits::current().stored_values / (n_out.max(1) as u64),
+            )
+            .unwrap_or(usize::MAX),
         })
     }
 
@@ -391,6 +398,9 @@ impl<'s, 'a> Integrator<'s, 'a> {
         let step_end = first.map_or(t + h, |(te, _)| te);
         self.sample_grid_in_step(t, h, mode, step_end)?;
         let Some((t_event, watch)) = first else {
+            if self.trajectory.samples.len() >= self.max_samples {
+                return Err(self.too_many_samples());
+            }
             self.at.t = t + h;
             self.at.y.copy_from_slice(self.stepper.y_new());
             self.stepper.start_rate_mut().copy_from_slice(&self.f1);
@@ -436,6 +446,21 @@ impl<'s, 'a> Integrator<'s, 'a> {
         result.map_err(|e| failure(&self.modes, e, t, mode, y))
     }
 
+    fn too_many_samples(&self) -> SimError {
+        let stored = (self.trajectory.samples.len() as u64 + 1) * self.n_out.max(1) as u64;
+        let over = crate::Limits::current()
+            .check(
+                "stored_values",
+                format!(
+                    "the values the run has stored by t = {} (samples times outputs)",
+                    self.at.t
+                ),
+                stored.max(crate::Limits::current().stored_values + 1),
+            )
+            .expect_err("over the limit");
+        SimError::OverLimit(over)
+    }
+
     pub(super) fn mode_name(&self, mode: usize) -> String {
         self.modes[mode].name.clone()
     }
@@ -447,6 +472,35 @@ impl<'s, 'a> Integrator<'s, 'a> {
             outputs,
         });
     }
+}
+
+/// The sizes a run is asked for, against the limits, before it starts: the steps, the
+/// output grid's points and the values they store.
+fn check_sizes(setup: &RunSetup<'_>, outputs: usize) -> Result<(), SimError> {
+    let limits = crate::Limits::current();
+    limits.check(
+        "steps",
+        "the steps a run may take",
+        setup.settings.max_steps,
+    )?;
+    if let Some(step) = setup.settings.output_step {
+        if !(step.is_finite() && step > 0.0) {
+            return Err(SimError::BadOutputStep(step));
+        }
+        let points = ((setup.t_end - setup.t_start) / step).floor() + 1.0;
+        let points = if points.is_finite() && points < u64::MAX as f64 {
+            points as u64
+        } else {
+            u64::MAX
+        };
+        limits.check("grid_points", "the output grid's number of points", points)?;
+        limits.check(
+            "stored_values",
+            "the values the output grid stores (points times outputs)",
+            points.saturating_mul(outputs as u64),
+        )?;
+    }
+    Ok(())
 }
 
 /// A system failure as the run's error, with where it stood.

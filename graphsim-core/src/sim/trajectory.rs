@@ -115,6 +115,8 @@ pub enum SimError {
     },
     #[error("the run ends at t = {t_end} before it starts at t = {t_start}")]
     TimeSpan { t_start: f64, t_end: f64 },
+    #[error("the output step {0} must be a positive number")]
+    BadOutputStep(f64),
     #[error("tolerances must be positive")]
     Tolerance { rtol: f64, atol: f64 },
     #[error("no mode has {element} in mode {to} with the other elements as in mode {from}")]
@@ -125,6 +127,10 @@ pub enum SimError {
     },
     #[error("state {state} of mode {mode} is not among the outputs")]
     StateNotAnOutput { state: String, mode: String },
+    /// A size the run would reach is over its limit (the output grid's points, the values
+    /// stored, the steps asked for).
+    #[error("{0}")]
+    OverLimit(#[from] crate::OverLimit),
     /// The method needs what the system does not give (ROS2 without Jacobians).
     #[error("{method} cannot run this system: {source}")]
     Unsupported {

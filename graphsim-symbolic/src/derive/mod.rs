@@ -19,6 +19,7 @@ mod assemble;
 mod checks;
 mod derivatives;
 mod eliminate;
+mod faults;
 mod lower;
 mod outputs;
 mod residuals;
@@ -109,6 +110,10 @@ impl ModeDerivation<'_> {
 /// Derives the equations of every mode of a checked graph.
 pub fn derive(graph: &Graph, options: Options) -> Result<Equations, Vec<Diagnostic>> {
     let deriver = Deriver::new(graph, options);
+    let faults = deriver.numeric_faults();
+    if !faults.is_empty() {
+        return Err(faults);
+    }
     let mut modes = Vec::new();
     let mut diagnostics = Vec::new();
     for mode in graph.modes() {

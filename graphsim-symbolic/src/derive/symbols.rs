@@ -173,18 +173,35 @@ impl Deriver<'_> {
         coefficients: &HashMap<String, String>,
     ) -> Result<String, String> {
         let mut unknown = None;
-        let out = expr::rewrite(source, |class, token| match class {
-            TokenClass::Number | TokenClass::Function => internal_token(class, token),
-            TokenClass::Name => {
-                if let Some(text) = coefficients.get(token).or_else(|| self.names.get(token)) {
-                    text.clone()
-                } else {
-                    unknown.get_or_insert_with(|| token.to_owned());
-                    "0".to_owned()
+        // Coefficients are written out where they are named: a text that names a large one
+        // many times is bounded as it is built, not after.
+        let limit = graphsim_core::Limits::current().coefficient_bytes;
+        let mut written = 0usize;
+        let out = expr::rewrite(source, |class, token| {
+            let text = match class {
+                TokenClass::Number | TokenClass::Function => internal_token(class, token),
+                TokenClass::Name => {
+                    if let Some(text) = coefficients.get(token).or_else(|| self.names.get(token)) {
+                        text.clone()
+                    } else {
+                        unknown.get_or_insert_with(|| token.to_owned());
+                        "0".to_owned()
+                    }
                 }
+            };
+            written += text.len();
+            if written > limit {
+                "0".to_owned()
+            } else {
+                text
             }
         })
         .map_err(|e| e.to_string())?;
+        if written > limit {
+            return Err(format!(
+                "written out with its coefficients it is more than {limit} bytes (raise it with --limit coefficient_bytes=N)"
+            ));
+        }
         match unknown {
             Some(name) => Err(format!("`{name}` is not defined in this mode")),
             None => Ok(out),
@@ -213,6 +230,8 @@ impl Deriver<'_> {
         let model = self.graph.model();
         let mut done: HashMap<String, String> = HashMap::new();
         let mut diagnostics = Vec::new();
+        let limits = graphsim_core::Limits::current();
+        let mut written = 0u64;
         // Coefficients may name each other (validation rules out circles): resolve in rounds.
         let mut pending: Vec<usize> = (0..model.coefficients.len()).collect();
         while !pending.is_empty() {
@@ -256,6 +275,19 @@ impl Deriver<'_> {
                 }
                 match self.text(source, &done) {
                     Ok(text) => {
+                        written += text.len() as u64;
+                        if let Err(over) = limits.check(
+                            "coefficient_bytes",
+                            "the coefficients written out in terms of each other",
+                            written,
+                        ) {
+                            diagnostics.push(
+                                error("too-large", format!("coefficient `{}`: {over}", c.name))
+                                    .at(Place::Coefficient(i, None))
+                                    .help("a coefficient named several times by the next, chained, doubles at every link"),
+                            );
+                            return false;
+                        }
                         done.insert(c.name.clone(), format!("({text})"));
                     }
                     Err(message) => diagnostics.push(

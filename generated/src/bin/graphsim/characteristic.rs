@@ -2,8 +2,9 @@
 //! converter's torque ratio, capacity factor and efficiency against speed ratio), from
 //! the dynamic model's steady states.
 
-use crate::EXIT_BAD_INPUT;
-use crate::input::{SystemSource, load_checked, write_atomically};
+use crate::input::{SystemSource, load_checked};
+use crate::output::{check_dir, check_file, write_file};
+use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL, out, outln};
 use graphsim_core::sim::{CharacteristicMap, HybridSystem, characteristic};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -31,8 +32,9 @@ pub struct CharacteristicArgs {
     pub interpreted: bool,
 }
 
-/// `FROM:TO:STEPS` as the list of points, or what is wrong with it.
-pub fn grid(text: &str, flag: &str) -> Result<Vec<f64>, String> {
+/// `FROM:TO:STEPS` as the list of points, or what is wrong with it; `limit` names the
+/// bound on STEPS.
+pub fn grid(text: &str, flag: &str, limit: &'static str) -> Result<Vec<f64>, String> {
     let parts: Vec<&str> = text.split(':').collect();
     let bad = || format!("{flag} `{text}` must be FROM:TO:STEPS, e.g. 0:1:101");
     let [from, to, steps] = parts.as_slice() else {
@@ -50,6 +52,13 @@ pub fn grid(text: &str, flag: &str) -> Result<Vec<f64>, String> {
             "{flag} `{text}`: FROM and TO must be numbers and STEPS at least 1 (1 only when FROM = TO)"
         ));
     }
+    graphsim_core::Limits::current()
+        .check(
+            limit,
+            format!("{flag} `{text}`'s number of points"),
+            steps as u64,
+        )
+        .map_err(|e| e.to_string())?;
     Ok((0..steps)
         .map(|k| {
             if steps == 1 {
@@ -76,7 +85,7 @@ pub fn run(args: &CharacteristicArgs) -> anyhow::Result<ExitCode> {
         );
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     };
-    let ratios = match grid(&args.ratios, "--ratios") {
+    let ratios = match grid(&args.ratios, "--ratios", "characteristic_points") {
         Ok(r) => r,
         Err(message) => {
             eprintln!("error: {message}");
@@ -87,6 +96,18 @@ pub fn run(args: &CharacteristicArgs) -> anyhow::Result<ExitCode> {
     if !(speed.is_finite() && speed > 0.0) {
         eprintln!("error: --speed {speed} must be a positive number (rad/s)");
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
+    }
+    if let Err(refused) = args
+        .out
+        .as_deref()
+        .map_or(Ok(()), |p| check_file("--out", p))
+        .and_then(|()| {
+            args.plot
+                .as_deref()
+                .map_or(Ok(()), |p| check_dir("--plot", p))
+        })
+    {
+        return Ok(refused.report());
     }
     let source = match SystemSource::for_graph(&graph, args.interpreted) {
         Ok(s) => s,
@@ -105,16 +126,16 @@ pub fn run(args: &CharacteristicArgs) -> anyhow::Result<ExitCode> {
             "error: no steady state found at any of the speed ratios {}; try a `guess` in [characteristic]",
             args.ratios
         );
-        return Ok(crate::simulate::EXIT_NUMERICAL.into());
+        return Ok(EXIT_NUMERICAL.into());
     }
-    print!("{}", summary(system.as_ref(), &map, source.label()));
+    out!("{}", summary(system.as_ref(), &map, source.label()));
     if let Some(out) = &args.out {
-        write_atomically(out, csv(system.as_ref(), &map).as_bytes())?;
-        println!("wrote {}", out.display());
+        write_file(out, csv(system.as_ref(), &map).as_bytes())?;
+        outln!("wrote {}", out.display());
     }
     if let Some(dir) = &args.plot {
         for written in figures(dir, &graph.model().name, &map)? {
-            println!("wrote {}", written.display());
+            outln!("wrote {}", written.display());
         }
     }
     Ok(ExitCode::SUCCESS)
@@ -223,7 +244,6 @@ fn figures(
     model: &str,
     map: &CharacteristicMap,
 ) -> anyhow::Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir)?;
     let ratio: Vec<f64> = map.points.iter().map(|p| p.speed_ratio).collect();
     let column = |f: fn(&graphsim_core::sim::CharacteristicPoint) -> f64| -> Vec<f64> {
         map.points.iter().map(f).collect()

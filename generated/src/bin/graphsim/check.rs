@@ -27,10 +27,10 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
             &diagnostics,
             &loaded_source,
         );
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        crate::outln!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         if let Some(graph) = graph.as_ref().filter(|_| valid) {
-            print!("{}", summary(graph));
+            crate::out!("{}", summary(graph));
         }
         let text = render(&diagnostics, Some(&loaded_source));
         if !text.is_empty() {

@@ -37,15 +37,12 @@ pub fn run(args: &EquationsArgs) -> anyhow::Result<ExitCode> {
         options = options.with_all_edge_variables();
     }
     crate::symbolica_notice();
-    let equations = match graphsim_symbolic::derive_with(&graph, options) {
+    let derived = graphsim_symbolic::derive_with(&graph, options);
+    // Printed into a pager, the equations must not keep every other derivation waiting.
+    graphsim_symbolic::release();
+    let equations = match derived {
         Ok(e) => e,
-        Err(e) => {
-            eprint!(
-                "{}",
-                graphsim_core::diagnostic::render(&e.diagnostics(), None)
-            );
-            return Ok(ExitCode::from(EXIT_BAD_INPUT));
-        }
+        Err(e) => return Ok(graph.refuse(&e.diagnostics())),
     };
     let modes: Vec<&ModeEquations> = match &args.mode {
         None => equations.modes.iter().collect(),
@@ -71,7 +68,7 @@ pub fn run(args: &EquationsArgs) -> anyhow::Result<ExitCode> {
         Format::Text => text_form(&equations, &modes),
         Format::Latex => latex_form(&modes),
     };
-    print!("{text}");
+    crate::out!("{text}");
     Ok(ExitCode::SUCCESS)
 }
 

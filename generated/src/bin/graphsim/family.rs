@@ -1,7 +1,7 @@
 //! `graphsim family`: a scalable model family written as a model file.
 
 use crate::EXIT_BAD_INPUT;
-use crate::input::write_or_print;
+use crate::output::{check_file, write_or_print};
 use graphsim_core::families::{FAMILIES, family};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -19,6 +19,15 @@ pub struct FamilyArgs {
 }
 
 pub fn run(args: &FamilyArgs) -> anyhow::Result<ExitCode> {
+    if let Err(e) =
+        graphsim_core::Limits::current().check("family_stages", "--stages", args.stages as u64)
+    {
+        eprintln!("error: {e}");
+        return Ok(ExitCode::from(EXIT_BAD_INPUT));
+    }
+    if let Some(Err(refused)) = args.out.as_deref().map(|p| check_file("--out", p)) {
+        return Ok(refused.report());
+    }
     let model = match family(&args.kind, args.stages) {
         Ok(model) => model,
         Err(_) => {

@@ -1,7 +1,7 @@
 //! `graphsim generate`: the Rust source a build script would generate, for inspection or vendoring.
 
 use crate::EXIT_BAD_INPUT;
-use crate::input::write_or_print;
+use crate::output::{check_file, write_or_print};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -23,8 +23,14 @@ pub fn run(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
         }
         _ => PathBuf::from(&args.model),
     };
+    crate::output::protect(&graphsim_core::read_model_file(&path).files);
+    if let Some(Err(refused)) = args.out.as_deref().map(|p| check_file("--out", p)) {
+        return Ok(refused.report());
+    }
     crate::symbolica_notice();
-    let source = match graphsim_codegen::generate(&path) {
+    let generated = graphsim_codegen::generate(&path);
+    graphsim_symbolic::release();
+    let source = match generated {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");

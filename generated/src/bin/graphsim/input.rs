@@ -42,9 +42,18 @@ impl Checked {
     }
 }
 
-/// Reads and checks a model (a file, or a built-in model's name).
+/// Reads and checks a model (a file, or a built-in model's name). The files it was read
+/// from are protected: no output may replace them (a built-in model's are the shipped
+/// files in `models/`).
 pub fn read_and_check(name: &str) -> Checked {
     let loaded = load_model(name);
+    let mut files = loaded.files.clone();
+    if files.is_empty()
+        && let Some(model) = &loaded.model
+    {
+        files = shipped_files(model);
+    }
+    crate::output::protect(&files);
     let mut diagnostics = loaded.diagnostics;
     let graph = match &loaded.model {
         Some(model) if !diagnostics.iter().any(graphsim_core::Diagnostic::is_error) => {
@@ -61,6 +70,21 @@ pub fn read_and_check(name: &str) -> Checked {
     }
 }
 
+/// The files in `models/` a built-in model (and what it includes) was written from.
+fn shipped_files(model: &graphsim_core::Model) -> Vec<std::path::PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let Some(builtin) = builtin_model(&model.name) else {
+        return Vec::new();
+    };
+    let mut files = vec![root.join(builtin.path)];
+    for other in BUILTIN_MODELS {
+        if builtin.source.contains(&format!("\"{}.toml\"", other.name)) {
+            files.push(root.join(other.path));
+        }
+    }
+    files
+}
+
 /// Where a command gets its simulator: generated code for a built-in model, else the
 /// equations IR through the interpreter. Shared by threads, each making its own system.
 pub enum SystemSource {
@@ -72,24 +96,21 @@ impl SystemSource {
     /// Derives the equations (symbolica) only for a model that has no generated code,
     /// or when `interpreted` asks for the IR; a failed derivation is reported.
     pub fn for_graph(
-        graph: &graphsim_core::Graph,
+        model: &ModelInput,
         interpreted: bool,
     ) -> Result<SystemSource, std::process::ExitCode> {
+        let graph = &model.graph;
         if !interpreted && let Some(builtin) = graphsim_generated::builtin_for(graph.model()) {
             return Ok(SystemSource::Generated(builtin));
         }
         crate::symbolica_notice();
-        match graphsim_symbolic::derive(graph) {
+        let derived = graphsim_symbolic::derive(graph);
+        graphsim_symbolic::release();
+        match derived {
             Ok(equations) => Ok(SystemSource::Interpreted(Box::new(
                 graphsim_core::sim::InterpretedSystem::new(equations),
             ))),
-            Err(e) => {
-                eprint!(
-                    "{}",
-                    graphsim_core::diagnostic::render(&e.diagnostics(), None)
-                );
-                Err(std::process::ExitCode::from(crate::EXIT_BAD_INPUT))
-            }
+            Err(e) => Err(model.refuse(&e.diagnostics())),
         }
     }
 
@@ -110,8 +131,35 @@ impl SystemSource {
     }
 }
 
-/// Loads and checks a model; prints every diagnostic, and returns the graph if it is valid.
-pub fn load_checked(name: &str) -> Option<graphsim_core::Graph> {
+/// A valid model: its graph, and where its diagnostics point. (The files it was read
+/// from are already protected from outputs by `read_and_check`.)
+pub struct ModelInput {
+    pub graph: graphsim_core::Graph,
+    pub source: graphsim_core::SourceMap,
+}
+
+impl std::ops::Deref for ModelInput {
+    type Target = graphsim_core::Graph;
+    fn deref(&self) -> &graphsim_core::Graph {
+        &self.graph
+    }
+}
+
+impl ModelInput {
+    /// Prints diagnostics found after checking (the derivation's) with their file, line
+    /// and column, and gives the bad-input exit code.
+    pub fn refuse(&self, diagnostics: &[graphsim_core::Diagnostic]) -> std::process::ExitCode {
+        eprint!(
+            "{}",
+            graphsim_core::diagnostic::render(diagnostics, Some(&self.source))
+        );
+        std::process::ExitCode::from(crate::EXIT_BAD_INPUT)
+    }
+}
+
+/// Loads and checks a model; prints every diagnostic, and returns the model if it is
+/// valid.
+pub fn load_checked(name: &str) -> Option<ModelInput> {
     let checked = read_and_check(name);
     let text = graphsim_core::diagnostic::render(&checked.diagnostics, Some(&checked.source));
     if !text.is_empty() {
@@ -125,84 +173,8 @@ pub fn load_checked(name: &str) -> Option<graphsim_core::Graph> {
         );
         return None;
     }
-    checked.graph
-}
-
-/// Writes `text` to `out` (atomically, saying so) or, without a path, to standard output.
-pub fn write_or_print(out: Option<&std::path::Path>, text: &str) -> anyhow::Result<()> {
-    match out {
-        Some(path) => {
-            write_atomically(path, text.as_bytes())?;
-            println!("wrote {}", path.display());
-        }
-        None => print!("{text}"),
-    }
-    Ok(())
-}
-
-/// Writes a file so that it is never seen half-written: into a temporary file beside it,
-/// then renamed over it. An interrupted or failed write leaves any earlier file intact.
-pub fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<()> {
-    use anyhow::Context as _;
-    use std::io::Write as _;
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(std::path::Path::new("."));
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let name = path
-        .file_name()
-        .with_context(|| format!("{} is not a file path", path.display()))?;
-    let temporary = dir.join(format!(
-        ".{}.{}.partial",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let _guard = InFlight::register(&temporary);
-    let result = (|| -> std::io::Result<()> {
-        let mut file = std::fs::File::create(&temporary)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-        std::fs::rename(&temporary, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&temporary);
-    }
-    result.with_context(|| format!("cannot write {}", path.display()))
-}
-
-/// Temporary files being written right now, removed if the process is interrupted
-/// (SIGINT, SIGTERM, SIGHUP), so that an interrupted run leaves nothing half-written.
-static IN_FLIGHT: std::sync::Mutex<Vec<std::path::PathBuf>> = std::sync::Mutex::new(Vec::new());
-
-struct InFlight(std::path::PathBuf);
-
-impl InFlight {
-    fn register(path: &std::path::Path) -> InFlight {
-        if let Ok(mut list) = IN_FLIGHT.lock() {
-            list.push(path.to_owned());
-        }
-        InFlight(path.to_owned())
-    }
-}
-
-impl Drop for InFlight {
-    fn drop(&mut self) {
-        if let Ok(mut list) = IN_FLIGHT.lock() {
-            list.retain(|p| p != &self.0);
-        }
-    }
-}
-
-/// On an interrupt, removes the temporary files in flight and exits with 130.
-pub fn clean_up_on_interrupt() {
-    let _ = ctrlc::set_handler(|| {
-        if let Ok(list) = IN_FLIGHT.lock() {
-            for path in list.iter() {
-                let _ = std::fs::remove_file(path);
-            }
-        }
-        eprintln!("interrupted; no output file was left half-written");
-        std::process::exit(130);
-    });
+    Some(ModelInput {
+        graph: checked.graph?,
+        source: checked.source,
+    })
 }

@@ -6,6 +6,7 @@ mod equations;
 mod family;
 mod generate;
 mod input;
+mod output;
 mod plots;
 mod sensitivity;
 mod simulate;
@@ -17,6 +18,17 @@ use std::process::ExitCode;
 /// Exit code for a model, scenario or flag that is wrong (the user's input).
 pub const EXIT_BAD_INPUT: u8 = 2;
 
+/// Exit code for a run that failed numerically (step underflow, non-finite state,
+/// chattering).
+pub const EXIT_NUMERICAL: u8 = 3;
+
+/// Exit code for a file that could not be read or written, or an output that could not
+/// be delivered.
+pub const EXIT_IO: u8 = 4;
+
+/// Exit code when standard output's reader went away (`| head`): 128 + SIGPIPE.
+pub const EXIT_PIPE: u8 = 141;
+
 #[derive(Debug, Parser)]
 #[command(
     name = "graphsim",
@@ -24,6 +36,14 @@ pub const EXIT_BAD_INPUT: u8 = 2;
     about = "Linear-graph modelling of multi-domain physical systems"
 )]
 struct Cli {
+    /// Raise (or lower) one of the bounds on what a model, scenario or flag may ask for,
+    /// NAME=VALUE, e.g. modes=4096; repeat for several (the README lists them).
+    #[arg(long = "limit", value_name = "NAME=VALUE", global = true)]
+    limits: Vec<String>,
+    /// Seconds to wait for the symbolica lock another process holds before giving up
+    /// (default: GRAPHSIM_LOCK_TIMEOUT, else as long as it takes).
+    #[arg(long, value_name = "SECONDS", global = true)]
+    lock_timeout: Option<f64>,
     #[command(subcommand)]
     command: Command,
 }
@@ -50,8 +70,12 @@ enum Command {
 
 fn main() -> ExitCode {
     quiet_symbolica_banner();
-    input::clean_up_on_interrupt();
+    output::clean_up_on_signals();
     let cli = Cli::parse();
+    if let Err(message) = configure(&cli) {
+        eprintln!("error: {message}");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
     let outcome = match cli.command {
         Command::Check(args) => check::run(&args),
         Command::Equations(args) => equations::run(&args),
@@ -66,9 +90,41 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            let io = e.downcast_ref::<output::WriteError>().is_some()
+                || e.downcast_ref::<std::io::Error>().is_some();
+            if io {
+                ExitCode::from(EXIT_IO)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
+}
+
+/// The limits and the lock's timeout from the environment and the flags, for the whole
+/// process.
+fn configure(cli: &Cli) -> Result<(), String> {
+    let mut limits = graphsim_core::Limits::from_env().map_err(|e| e.to_string())?;
+    for assignment in &cli.limits {
+        limits
+            .parse_assignment(assignment)
+            .map_err(|e| format!("--limit {assignment}: {e}"))?;
+    }
+    graphsim_core::Limits::set(limits);
+    if let Some(seconds) = cli.lock_timeout {
+        if !(seconds.is_finite() && seconds >= 0.0) {
+            return Err(format!(
+                "--lock-timeout {seconds} must be a number of seconds, 0 or more"
+            ));
+        }
+        graphsim_symbolic::set_lock_options(graphsim_symbolic::LockOptions {
+            timeout: Some(std::time::Duration::from_secs_f64(seconds)),
+            on_wait: |holder| {
+                eprintln!("graphsim: waiting for the symbolica lock {holder}");
+            },
+        });
+    }
+    Ok(())
 }
 
 /// Symbolica prints a license banner on stdout unless `SYMBOLICA_HIDE_BANNER` is set,

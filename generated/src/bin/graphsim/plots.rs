@@ -172,5 +172,6 @@ pub fn figure(
             .draw()?;
         root.present()?;
     }
-    crate::input::write_atomically(path, svg.as_bytes())
+    crate::output::write_file(path, svg.as_bytes())?;
+    Ok(())
 }

@@ -1,9 +1,10 @@
 //! `graphsim sensitivity`: ∂state/∂parameter along a scenario, from the forward
 //! sensitivity equations integrated with the states across mode switches.
 
-use crate::EXIT_BAD_INPUT;
-use crate::input::{load_checked, write_atomically};
-use crate::simulate::{EXIT_NUMERICAL, Prepared, SolverArgs, csv, prepare, summary};
+use crate::input::load_checked;
+use crate::output::{check_dir, check_file, write_file};
+use crate::simulate::{Prepared, SolverArgs, csv, exit_for, prepare, summary};
+use crate::{EXIT_BAD_INPUT, out, outln};
 use graphsim_core::sim::{HybridSystem, SensitivitySystem, Trajectory, sensitivity_name, simulate};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -37,6 +38,18 @@ pub fn run(args: &SensitivityArgs) -> anyhow::Result<ExitCode> {
     let Some(graph) = load_checked(&args.model) else {
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     };
+    if let Err(refused) = args
+        .out
+        .as_deref()
+        .map_or(Ok(()), |p| check_file("--out", p))
+        .and_then(|()| {
+            args.plot
+                .as_deref()
+                .map_or(Ok(()), |p| check_dir("--plot", p))
+        })
+    {
+        return Ok(refused.report());
+    }
     let Prepared {
         source,
         system,
@@ -63,11 +76,11 @@ pub fn run(args: &SensitivityArgs) -> anyhow::Result<ExitCode> {
                 "error: sensitivity run of scenario `{}` failed: {e}",
                 args.scenario
             );
-            return Ok(ExitCode::from(EXIT_NUMERICAL));
+            return Ok(ExitCode::from(exit_for(&e)));
         }
     };
     let seconds = started.elapsed().as_secs_f64();
-    print!(
+    out!(
         "{}",
         summary(
             &system,
@@ -78,12 +91,12 @@ pub fn run(args: &SensitivityArgs) -> anyhow::Result<ExitCode> {
         )
     );
     if let Some(out) = &args.out {
-        write_atomically(out, csv(&system, &trajectory).as_bytes())?;
-        println!("wrote {}", out.display());
+        write_file(out, csv(&system, &trajectory).as_bytes())?;
+        outln!("wrote {}", out.display());
     }
     if let Some(dir) = &args.plot {
         for written in figures(dir, &graph.model().name, &system, &trajectory)? {
-            println!("wrote {}", written.display());
+            outln!("wrote {}", written.display());
         }
     }
     Ok(ExitCode::SUCCESS)
@@ -143,7 +156,6 @@ fn figures(
         let borrowed: Vec<(&str, &Vec<f64>)> =
             curves.iter().map(|(l, v)| (l.as_str(), v)).collect();
         let path = dir.join(format!("{model}_sensitivity_{parameter}.svg"));
-        std::fs::create_dir_all(dir)?;
         crate::plots::figure(
             &path,
             &format!("Relative sensitivity of the states to {parameter}"),

@@ -1,15 +1,29 @@
 //! `graphsim simulate`: a model and scenario to CSV, figures and a summary.
 
-use crate::EXIT_BAD_INPUT;
-use crate::input::{SystemSource, load_checked, write_atomically};
-use graphsim_core::sim::{EventKind, HybridSystem, Method, Plan, Trajectory, plan, simulate};
+use crate::input::{ModelInput, SystemSource, load_checked};
+use crate::output::{check_dir, check_file, write_file};
+use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL, out, outln};
+use graphsim_core::sim::{
+    EventKind, HybridSystem, Method, Plan, SimError, Trajectory, plan, simulate,
+};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-/// Exit code for a run that failed numerically (step underflow, non-finite state, chattering).
-pub const EXIT_NUMERICAL: u8 = 3;
+/// The exit code a failed run means: 2 where what was asked cannot run at all (a
+/// size over its limit, a method the system cannot take), 3 where the numbers failed.
+pub fn exit_for(e: &SimError) -> u8 {
+    match e {
+        SimError::StepUnderflow { .. }
+        | SimError::NonFinite { .. }
+        | SimError::TooManySteps { .. }
+        | SimError::SingularMass { .. }
+        | SimError::Chattering { .. }
+        | SimError::System { .. } => EXIT_NUMERICAL,
+        _ => EXIT_BAD_INPUT,
+    }
+}
 
 /// The solver flags `simulate`, `sensitivity` and `sweep` share; each overrides the scenario's.
 #[derive(Debug, Clone, clap::Args)]
@@ -49,6 +63,16 @@ impl SolverArgs {
             if !(step.is_finite() && step > 0.0) {
                 return Err(format!("--output-step {step} must be a positive number"));
             }
+            let points = (plan.t_end - plan.t_start) / step + 1.0;
+            let limits = graphsim_core::Limits::current();
+            if points > limits.grid_points as f64 {
+                return Err(format!(
+                    "--output-step {step} gives {points:.3e} grid points over the scenario's {} s, more than the limit of {} \
+                     (a larger step, or --limit grid_points=N)",
+                    plan.t_end - plan.t_start,
+                    limits.grid_points
+                ));
+            }
             plan.settings.output_step = Some(step);
         }
         Ok(())
@@ -79,7 +103,7 @@ pub struct SimulateArgs {
     pub check_power: bool,
     /// Run the simulation N times (for timing); the result is written once.
     #[arg(long, default_value_t = 1)]
-    pub repeat: u32,
+    pub repeat: u64,
 }
 
 /// A scenario ready to run on a model's system.
@@ -92,7 +116,7 @@ pub struct Prepared {
 /// The system for a checked model and the plan of one of its scenarios, with the
 /// solver flags applied; problems are reported and become the exit code.
 pub fn prepare(
-    graph: &graphsim_core::Graph,
+    graph: &ModelInput,
     scenario: &str,
     interpreted: bool,
     solver: &SolverArgs,
@@ -113,13 +137,35 @@ pub fn prepare(
     })
 }
 
+/// `--repeat N` against its bounds.
+pub fn check_repeat(repeat: u64) -> Result<(), String> {
+    if repeat == 0 {
+        return Err("--repeat must be at least 1".to_owned());
+    }
+    graphsim_core::Limits::current()
+        .check("repeats", "--repeat", repeat)
+        .map_err(|e| e.to_string())
+}
+
 pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
     let Some(graph) = load_checked(&args.model) else {
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     };
-    if args.repeat == 0 {
-        eprintln!("error: --repeat must be at least 1");
+    if let Err(message) = check_repeat(args.repeat) {
+        eprintln!("error: {message}");
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
+    }
+    if let Err(refused) = args
+        .out
+        .as_deref()
+        .map_or(Ok(()), |p| check_file("--out", p))
+        .and_then(|()| {
+            args.plot
+                .as_deref()
+                .map_or(Ok(()), |p| check_dir("--plot", p))
+        })
+    {
+        return Ok(refused.report());
     }
     let Prepared {
         source,
@@ -133,49 +179,49 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
     let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
     let setup = plan.setup(&inputs);
     let started = Instant::now();
-    let mut result = None;
-    for _ in 0..args.repeat {
-        result = Some(simulate(system.as_mut(), &setup));
+    let mut result = simulate(system.as_mut(), &setup);
+    for _ in 1..args.repeat {
+        result = simulate(system.as_mut(), &setup);
     }
     let elapsed = started.elapsed();
-    let trajectory = match result.expect("at least one run") {
+    let trajectory = match result {
         Ok(t) => t,
         Err(e) => {
             eprintln!(
                 "error: simulation of scenario `{}` failed: {e}",
                 args.scenario
             );
-            return Ok(ExitCode::from(EXIT_NUMERICAL));
+            return Ok(ExitCode::from(exit_for(&e)));
         }
     };
-    print!(
+    out!(
         "{}",
         summary(
             system.as_ref(),
             &trajectory,
             path,
-            elapsed.as_secs_f64() / f64::from(args.repeat),
+            elapsed.as_secs_f64() / args.repeat as f64,
             &args.scenario
         )
     );
     if args.check_power {
         match power_balance(system.as_ref(), &trajectory) {
-            Some(residual) => println!(
+            Some(residual) => outln!(
                 "  power balance: largest |E(t) - E(0) - integral of (P_in - P_lost)| is {residual:.3e} of the energy that flowed"
             ),
-            None => println!(
+            None => outln!(
                 "  power balance: the model's outputs have no stored_energy, power_in and power_lost"
             ),
         }
     }
     if let Some(out) = &args.out {
-        write_atomically(out, csv(system.as_ref(), &trajectory).as_bytes())?;
-        println!("wrote {}", out.display());
+        write_file(out, csv(system.as_ref(), &trajectory).as_bytes())?;
+        outln!("wrote {}", out.display());
     }
     if let Some(dir) = &args.plot {
         for written in crate::plots::write_figures(dir, &graph, system.output_names(), &trajectory)?
         {
-            println!("wrote {}", written.display());
+            outln!("wrote {}", written.display());
         }
     }
     Ok(ExitCode::SUCCESS)

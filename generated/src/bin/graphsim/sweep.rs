@@ -2,10 +2,11 @@
 //! thread pool of its own (the generated simulators need no symbolica, and a pool of
 //! our own is not the global one symbolica narrows), with a progress bar.
 
-use crate::EXIT_BAD_INPUT;
 use crate::characteristic::grid;
-use crate::input::{SystemSource, load_checked, write_atomically, write_or_print};
+use crate::input::{ModelInput, SystemSource, load_checked};
+use crate::output::{Refused, check_dir, check_file, write_file, write_or_print};
 use crate::simulate::{SolverArgs, csv};
+use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL};
 use graphsim_core::sim::{EventKind, HybridSystem, Trajectory, plan, simulate};
 use rayon::prelude::*;
 use std::collections::HashSet;
@@ -70,7 +71,7 @@ fn parse_param(text: &str) -> Result<(String, Vec<f64>), String> {
     };
     Ok((
         name.trim().to_owned(),
-        grid(range, &format!("--param {name}"))?,
+        grid(range, &format!("--param {name}"), "sweep_runs")?,
     ))
 }
 
@@ -92,76 +93,216 @@ fn combinations(axes: &[(usize, Vec<f64>)]) -> Vec<Vec<(usize, f64)>> {
     all
 }
 
+/// What every run of a sweep shares, checked once before any runs.
+struct Sweep {
+    source: SystemSource,
+    parameter_names: Vec<String>,
+    output_names: Vec<String>,
+    nominal: Vec<f64>,
+    axes: Vec<(usize, Vec<f64>)>,
+    report: Vec<usize>,
+    jobs: usize,
+}
+
 pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
     let Some(graph) = load_checked(&args.model) else {
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     };
-    let bad = |message: String| {
-        eprintln!("error: {message}");
-        Ok(ExitCode::from(EXIT_BAD_INPUT))
-    };
-    let source = match SystemSource::for_graph(&graph, args.interpreted) {
-        Ok(s) => s,
+    let sweep = match prepare(args, &graph) {
+        Ok(sweep) => sweep,
         Err(code) => return Ok(code),
     };
-    // Everything a run can get wrong in its setup is checked once, here.
+    let started = Instant::now();
+    let outcomes = execute(args, &graph, &sweep)?;
+    let wall = started.elapsed().as_secs_f64();
+    let table = summary_csv(
+        &sweep.axes,
+        &sweep.parameter_names,
+        &sweep.output_names,
+        &sweep.report,
+        &outcomes,
+    );
+    write_or_print(args.out.as_deref(), &table)?;
+    let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
+    let workers: HashSet<usize> = outcomes.iter().filter_map(|o| o.worker).collect();
+    let busy: f64 = outcomes.iter().map(|o| o.seconds).sum();
+    eprintln!(
+        "{} runs ({failed} failed) in {wall:.2} s on {} threads ({} code): runs spread over {} threads, \
+         {:.2} threads busy on average",
+        outcomes.len(),
+        sweep.jobs,
+        sweep.source.label(),
+        workers.len(),
+        busy / wall
+    );
+    if failed == outcomes.len() {
+        eprintln!("error: every run of the sweep failed (the summary says why)");
+        return Ok(ExitCode::from(EXIT_NUMERICAL));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Everything a run can get wrong in its setup, checked once: the scenario and the
+/// flags, the parameters and outputs named, the number of runs and threads, and where
+/// the results go.
+fn prepare(args: &SweepArgs, graph: &ModelInput) -> Result<Sweep, ExitCode> {
+    let bad = |message: String| {
+        eprintln!("error: {message}");
+        ExitCode::from(EXIT_BAD_INPUT)
+    };
+    let limits = graphsim_core::Limits::current();
+    outputs_ok(args).map_err(Refused::report)?;
+    let source = SystemSource::for_graph(graph, args.interpreted)?;
     let probe = source.make();
-    if let Err(message) = plan(graph.model(), &args.scenario, probe.as_ref())
+    plan(graph.model(), &args.scenario, probe.as_ref())
         .map_err(|e| e.to_string())
         .and_then(|mut p| args.solver.apply(&mut p))
-    {
-        return bad(message);
-    }
+        .map_err(bad)?;
     let parameter_names = probe.parameter_names().to_vec();
+    let axes = axes(args, &parameter_names).map_err(bad)?;
+    let runs = axes
+        .iter()
+        .fold(1u64, |n, (_, values)| n.saturating_mul(values.len() as u64));
+    limits
+        .check(
+            "sweep_runs",
+            "the sweep's number of runs (the product of its --param steps)",
+            runs,
+        )
+        .map_err(|e| bad(e.to_string()))?;
+    let output_names = probe.output_names().to_vec();
+    let report = report_columns(args, &output_names).map_err(bad)?;
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if jobs == 0 {
+        return Err(bad("--jobs must be at least 1".to_owned()));
+    }
+    limits
+        .check("threads", "--jobs", jobs as u64)
+        .map_err(|e| bad(e.to_string()))?;
+    if let Some(dir) = &args.trajectories {
+        trajectory_dir(dir).map_err(Refused::report)?;
+    }
+    Ok(Sweep {
+        nominal: probe.parameters().to_vec(),
+        source,
+        parameter_names,
+        output_names,
+        axes,
+        report,
+        jobs,
+    })
+}
+
+fn outputs_ok(args: &SweepArgs) -> Result<(), Refused> {
+    if let Some(out) = &args.out {
+        check_file("--out", out)?;
+    }
+    if let Some(dir) = &args.trajectories {
+        check_dir("--trajectories", dir)?;
+    }
+    Ok(())
+}
+
+/// Each `--param` as the index of its parameter and its values.
+fn axes(args: &SweepArgs, parameter_names: &[String]) -> Result<Vec<(usize, Vec<f64>)>, String> {
     let mut axes = Vec::new();
     let mut seen = HashSet::new();
     for text in &args.params {
-        let (name, values) = match parse_param(text) {
-            Ok(p) => p,
-            Err(message) => return bad(message),
-        };
+        let (name, values) = parse_param(text)?;
         let Some(index) = parameter_names.iter().position(|p| *p == name) else {
-            return bad(format!(
+            return Err(format!(
                 "--param: the model has no parameter `{name}`; it has {}",
                 parameter_names.join(", ")
             ));
         };
         if !seen.insert(index) {
-            return bad(format!("--param: `{name}` is given twice"));
+            return Err(format!("--param: `{name}` is given twice"));
         }
         axes.push((index, values));
     }
-    let output_names = probe.output_names().to_vec();
-    let report: Vec<usize> = if args.report.is_empty() {
-        (0..output_names.len()).collect()
-    } else {
-        let mut columns = Vec::new();
-        for name in &args.report {
-            match output_names.iter().position(|n| n == name) {
-                Some(i) => columns.push(i),
-                None => {
-                    return bad(format!(
-                        "--report: `{name}` is not an output of the model; outputs are {}",
-                        output_names.join(", ")
-                    ));
-                }
-            }
+    Ok(axes)
+}
+
+/// The outputs `--report` names (every output without it).
+fn report_columns(args: &SweepArgs, output_names: &[String]) -> Result<Vec<usize>, String> {
+    if args.report.is_empty() {
+        return Ok((0..output_names.len()).collect());
+    }
+    args.report
+        .iter()
+        .map(|name| {
+            output_names.iter().position(|n| n == name).ok_or_else(|| {
+                format!(
+                    "--report: `{name}` is not an output of the model; outputs are {}",
+                    output_names.join(", ")
+                )
+            })
+        })
+        .collect()
+}
+
+/// The file in a trajectories directory that lists an earlier sweep's files.
+const SWEEP_MARKER: &str = ".graphsim-sweep";
+
+/// Makes `dir` ready for this sweep's trajectories: new or empty, or holding an earlier
+/// sweep's (listed in its marker file), which are removed so that none is left mixed
+/// with this one's. A directory holding anything else is refused.
+fn trajectory_dir(dir: &std::path::Path) -> Result<(), Refused> {
+    let refused = |message: String, code| Refused { message, code };
+    std::fs::create_dir_all(dir).map_err(|e| {
+        refused(
+            format!("--trajectories {}: {e}", dir.display()),
+            crate::EXIT_IO,
+        )
+    })?;
+    let marker = dir.join(SWEEP_MARKER);
+    let earlier: Vec<String> = std::fs::read_to_string(&marker)
+        .map(|text| text.lines().map(str::to_owned).collect())
+        .unwrap_or_default();
+    let entries = std::fs::read_dir(dir).map_err(|e| {
+        refused(
+            format!("--trajectories {}: {e}", dir.display()),
+            crate::EXIT_IO,
+        )
+    })?;
+    let mut foreign = Vec::new();
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name != SWEEP_MARKER && !earlier.contains(&name) {
+            foreign.push(name);
         }
-        columns
-    };
-    let jobs = args
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if jobs == 0 {
-        return bad("--jobs must be at least 1".to_owned());
     }
-    if let Some(dir) = &args.trajectories {
-        std::fs::create_dir_all(dir)?;
+    if !foreign.is_empty() {
+        foreign.sort();
+        return Err(refused(
+            format!(
+                "--trajectories {} holds files that are not an earlier graphsim sweep's ({}); give an empty or new directory",
+                dir.display(),
+                foreign
+                    .iter()
+                    .take(3)
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            EXIT_BAD_INPUT,
+        ));
     }
-    let nominal = probe.parameters().to_vec();
-    let runs = combinations(&axes);
+    for name in &earlier {
+        let _ = std::fs::remove_file(dir.join(name));
+    }
+    let _ = std::fs::remove_file(&marker);
+    Ok(())
+}
+
+/// Every run, in parallel on a pool of the sweep's own, each trajectory written as it
+/// ends when asked; then the marker listing them.
+fn execute(args: &SweepArgs, graph: &ModelInput, sweep: &Sweep) -> anyhow::Result<Vec<Outcome>> {
+    let runs = combinations(&sweep.axes);
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
+        .num_threads(sweep.jobs)
         .thread_name(|i| format!("graphsim-sweep-{i}"))
         .build()?;
     let bar = indicatif::ProgressBar::new(runs.len() as u64);
@@ -171,31 +312,35 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
         )
         .expect("a valid template"),
     );
-    let trajectory_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
-    let started = Instant::now();
+    let trajectory_error: Mutex<Option<crate::output::WriteError>> = Mutex::new(None);
+    let written: Mutex<Vec<String>> = Mutex::new(Vec::new());
     let outcomes: Vec<Outcome> = pool.install(|| {
         runs.par_iter()
             .enumerate()
             .map(|(k, assignment)| {
                 let run_started = Instant::now();
-                let mut values = nominal.clone();
+                let mut values = sweep.nominal.clone();
                 for &(index, value) in assignment {
                     values[index] = value;
                 }
-                let mut system = source.make();
+                let mut system = sweep.source.make();
                 let result = system
                     .set_parameters(&values)
                     .map_err(|e| e.to_string())
                     .and_then(|()| run_one(system.as_mut(), graph.model(), args));
                 if let (Some(dir), Ok((trajectory, _))) = (&args.trajectories, &result) {
-                    let path = dir.join(format!("run_{:05}.csv", k + 1));
-                    if let Err(e) =
-                        write_atomically(&path, csv(system.as_ref(), trajectory).as_bytes())
-                    {
-                        trajectory_error
-                            .lock()
-                            .expect("not poisoned")
-                            .get_or_insert(e);
+                    let name = format!("run_{:05}.csv", k + 1);
+                    match write_file(
+                        &dir.join(&name),
+                        csv(system.as_ref(), trajectory).as_bytes(),
+                    ) {
+                        Ok(()) => written.lock().unwrap_or_else(|e| e.into_inner()).push(name),
+                        Err(e) => {
+                            trajectory_error
+                                .lock()
+                                .unwrap_or_else(|e| e.into_inner())
+                                .get_or_insert(e);
+                        }
                     }
                 }
                 bar.inc(1);
@@ -209,24 +354,21 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
             .collect()
     });
     bar.finish();
-    let wall = started.elapsed().as_secs_f64();
-    if let Some(e) = trajectory_error.into_inner().expect("not poisoned") {
-        return Err(e);
+    if let Some(dir) = &args.trajectories {
+        let mut names = written.into_inner().unwrap_or_else(|e| e.into_inner());
+        names.sort();
+        write_file(
+            &dir.join(SWEEP_MARKER),
+            (names.join("\n") + "\n").as_bytes(),
+        )?;
     }
-    let table = summary_csv(&axes, &parameter_names, &output_names, &report, &outcomes);
-    write_or_print(args.out.as_deref(), &table)?;
-    let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
-    let workers: HashSet<usize> = outcomes.iter().filter_map(|o| o.worker).collect();
-    let busy: f64 = outcomes.iter().map(|o| o.seconds).sum();
-    eprintln!(
-        "{} runs ({failed} failed) in {wall:.2} s on {jobs} threads ({} code): runs spread over {} threads, \
-         {:.2} threads busy on average",
-        outcomes.len(),
-        source.label(),
-        workers.len(),
-        busy / wall
-    );
-    Ok(ExitCode::SUCCESS)
+    if let Some(e) = trajectory_error
+        .into_inner()
+        .unwrap_or_else(|e| e.into_inner())
+    {
+        return Err(e.into());
+    }
+    Ok(outcomes)
 }
 
 fn run_one(
