@@ -67,8 +67,15 @@ pub enum SteadyError {
     Singular,
     #[error("Newton's method stalled")]
     Stalled,
-    #[error("Newton's method did not converge in {0} steps")]
-    NotConverged(usize),
+    #[error(
+        "Newton's method did not converge in {steps} steps: the residual of equation {equation} is still {residual:.3e}"
+    )]
+    NotConverged {
+        steps: usize,
+        /// The equation (a state's row of f) farthest from balance, counted from 0.
+        equation: usize,
+        residual: f64,
+    },
     #[error("the characteristic's {what} `{name}` is not one of the system's")]
     UnknownName { what: &'static str, name: String },
     #[error("`{name}` is not a state of mode {mode}")]
@@ -201,7 +208,7 @@ pub fn solve_steady(
     }
     let (mut q, mut u) = (state.to_vec(), inputs.to_vec());
     let mut r = residual(system, mode, &q, &u).ok_or(SteadyError::Unevaluable)?;
-    let mut converged = false;
+    let start = r.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
     for _ in 0..MAX_NEWTON_STEPS {
         let a = newton_matrix(system, mode, &unknowns, &q, &u)?;
         let step = a
@@ -210,14 +217,66 @@ pub fn solve_steady(
             .ok_or(SteadyError::Singular)?;
         let scale = backtrack(system, mode, &unknowns, &mut q, &mut u, &mut r, &step)?;
         if unknowns.step_is_small(&q, &u, &step, scale) {
-            converged = true;
-            break;
+            let terms = term_sizes(system, mode, &unknowns, &q, &u, &r);
+            if unbalanced(&r, &terms, start).is_none() {
+                return steady_state(system, mode, q, u);
+            }
         }
     }
-    if !converged {
-        return Err(SteadyError::NotConverged(MAX_NEWTON_STEPS));
+    let terms = term_sizes(system, mode, &unknowns, &q, &u, &r);
+    let (equation, residual) = unbalanced(&r, &terms, start).unwrap_or((0, 0.0));
+    Err(SteadyError::NotConverged {
+        steps: MAX_NEWTON_STEPS,
+        equation,
+        residual,
+    })
+}
+
+/// The equation farthest from balance and its residual, if any is: a small step alone
+/// does not make a steady state (a wrong or badly scaled Jacobian gives small steps far
+/// from a root), so each equation's residual is judged against the size of its terms
+/// (see [`term_sizes`]), or against the residual at the start.
+fn unbalanced(r: &[f64], terms: &[f64], start: f64) -> Option<(usize, f64)> {
+    r.iter()
+        .zip(terms)
+        .enumerate()
+        .filter(|&(_, (ri, term))| ri.abs() > 1e-9 * term + 1e-12 * start)
+        .max_by(|x, y| x.1.0.abs().total_cmp(&y.1.0.abs()))
+        .map(|(i, (ri, _))| (i, *ri))
+}
+
+/// How large each equation's terms are at (q, u), from f itself rather than the
+/// Jacobian (which the check must not trust): for each unknown, twice the change in f
+/// when that unknown is halved, summed. The terms that do not move with the unknowns
+/// balance those that do, so this is the scale of the whole equation.
+fn term_sizes(
+    system: &mut dyn HybridSystem,
+    mode: usize,
+    unknowns: &Unknowns<'_>,
+    q: &[f64],
+    u: &[f64],
+    r: &[f64],
+) -> Vec<f64> {
+    let mut terms = vec![0.0; r.len()];
+    let mut add = |halved: Option<Vec<f64>>| {
+        for (term, (at, half)) in terms
+            .iter_mut()
+            .zip(r.iter().zip(halved.unwrap_or_default()))
+        {
+            *term += 2.0 * (at - half).abs();
+        }
+    };
+    for &i in &unknowns.free_states {
+        let mut halved = q.to_vec();
+        halved[i] *= 0.5;
+        add(residual(system, mode, &halved, u));
     }
-    steady_state(system, mode, q, u)
+    for &j in unknowns.free_inputs {
+        let mut halved = u.to_vec();
+        halved[j] *= 0.5;
+        add(residual(system, mode, q, &halved));
+    }
+    terms
 }
 
 /// Backtracking: halves the Newton step until the residual falls; returns the scale
@@ -499,4 +558,141 @@ fn transition(
         }
     }
     0.5 * (lo + hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domain::VariableKind;
+    use crate::equations::StateVariable;
+    use crate::sim::{ImplicitSystem, ModeInfo};
+
+    /// f(z) = target − z, whose Jacobian it states as `claimed_slope` (−1 when honest).
+    struct Line {
+        modes: Vec<ModeInfo>,
+        target: f64,
+        claimed_slope: f64,
+    }
+
+    impl Line {
+        fn new(target: f64, claimed_slope: f64) -> Line {
+            let state = StateVariable::new("z", "e", VariableKind::Across);
+            let mode = ModeInfo::new("default", Vec::new(), vec![state], Vec::new()).with_patterns(
+                vec![(0, 0)],
+                vec![(0, 0)],
+                Vec::new(),
+            );
+            Line {
+                modes: vec![mode],
+                target,
+                claimed_slope,
+            }
+        }
+    }
+
+    impl HybridSystem for Line {
+        fn modes(&self) -> &[ModeInfo] {
+            &self.modes
+        }
+        fn parameter_names(&self) -> &[String] {
+            &[]
+        }
+        fn parameters(&self) -> &[f64] {
+            &[]
+        }
+        fn set_parameters(&mut self, _: &[f64]) -> Result<(), SystemError> {
+            Ok(())
+        }
+        fn output_names(&self) -> &[String] {
+            &[]
+        }
+        fn input_names(&self) -> &[String] {
+            &[]
+        }
+        fn rate(
+            &mut self,
+            _: usize,
+            _: f64,
+            q: &[f64],
+            _: &[f64],
+            qdot: &mut [f64],
+        ) -> Result<(), SystemError> {
+            qdot[0] = self.target - q[0];
+            Ok(())
+        }
+        fn outputs(
+            &mut self,
+            _: usize,
+            _: f64,
+            _: &[f64],
+            _: &[f64],
+            _: &[f64],
+            _: &mut [f64],
+        ) -> Result<(), SystemError> {
+            Ok(())
+        }
+        fn implicit(&mut self) -> Option<&mut dyn ImplicitSystem> {
+            Some(self)
+        }
+    }
+
+    impl ImplicitSystem for Line {
+        fn mass_and_rhs(
+            &mut self,
+            _: usize,
+            _: f64,
+            q: &[f64],
+            _: &[f64],
+            m: &mut [f64],
+            f: &mut [f64],
+        ) -> Result<(), SystemError> {
+            m[0] = 1.0;
+            f[0] = self.target - q[0];
+            Ok(())
+        }
+        fn jacobians(
+            &mut self,
+            _: usize,
+            _: f64,
+            _: &[f64],
+            _: &[f64],
+            _: &[f64],
+            df: &mut [f64],
+            _: &mut [f64],
+        ) -> Result<(), SystemError> {
+            df[0] = self.claimed_slope;
+            Ok(())
+        }
+    }
+
+    fn solve(system: &mut Line, start: f64) -> Result<SteadyState, SteadyError> {
+        solve_steady(
+            system,
+            &SteadyProblem::new(0, Vec::new(), Vec::new()),
+            &[start],
+            &[],
+        )
+    }
+
+    #[test]
+    fn an_honest_jacobian_reaches_the_root() {
+        let steady = solve(&mut Line::new(1001.0, -1.0), 1000.0).unwrap();
+        assert_eq!(steady.state, vec![1001.0]);
+    }
+
+    /// A Jacobian 1e10 times too steep makes every step 1e-10 of what it should be:
+    /// negligible against z = 1000, while f stays near 1. Judged by the step alone, z =
+    /// 1000 would be a steady state.
+    #[test]
+    fn small_steps_far_from_a_root_are_not_a_steady_state() {
+        let error = solve(&mut Line::new(1001.0, -1e10), 1000.0).unwrap_err();
+        let SteadyError::NotConverged {
+            equation, residual, ..
+        } = error
+        else {
+            panic!("{error}");
+        };
+        assert_eq!(equation, 0);
+        assert!((residual - 1.0).abs() < 1e-6, "{residual}");
+    }
 }
