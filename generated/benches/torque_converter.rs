@@ -106,6 +106,7 @@ fn interpreted() -> InterpretedSystem {
     let model = parse_builtin(builtin).model.expect("reads");
     let graph = graphsim_core::check(&model).graph.expect("checks");
     InterpretedSystem::new(graphsim_symbolic::derive(&graph).expect("derives"))
+        .expect("consistent equations")
 }
 
 const Q: [f64; 4] = [688.5, 512.9, 35.0, 0.0797];

@@ -46,6 +46,16 @@ pub enum CodegenError {
         #[source]
         source: std::io::Error,
     },
+    /// A name that cannot reach Rust source (equations or a model that did not come
+    /// through `graphsim_core::check`, such as IR read back from JSON).
+    #[error("{what} `{name}` cannot appear in generated code: {why}")]
+    Name {
+        what: &'static str,
+        name: String,
+        why: &'static str,
+    },
+    #[error(transparent)]
+    Inconsistent(#[from] graphsim_core::equations::InconsistentEquations),
     #[error("internal error: the generated source does not parse: {0}")]
     Syntax(String),
 }
@@ -56,7 +66,10 @@ impl CodegenError {
         match self {
             CodegenError::Model { diagnostics, .. } => diagnostics.clone(),
             CodegenError::Derive { source, .. } => source.diagnostics(),
-            CodegenError::Io { .. } | CodegenError::Syntax(_) => Vec::new(),
+            CodegenError::Io { .. }
+            | CodegenError::Name { .. }
+            | CodegenError::Inconsistent(_)
+            | CodegenError::Syntax(_) => Vec::new(),
         }
     }
 }
@@ -218,6 +231,7 @@ impl Builder {
                 ),
             })?;
         let mut generated = Generated::default();
+        let mut names = Vec::new();
         for input in &self.models {
             let (name, text) = match input {
                 ModelInput::File(path) => {
@@ -237,6 +251,15 @@ impl Builder {
                 }
                 ModelInput::Value(model) => (model.name.clone(), generate_model(model)?),
             };
+            let file_name = name.to_lowercase();
+            if names.contains(&file_name) {
+                return Err(CodegenError::Name {
+                    what: "the model name",
+                    name,
+                    why: "another model of this build has it (or has it in other letter case): both would write one file, on a case-insensitive file system too",
+                });
+            }
+            names.push(file_name);
             generated
                 .written
                 .push(write_source(&out_dir, &name, &text)?);

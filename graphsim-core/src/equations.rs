@@ -535,4 +535,182 @@ impl Equations {
     pub fn parameter_values(&self) -> Vec<f64> {
         self.parameters.iter().map(|p| p.value).collect()
     }
+
+    /// The model-order index of each parameter of `mode`'s sensitivities (the columns
+    /// of its sensitivity tape), for equations that passed [`Equations::check_consistency`].
+    pub fn sensitivity_parameters(&self, mode: &ModeEquations) -> Vec<usize> {
+        mode.sensitivities
+            .iter()
+            .map(|s| {
+                self.parameters
+                    .iter()
+                    .position(|p| p.name == s.parameter)
+                    .unwrap_or_default()
+            })
+            .collect()
+    }
+}
+
+/// Equations whose parts do not fit together: IR read from elsewhere than the
+/// derivation (JSON written by hand, or by another version), which a simulator built on
+/// it would index out of bounds.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("inconsistent equations: {0}")]
+pub struct InconsistentEquations(pub String);
+
+impl Equations {
+    /// Checks that every size, index and name the simulators rely on agrees: tapes read
+    /// and write only slots that exist and compute as many values as their consumers
+    /// take, matrices are n × n, every mode has the same outputs, and sensitivities are
+    /// for parameters that exist.
+    pub fn check_consistency(&self) -> Result<(), InconsistentEquations> {
+        let outputs: Vec<&str> = self.modes.first().map_or_else(Vec::new, |m| {
+            m.outputs.iter().map(|o| o.name.as_str()).collect()
+        });
+        for (k, mode) in self.modes.iter().enumerate() {
+            let fail =
+                |what: String| InconsistentEquations(format!("mode {k} ({}): {what}", mode.name));
+            self.check_mode(mode, &outputs).map_err(fail)?;
+        }
+        let over_time_and_parameters = 1 + self.parameters.len();
+        for s in &self.scenario_inputs {
+            s.tape.check(over_time_and_parameters, 1).map_err(|what| {
+                InconsistentEquations(format!("scenario {} input {}: {what}", s.scenario, s.input))
+            })?;
+        }
+        Ok(())
+    }
+
+    fn check_mode(&self, mode: &ModeEquations, outputs: &[&str]) -> Result<(), String> {
+        let n = mode.states.len();
+        let layout = Layout {
+            states: n,
+            inputs: self.inputs.len(),
+            parameters: self.parameters.len(),
+        };
+        if mode.layout != layout {
+            return Err(format!(
+                "its layout is {:?} where its sizes give {layout:?}",
+                mode.layout
+            ));
+        }
+        if mode.rhs.len() != n {
+            return Err(format!(
+                "{} right-hand sides for {n} states",
+                mode.rhs.len()
+            ));
+        }
+        for (name, matrix) in [
+            ("the mass matrix", &mode.mass_matrix),
+            ("the Jacobian", &mode.jacobian),
+            ("the mass Jacobian", &mode.mass_jacobian),
+        ] {
+            matrix.check_square(n).map_err(|e| format!("{name}: {e}"))?;
+        }
+        let names: Vec<&str> = mode.outputs.iter().map(|o| o.name.as_str()).collect();
+        if names != outputs {
+            return Err("its outputs are not those of the first mode".to_owned());
+        }
+        if let Some(s) = mode
+            .sensitivities
+            .iter()
+            .find(|s| !self.parameters.iter().any(|p| p.name == s.parameter))
+        {
+            return Err(format!(
+                "a sensitivity to `{}`, which is not a parameter",
+                s.parameter
+            ));
+        }
+        let tapes = &mode.tapes;
+        let inputs = layout.len();
+        for (name, tape, values) in [
+            (
+                "dynamics",
+                &tapes.dynamics,
+                mode.mass_matrix.entries.len() + n,
+            ),
+            (
+                "outputs",
+                &tapes.outputs,
+                mode.outputs.len() + mode.guards.len(),
+            ),
+            (
+                "jacobian",
+                &tapes.jacobian,
+                mode.jacobian.entries.len() + mode.mass_jacobian.entries.len(),
+            ),
+            (
+                "sensitivity",
+                &tapes.sensitivity,
+                2 * n * mode.sensitivities.len(),
+            ),
+        ] {
+            tape.check(inputs, values)
+                .map_err(|e| format!("the {name} tape: {e}"))?;
+        }
+        Ok(())
+    }
+}
+
+impl SparseMatrix {
+    fn check_square(&self, n: usize) -> Result<(), String> {
+        if (self.rows, self.columns) != (n, n) {
+            return Err(format!(
+                "{} × {} where the mode has {n} states",
+                self.rows, self.columns
+            ));
+        }
+        match self.entries.iter().find(|e| e.row >= n || e.column >= n) {
+            Some(e) => Err(format!("an entry at ({}, {}) outside it", e.row, e.column)),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Tape {
+    /// Whether the tape reads `inputs` values and writes `outputs`, touching no slot
+    /// beyond its own counts.
+    fn check(&self, inputs: usize, outputs: usize) -> Result<(), String> {
+        if (self.inputs, self.outputs) != (inputs, outputs) {
+            return Err(format!(
+                "it reads {} inputs and writes {} values where {inputs} and {outputs} are needed",
+                self.inputs, self.outputs
+            ));
+        }
+        // Each temporary is written by an instruction: more than there are instructions
+        // is no tape the derivation makes, and would be a huge allocation.
+        if self.temps > self.instructions.len() {
+            return Err(format!(
+                "{} temporaries for {} instructions",
+                self.temps,
+                self.instructions.len()
+            ));
+        }
+        let exists = |slot: &Slot| match *slot {
+            Slot::Input(i) => i < self.inputs,
+            Slot::Constant(i) => i < self.constants.len(),
+            Slot::Temp(i) => i < self.temps,
+            Slot::Output(i) => i < self.outputs,
+        };
+        for (k, instruction) in self.instructions.iter().enumerate() {
+            let reads: Vec<&Slot> = match &instruction.op {
+                Op::Add(args) | Op::Mul(args) => args.iter().collect(),
+                Op::Powi(base, _) => vec![base],
+                Op::Powf(base, exponent) => vec![base, exponent],
+                Op::Call(_, arg) | Op::Copy(arg) => vec![arg],
+            };
+            if let Op::Powi(_, n) = instruction.op
+                && n.unsigned_abs() > i32::MAX as u64
+            {
+                return Err(format!("instruction {k} raises to the power {n}"));
+            }
+            let writable = matches!(instruction.target, Slot::Temp(_) | Slot::Output(_));
+            if !writable || !exists(&instruction.target) || !reads.into_iter().all(exists) {
+                return Err(format!(
+                    "instruction {k} touches a slot that does not exist or cannot be written"
+                ));
+            }
+        }
+        Ok(())
+    }
 }

@@ -23,7 +23,7 @@ pub mod sim;
 pub mod states;
 pub mod tree;
 
-pub use check::{Report, check};
+pub use check::{Report, can_name_a_parameter, check, is_safe_model_name};
 pub use diagnostic::{Diagnostic, Location, Place, Severity, SourceMap};
 pub use domain::{Domain, DomainRegistry, DomainTaken, Variable, VariableKind, builtin_domains};
 pub use format::{Loaded, Resolver, parse_model, parse_model_with, read_model_file, write_model};

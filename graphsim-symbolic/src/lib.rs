@@ -30,6 +30,9 @@ pub enum DeriveError {
     /// The symbolica worker could not run the derivation.
     #[error(transparent)]
     Worker(#[from] WorkerError),
+    /// The derivation made equations that do not fit together: a bug in graphsim.
+    #[error("internal error: {0}")]
+    Internal(#[from] graphsim_core::equations::InconsistentEquations),
 }
 
 impl DeriveError {
@@ -37,6 +40,7 @@ impl DeriveError {
         match self {
             DeriveError::Model(d) => d.clone(),
             DeriveError::Worker(e) => vec![Diagnostic::error("symbolica", e.to_string())],
+            DeriveError::Internal(e) => vec![Diagnostic::error("internal", e.to_string())],
         }
     }
 }
@@ -51,7 +55,7 @@ pub fn interpreted(model: &Model) -> Result<Simulation<InterpretedSystem>, Deriv
     };
     let equations = derive(graph)?;
     Ok(Simulation::new(
-        InterpretedSystem::new(equations),
+        InterpretedSystem::new(equations)?,
         graph.model().clone(),
     ))
 }
@@ -64,7 +68,10 @@ pub fn derive(graph: &Graph) -> Result<Equations, DeriveError> {
 /// Derives every mode's equations.
 pub fn derive_with(graph: &Graph, options: Options) -> Result<Equations, DeriveError> {
     let graph = graph.clone();
-    worker::run(move || derive::derive(&graph, options))?.map_err(DeriveError::Model)
+    let equations =
+        worker::run(move || derive::derive(&graph, options))?.map_err(DeriveError::Model)?;
+    equations.check_consistency()?;
+    Ok(equations)
 }
 
 /// Whether two expressions in graphsim's syntax are the same function of their names,

@@ -111,7 +111,8 @@ fn the_launch_runs_through_the_coupling_point_to_eighty_kilometres_an_hour() {
     }
     // The same equations through the interpreter.
     let graph = check(&model("driveline")).graph.unwrap();
-    let mut interpreted = InterpretedSystem::new(graphsim_symbolic::derive(&graph).unwrap());
+    let mut interpreted = InterpretedSystem::new(graphsim_symbolic::derive(&graph).unwrap())
+        .expect("consistent equations");
     let again = launch(&mut interpreted);
     let (a, b) = (run.last(), again.last());
     assert!((a.t - b.t).abs() < 1e-9);

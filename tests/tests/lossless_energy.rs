@@ -58,7 +58,7 @@ proptest! {
             // A graph whose storage is all dependent has no state of its own; skip it.
             return Ok(());
         };
-        let mut system = InterpretedSystem::new(equations);
+        let mut system = InterpretedSystem::new(equations).expect("consistent equations");
         let states = system.modes()[0].states.len();
         prop_assume!(states > 0);
         let initial: Vec<f64> = (0..states).map(|i| 0.3 + 0.2 * i as f64).collect();

@@ -82,7 +82,8 @@ fn generated_and_interpreted_runs_agree() {
     let equations = graphsim_symbolic::derive(&graph).unwrap();
     for scenario in ["paper-forward", "engine-braking"] {
         let mut generated = torque_converter::Simulator::default();
-        let mut interpreted = InterpretedSystem::new(equations.clone());
+        let mut interpreted =
+            InterpretedSystem::new(equations.clone()).expect("consistent equations");
         let a = run(&mut generated, scenario, Some((1e-8, 1e-10)), None);
         let b = run(&mut interpreted, scenario, Some((1e-8, 1e-10)), None);
         assert_eq!(a.events.len(), b.events.len(), "{scenario}: same events");

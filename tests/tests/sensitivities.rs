@@ -227,7 +227,8 @@ fn sensitivities_jump_where_the_rate_jumps() {
     let report = graphsim_core::check(&model);
     let graph = report.graph.expect("the model checks");
     let equations = graphsim_symbolic::derive(&graph).unwrap();
-    let interpreted = graphsim_core::sim::InterpretedSystem::new(equations);
+    let interpreted =
+        graphsim_core::sim::InterpretedSystem::new(equations).expect("consistent equations");
     let parameters = ["J", "b_low", "b_high", "w_c"];
     let mut system = SensitivitySystem::new(Box::new(interpreted.clone()), &parameters).unwrap();
     let mut plan = plan(&model, "spin-up", &interpreted).unwrap();
@@ -277,7 +278,8 @@ fn generated_and_interpreted_parameter_derivatives_agree() {
     let model = model("torque_converter");
     let graph = graphsim_core::check(&model).graph.unwrap();
     let mut interpreted =
-        graphsim_core::sim::InterpretedSystem::new(graphsim_symbolic::derive(&graph).unwrap());
+        graphsim_core::sim::InterpretedSystem::new(graphsim_symbolic::derive(&graph).unwrap())
+            .expect("consistent equations");
     let mut generated = torque_converter::Simulator::default();
     let np = generated.parameter_names().len();
     assert_eq!(interpreted.parameter_names(), generated.parameter_names());

@@ -25,6 +25,7 @@ fn stiff_ladder() -> InterpretedSystem {
         .build();
     let graph = check(&model).graph.expect("valid");
     InterpretedSystem::new(graphsim_symbolic::derive(&graph).expect("derives"))
+        .expect("consistent equations")
 }
 
 fn run(method: Method, rtol: f64) -> (Vec<f64>, u64) {

@@ -32,6 +32,8 @@ pub fn source(
     model_source: &str,
     origin: &str,
 ) -> Result<String, CodegenError> {
+    equations.check_consistency()?;
+    names::check_names(equations, model)?;
     let mut hoisted = Hoisted::default();
     let modes: Vec<ModeCode> = equations
         .modes

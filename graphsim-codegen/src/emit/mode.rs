@@ -498,32 +498,40 @@ fn sensitivity_function(m: &Mode<'_>, hoisted: &mut Hoisted) -> Emitted {
 
 fn sensitivity_arm(m: &Mode<'_>) -> TokenStream {
     let (ki, name, n) = (index(m.k), format_ident!("sensitivity_{}", m.k), m.n());
-    let np = index(m.sizes[2]);
     let count = index(m.mode.tapes.sensitivity.outputs);
     let column_count = index(m.mode.sensitivities.len());
-    let columns = m.mode.sensitivities.iter().map(|s| {
-        let i = m
-            .equations
-            .parameters
-            .iter()
-            .position(|p| p.name == s.parameter)
-            .expect("sensitivities are for the model's parameters");
-        index(i)
-    });
+    let columns = m
+        .equations
+        .sensitivity_parameters(m.mode)
+        .into_iter()
+        .map(index);
+    // Sizes are multiplied here, not in the generated code: with one state, `2 * 1`
+    // there would trip clippy's identity_op in the user's crate.
+    let states = m.sizes[0];
+    let (forcing_len, stride) = (index(states * m.sizes[2]), index(2 * states));
     let q_qdot_u = m.q_qdot_u();
+    // Without states there is no forcing to spread (and no chunk of length 0).
+    let spread = (states > 0).then(|| {
+        quote! {
+            let columns: [usize; #column_count] = [#(#columns),*];
+            for (forcing, column) in d.chunks_exact(#stride).zip(columns) {
+                let (rhs, mass) = forcing.split_at(#n);
+                if let Some(target) = out.chunks_exact_mut(#n).nth(column) {
+                    for ((o, a), b) in target.iter_mut().zip(rhs).zip(mass) {
+                        *o = a - b;
+                    }
+                }
+            }
+        }
+    });
     quote! {
         #ki => {
             #q_qdot_u
             let d = graphsim_core::sim::prefix_mut::<#count>("the forcing scratch", &mut self.values)?;
-            graphsim_core::sim::expect_len("the forcing", out.len(), #n * #np)?;
+            graphsim_core::sim::expect_len("the forcing", out.len(), #forcing_len)?;
             #name(t, q, qdot, u, &self.p, &self.pre, d, &mut self.tmp);
             out.fill(0.0);
-            let columns: [usize; #column_count] = [#(#columns),*];
-            for (slot, column) in columns.into_iter().enumerate() {
-                for j in 0..#n {
-                    out[column * #n + j] = d[2 * #n * slot + j] - d[2 * #n * slot + #n + j];
-                }
-            }
+            #spread
             Ok(())
         }
     }

@@ -1,5 +1,8 @@
 //! Names and literals in generated code.
 
+use crate::CodegenError;
+use graphsim_core::Model;
+use graphsim_core::equations::Equations;
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
@@ -50,6 +53,39 @@ const KEYWORDS: &[&str] = &[
     "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro",
     "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen",
 ];
+
+/// Refuses names that would not make valid Rust: [`field`] and the module's documentation
+/// trust what passes here.
+pub(super) fn check_names(equations: &Equations, model: &Model) -> Result<(), CodegenError> {
+    let refuse = |what, name: &str, why| {
+        Err(CodegenError::Name {
+            what,
+            name: name.to_owned(),
+            why,
+        })
+    };
+    if !graphsim_core::is_safe_model_name(&model.name) {
+        return refuse(
+            "the model name",
+            &model.name,
+            "names are letters, digits, `_` and `-`",
+        );
+    }
+    let mut seen = std::collections::HashSet::new();
+    for p in &equations.parameters {
+        if !graphsim_core::can_name_a_parameter(&p.name) {
+            return refuse(
+                "parameter",
+                &p.name,
+                "it is not an identifier, or is one Rust keeps even as a raw identifier",
+            );
+        }
+        if !seen.insert(p.name.as_str()) {
+            return refuse("parameter", &p.name, "two parameters have this name");
+        }
+    }
+    Ok(())
+}
 
 /// A parameter's name as a field of `Params`.
 pub(super) fn field(name: &str) -> proc_macro2::Ident {

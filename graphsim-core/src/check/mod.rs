@@ -9,6 +9,7 @@
 mod expressions;
 mod scenarios;
 mod scope;
+pub use scope::can_name_a_parameter;
 mod structure;
 mod suggest;
 

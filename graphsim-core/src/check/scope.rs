@@ -68,6 +68,13 @@ impl Context {
 /// no name at all: no parameter may have them.
 const NOT_A_FIELD: [&str; 5] = ["self", "Self", "super", "crate", "_"];
 
+/// Whether `name` can name a parameter: an identifier of expressions that generated code
+/// can make a field of `Params` (keywords become raw identifiers; `self` and its kin
+/// cannot).
+pub fn can_name_a_parameter(name: &str) -> bool {
+    expr::is_identifier(name) && !NOT_A_FIELD.contains(&name)
+}
+
 impl Checker<'_> {
     fn declare(&mut self, name: &str, meaning: Meaning, place: Place) {
         if !expr::is_identifier(name) {
@@ -107,7 +114,7 @@ impl Checker<'_> {
         self.scope.insert(expr::TIME.to_owned(), Meaning::Time);
         for (i, p) in model.parameters.iter().enumerate() {
             self.declare(&p.name, Meaning::Parameter, Place::Parameter(i));
-            if NOT_A_FIELD.contains(&p.name.as_str()) {
+            if expr::is_identifier(&p.name) && !can_name_a_parameter(&p.name) {
                 self.push(
                     Diagnostic::error(
                         "reserved-name",

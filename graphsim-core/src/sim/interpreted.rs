@@ -4,7 +4,9 @@ use super::{
     GuardInfo, HybridSystem, ImplicitSystem, ModeInfo, ParameterSensitivities, SparseLu,
     SystemError, TimeFunction, expect_len,
 };
-use crate::equations::{Equations, ModeEquations, ModeTapes, Tape, solve_mass};
+use crate::equations::{
+    Equations, InconsistentEquations, ModeEquations, ModeTapes, Tape, solve_mass,
+};
 
 /// Runs the equations IR directly, without generated code: for models just written.
 #[derive(Debug, Clone)]
@@ -43,7 +45,8 @@ fn mode_info(m: &ModeEquations) -> ModeInfo {
 
 impl InterpretedSystem {
     /// With the model's parameter values.
-    pub fn new(equations: Equations) -> InterpretedSystem {
+    pub fn new(equations: Equations) -> Result<InterpretedSystem, InconsistentEquations> {
+        equations.check_consistency()?;
         let parameters = equations.parameter_values();
         let modes: Vec<ModeInfo> = equations.modes.iter().map(mode_info).collect();
         let output_names = equations
@@ -60,23 +63,13 @@ impl InterpretedSystem {
         let sensitivity_parameters = equations
             .modes
             .iter()
-            .map(|m| {
-                m.sensitivities
-                    .iter()
-                    .map(|s| {
-                        parameter_names
-                            .iter()
-                            .position(|p| *p == s.parameter)
-                            .expect("sensitivities are for the model's parameters")
-                    })
-                    .collect()
-            })
+            .map(|m| equations.sensitivity_parameters(m))
             .collect();
         let factors = modes
             .iter()
             .map(|m| SparseLu::new(m.states.len(), &m.mass.entries))
             .collect();
-        InterpretedSystem {
+        Ok(InterpretedSystem {
             factors,
             equations,
             parameters,
@@ -88,7 +81,7 @@ impl InterpretedSystem {
             input: Vec::new(),
             temps: Vec::new(),
             out: Vec::new(),
-        }
+        })
     }
 
     pub fn equations(&self) -> &Equations {

@@ -53,16 +53,28 @@ pub(super) struct Symbols {
 }
 
 impl Symbols {
+    /// The symbols of a graph with these counts. Symbolica orders the terms of its
+    /// expressions by when their symbols were first made, and the process keeps every
+    /// symbol it has made: so that a model's derived equations (and generated code) do
+    /// not depend on the models the process derived before it, symbols are made in one
+    /// global order, by index first and role second, up to the largest count: symbol
+    /// (i, role) never exists before every (j < i, any role) does.
     pub(super) fn new(parameters: usize, inputs: usize, edges: usize) -> Symbols {
-        let symbol = |name: String| symbolica::symbol!(&name);
+        special_functions();
+        let symbol = |role: &str, i: usize| symbolica::symbol!(&format!("gs_{role}{i}"));
+        let time = symbolica::symbol!("gs_t");
+        let roles = ["p", "u", "x", "v"];
+        for i in 0..parameters.max(inputs).max(edges) {
+            for role in roles {
+                symbol(role, i);
+            }
+        }
         Symbols {
-            time: symbol("gs_t".to_owned()),
-            parameters: (0..parameters)
-                .map(|i| symbol(format!("gs_p{i}")))
-                .collect(),
-            inputs: (0..inputs).map(|i| symbol(format!("gs_u{i}"))).collect(),
-            primary: (0..edges).map(|e| symbol(format!("gs_x{e}"))).collect(),
-            derivative: (0..edges).map(|e| symbol(format!("gs_v{e}"))).collect(),
+            time,
+            parameters: (0..parameters).map(|i| symbol("p", i)).collect(),
+            inputs: (0..inputs).map(|i| symbol("u", i)).collect(),
+            primary: (0..edges).map(|e| symbol("x", e)).collect(),
+            derivative: (0..edges).map(|e| symbol("v", e)).collect(),
         }
     }
 }

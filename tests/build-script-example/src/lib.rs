@@ -12,6 +12,12 @@ graphsim_core::include_simulator!(
 );
 
 graphsim_core::include_simulator!(
+    /// An RC circuit whose parameters, input, outputs, nodes and edges are named by Rust
+    /// keywords.
+    pub mod keywords
+);
+
+graphsim_core::include_simulator!(
     /// An RC ladder of 300 stages, built in Rust and generated without a model file.
     pub mod rc_ladder = "rc_ladder_300"
 );

@@ -106,11 +106,13 @@ impl SystemSource {
         crate::symbolica_notice();
         let derived = graphsim_symbolic::derive(graph);
         graphsim_symbolic::release();
-        match derived {
-            Ok(equations) => Ok(SystemSource::Interpreted(Box::new(
-                graphsim_core::sim::InterpretedSystem::new(equations),
-            ))),
-            Err(e) => Err(model.refuse(&e.diagnostics())),
+        let system = derived.map_err(|e| e.diagnostics()).and_then(|equations| {
+            graphsim_core::sim::InterpretedSystem::new(equations)
+                .map_err(|e| vec![graphsim_core::Diagnostic::error("internal", e.to_string())])
+        });
+        match system {
+            Ok(system) => Ok(SystemSource::Interpreted(Box::new(system))),
+            Err(diagnostics) => Err(model.refuse(&diagnostics)),
         }
     }
 
