@@ -250,6 +250,50 @@ fn whole(place: &Place) -> Place {
 
 /// Renders diagnostics the way a compiler does: severity, code and message, then the
 /// file, line and column with the source line and a caret, then the edges and a hint.
+/// The most characters of a source line a diagnostic shows.
+const SHOWN_LINE: usize = 100;
+
+/// The part of `line` to show for a span from character `column` of `width`
+/// characters, with the caret's offset and width in what is shown: all of a short line,
+/// else a window that starts a little before the span, marked `…` where it cuts.
+fn window(line: &str, column: usize, width: usize) -> (String, usize, usize) {
+    let length = line.chars().count();
+    if length <= SHOWN_LINE {
+        return (line.to_owned(), column, width);
+    }
+    let start = column.saturating_sub(20).min(length - SHOWN_LINE);
+    let mut shown: String = line.chars().skip(start).take(SHOWN_LINE).collect();
+    let mut offset = column - start;
+    if start > 0 {
+        shown.insert(0, '…');
+        offset += 1;
+    }
+    if start + SHOWN_LINE < length {
+        shown.push('…');
+    }
+    (
+        shown,
+        offset,
+        width
+            .min((SHOWN_LINE + start).saturating_sub(column))
+            .max(1),
+    )
+}
+
+/// `text` to quote in a message: whole if short, else its start and end around `…`, so
+/// that a 100,000-character expression does not become a 100,000-character message.
+pub fn abbreviated(text: &str) -> std::borrow::Cow<'_, str> {
+    const HEAD: usize = 50;
+    const TAIL: usize = 20;
+    let length = text.chars().count();
+    if length <= HEAD + TAIL + 1 {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    let head: String = text.chars().take(HEAD).collect();
+    let tail: String = text.chars().skip(length - TAIL).collect();
+    std::borrow::Cow::Owned(format!("{head}…{tail} ({length} characters)"))
+}
+
 pub fn render(diagnostics: &[Diagnostic], source: Option<&SourceMap>) -> String {
     let mut out = String::new();
     for d in diagnostics {
@@ -273,13 +317,14 @@ pub fn render(diagnostics: &[Diagnostic], source: Option<&SourceMap>) -> String 
                     .next()
                     .map_or(1, |l| l.chars().count().max(1))
                     .min(line.chars().count().saturating_sub(loc.column - 1).max(1));
-                let _ = writeln!(out, "{} |", " ".repeat(gutter.len()));
-                let _ = writeln!(out, "{gutter} | {line}");
+                let (shown, offset, width) = window(line, loc.column - 1, width);
+                let margin = " ".repeat(gutter.len());
+                let _ = writeln!(out, "{margin} |");
+                let _ = writeln!(out, "{gutter} | {shown}");
                 let _ = writeln!(
                     out,
-                    "{} | {}{}",
-                    " ".repeat(gutter.len()),
-                    " ".repeat(loc.column - 1),
+                    "{margin} | {}{}",
+                    " ".repeat(offset),
                     "^".repeat(width)
                 );
             }

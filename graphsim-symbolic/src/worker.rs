@@ -73,25 +73,47 @@ fn say_on_stderr(holder: &LockHolder) {
 
 static OPTIONS: Mutex<Option<LockOptions>> = Mutex::new(None);
 
-/// Sets how long derivations wait for the lock and what they say while they wait. The
-/// default waits for `GRAPHSIM_LOCK_TIMEOUT` seconds if that is set, else as long as it
-/// takes, and says so on stderr.
+/// Sets how long derivations wait for the lock and what they say while they wait.
 pub fn set_lock_options(options: LockOptions) {
     *OPTIONS.lock().unwrap_or_else(PoisonError::into_inner) = Some(options);
 }
 
-fn lock_options() -> LockOptions {
-    if let Some(options) = *OPTIONS.lock().unwrap_or_else(PoisonError::into_inner) {
-        return options;
+impl Default for LockOptions {
+    /// Waits as long as it takes, and says so on stderr.
+    fn default() -> LockOptions {
+        LockOptions {
+            timeout: None,
+            on_wait: say_on_stderr,
+        }
     }
-    let timeout = std::env::var("GRAPHSIM_LOCK_TIMEOUT")
-        .ok()
-        .and_then(|s| s.trim().parse::<f64>().ok())
-        .filter(|s| s.is_finite() && *s >= 0.0)
-        .map(Duration::from_secs_f64);
-    LockOptions {
-        timeout,
-        on_wait: say_on_stderr,
+}
+
+impl LockOptions {
+    /// The default, with the timeout `GRAPHSIM_LOCK_TIMEOUT` gives in seconds where it
+    /// is set.
+    pub fn from_env() -> Result<LockOptions, WorkerError> {
+        let Some(text) = std::env::var_os("GRAPHSIM_LOCK_TIMEOUT") else {
+            return Ok(LockOptions::default());
+        };
+        let text = text.to_string_lossy();
+        let seconds = text
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|s| s.is_finite() && *s >= 0.0)
+            .ok_or_else(|| WorkerError::BadTimeout(text.clone().into_owned()))?;
+        Ok(LockOptions {
+            timeout: Some(Duration::from_secs_f64(seconds)),
+            ..LockOptions::default()
+        })
+    }
+}
+
+/// What [`set_lock_options`] set, else [`LockOptions::from_env`].
+fn lock_options() -> Result<LockOptions, WorkerError> {
+    match *OPTIONS.lock().unwrap_or_else(PoisonError::into_inner) {
+        Some(options) => Ok(options),
+        None => LockOptions::from_env(),
     }
 }
 
@@ -115,6 +137,8 @@ pub enum WorkerError {
         "gave up after {seconds} s waiting for the symbolica lock {holder} (GRAPHSIM_LOCK_TIMEOUT or --lock-timeout sets how long)"
     )]
     LockTimeout { holder: LockHolder, seconds: f64 },
+    #[error("GRAPHSIM_LOCK_TIMEOUT={0} is not a number of seconds, 0 or more")]
+    BadTimeout(String),
     #[error("cannot start the symbolica worker thread: {0}")]
     Spawn(String),
     #[error("the symbolic derivation failed unexpectedly: {0}")]
@@ -156,7 +180,7 @@ fn acquire_lock() -> Result<File, WorkerError> {
             path: path.clone(),
             message: e.to_string(),
         })?;
-    let options = lock_options();
+    let options = lock_options()?;
     let started = Instant::now();
     let mut told = false;
     loop {

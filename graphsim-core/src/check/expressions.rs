@@ -3,7 +3,7 @@
 
 use super::scope::{Context, Meaning};
 use super::{Checker, closest, did_you_mean};
-use crate::diagnostic::{Diagnostic, EdgeField, Place, TransducerField};
+use crate::diagnostic::{Diagnostic, EdgeField, Place, TransducerField, abbreviated};
 use crate::expr::{self, NameUse};
 use crate::model::*;
 use std::collections::HashSet;
@@ -27,7 +27,7 @@ impl Checker<'_> {
                 self.push(
                     Diagnostic::error(
                         "expression-syntax",
-                        format!("{what}: `{text}`: {}", e.message),
+                        format!("{what}: `{}`: {}", abbreviated(text), e.message),
                     )
                     .edges(edges.iter().copied())
                     .at(place)
@@ -50,18 +50,13 @@ impl Checker<'_> {
         for n in used {
             // `x / A` with a parameter A of value 0 divides by zero whatever the state.
             let divides = text[..n.offset].trim_end().ends_with('/');
-            if divides
-                && self
-                    .model
-                    .parameters
-                    .iter()
-                    .any(|p| p.name == n.name && p.value == 0.0)
-            {
+            if divides && self.zero_parameters.contains(n.name.as_str()) {
                 self.push(
                     Diagnostic::error(
                         "division-by-zero",
                         format!(
-                            "{what}: `{text}` divides by parameter `{}`, which is 0",
+                            "{what}: `{}` divides by parameter `{}`, which is 0",
+                            abbreviated(text),
                             n.name
                         ),
                     )
@@ -81,7 +76,7 @@ impl Checker<'_> {
                     self.push(
                         Diagnostic::error(
                             "unknown-name",
-                            format!("{what}: `{text}` uses `{}`, which is not a parameter, input, coefficient or variable{hint}", n.name),
+                            format!("{what}: `{}` uses `{}`, which is not a parameter, input, coefficient or variable{hint}", abbreviated(text), n.name),
                         )
                         .edges(edges.iter().copied())
                         .at(place.clone())
@@ -103,7 +98,8 @@ impl Checker<'_> {
                         Diagnostic::error(
                             "name-not-allowed",
                             format!(
-                                "{what}: `{text}` uses `{}`, {}; here it may use {allowed}",
+                                "{what}: `{}` uses `{}`, {}; here it may use {allowed}",
+                                abbreviated(text),
                                 n.name,
                                 meaning.describe()
                             ),

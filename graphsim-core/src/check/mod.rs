@@ -60,6 +60,8 @@ struct Checker<'m> {
     edge_index: HashMap<&'m str, usize>,
     /// Every name an expression may use, with what it is.
     scope: HashMap<String, Meaning>,
+    /// The parameters whose value is 0 (a division by one is refused).
+    zero_parameters: std::collections::HashSet<&'m str>,
 }
 
 /// Validates a model and, if it holds together, builds its graph, tree and matrices.
@@ -72,6 +74,12 @@ pub fn check(model: &Model) -> Report {
         node_index: HashMap::new(),
         edge_index: HashMap::new(),
         scope: HashMap::new(),
+        zero_parameters: model
+            .parameters
+            .iter()
+            .filter(|p| p.value == 0.0)
+            .map(|p| p.name.as_str())
+            .collect(),
     };
     c.model_name();
     c.domains();

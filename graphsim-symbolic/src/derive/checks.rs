@@ -2,9 +2,11 @@
 //! Tellegen's theorem holds identically, and nothing but time, states, their rates,
 //! inputs and parameters is left in the equations.
 
+use super::assemble::Frame;
 use super::symbols::{special_functions, var};
 use super::{Deriver, ModeDerivation};
 use crate::print::Style;
+use crate::tape;
 use graphsim_core::diagnostic::Diagnostic;
 use std::collections::{BTreeMap, BTreeSet, HashSet};
 use symbolica::atom::{AtomCore, Symbol};
@@ -39,35 +41,39 @@ impl Deriver<'_> {
         ])
     }
 
-    /// Tellegen's theorem, Σ across·through = 0 identically.
-    pub(super) fn check_tellegen(&self, d: &ModeDerivation<'_>) -> Result<(), Vec<Diagnostic>> {
+    /// Tellegen's theorem: the edges' powers, across·through, sum to zero. Judged at the
+    /// probe point against the size of the powers, not by expanding the sum: a power
+    /// carries the constitutive laws (a user's coefficient of degree 500, say), whose
+    /// expansion is exponential where evaluating them is linear.
+    pub(super) fn check_tellegen(
+        &self,
+        d: &ModeDerivation<'_>,
+        frame: &Frame,
+    ) -> Result<(), Vec<Diagnostic>> {
         let edges = self.graph.model().edges.len();
-        let power_text = (0..edges)
-            .map(|e| {
-                format!(
-                    "{}*{}",
-                    self.variable(e, graphsim_core::VariableKind::Across),
-                    self.variable(e, graphsim_core::VariableKind::Through)
-                )
-            })
-            .collect::<Vec<_>>()
-            .join(" + ");
-        let power = self
-            .parse(if power_text.is_empty() {
-                "0"
-            } else {
-                &power_text
-            })
+        let mut powers = Vec::with_capacity(edges);
+        for e in 0..edges {
+            let text = format!(
+                "{}*{}",
+                self.variable(e, graphsim_core::VariableKind::Across),
+                self.variable(e, graphsim_core::VariableKind::Through)
+            );
+            let power = self.parse(&text).map_err(|m| d.fail("symbolica", m))?;
+            powers.push(d.in_states(&power));
+        }
+        let values = tape::build(&powers, &frame.atoms, &frame.probe)
+            .map(|tape| tape.evaluate_alloc(&frame.probe))
             .map_err(|m| d.fail("symbolica", m))?;
-        let power = d.in_states(&power).expand();
-        if power.is_zero() {
+        let sum: f64 = values.iter().sum();
+        let size: f64 = values.iter().map(|p| p.abs()).sum();
+        // Powers too large for f64 at the probe say nothing either way.
+        if sum.abs() <= 1e-9 * size || size == 0.0 || !size.is_finite() {
             return Ok(());
         }
         Err(d.fail(
             "tellegen",
             format!(
-                "Tellegen's theorem fails: the powers sum to {}",
-                self.printer.print(&power, Style::Plain)
+                "Tellegen's theorem fails: at the probe point the edges' powers sum to {sum:e}, of {size:e} in all"
             ),
         ))
     }

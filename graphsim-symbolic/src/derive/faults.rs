@@ -9,6 +9,7 @@ use super::symbols::{error, internal_token, var};
 use crate::print::Style;
 use crate::tape;
 use graphsim_core::CoefficientValue;
+use graphsim_core::diagnostic::abbreviated;
 use graphsim_core::diagnostic::{Diagnostic, EdgeField, Place, TransducerField};
 use graphsim_core::expr::{self, TokenClass};
 use std::collections::HashSet;
@@ -22,10 +23,15 @@ impl Deriver<'_> {
         let mut check = |what: String, source: &str, place: Place, edges: Vec<String>| {
             if let Some(problem) = self.fault_in(source) {
                 found.push(
-                    error("numeric-fault", format!("{what}: `{source}` {problem}"))
-                        .edges(edges)
-                        .at(place)
-                        .help("change the parameters (or the expression) so that it is defined for them"),
+                    error(
+                        "numeric-fault",
+                        format!("{what}: `{}` {problem}", abbreviated(source)),
+                    )
+                    .edges(edges)
+                    .at(place)
+                    .help(
+                        "change the parameters (or the expression) so that it is defined for them",
+                    ),
                 );
             }
         };
@@ -106,11 +112,20 @@ impl Deriver<'_> {
         match view {
             AtomView::Pow(p) => {
                 let (base, exponent) = p.get_base_exp();
-                let negative = exponent.to_owned().to_string().starts_with('-');
-                if negative && fixed(base) && self.value_of(base) == Some(0.0) {
+                let exponent = exponent.to_owned().to_string();
+                let base_value = fixed(base).then(|| self.value_of(base)).flatten();
+                if exponent.starts_with('-') && base_value == Some(0.0) {
                     return Some(format!(
                         "divides by `{}`, which is 0 with the model's parameters",
                         self.show(base)
+                    ));
+                }
+                // A fractional power (sqrt is x^(1/2)) of a negative number is not real.
+                if exponent.contains('/') && base_value.is_some_and(|v| v < 0.0) {
+                    return Some(format!(
+                        "takes a fractional power ({exponent}) of `{}`, which is {} with the model's parameters",
+                        self.show(base),
+                        base_value.unwrap_or(f64::NAN)
                     ));
                 }
             }

@@ -229,7 +229,7 @@ impl<'g> Deriver<'g> {
             .collect();
         let rows = self.reduce(&mut d, residuals)?;
         let layout = self.assemble(&mut d, rows)?;
-        self.check_tellegen(&d)?;
+        self.check_tellegen(&d, &layout)?;
         self.outputs(&mut d)?;
         self.guards(&mut d)?;
         let derivatives = self.derivatives(&d);

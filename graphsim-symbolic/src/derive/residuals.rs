@@ -2,6 +2,7 @@
 
 use super::symbols::{error, special_functions};
 use super::{Deriver, ModeDerivation};
+use graphsim_core::diagnostic::abbreviated;
 use graphsim_core::diagnostic::{Diagnostic, EdgeField, Place};
 use graphsim_core::{Law, PortLaw, Quantity, ValueRule, VariableKind};
 use symbolica::atom::Atom;
@@ -21,7 +22,7 @@ impl Deriver<'_> {
                 Box::new(
                     error(
                         "expression",
-                        format!("edge {} value `{source}`: {m}", edge.id),
+                        format!("edge {} value `{}`: {m}", edge.id, abbreviated(source)),
                     )
                     .edges([edge.id.as_str()])
                     .at(Place::Edge(e, EdgeField::Value)),
@@ -120,7 +121,11 @@ impl Deriver<'_> {
                 Err(m) => {
                     problems.push(error(
                         "expression",
-                        format!("transducer `{}` value `{}`: {m}", tr.id, tr.value),
+                        format!(
+                            "transducer `{}` value `{}`: {m}",
+                            tr.id,
+                            abbreviated(&tr.value)
+                        ),
                     ));
                     continue;
                 }

@@ -6,6 +6,7 @@
 //! equations make it.
 
 use super::Deriver;
+use graphsim_core::diagnostic::abbreviated;
 use graphsim_core::diagnostic::{Diagnostic, Place};
 use graphsim_core::expr::{self, TokenClass};
 use graphsim_core::{CoefficientValue, Mode, VariableKind};
@@ -221,7 +222,8 @@ impl Deriver<'_> {
     }
 
     pub(super) fn parse(&self, text: &str) -> Result<Atom, String> {
-        symbolica::try_parse!(text).map_err(|e| format!("symbolica cannot read `{text}`: {e}"))
+        symbolica::try_parse!(text)
+            .map_err(|e| format!("symbolica cannot read `{}`: {e}", abbreviated(text)))
     }
 
     /// A user expression of a mode, read: rewritten and parsed.
@@ -305,7 +307,7 @@ impl Deriver<'_> {
                     Err(message) => diagnostics.push(
                         error(
                             "expression",
-                            format!("coefficient `{}`: `{source}`: {message}", c.name),
+                            format!("coefficient `{}`: `{}`: {message}", c.name, abbreviated(source)),
                         )
                         .at(Place::Coefficient(i, None)),
                     ),
@@ -331,8 +333,8 @@ pub fn identical(a: &str, b: &str) -> Result<bool, String> {
             TokenClass::Number | TokenClass::Function => internal_token(class, token),
             TokenClass::Name => format!("gs_n_{token}"),
         })
-        .map_err(|e| format!("`{text}`: {e}"))?;
-        symbolica::try_parse!(&internal).map_err(|e| format!("`{text}`: {e}"))
+        .map_err(|e| format!("`{}`: {e}", abbreviated(text)))?;
+        symbolica::try_parse!(&internal).map_err(|e| format!("`{}`: {e}", abbreviated(text)))
     };
     special_functions();
     let difference = read(a)? - read(b)?;

@@ -42,7 +42,7 @@ pub fn run(args: &EquationsArgs) -> anyhow::Result<ExitCode> {
     graphsim_symbolic::release();
     let equations = match derived {
         Ok(e) => e,
-        Err(e) => return Ok(graph.refuse(&e.diagnostics())),
+        Err(e) => return Ok(crate::input::derivation_failed(&e, &graph.source)),
     };
     let modes: Vec<&ModeEquations> = match &args.mode {
         None => equations.modes.iter().collect(),

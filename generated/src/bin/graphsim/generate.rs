@@ -32,9 +32,24 @@ pub fn run(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
     graphsim_symbolic::release();
     let source = match generated {
         Ok(s) => s,
-        Err(e) => {
+        Err(graphsim_codegen::CodegenError::Derive { path, source }) => {
+            let map = graphsim_core::read_model_file(&path).source;
+            return Ok(crate::input::derivation_failed(&source, &map));
+        }
+        Err(e @ graphsim_codegen::CodegenError::Io { .. }) => {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::from(crate::EXIT_IO));
+        }
+        Err(
+            e @ (graphsim_codegen::CodegenError::Model { .. }
+            | graphsim_codegen::CodegenError::Name { .. }),
+        ) => {
             eprintln!("error: {e}");
             return Ok(ExitCode::from(EXIT_BAD_INPUT));
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::FAILURE);
         }
     };
     write_or_print(args.out.as_deref(), &source)?;

@@ -147,6 +147,32 @@ impl std::ops::Deref for ModelInput {
     }
 }
 
+/// Says why a derivation failed and gives the exit code for it: the model's fault (2,
+/// with its diagnostics placed in the file), the lock's timeout (5), a lock file that
+/// cannot be opened (4), or a fault in graphsim itself (1).
+pub fn derivation_failed(
+    error: &graphsim_symbolic::DeriveError,
+    source: &graphsim_core::SourceMap,
+) -> std::process::ExitCode {
+    use graphsim_symbolic::{DeriveError, WorkerError};
+    let code = match error {
+        DeriveError::Model(diagnostics) => {
+            eprint!(
+                "{}",
+                graphsim_core::diagnostic::render(diagnostics, Some(source))
+            );
+            return std::process::ExitCode::from(crate::EXIT_BAD_INPUT);
+        }
+        DeriveError::Worker(WorkerError::LockTimeout { .. }) => crate::EXIT_LOCK_TIMEOUT,
+        DeriveError::Worker(WorkerError::LockFile { .. } | WorkerError::Lock { .. }) => {
+            crate::EXIT_IO
+        }
+        _ => 1,
+    };
+    eprintln!("error: {error}");
+    std::process::ExitCode::from(code)
+}
+
 impl ModelInput {
     /// Prints diagnostics found after checking (the derivation's) with their file, line
     /// and column, and gives the bad-input exit code.

@@ -26,8 +26,23 @@ pub const EXIT_NUMERICAL: u8 = 3;
 /// be delivered.
 pub const EXIT_IO: u8 = 4;
 
+/// Exit code when the symbolica lock, held by another process, was not had within
+/// `--lock-timeout` (or `GRAPHSIM_LOCK_TIMEOUT`).
+pub const EXIT_LOCK_TIMEOUT: u8 = 5;
+
 /// Exit code when standard output's reader went away (`| head`): 128 + SIGPIPE.
 pub const EXIT_PIPE: u8 = 141;
+
+/// A number as a message shows it: plain where that is short, else in scientific form
+/// (`1e-300`, not three hundred zeros).
+pub fn number(x: f64) -> String {
+    let magnitude = x.abs();
+    if magnitude != 0.0 && !(1e-4..1e15).contains(&magnitude) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
 
 #[derive(Debug, Parser)]
 #[command(
@@ -111,19 +126,16 @@ fn configure(cli: &Cli) -> Result<(), String> {
             .map_err(|e| format!("--limit {assignment}: {e}"))?;
     }
     graphsim_core::Limits::set(limits);
+    let mut lock = graphsim_symbolic::LockOptions::from_env().map_err(|e| e.to_string())?;
     if let Some(seconds) = cli.lock_timeout {
         if !(seconds.is_finite() && seconds >= 0.0) {
             return Err(format!(
                 "--lock-timeout {seconds} must be a number of seconds, 0 or more"
             ));
         }
-        graphsim_symbolic::set_lock_options(graphsim_symbolic::LockOptions {
-            timeout: Some(std::time::Duration::from_secs_f64(seconds)),
-            on_wait: |holder| {
-                eprintln!("graphsim: waiting for the symbolica lock {holder}");
-            },
-        });
+        lock.timeout = Some(std::time::Duration::from_secs_f64(seconds));
     }
+    graphsim_symbolic::set_lock_options(lock);
     Ok(())
 }
 

@@ -2,7 +2,7 @@
 
 use crate::input::{ModelInput, SystemSource, load_checked};
 use crate::output::{check_dir, check_file, write_file};
-use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL, out, outln};
+use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL, number, out, outln};
 use graphsim_core::sim::{
     EventKind, HybridSystem, Method, Plan, SimError, Trajectory, plan, simulate,
 };
@@ -54,22 +54,26 @@ impl SolverArgs {
         ] {
             if let Some(v) = value {
                 if !(v.is_finite() && v > 0.0) {
-                    return Err(format!("{flag} {v} must be a positive number"));
+                    return Err(format!("{flag} {} must be a positive number", number(v)));
                 }
                 *slot = v;
             }
         }
         if let Some(step) = self.output_step {
             if !(step.is_finite() && step > 0.0) {
-                return Err(format!("--output-step {step} must be a positive number"));
+                return Err(format!(
+                    "--output-step {} must be a positive number",
+                    number(step)
+                ));
             }
             let points = (plan.t_end - plan.t_start) / step + 1.0;
             let limits = graphsim_core::Limits::current();
             if points > limits.grid_points as f64 {
                 return Err(format!(
-                    "--output-step {step} gives {points:.3e} grid points over the scenario's {} s, more than the limit of {} \
+                    "--output-step {} gives {points:.3e} grid points over the scenario's {} s, more than the limit of {} \
                      (a larger step, or --limit grid_points=N)",
-                    plan.t_end - plan.t_start,
+                    number(step),
+                    number(plan.t_end - plan.t_start),
                     limits.grid_points
                 ));
             }
