@@ -54,6 +54,28 @@ fn rows() -> Vec<Row> {
         ("initial state with NaN", Ok(replaced("initial = { omega = 0, tau_k = 0 }", "initial = { omega = nan, tau_k = 0 }")), run("step"), 2, "the initial value of `omega` is not a finite number"),
         ("input that blows up", Ok(replaced("inputs = { F = { step = { before = 0, after = 1, at = 0.1 } } }", "inputs = { F = { expr = \"exp(exp(exp(t)))\" } }")), run("step"), 3, "in mode default, state"),
         ("too many steps", Ok(replaced("rtol = 1e-8", "rtol = 1e-8, max_steps = 20")), run("step"), 3, "more than 20 steps were needed; stopped at t ="),
+        // Beyond what a model or a flag may ask for: refused before the work starts.
+        ("expression nested 100,000 deep", Ok(replaced("value = \"c\"", &format!("value = \"{}c{}\"", "(".repeat(100_000), ")".repeat(100_000)))), check(), 2, "the expression is nested more than 200 deep"),
+        ("number out of range", Ok(replaced("value = \"c\"", "value = \"c*1e999\"")), check(), 2, "`1e999` is out of the range of numbers graphsim computes with"),
+        ("huge exponent", Ok(replaced("value = \"c\"", "value = \"c*omega^1000\"")), check(), 2, "the exponent 1000 is larger than 100"),
+        ("switches multiplying into too many modes", Ok(format!("{}{}", fig2(), (0..11).map(|i| format!("\n[[switch]]\nname = \"s{i}\"\ncondition = \"omega\"\nmodes = [\"up\", \"down\"]\n")).collect::<String>())), check(), 2, "the number of modes is 2048, more than the limit of 1024"),
+        ("model name with a path in it", Ok(replaced("name = \"rotational_msd\"", "name = \"../../x\"")), check(), 2, "the model's name `../../x` can only have letters, digits, `_` and `-`"),
+        ("parameter named self", Ok(replaced("c = { value = 0.8", "self = { value = 1.0 }\nc = { value = 0.8").replacen("value = \"c\"", "value = \"c*self\"", 1)), check(), 2, "`self` cannot name a parameter"),
+        ("division by an expression that is 0", Ok(replaced("value = \"c\"", "value = \"c/(k-20)\"")), equations(), 2, "divides by `-20 + k`, which is 0 with the model's parameters"),
+        ("log of a negative number", Ok(replaced("value = \"c\"", "value = \"c*log(k - 21)\"")), equations(), 2, "takes the log of `-21 + k`, which is -1 with the model's parameters"),
+        ("square root of a negative number", Ok(replaced("value = \"c\"", "value = \"c + sqrt(k - 21)\"")), equations(), 2, "takes a fractional power (1/2) of `-21 + k`, which is -1"),
+        ("coefficients that expand without end", Ok(format!("{}\n[coefficients]\nc0 = {{ value = \"omega\" }}\n{}", replaced("value = \"c\"", "value = \"c*c30\""), (1..=30).map(|i| format!("c{i} = {{ value = \"c{j}*c{j} + c{j}\" }}\n", j = i - 1)).collect::<String>())), equations(), 2, "written out with its coefficients it is more than 16777216 bytes"),
+        ("file too large", Ok(fig2()), vec!["--limit", "file_bytes=100"], 2, "its size in bytes is"),
+        ("model too large", Ok(fig2()), vec!["--limit", "edges=3"], 2, "the number of edges (includes joined) is 5, more than the limit of 3"),
+        ("unknown limit", Err("rotational_msd"), vec!["--limit", "nonsense=3"], 2, "`nonsense` is not a limit; the limits are file_bytes"),
+        ("output grid too fine", Err("rotational_msd"), vec!["@simulate", "--scenario", "step", "--output-step", "1e-300"], 2, "--output-step 1e-300 gives 1.000e301 grid points"),
+        ("scenario asking for too many steps", Ok(replaced("rtol = 1e-8", "rtol = 1e-8, max_steps = 10000000000")), run("step"), 2, "the steps a run may take (max_steps) is 10000000000, more than the limit of 1000000000"),
+        ("too many repeats", Err("rotational_msd"), vec!["@simulate", "--scenario", "step", "--repeat", "100000000000"], 2, "--repeat is 100000000000, more than the limit of 1000000"),
+        ("characteristic of too many points", Err("torque_converter"), vec!["@characteristic", "--ratios", "0:1:1000000000"], 2, "number of points is 1000000000, more than the limit of 100000"),
+        ("family of too many stages", Err("rc-ladder"), vec!["@family", "--stages", "100000000"], 2, "--stages is 100000000, more than the limit of 100000"),
+        ("sweep of too many runs", Err("torque_converter"), vec!["@sweep", "--scenario", "paper-forward", "--param", "Rp=0.1:0.2:100000", "--param", "It=0.8:1.0:100000"], 2, "the sweep's number of runs (the product of its --param steps) is 10000000000"),
+        ("too many threads", Err("torque_converter"), vec!["@sweep", "--scenario", "paper-forward", "--param", "Rp=0.1:0.2:2", "--jobs", "100000"], 2, "--jobs is 100000, more than the limit of 1024"),
+        ("sweep whose every run fails", Ok(replaced("rtol = 1e-8", "rtol = 1e-8, max_steps = 20")), vec!["@sweep", "--scenario", "step", "--param", "c=0.5:0.8:3", "--out", "/dev/null"], 3, "every run of the sweep failed"),
     ]
 }
 

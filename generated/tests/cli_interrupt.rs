@@ -68,3 +68,33 @@ fn killing_a_run_mid_write_leaves_no_partial_output() {
     }
     assert!(interrupted > 0, "some runs were interrupted");
 }
+
+/// SIGHUP, SIGINT and SIGTERM end a run with 128 plus the signal's number, as shells
+/// report them, whatever the run was doing.
+#[test]
+fn each_signal_exits_with_its_conventional_code() {
+    for (signal, code) in [("HUP", 129), ("INT", 130), ("TERM", 143)] {
+        let child = common::graphsim()
+            .args([
+                "simulate",
+                "torque_converter",
+                "--scenario",
+                "paper-forward",
+                "--repeat",
+                "100000",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(300));
+        let _ = Command::new("kill")
+            .arg(format!("-{signal}"))
+            .arg(child.id().to_string())
+            .status();
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(code), "SIG{signal}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+}

@@ -103,6 +103,8 @@ pub enum LimitError {
     Unknown(String),
     #[error("limit `{name}`: `{value}` is not a whole number of at least 1")]
     Value { name: String, value: String },
+    #[error("{key}={value}: a limit is a whole number of at least 1")]
+    Environment { key: String, value: String },
 }
 
 static CURRENT: RwLock<Option<Limits>> = RwLock::new(None);
@@ -144,7 +146,13 @@ impl Limits {
         for (name, _) in NAMES {
             let key = format!("GRAPHSIM_LIMIT_{}", name.to_ascii_uppercase());
             if let Some(value) = std::env::var_os(&key) {
-                limits.parse_assignment(&format!("{name}={}", value.to_string_lossy()))?;
+                let value = value.to_string_lossy();
+                limits
+                    .parse_assignment(&format!("{name}={value}"))
+                    .map_err(|_| LimitError::Environment {
+                        key,
+                        value: value.into_owned(),
+                    })?;
             }
         }
         Ok(limits)

@@ -37,23 +37,25 @@ pub struct Loaded {
 /// more than that (a device or a growing file ends at the limit too).
 pub fn read_bounded(path: &Path) -> std::io::Result<Vec<u8>> {
     use std::io::Read as _;
-    let limit = crate::Limits::current().file_bytes;
+    let limits = crate::Limits::current();
+    let limit = limits.file_bytes;
+    let over = |size: u64, what: String| {
+        let over = limits.check("file_bytes", what, size).err();
+        std::io::Error::other(over.map_or_else(String::new, |o| o.to_string()))
+    };
+    let file = std::fs::File::open(path)?;
+    // A regular file says its size; a pipe or a device is read up to one byte past it.
+    let size = file.metadata().map_or(0, |m| m.len());
+    if size > limit {
+        return Err(over(size, "its size in bytes".to_owned()));
+    }
     let mut bytes = Vec::new();
-    std::fs::File::open(path)?
-        .take(limit.saturating_add(1))
-        .read_to_end(&mut bytes)?;
+    file.take(limit.saturating_add(1)).read_to_end(&mut bytes)?;
     if bytes.len() as u64 > limit {
-        let over = crate::Limits::current()
-            .check(
-                "file_bytes",
-                format!("{}'s size", path.display()),
-                bytes.len() as u64,
-            )
-            .expect_err("over the limit");
-        return Err(std::io::Error::other(format!(
-            "{} (read stopped there)",
-            over
-        )));
+        return Err(over(
+            bytes.len() as u64,
+            "the number of bytes it gives".to_owned(),
+        ));
     }
     Ok(bytes)
 }
@@ -130,7 +132,7 @@ pub fn parse_model_with(path: &Path, text: &str, resolve: Resolver<'_>) -> Loade
     if let Some(model) = &loaded.model
         && let Err(over) = crate::Limits::current().check(
             "edges",
-            "the number of edges, includes joined",
+            "the number of edges (includes joined)",
             model.edges.len() as u64,
         )
     {

@@ -480,7 +480,7 @@ fn check_sizes(setup: &RunSetup<'_>, outputs: usize) -> Result<(), SimError> {
     let limits = crate::Limits::current();
     limits.check(
         "steps",
-        "the steps a run may take",
+        "the steps a run may take (max_steps)",
         setup.settings.max_steps,
     )?;
     if let Some(step) = setup.settings.output_step {
