@@ -123,3 +123,25 @@ fn every_bad_input_gets_its_message_and_exit_code() {
         }
     }
 }
+
+/// The README's table and these rows are one list: the same cases, in the same order,
+/// with the same exit codes.
+#[test]
+fn the_readme_table_lists_every_row() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let table: Vec<(String, i32)> = readme
+        .lines()
+        .skip_while(|l| !l.starts_with("| bad input | command | exit |"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| {
+            let cells: Vec<&str> = l.split('|').map(str::trim).collect();
+            (cells[1].to_owned(), cells[3].parse().unwrap())
+        })
+        .collect();
+    let rows: Vec<(String, i32)> = rows()
+        .into_iter()
+        .map(|(row, _, _, code, _)| (row.to_owned(), code))
+        .collect();
+    assert_eq!(table, rows);
+}

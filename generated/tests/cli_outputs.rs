@@ -18,6 +18,21 @@ fn run_in(dir: &Path, args: &[&str]) -> Output {
         .expect("graphsim runs")
 }
 
+/// The Fig. 2 model's step response written to `out`.
+fn step_response_to(dir: &Path, out: &str) -> Output {
+    run_in(
+        dir,
+        &[
+            "simulate",
+            "rotational_msd",
+            "--scenario",
+            "step",
+            "--out",
+            out,
+        ],
+    )
+}
+
 fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
@@ -137,17 +152,7 @@ fn devices_and_pipes_are_written_through_not_replaced() {
         Path::new("/dev/null").to_owned()
     };
     let device_arg = device.display().to_string();
-    let out = run_in(
-        &dir,
-        &[
-            "simulate",
-            "rotational_msd",
-            "--scenario",
-            "step",
-            "--out",
-            &device_arg,
-        ],
-    );
+    let out = step_response_to(&dir, &device_arg);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(
         std::fs::metadata(&device)
@@ -168,17 +173,7 @@ fn devices_and_pipes_are_written_through_not_replaced() {
         let fifo = fifo.clone();
         std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
     };
-    let out = run_in(
-        &dir,
-        &[
-            "simulate",
-            "rotational_msd",
-            "--scenario",
-            "step",
-            "--out",
-            "fifo",
-        ],
-    );
+    let out = step_response_to(&dir, "fifo");
     assert!(out.status.success(), "{}", stderr(&out));
     let text = reader.join().unwrap();
     assert!(
@@ -194,17 +189,7 @@ fn a_symlink_is_followed_to_its_file_or_refused_when_it_dangles() {
     let dir = common::scratch("symlinks");
     std::fs::write(dir.join("earlier.csv"), "EARLIER\n").unwrap();
     std::os::unix::fs::symlink("earlier.csv", dir.join("link.csv")).unwrap();
-    let out = run_in(
-        &dir,
-        &[
-            "simulate",
-            "rotational_msd",
-            "--scenario",
-            "step",
-            "--out",
-            "link.csv",
-        ],
-    );
+    let out = step_response_to(&dir, "link.csv");
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(
         std::fs::symlink_metadata(dir.join("link.csv"))
@@ -219,17 +204,7 @@ fn a_symlink_is_followed_to_its_file_or_refused_when_it_dangles() {
     );
 
     std::os::unix::fs::symlink("nowhere/x.csv", dir.join("dangling.csv")).unwrap();
-    let out = run_in(
-        &dir,
-        &[
-            "simulate",
-            "rotational_msd",
-            "--scenario",
-            "step",
-            "--out",
-            "dangling.csv",
-        ],
-    );
+    let out = step_response_to(&dir, "dangling.csv");
     assert_refused(&out, 2, "is a symlink to nothing");
     assert!(!dir.join("nowhere").exists());
 }

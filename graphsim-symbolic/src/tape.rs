@@ -13,7 +13,7 @@ fn slot(s: &SymSlot) -> Slot {
     }
 }
 
-fn function(name: &str) -> Result<Function, String> {
+pub(crate) fn function(name: &str) -> Result<Function, String> {
     Ok(match name {
         "sin" => Function::Sin,
         "cos" => Function::Cos,

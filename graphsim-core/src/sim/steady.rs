@@ -588,6 +588,10 @@ mod tests {
                 claimed_slope,
             }
         }
+
+        fn f(&self, q: &[f64]) -> f64 {
+            self.target - q[0]
+        }
     }
 
     impl HybridSystem for Line {
@@ -617,7 +621,7 @@ mod tests {
             _: &[f64],
             qdot: &mut [f64],
         ) -> Result<(), SystemError> {
-            qdot[0] = self.target - q[0];
+            qdot[0] = self.f(q);
             Ok(())
         }
         fn outputs(
@@ -647,7 +651,7 @@ mod tests {
             f: &mut [f64],
         ) -> Result<(), SystemError> {
             m[0] = 1.0;
-            f[0] = self.target - q[0];
+            f[0] = self.f(q);
             Ok(())
         }
         fn jacobians(

@@ -5,23 +5,30 @@
 //! switch or output that wrote it, with the expression.
 
 use super::Deriver;
-use super::symbols::{error, internal_token, var};
+use super::symbols::{error, internal_token};
 use crate::print::Style;
 use crate::tape;
 use graphsim_core::CoefficientValue;
 use graphsim_core::diagnostic::abbreviated;
 use graphsim_core::diagnostic::{Diagnostic, EdgeField, Place, TransducerField};
 use graphsim_core::expr::{self, TokenClass};
-use std::collections::HashSet;
-use symbolica::atom::{Atom, AtomCore, AtomView, Symbol};
+use std::collections::HashMap;
+use symbolica::atom::{Atom, AtomView, Symbol};
 
 impl Deriver<'_> {
     /// Every user expression checked for the faults above.
     pub(super) fn numeric_faults(&self) -> Vec<Diagnostic> {
         let model = self.graph.model();
+        let values: HashMap<Symbol, f64> = self
+            .symbols
+            .parameters
+            .iter()
+            .zip(&model.parameters)
+            .map(|(&s, p)| (s, p.value))
+            .collect();
         let mut found = Vec::new();
         let mut check = |what: String, source: &str, place: Place, edges: Vec<String>| {
-            if let Some(problem) = self.fault_in(source) {
+            if let Some(problem) = self.fault_in(source, &values) {
                 found.push(
                     error(
                         "numeric-fault",
@@ -87,8 +94,7 @@ impl Deriver<'_> {
 
     /// What is wrong with an expression for the model's parameters, if anything. Names
     /// other than parameters stand for themselves: what depends on them is not judged.
-    fn fault_in(&self, source: &str) -> Option<String> {
-        let parameters: HashSet<Symbol> = self.symbols.parameters.iter().copied().collect();
+    fn fault_in(&self, source: &str, values: &HashMap<Symbol, f64>) -> Option<String> {
         let text = expr::rewrite(source, |class, token| match class {
             TokenClass::Number | TokenClass::Function => internal_token(class, token),
             TokenClass::Name => match self.names.get(token) {
@@ -98,87 +104,151 @@ impl Deriver<'_> {
         })
         .ok()?;
         let atom = self.parse(&text).ok()?;
-        self.fault_at(atom.as_view(), &parameters)
+        match self.judge(atom.as_view(), values) {
+            Err(Fault { part, problem }) if part.as_view() == atom.as_view() => Some(problem),
+            Err(Fault { part, problem }) => Some(format!(
+                "has `{}`, which {problem}",
+                self.show(part.as_view())
+            )),
+            Ok(value) => value
+                .filter(|v| !v.is_finite())
+                .map(|v| format!("is {v} with the model's parameters")),
+        }
     }
 
-    /// A fault in `view` or below it.
-    fn fault_at(&self, view: AtomView<'_>, parameters: &HashSet<Symbol>) -> Option<String> {
-        let fixed = |v: AtomView<'_>| {
-            v.to_owned()
-                .get_all_symbols(false)
-                .iter()
-                .all(|s| parameters.contains(s))
+    /// The value of `view` with the model's parameters where it depends on nothing
+    /// else, or the first fault in it, innermost first. One pass from the leaves up, so
+    /// that a large expression costs its size, not its size squared.
+    fn judge(
+        &self,
+        view: AtomView<'_>,
+        values: &HashMap<Symbol, f64>,
+    ) -> Result<Option<f64>, Fault> {
+        let fault = |part: AtomView<'_>, problem: String| Fault {
+            part: part.to_owned(),
+            problem,
         };
-        match view {
+        let parts = children(view)
+            .into_iter()
+            .map(|child| {
+                let value = self.judge(child, values)?;
+                match value {
+                    Some(v) if !v.is_finite() => {
+                        Err(fault(child, format!("is {v} with the model's parameters")))
+                    }
+                    _ => Ok(value),
+                }
+            })
+            .collect::<Result<Vec<Option<f64>>, Fault>>()?;
+        let all: Option<Vec<f64>> = parts.iter().copied().collect();
+        Ok(match view {
+            AtomView::Num(_) => number(view),
+            AtomView::Var(v) => values.get(&v.get_symbol()).copied(),
+            AtomView::Add(_) => all.map(|a| a.iter().sum()),
+            AtomView::Mul(_) => all.map(|a| a.iter().product()),
             AtomView::Pow(p) => {
-                let (base, exponent) = p.get_base_exp();
-                let exponent = exponent.to_owned().to_string();
-                let base_value = fixed(base).then(|| self.value_of(base)).flatten();
-                if exponent.starts_with('-') && base_value == Some(0.0) {
-                    return Some(format!(
-                        "divides by `{}`, which is 0 with the model's parameters",
-                        self.show(base)
+                let (base_view, exponent_view) = p.get_base_exp();
+                let shown = exponent_view.to_owned().to_string();
+                let (base, exponent) = (parts[0], parts[1]);
+                if oversized(base_view, &shown) {
+                    return Err(fault(
+                        view,
+                        format!(
+                            "raises `{}` to the power {shown} once its factors are gathered, more than {}, the most graphsim takes",
+                            self.show(base_view),
+                            expr::MAX_POWER
+                        ),
+                    ));
+                }
+                if shown.starts_with('-') && base == Some(0.0) {
+                    return Err(fault(
+                        view,
+                        format!(
+                            "divides by `{}`, which is 0 with the model's parameters",
+                            self.show(base_view)
+                        ),
                     ));
                 }
                 // A fractional power (sqrt is x^(1/2)) of a negative number is not real.
-                if exponent.contains('/') && base_value.is_some_and(|v| v < 0.0) {
-                    return Some(format!(
-                        "takes a fractional power ({exponent}) of `{}`, which is {} with the model's parameters",
-                        self.show(base),
-                        base_value.unwrap_or(f64::NAN)
+                if shown.contains('/') && base.is_some_and(|v| v < 0.0) {
+                    return Err(fault(
+                        view,
+                        format!(
+                            "takes a fractional power ({shown}) of `{}`, which is {} with the model's parameters",
+                            self.show(base_view),
+                            base.unwrap_or(f64::NAN)
+                        ),
                     ));
                 }
+                base.zip(exponent).map(|(b, e)| b.powf(e))
             }
             AtomView::Fun(f) => {
                 let name = self.printer.name(f.get_symbol(), Style::Plain);
-                let argument = f.iter().next()?;
-                let value = fixed(argument).then(|| self.value_of(argument)).flatten();
+                let argument = parts.first().copied().flatten();
                 let outside = match name.as_str() {
-                    "log" => value.is_some_and(|v| v <= 0.0),
-                    "sqrt" => value.is_some_and(|v| v < 0.0),
+                    "log" => argument.is_some_and(|v| v <= 0.0),
+                    "sqrt" => argument.is_some_and(|v| v < 0.0),
                     _ => false,
                 };
                 if outside {
-                    return Some(format!(
-                        "takes the {name} of `{}`, which is {} with the model's parameters",
-                        self.show(argument),
-                        value.unwrap_or(f64::NAN)
+                    return Err(fault(
+                        view,
+                        format!(
+                            "takes the {name} of `{}`, which is {} with the model's parameters",
+                            f.iter().next().map(|a| self.show(a)).unwrap_or_default(),
+                            argument.unwrap_or(f64::NAN)
+                        ),
                     ));
                 }
+                let function = tape::function(f.get_symbol().get_stripped_name()).ok();
+                argument
+                    .zip(function)
+                    .map(|(x, function)| function.apply(x))
             }
-            AtomView::Num(_) | AtomView::Var(_) | AtomView::Mul(_) | AtomView::Add(_) => {}
-        }
-        for child in children(view) {
-            if let Some(problem) = self.fault_at(child, parameters) {
-                return Some(problem);
-            }
-        }
-        if fixed(view) && self.value_of(view).is_some_and(|v| !v.is_finite()) {
-            return Some(format!(
-                "is {} with the model's parameters",
-                self.value_of(view).unwrap_or(f64::NAN)
-            ));
-        }
-        None
-    }
-
-    /// A parameter-only expression's value with the model's parameters.
-    fn value_of(&self, view: AtomView<'_>) -> Option<f64> {
-        let params: Vec<Atom> = self.symbols.parameters.iter().map(|&p| var(p)).collect();
-        let values: Vec<f64> = self
-            .graph
-            .model()
-            .parameters
-            .iter()
-            .map(|p| p.value)
-            .collect();
-        let tape = tape::build(&[view.to_owned()], &params, &values).ok()?;
-        tape.evaluate_alloc(&values).first().copied()
+        })
     }
 
     fn show(&self, view: AtomView<'_>) -> String {
         self.printer.print(&view.to_owned(), Style::Plain)
     }
+}
+
+/// A fault and the part of the expression where it is.
+struct Fault {
+    part: Atom,
+    problem: String,
+}
+
+/// A number's value (symbolica keeps them exact: integers and fractions).
+fn number(view: AtomView<'_>) -> Option<f64> {
+    let text = view.to_owned().to_string();
+    match text.split_once('/') {
+        Some((n, d)) => Some(n.parse::<f64>().ok()? / d.parse::<f64>().ok()?),
+        None => text.parse().ok(),
+    }
+}
+
+/// Whether `base^exponent` is a power larger than expressions may write (`x*x*…*x` is
+/// `x^n` once normalized): evaluating it would be a product of n factors, and building
+/// its evaluator takes time growing with n.
+fn oversized(base: AtomView<'_>, exponent: &str) -> bool {
+    let size = exponent
+        .split('/')
+        .next()
+        .and_then(|n| n.parse::<f64>().ok());
+    !matches!(base, AtomView::Num(_)) && size.is_some_and(|n| n.abs() > expr::MAX_POWER)
+}
+
+/// The first oversized power in `view`, as (base, exponent).
+pub(super) fn oversized_power(view: AtomView<'_>) -> Option<(Atom, String)> {
+    if let AtomView::Pow(p) = view {
+        let (base, exponent) = p.get_base_exp();
+        let exponent = exponent.to_owned().to_string();
+        if oversized(base, &exponent) {
+            return Some((base.to_owned(), exponent));
+        }
+    }
+    children(view).into_iter().find_map(oversized_power)
 }
 
 fn children(view: AtomView<'_>) -> Vec<AtomView<'_>> {

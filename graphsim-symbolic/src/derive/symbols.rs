@@ -232,8 +232,17 @@ impl Deriver<'_> {
         source: &str,
         coefficients: &HashMap<String, String>,
     ) -> Result<Atom, String> {
-        self.text(source, coefficients)
-            .and_then(|text| self.parse(&text))
+        let atom = self
+            .text(source, coefficients)
+            .and_then(|text| self.parse(&text))?;
+        match super::faults::oversized_power(atom.as_view()) {
+            Some((base, exponent)) => Err(format!(
+                "it raises `{}` to the power {exponent} once its factors are gathered, more than {}, the most graphsim takes",
+                self.printer.print(&base, crate::print::Style::Plain),
+                graphsim_core::expr::MAX_POWER
+            )),
+            None => Ok(atom),
+        }
     }
 
     /// Each coefficient's internal text in a mode, in parentheses, nested ones expanded.

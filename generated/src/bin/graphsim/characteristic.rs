@@ -3,7 +3,7 @@
 //! the dynamic model's steady states.
 
 use crate::input::{SystemSource, load_checked};
-use crate::output::{check_dir, check_file, write_file};
+use crate::output::{check_out_and_plot, write_file};
 use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL, out, outln};
 use graphsim_core::sim::{CharacteristicMap, HybridSystem, characteristic};
 use std::fmt::Write as _;
@@ -97,16 +97,7 @@ pub fn run(args: &CharacteristicArgs) -> anyhow::Result<ExitCode> {
         eprintln!("error: --speed {speed} must be a positive number (rad/s)");
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     }
-    if let Err(refused) = args
-        .out
-        .as_deref()
-        .map_or(Ok(()), |p| check_file("--out", p))
-        .and_then(|()| {
-            args.plot
-                .as_deref()
-                .map_or(Ok(()), |p| check_dir("--plot", p))
-        })
-    {
+    if let Err(refused) = check_out_and_plot(args.out.as_deref(), args.plot.as_deref()) {
         return Ok(refused.report());
     }
     let source = match SystemSource::for_graph(&graph, args.interpreted) {

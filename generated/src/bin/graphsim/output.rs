@@ -190,6 +190,12 @@ pub fn check_dir(flag: &str, path: &Path) -> Result<(), Refused> {
     })
 }
 
+/// Checks a command's `--out` file and `--plot` directory, where given.
+pub fn check_out_and_plot(out: Option<&Path>, plot: Option<&Path>) -> Result<(), Refused> {
+    out.map_or(Ok(()), |p| check_file("--out", p))?;
+    plot.map_or(Ok(()), |p| check_dir("--plot", p))
+}
+
 /// An output that could not be written.
 #[derive(Debug, thiserror::Error)]
 #[error("cannot write {path}: {reason}")]

@@ -2,7 +2,7 @@
 //! sensitivity equations integrated with the states across mode switches.
 
 use crate::input::load_checked;
-use crate::output::{check_dir, check_file, write_file};
+use crate::output::{check_out_and_plot, write_file};
 use crate::simulate::{Prepared, SolverArgs, csv, exit_for, prepare, summary};
 use crate::{EXIT_BAD_INPUT, out, outln};
 use graphsim_core::sim::{HybridSystem, SensitivitySystem, Trajectory, sensitivity_name, simulate};
@@ -38,16 +38,7 @@ pub fn run(args: &SensitivityArgs) -> anyhow::Result<ExitCode> {
     let Some(graph) = load_checked(&args.model) else {
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     };
-    if let Err(refused) = args
-        .out
-        .as_deref()
-        .map_or(Ok(()), |p| check_file("--out", p))
-        .and_then(|()| {
-            args.plot
-                .as_deref()
-                .map_or(Ok(()), |p| check_dir("--plot", p))
-        })
-    {
+    if let Err(refused) = check_out_and_plot(args.out.as_deref(), args.plot.as_deref()) {
         return Ok(refused.report());
     }
     let Prepared {

@@ -1,7 +1,7 @@
 //! `graphsim simulate`: a model and scenario to CSV, figures and a summary.
 
 use crate::input::{ModelInput, SystemSource, load_checked};
-use crate::output::{check_dir, check_file, write_file};
+use crate::output::{check_out_and_plot, write_file};
 use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL, number, out, outln};
 use graphsim_core::sim::{
     EventKind, HybridSystem, Method, Plan, SimError, Trajectory, plan, simulate,
@@ -159,16 +159,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         eprintln!("error: {message}");
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     }
-    if let Err(refused) = args
-        .out
-        .as_deref()
-        .map_or(Ok(()), |p| check_file("--out", p))
-        .and_then(|()| {
-            args.plot
-                .as_deref()
-                .map_or(Ok(()), |p| check_dir("--plot", p))
-        })
-    {
+    if let Err(refused) = check_out_and_plot(args.out.as_deref(), args.plot.as_deref()) {
         return Ok(refused.report());
     }
     let Prepared {

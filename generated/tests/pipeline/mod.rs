@@ -1,0 +1,6 @@
+//! The whole-pipeline fuzzer's parts: the generator, its mutations, and the runner.
+
+pub mod model;
+pub mod mutate;
+pub mod rng;
+pub mod run;
