@@ -404,3 +404,29 @@ fn a_full_standard_output_is_an_io_error() {
         .unwrap();
     assert_refused(&out, 4, "cannot write to standard output");
 }
+
+/// `graphsim check … 2>&1 | head`: the reader of the diagnostics goes away. 141 again,
+/// not a panic about failing to print to stderr.
+#[test]
+fn a_closed_standard_error_ends_with_141() {
+    let dir = common::scratch("stderr");
+    let edges: String = (0..3000)
+        .map(|k| format!("\n[[edge]]\nid = \"e{k}\"\ntype = \"nope\"\nfrom = \"a\"\nto = \"g\"\n"))
+        .collect();
+    let text = format!(
+        "[model]\nname = \"many_errors\"\n[nodes]\ng = {{ domain = \"rotational\", datum = true }}\na = \"rotational\"\n{edges}"
+    );
+    std::fs::write(dir.join("m.toml"), text).unwrap();
+    let mut child = graphsim()
+        .current_dir(&dir)
+        .args(["check", "m.toml"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 5];
+    std::io::Read::read_exact(child.stderr.as_mut().unwrap(), &mut first).unwrap();
+    assert_eq!(&first, b"error");
+    drop(child.stderr.take());
+    assert_eq!(child.wait().unwrap().code(), Some(141));
+}

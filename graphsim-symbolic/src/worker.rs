@@ -66,7 +66,9 @@ impl std::fmt::Display for LockHolder {
 }
 
 fn say_on_stderr(holder: &LockHolder) {
-    eprintln!(
+    // A closed stderr must not turn the wait into a panic.
+    let _ = writeln!(
+        std::io::stderr(),
         "graphsim: waiting for the symbolica lock {holder}; Symbolica runs one derivation per machine at a time"
     );
 }

@@ -207,6 +207,9 @@ pub fn solve_steady(
         });
     }
     let (mut q, mut u) = (state.to_vec(), inputs.to_vec());
+    if count == 0 {
+        return steady_state(system, mode, q, u);
+    }
     let mut r = residual(system, mode, &q, &u).ok_or(SteadyError::Unevaluable)?;
     let start = r.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
     for _ in 0..MAX_NEWTON_STEPS {

@@ -75,7 +75,7 @@ pub fn run(args: &CharacteristicArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     };
     let Some(spec) = graph.model().characteristic.clone() else {
-        eprintln!(
+        crate::errln!(
             "error: model `{}` has no [characteristic] table naming its input and output shafts; add one, e.g.\n\
              [characteristic]\n\
              input = {{ speed = \"omega_p\", torque = \"pump_torque\" }}\n\
@@ -88,13 +88,13 @@ pub fn run(args: &CharacteristicArgs) -> anyhow::Result<ExitCode> {
     let ratios = match grid(&args.ratios, "--ratios", "characteristic_points") {
         Ok(r) => r,
         Err(message) => {
-            eprintln!("error: {message}");
+            crate::errln!("error: {message}");
             return Ok(ExitCode::from(EXIT_BAD_INPUT));
         }
     };
     let speed = args.speed.unwrap_or(spec.input_speed);
     if !(speed.is_finite() && speed > 0.0) {
-        eprintln!("error: --speed {speed} must be a positive number (rad/s)");
+        crate::errln!("error: --speed {speed} must be a positive number (rad/s)");
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     }
     if let Err(refused) = check_out_and_plot(args.out.as_deref(), args.plot.as_deref()) {
@@ -108,12 +108,12 @@ pub fn run(args: &CharacteristicArgs) -> anyhow::Result<ExitCode> {
     let map = match characteristic(system.as_mut(), &spec, speed, &ratios) {
         Ok(m) => m,
         Err(message) => {
-            eprintln!("error: {message}");
+            crate::errln!("error: {message}");
             return Ok(ExitCode::from(EXIT_BAD_INPUT));
         }
     };
     if map.points.is_empty() {
-        eprintln!(
+        crate::errln!(
             "error: no steady state found at any of the speed ratios {}; try a `guess` in [characteristic]",
             args.ratios
         );

@@ -34,12 +34,12 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
         }
         let text = render(&diagnostics, Some(&loaded_source));
         if !text.is_empty() {
-            eprint!("{text}");
+            crate::err!("{text}");
         }
         let errors = diagnostics.iter().filter(|d| d.is_error()).count();
         let warnings = diagnostics.len() - errors;
         if errors > 0 {
-            eprintln!(
+            crate::errln!(
                 "{}: {errors} error(s), {warnings} warning(s); the model is not valid",
                 loaded_source.file.display()
             );

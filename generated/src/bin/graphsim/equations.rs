@@ -54,7 +54,7 @@ pub fn run(args: &EquationsArgs) -> anyhow::Result<ExitCode> {
                 .collect();
             if found.is_empty() {
                 let names: Vec<&str> = equations.modes.iter().map(|m| m.name.as_str()).collect();
-                eprintln!(
+                crate::errln!(
                     "error: the model has no mode `{wanted}`; its modes are: {}",
                     names.join("; ")
                 );

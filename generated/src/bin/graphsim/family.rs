@@ -22,7 +22,7 @@ pub fn run(args: &FamilyArgs) -> anyhow::Result<ExitCode> {
     if let Err(e) =
         graphsim_core::Limits::current().check("family_stages", "--stages", args.stages as u64)
     {
-        eprintln!("error: {e}");
+        crate::errln!("error: {e}");
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     }
     if let Some(Err(refused)) = args.out.as_deref().map(|p| check_file("--out", p)) {
@@ -31,7 +31,7 @@ pub fn run(args: &FamilyArgs) -> anyhow::Result<ExitCode> {
     let model = match family(&args.kind, args.stages) {
         Ok(model) => model,
         Err(_) => {
-            eprintln!(
+            crate::errln!(
                 "error: `{}` with {} stages is not a family graphsim builds; the families are {} (1 stage or more)",
                 args.kind,
                 args.stages,

@@ -37,18 +37,18 @@ pub fn run(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
             return Ok(crate::input::derivation_failed(&source, &map));
         }
         Err(e @ graphsim_codegen::CodegenError::Io { .. }) => {
-            eprintln!("error: {e}");
+            crate::errln!("error: {e}");
             return Ok(ExitCode::from(crate::EXIT_IO));
         }
         Err(
             e @ (graphsim_codegen::CodegenError::Model { .. }
             | graphsim_codegen::CodegenError::Name { .. }),
         ) => {
-            eprintln!("error: {e}");
+            crate::errln!("error: {e}");
             return Ok(ExitCode::from(EXIT_BAD_INPUT));
         }
         Err(e) => {
-            eprintln!("error: {e}");
+            crate::errln!("error: {e}");
             return Ok(ExitCode::FAILURE);
         }
     };

@@ -157,7 +157,7 @@ pub fn derivation_failed(
     use graphsim_symbolic::{DeriveError, WorkerError};
     let code = match error {
         DeriveError::Model(diagnostics) => {
-            eprint!(
+            crate::err!(
                 "{}",
                 graphsim_core::diagnostic::render(diagnostics, Some(source))
             );
@@ -169,7 +169,7 @@ pub fn derivation_failed(
         }
         _ => 1,
     };
-    eprintln!("error: {error}");
+    crate::errln!("error: {error}");
     std::process::ExitCode::from(code)
 }
 
@@ -177,7 +177,7 @@ impl ModelInput {
     /// Prints diagnostics found after checking (the derivation's) with their file, line
     /// and column, and gives the bad-input exit code.
     pub fn refuse(&self, diagnostics: &[graphsim_core::Diagnostic]) -> std::process::ExitCode {
-        eprint!(
+        crate::err!(
             "{}",
             graphsim_core::diagnostic::render(diagnostics, Some(&self.source))
         );
@@ -191,11 +191,11 @@ pub fn load_checked(name: &str) -> Option<ModelInput> {
     let checked = read_and_check(name);
     let text = graphsim_core::diagnostic::render(&checked.diagnostics, Some(&checked.source));
     if !text.is_empty() {
-        eprint!("{text}");
+        crate::err!("{text}");
     }
     if !checked.is_valid() {
         let errors = checked.diagnostics.iter().filter(|d| d.is_error()).count();
-        eprintln!(
+        crate::errln!(
             "{}: {errors} error(s); the model is not valid",
             checked.source.file.display()
         );

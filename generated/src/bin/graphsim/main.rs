@@ -36,12 +36,26 @@ pub const EXIT_PIPE: u8 = 141;
 /// A number as a message shows it: plain where that is short, else in scientific form
 /// (`1e-300`, not three hundred zeros).
 pub fn number(x: f64) -> String {
-    let magnitude = x.abs();
-    if magnitude != 0.0 && !(1e-4..1e15).contains(&magnitude) {
+    if is_extreme(x) {
         format!("{x:e}")
     } else {
         format!("{x}")
     }
+}
+
+/// A value as a summary shows it: six decimals, in scientific form where those would
+/// be hundreds of digits or all zeros.
+pub fn six_places(x: f64) -> String {
+    if is_extreme(x) {
+        format!("{x:.6e}")
+    } else {
+        format!("{x:.6}")
+    }
+}
+
+fn is_extreme(x: f64) -> bool {
+    let magnitude = x.abs();
+    magnitude != 0.0 && magnitude.is_finite() && !(1e-4..1e15).contains(&magnitude)
 }
 
 #[derive(Debug, Parser)]
@@ -88,7 +102,7 @@ fn main() -> ExitCode {
     output::clean_up_on_signals();
     let cli = Cli::parse();
     if let Err(message) = configure(&cli) {
-        eprintln!("error: {message}");
+        crate::errln!("error: {message}");
         return ExitCode::from(EXIT_BAD_INPUT);
     }
     let outcome = match cli.command {
@@ -104,7 +118,7 @@ fn main() -> ExitCode {
     match outcome {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            crate::errln!("error: {e:#}");
             let io = e.downcast_ref::<output::WriteError>().is_some()
                 || e.downcast_ref::<std::io::Error>().is_some();
             if io {
@@ -155,7 +169,7 @@ fn quiet_symbolica_banner() {
 
 /// Said once on stderr by every command that runs the symbolic derivation.
 pub fn symbolica_notice() {
-    eprintln!(
+    crate::errln!(
         "note: the symbolic derivation uses Symbolica, unlicensed here: non-commercial use, one thread per machine \
          (graphsim queues for it); see the README"
     );

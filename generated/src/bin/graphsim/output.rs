@@ -30,7 +30,7 @@ impl Refused {
 
     /// Says why on stderr and gives the exit code.
     pub fn report(self) -> ExitCode {
-        eprintln!("error: {}", self.message);
+        crate::errln!("error: {}", self.message);
         ExitCode::from(self.code)
     }
 }
@@ -270,9 +270,36 @@ pub fn stdout(text: std::fmt::Arguments<'_>) {
         if e.kind() == std::io::ErrorKind::BrokenPipe {
             std::process::exit(i32::from(crate::EXIT_PIPE));
         }
-        eprintln!("error: cannot write to standard output: {e}");
+        crate::errln!("error: cannot write to standard output: {e}");
         std::process::exit(i32::from(EXIT_IO));
     }
+}
+
+/// Writes to standard error; a reader that went away (`2>&1 | head`) ends the program
+/// with 141 as for standard output (there is nowhere left to say anything), and no
+/// other failure to report a problem becomes a panic.
+pub fn stderr(text: std::fmt::Arguments<'_>) {
+    let mut err = std::io::stderr().lock();
+    if let Err(e) = err.write_fmt(text)
+        && e.kind() == std::io::ErrorKind::BrokenPipe
+    {
+        std::process::exit(i32::from(crate::EXIT_PIPE));
+    }
+}
+
+/// `eprintln!` through [`stderr`].
+#[macro_export]
+macro_rules! errln {
+    () => { $crate::output::stderr(format_args!("\n")) };
+    ($($arg:tt)*) => {
+        $crate::output::stderr(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+
+/// `eprint!` through [`stderr`].
+#[macro_export]
+macro_rules! err {
+    ($($arg:tt)*) => { $crate::output::stderr(format_args!($($arg)*)) };
 }
 
 /// `println!` through [`stdout`].
@@ -329,7 +356,7 @@ pub fn clean_up_on_signals() {
                         let _ = fs::remove_file(path);
                     }
                 }
-                eprintln!("interrupted; no output file was left half-written");
+                crate::errln!("interrupted; no output file was left half-written");
                 std::process::exit(128 + signal);
             }
         });

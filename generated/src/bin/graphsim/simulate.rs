@@ -2,7 +2,7 @@
 
 use crate::input::{ModelInput, SystemSource, load_checked};
 use crate::output::{check_out_and_plot, write_file};
-use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL, number, out, outln};
+use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL, number, out, outln, six_places};
 use graphsim_core::sim::{
     EventKind, HybridSystem, Method, Plan, SimError, Trajectory, plan, simulate,
 };
@@ -128,7 +128,7 @@ pub fn prepare(
     let source = SystemSource::for_graph(graph, interpreted)?;
     let system = source.make();
     let bad = |message: String| {
-        eprintln!("error: {message}");
+        crate::errln!("error: {message}");
         ExitCode::from(EXIT_BAD_INPUT)
     };
     let mut plan =
@@ -156,7 +156,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     };
     if let Err(message) = check_repeat(args.repeat) {
-        eprintln!("error: {message}");
+        crate::errln!("error: {message}");
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     }
     if let Err(refused) = check_out_and_plot(args.out.as_deref(), args.plot.as_deref()) {
@@ -182,7 +182,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
     let trajectory = match result {
         Ok(t) => t,
         Err(e) => {
-            eprintln!(
+            crate::errln!(
                 "error: simulation of scenario `{}` failed: {e}",
                 args.scenario
             );
@@ -236,7 +236,7 @@ pub fn summary(
         names
             .iter()
             .zip(values)
-            .map(|(n, v)| format!("{n} = {v:.6}"))
+            .map(|(n, v)| format!("{n} = {}", six_places(*v)))
             .collect::<Vec<_>>()
             .join(", ")
     };
@@ -244,8 +244,8 @@ pub fn summary(
     let first = &trajectory.samples[0];
     let _ = writeln!(
         s,
-        "  start  t = {:.6} in mode {}: {}",
-        first.t,
+        "  start  t = {} in mode {}: {}",
+        six_places(first.t),
         modes[first.mode].name,
         show(&first.outputs)
     );
@@ -254,26 +254,30 @@ pub fn summary(
             EventKind::Switch { element, from, to } => {
                 let _ = writeln!(
                     s,
-                    "  switch t = {:.6}: {element} {} -> {}: {}",
-                    e.t,
+                    "  switch t = {}: {element} {} -> {}: {}",
+                    six_places(e.t),
                     modes[*from].name,
                     modes[*to].name,
                     show(&e.outputs)
                 );
             }
             EventKind::Stop => {
-                let _ = writeln!(s, "  stop   t = {:.6}: the stop condition holds", e.t);
+                let _ = writeln!(
+                    s,
+                    "  stop   t = {}: the stop condition holds",
+                    six_places(e.t)
+                );
             }
             other => {
-                let _ = writeln!(s, "  event  t = {:.6}: {other:?}", e.t);
+                let _ = writeln!(s, "  event  t = {}: {other:?}", six_places(e.t));
             }
         }
     }
     let last = trajectory.last();
     let _ = writeln!(
         s,
-        "  final  t = {:.6} in mode {}: {}",
-        last.t,
+        "  final  t = {} in mode {}: {}",
+        six_places(last.t),
         modes[last.mode].name,
         show(&last.outputs)
     );

@@ -126,7 +126,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
     let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
     let workers: HashSet<usize> = outcomes.iter().filter_map(|o| o.worker).collect();
     let busy: f64 = outcomes.iter().map(|o| o.seconds).sum();
-    eprintln!(
+    crate::errln!(
         "{} runs ({failed} failed) in {wall:.2} s on {} threads ({} code): runs spread over {} threads, \
          {:.2} threads busy on average",
         outcomes.len(),
@@ -136,7 +136,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
         busy / wall
     );
     if failed == outcomes.len() {
-        eprintln!("error: every run of the sweep failed (the summary says why)");
+        crate::errln!("error: every run of the sweep failed (the summary says why)");
         return Ok(ExitCode::from(EXIT_NUMERICAL));
     }
     Ok(ExitCode::SUCCESS)
@@ -147,7 +147,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
 /// the results go.
 fn prepare(args: &SweepArgs, graph: &ModelInput) -> Result<Sweep, ExitCode> {
     let bad = |message: String| {
-        eprintln!("error: {message}");
+        crate::errln!("error: {message}");
         ExitCode::from(EXIT_BAD_INPUT)
     };
     let limits = graphsim_core::Limits::current();

@@ -138,6 +138,11 @@ impl Stepper for Ros2 {
         h: f64,
     ) -> Result<(), SystemError> {
         let n = y.len();
+        if n == 0 {
+            // A mode without states (every storage element held): nothing moves, and a
+            // 0 × 0 factorization is no factorization at all.
+            return Ok(());
+        }
         self.patterns_for(problem.system, mode);
         self.mass_and_rhs(problem, mode, t, y)?;
         let implicit = problem
