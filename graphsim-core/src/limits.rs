@@ -29,6 +29,15 @@ pub struct Limits {
     /// Bytes of the coefficients of one mode once each is written out in terms of the
     /// others it names (a chain of coefficients each using the last twice doubles).
     pub coefficient_bytes: usize,
+    /// Bytes of the model's expressions times its modes: each mode derives every one.
+    pub derived_bytes: u64,
+    /// Bytes of one equation while a mode is solved (substitution in an algebraic loop
+    /// can multiply it at every step).
+    pub equation_bytes: usize,
+    /// States of a mode that a dense factorization takes at every evaluation (ROS2,
+    /// sensitivities, a mass matrix the sparse solve cannot pivot): the work grows as
+    /// the cube, so past this a run would take hours.
+    pub dense_states: usize,
     /// Points of one run's output grid.
     pub grid_points: u64,
     /// Values one run stores: samples times outputs.
@@ -49,14 +58,17 @@ pub struct Limits {
 
 /// Each limit by the name users give it, with its default: one list for the environment,
 /// the command line, the messages and the README.
-const NAMES: [(&str, u64); 15] = [
+const NAMES: [(&str, u64); 18] = [
     ("file_bytes", 64 << 20),
     ("include_files", 256),
     ("edges", 1_000_000),
-    ("modes", 1024),
+    ("modes", 256),
     ("expression_depth", 200),
     ("expression_bytes", 1 << 20),
     ("coefficient_bytes", 16 << 20),
+    ("derived_bytes", 32 << 20),
+    ("equation_bytes", 32 << 20),
+    ("dense_states", 400),
     ("grid_points", 10_000_000),
     ("stored_values", 400_000_000),
     ("steps", 1_000_000_000),
@@ -77,6 +89,9 @@ impl Default for Limits {
             expression_depth: 0,
             expression_bytes: 0,
             coefficient_bytes: 0,
+            derived_bytes: 0,
+            equation_bytes: 0,
+            dense_states: 0,
             grid_points: 0,
             stored_values: 0,
             steps: 0,
@@ -183,6 +198,9 @@ impl Limits {
             "expression_depth" => Field::Usize(&mut self.expression_depth),
             "expression_bytes" => Field::Usize(&mut self.expression_bytes),
             "coefficient_bytes" => Field::Usize(&mut self.coefficient_bytes),
+            "derived_bytes" => Field::U64(&mut self.derived_bytes),
+            "equation_bytes" => Field::Usize(&mut self.equation_bytes),
+            "dense_states" => Field::Usize(&mut self.dense_states),
             "grid_points" => Field::U64(&mut self.grid_points),
             "stored_values" => Field::U64(&mut self.stored_values),
             "steps" => Field::U64(&mut self.steps),
@@ -260,7 +278,7 @@ mod tests {
     #[test]
     fn every_limit_is_named_set_and_checked() {
         let mut limits = Limits::default();
-        assert_eq!(limits.modes, 1024);
+        assert_eq!(limits.modes, 256);
         for name in Limits::names() {
             limits.parse_assignment(&format!("{name}=7")).unwrap();
             assert_eq!(limits.named(name), Some(7), "{name}");

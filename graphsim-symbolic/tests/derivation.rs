@@ -608,3 +608,28 @@ fn torque_converter_right_hand_sides_are_exactly_the_papers() {
         }
     }
 }
+
+/// A loop of dampers where a loss's value names the force of the damper beside it:
+/// each substitution used to repeat the last, and eight elements took minutes. By hand
+/// (velocities x of t0…t3, across = x(from) − x(to)): the loss and e0 fix
+/// x0 = −p2/(1 + p4); t2 splits e5 evenly, x2 = x1/2; so at t1
+/// p1 v̇ = −(p2 + p1/2) x1 with x1 = v + x0, whatever t3's branch does.
+#[test]
+fn an_algebraic_loop_that_swells_derives_to_the_hand_derived_equation() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/models/damper_loop.toml");
+    let loaded = read_model_file(&path);
+    let report = check(loaded.model.as_ref().unwrap());
+    let eq = graphsim_symbolic::derive(report.graph.as_ref().unwrap()).unwrap();
+    let mode = &eq.modes[0];
+    assert_eq!(mode.states.len(), 1);
+    let params = eq.parameter_values();
+    let value = |n: &str| eq.parameters.iter().find(|p| p.name == n).unwrap().value;
+    let (p1, p2, p4) = (value("p1"), value("p2"), value("p4"));
+    let mut rng = Random(7);
+    for _ in 0..50 {
+        let v = rng.between(-10.0, 10.0);
+        let x1 = v - p2 / (1.0 + p4);
+        let got = mode.state_derivative(0.0, &[v], &[], &params).unwrap();
+        assert_close(&got, &[-(p2 + p1 / 2.0) * x1 / p1], 1e-12, "damper loop");
+    }
+}

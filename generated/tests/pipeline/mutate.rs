@@ -142,7 +142,15 @@ fn many_switches(rng: &mut Rng, m: &mut Model) -> &'static str {
         return "none";
     };
     let condition = m.variable(&e, true);
-    for k in 0..4 + rng.below(10) {
+    // Either a few (a model the budget derives) or past the mode limit (refused at
+    // once); in between, each of a few hundred modes is derived in full, which is the
+    // work asked for, not a hang, and would only measure the budget.
+    let count = if rng.below(2) == 0 {
+        2 + rng.below(3)
+    } else {
+        9 + rng.below(5)
+    };
+    for k in 0..count {
         m.switches.push(Switch {
             name: format!("many{k}"),
             condition: condition.clone(),

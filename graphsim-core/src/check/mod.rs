@@ -170,6 +170,19 @@ impl Checker<'_> {
                 .at(crate::diagnostic::Place::File)
                 .help("each mode's equations are derived on their own; group switches that always change together into one"),
             );
+            return;
+        }
+        let derived = count.saturating_mul(model.expression_bytes());
+        let limits = crate::Limits::current();
+        let what = format!(
+            "the text derived over the model's {count} modes (its expressions' bytes times the modes)"
+        );
+        if let Err(over) = limits.check("derived_bytes", what, derived) {
+            self.push(
+                Diagnostic::error("too-large", over.to_string())
+                    .at(crate::diagnostic::Place::File)
+                    .help("every mode reads every expression: fewer modes or shorter expressions (a long one can often be a coefficient per mode)"),
+            );
         }
     }
 

@@ -201,6 +201,28 @@ pub enum CoefficientValue {
     },
 }
 
+impl Model {
+    /// The bytes of every expression the model writes: edge and transducer values,
+    /// switch conditions, coefficients and outputs.
+    pub fn expression_bytes(&self) -> u64 {
+        let edges = self.edges.iter().filter_map(|e| e.value.as_deref());
+        let transducers = self.transducers.iter().map(|t| t.value.as_str());
+        let switches = self.switches.iter().map(|s| s.condition.as_str());
+        let coefficients = self
+            .coefficients
+            .iter()
+            .flat_map(|c| c.value.expressions().into_iter().map(|(_, text)| text));
+        let outputs = self.outputs.iter().map(|o| o.expression.as_str());
+        edges
+            .chain(transducers)
+            .chain(switches)
+            .chain(coefficients)
+            .chain(outputs)
+            .map(|text| text.len() as u64)
+            .sum()
+    }
+}
+
 impl CoefficientValue {
     /// Every expression with the mode it belongs to (`None` for a fixed one).
     pub fn expressions(&self) -> Vec<(Option<&str>, &str)> {

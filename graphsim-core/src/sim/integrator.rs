@@ -223,6 +223,14 @@ impl<'s, 'a> Integrator<'s, 'a> {
             return Err(SimError::Tolerance { rtol, atol });
         }
         check_sizes(setup, system.output_names().len())?;
+        if setup.settings.method == super::Method::Ros2 {
+            let largest = modes.iter().map(|m| m.states.len()).max().unwrap_or(0);
+            crate::Limits::current().check(
+                "dense_states",
+                "the states ros2 factors densely at every step (in the largest mode)",
+                largest as u64,
+            )?;
+        }
         let n = setup.state.len();
         let stepper = setup.settings.method.stepper(n);
         stepper

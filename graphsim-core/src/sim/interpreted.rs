@@ -181,7 +181,12 @@ impl HybridSystem for InterpretedSystem {
             return Ok(());
         }
         // Without pivoting the sparse solve can miss a matrix that only needs rows
-        // swapped; a dense solve with pivoting settles it.
+        // swapped; a dense solve with pivoting settles it, where its cube is affordable.
+        crate::Limits::current().check(
+            "dense_states",
+            "the states of a mass matrix the sparse solve cannot factor without row exchanges, solved densely at every evaluation",
+            n as u64,
+        )?;
         let dense = self.modes[mode].mass.dense(m);
         let x = solve_mass(n, &dense, &f[..n])?;
         qdot.copy_from_slice(&x);

@@ -36,6 +36,9 @@ pub enum SystemError {
         "the guard touches zero without crossing at t = {t}: the switch time has no sensitivity"
     )]
     TangentGuard { t: f64 },
+    /// A dense solve the system would need is over its limit.
+    #[error("{0}")]
+    OverLimit(#[from] crate::OverLimit),
 }
 
 /// Checks a slice's length against what the system needs.

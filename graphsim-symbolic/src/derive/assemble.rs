@@ -2,6 +2,7 @@
 //! a row mentions a state's rate, rows signed so that M's diagonal is positive.
 
 use super::eliminate::Reduced;
+use super::swell::{bounded, settled};
 use super::symbols::{positions_in, substitute_map, var};
 use super::{Deriver, ModeDerivation};
 use crate::print::Style;
@@ -32,7 +33,11 @@ impl Deriver<'_> {
         // solved after it), so that substituting is one pass per expression.
         let mut resolved: HashMap<Symbol, Atom> = HashMap::with_capacity(reduced.solutions.len());
         for (y, value) in reduced.solutions.iter().rev() {
-            let value = substitute_map(value, &resolved);
+            let value = settled(substitute_map(value, &resolved));
+            bounded(&value, || {
+                "the size in bytes of a solved unknown written in the states".to_owned()
+            })
+            .map_err(|over| d.fail("too-large", over.to_string()))?;
             resolved.insert(*y, value);
         }
         d.resolved = resolved;

@@ -1,9 +1,11 @@
 //! Elimination: algebraic unknowns solved from the residuals, constraints that remove
 //! states, until one residual per state is left.
 
+use super::swell::{bounded, settled};
 use super::symbols::{error, mentions_any, positions_in, var};
 use super::{Deriver, ModeDerivation};
 use crate::print::Style;
+use graphsim_core::OverLimit;
 use graphsim_core::diagnostic::Diagnostic;
 use std::collections::{BTreeSet, HashMap, HashSet};
 use symbolica::atom::{Atom, AtomCore, Symbol};
@@ -33,7 +35,7 @@ impl Deriver<'_> {
         let mut solutions: Vec<(Symbol, Atom)> = Vec::new();
         let mut open = Residuals::new(residuals);
         loop {
-            self.eliminate(&mut open, &mut algebraic, &mut solutions);
+            self.eliminate(d, &mut open, &mut algebraic, &mut solutions)?;
             // A residual in the states alone constrains them: solve it for a state.
             let unknown: HashSet<Symbol> = algebraic
                 .iter()
@@ -84,7 +86,9 @@ impl Deriver<'_> {
         let x = self.symbols.primary[s];
         let coef = r.derivative(x);
         let rest = r.replace(var(x)).with(Atom::num(0));
-        let solution = -(rest / coef);
+        let solution = settled(-(rest / coef));
+        bounded(&solution, || self.solving(owner, s))
+            .map_err(|over| self.swollen(d, owner, s, over))?;
         let inputs: HashSet<Symbol> = self.symbols.inputs.iter().copied().collect();
         if mentions_any(&solution, &inputs) {
             // The state would follow an input whose rate nobody gives.
@@ -114,8 +118,10 @@ impl Deriver<'_> {
                     solution.derivative(self.symbols.primary[j]) * var(self.symbols.derivative[j]);
             }
         }
-        open.substitute(x, &solution);
-        open.substitute(self.symbols.derivative[s], &rate);
+        open.substitute(x, &solution)
+            .map_err(|(_, over)| self.swollen(d, owner, s, over))?;
+        open.substitute(self.symbols.derivative[s], &rate)
+            .map_err(|(_, over)| self.swollen(d, owner, s, over))?;
         solutions.push((self.symbols.derivative[s], rate));
         solutions.push((x, solution.clone()));
         d.fixed.push((s, solution));
@@ -191,10 +197,11 @@ impl Deriver<'_> {
     /// only into the residuals that mention it, and only those are looked at again.
     fn eliminate(
         &self,
+        d: &ModeDerivation<'_>,
         open: &mut Residuals,
         algebraic: &mut BTreeSet<usize>,
         solutions: &mut Vec<(Symbol, Atom)>,
-    ) {
+    ) -> Result<(), Vec<Diagnostic>> {
         let mut unknowns: HashSet<Symbol> = algebraic
             .iter()
             .map(|&e| self.symbols.primary[e])
@@ -236,14 +243,19 @@ impl Deriver<'_> {
         }
         while let Some((_, k, e)) = queue.pop_first() {
             queued.remove(&k);
-            let (r, _) = open.remove(k);
+            let (r, owner) = open.remove(k);
             let y = self.symbols.primary[e];
             let coef = r.derivative(y);
             let rest = r.replace(var(y)).with(Atom::num(0));
-            let solution = -(rest / coef);
+            let solution = settled(-(rest / coef));
+            bounded(&solution, || self.solving(owner, e))
+                .map_err(|over| self.swollen(d, owner, e, over))?;
             algebraic.remove(&e);
             unknowns.remove(&y);
-            for changed in open.substitute(y, &solution) {
+            let changed = open
+                .substitute(y, &solution)
+                .map_err(|(into, over)| self.swollen(d, into, e, over))?;
+            for changed in changed {
                 if let Some((rule, e)) = queued.remove(&changed) {
                     queue.remove(&(rule, changed, e));
                 }
@@ -255,6 +267,37 @@ impl Deriver<'_> {
             }
             solutions.push((y, solution));
         }
+        Ok(())
+    }
+
+    fn solving(&self, owner: usize, unknown: usize) -> String {
+        let edges = &self.graph.model().edges;
+        format!(
+            "the size in bytes of edge {}'s equation solved for edge {}'s variable",
+            edges[owner].id, edges[unknown].id
+        )
+    }
+
+    /// An equation of the mode outgrew the bound while edge `owner`'s equation took
+    /// the solution for edge `unknown`'s variable.
+    fn swollen(
+        &self,
+        d: &ModeDerivation<'_>,
+        owner: usize,
+        unknown: usize,
+        over: OverLimit,
+    ) -> Vec<Diagnostic> {
+        let edges = &self.graph.model().edges;
+        let ids = [edges[owner].id.as_str(), edges[unknown].id.as_str()];
+        vec![
+            error("too-large", format!("mode {}: {over}", d.name))
+                .edges(ids)
+                .help(
+                    "elements whose values name each other's variables (a loss that names a \
+                     damper's force) make an algebraic loop that grows with every substitution: \
+                     write each law in its own edge's variables where you can",
+                ),
+        ]
     }
 }
 
@@ -303,24 +346,27 @@ impl Residuals {
         self.slots[k].take().expect("a live residual")
     }
 
-    /// Replaces `y` by `value` wherever it occurs; returns the residuals that changed.
-    fn substitute(&mut self, y: Symbol, value: &Atom) -> Vec<usize> {
+    /// Replaces `y` by `value` wherever it occurs; returns the residuals that changed,
+    /// or the owner of the first that outgrew the `equation_bytes` limit.
+    fn substitute(&mut self, y: Symbol, value: &Atom) -> Result<Vec<usize>, (usize, OverLimit)> {
         let mut candidates = self.occurs.remove(&y).unwrap_or_default();
         candidates.sort_unstable();
         candidates.dedup();
         let mut changed = Vec::new();
         for k in candidates {
-            if let Some((atom, _)) = &mut self.slots[k]
+            if let Some((atom, owner)) = &mut self.slots[k]
                 && atom.contains_symbol(y)
             {
                 *atom = atom.replace(var(y)).with(value.clone());
+                bounded(atom, || "the size in bytes of an equation".to_owned())
+                    .map_err(|over| (*owner, over))?;
                 changed.push(k);
             }
         }
         for &k in &changed {
             self.index(k);
         }
-        changed
+        Ok(changed)
     }
 
     fn into_list(self) -> Vec<(Atom, usize)> {

@@ -23,6 +23,7 @@ mod faults;
 mod lower;
 mod outputs;
 mod residuals;
+mod swell;
 mod symbols;
 
 pub use symbols::identical;

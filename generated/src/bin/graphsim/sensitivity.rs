@@ -52,8 +52,12 @@ pub fn run(args: &SensitivityArgs) -> anyhow::Result<ExitCode> {
     let names: Vec<&str> = args.params.iter().map(String::as_str).collect();
     let mut system = match SensitivitySystem::new(system, &names) {
         Ok(s) => s,
-        Err(message) => {
-            eprintln!("error: --params: {message}");
+        Err(problem) => {
+            let flag = match problem {
+                graphsim_core::sim::SensitivityError::OverLimit(_) => "",
+                _ => "--params: ",
+            };
+            crate::errln!("error: {flag}{problem}");
             return Ok(ExitCode::from(EXIT_BAD_INPUT));
         }
     };
@@ -63,7 +67,7 @@ pub fn run(args: &SensitivityArgs) -> anyhow::Result<ExitCode> {
     let trajectory = match simulate(&mut system, &plan.setup(&inputs)) {
         Ok(t) => t,
         Err(e) => {
-            eprintln!(
+            crate::errln!(
                 "error: sensitivity run of scenario `{}` failed: {e}",
                 args.scenario
             );
