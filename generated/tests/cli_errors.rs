@@ -70,6 +70,7 @@ fn rows() -> Vec<Row> {
         ("algebraic loop past its bound", Ok(include_str!("../../graphsim-symbolic/tests/models/damper_loop.toml").to_owned()), vec!["@equations", "--limit", "equation_bytes=2000"], 2, "the size in bytes of an equation is 4006, more than the limit of 2000"),
         ("ros2 on more states than a dense solve takes", Err("rotational_msd"), vec!["@simulate", "--scenario", "step", "--method", "ros2", "--limit", "dense_states=1"], 2, "the states ros2 factors densely at every step (in the largest mode) is 2, more than the limit of 1"),
         ("sensitivities of more states than a dense solve takes", Err("rotational_msd"), vec!["@sensitivity", "--scenario", "step", "--params", "c", "--limit", "dense_states=1"], 2, "the sensitivity equations take densely at every evaluation (in the largest mode) is 2, more than the limit of 1"),
+        ("generated code past its bound", Err("rotational_msd"), vec!["@generate", "--out", "never.rs", "--limit", "generated_instructions=5"], 2, "the generated code's tape instructions (in 1 mode) is 34, more than the limit of 5"),
         ("model too large", Ok(fig2()), vec!["--limit", "edges=3"], 2, "the number of edges (includes joined) is 5, more than the limit of 3"),
         ("unknown limit", Err("rotational_msd"), vec!["--limit", "nonsense=3"], 2, "`nonsense` is not a limit; the limits are file_bytes"),
         ("output grid too fine", Err("rotational_msd"), vec!["@simulate", "--scenario", "step", "--output-step", "1e-300"], 2, "--output-step 1e-300 gives 1.000e301 grid points"),

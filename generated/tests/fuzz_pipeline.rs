@@ -295,9 +295,8 @@ fn saved_fuzz_cases_no_longer_fail() {
     let work = std::env::temp_dir().join(format!("graphsim-fuzz-replay-{}", std::process::id()));
     for entry in entries.flatten() {
         let case = entry.path();
-        let Ok(commands) = std::fs::read_to_string(case.join("commands")) else {
-            continue;
-        };
+        let commands = std::fs::read_to_string(case.join("commands"))
+            .unwrap_or_else(|e| panic!("{}: no commands to replay: {e}", case.display()));
         let dir = work.join(entry.file_name());
         std::fs::create_dir_all(&dir).unwrap();
         for file in std::fs::read_dir(&case).unwrap().flatten() {

@@ -56,6 +56,9 @@ pub enum CodegenError {
     },
     #[error(transparent)]
     Inconsistent(#[from] graphsim_core::equations::InconsistentEquations),
+    /// The generated code would be larger than its limit.
+    #[error("{0}")]
+    OverLimit(#[from] graphsim_core::OverLimit),
     #[error("internal error: the generated source does not parse: {0}")]
     Syntax(String),
 }
@@ -69,6 +72,7 @@ impl CodegenError {
             CodegenError::Io { .. }
             | CodegenError::Name { .. }
             | CodegenError::Inconsistent(_)
+            | CodegenError::OverLimit(_)
             | CodegenError::Syntax(_) => Vec::new(),
         }
     }

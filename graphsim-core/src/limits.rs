@@ -38,6 +38,9 @@ pub struct Limits {
     /// sensitivities, a mass matrix the sparse solve cannot pivot): the work grows as
     /// the cube, so past this a run would take hours.
     pub dense_states: usize,
+    /// Tape instructions of a generated simulator, all modes together: generating code
+    /// holds each one's tokens at once.
+    pub generated_instructions: usize,
     /// Points of one run's output grid.
     pub grid_points: u64,
     /// Values one run stores: samples times outputs.
@@ -58,7 +61,7 @@ pub struct Limits {
 
 /// Each limit by the name users give it, with its default: one list for the environment,
 /// the command line, the messages and the README.
-const NAMES: [(&str, u64); 18] = [
+const NAMES: [(&str, u64); 19] = [
     ("file_bytes", 64 << 20),
     ("include_files", 256),
     ("edges", 1_000_000),
@@ -69,6 +72,7 @@ const NAMES: [(&str, u64); 18] = [
     ("derived_bytes", 32 << 20),
     ("equation_bytes", 32 << 20),
     ("dense_states", 400),
+    ("generated_instructions", 500_000),
     ("grid_points", 10_000_000),
     ("stored_values", 400_000_000),
     ("steps", 1_000_000_000),
@@ -92,6 +96,7 @@ impl Default for Limits {
             derived_bytes: 0,
             equation_bytes: 0,
             dense_states: 0,
+            generated_instructions: 0,
             grid_points: 0,
             stored_values: 0,
             steps: 0,
@@ -201,6 +206,7 @@ impl Limits {
             "derived_bytes" => Field::U64(&mut self.derived_bytes),
             "equation_bytes" => Field::Usize(&mut self.equation_bytes),
             "dense_states" => Field::Usize(&mut self.dense_states),
+            "generated_instructions" => Field::Usize(&mut self.generated_instructions),
             "grid_points" => Field::U64(&mut self.grid_points),
             "stored_values" => Field::U64(&mut self.stored_values),
             "steps" => Field::U64(&mut self.steps),

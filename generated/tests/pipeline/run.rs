@@ -128,9 +128,12 @@ pub fn save(dir: &Path, args: &[String], reason: &str, into: &Path) -> PathBuf {
             let _ = std::fs::copy(&path, target.join(entry.file_name()));
         }
     }
-    let _ = std::fs::write(
-        target.join("command"),
-        format!("{}\n# {reason}\n", args.join("\t")),
-    );
+    // One line per failing command of the case, as the replay reads them.
+    let line = format!("{}\t# {reason}\n", args.join("\t"));
+    let _ = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(target.join("commands"))
+        .and_then(|mut file| std::io::Write::write_all(&mut file, line.as_bytes()));
     target
 }

@@ -34,6 +34,7 @@ pub fn source(
 ) -> Result<String, CodegenError> {
     equations.check_consistency()?;
     names::check_names(equations, model)?;
+    check_size(equations)?;
     let mut hoisted = Hoisted::default();
     let modes: Vec<ModeCode> = equations
         .modes
@@ -227,6 +228,38 @@ fn params(equations: &Equations) -> TokenStream {
             }
         }
     }
+}
+
+/// Code generation holds every mode's token streams at once, about 5 kB per tape
+/// instruction (2.1 GB for the 400,000 of the 10,000-stage mass-spring chain): the
+/// instructions of all modes are bounded before any is written.
+fn check_size(equations: &Equations) -> Result<(), CodegenError> {
+    let instructions: usize = equations
+        .modes
+        .iter()
+        .map(|mode| {
+            let tapes = &mode.tapes;
+            [
+                &tapes.dynamics,
+                &tapes.outputs,
+                &tapes.jacobian,
+                &tapes.sensitivity,
+            ]
+            .iter()
+            .map(|tape| tape.instructions.len())
+            .sum::<usize>()
+        })
+        .sum();
+    graphsim_core::Limits::current().check(
+        "generated_instructions",
+        format!(
+            "the generated code's tape instructions (in {} mode{})",
+            equations.modes.len(),
+            if equations.modes.len() == 1 { "" } else { "s" }
+        ),
+        instructions as u64,
+    )?;
+    Ok(())
 }
 
 /// The table of parameter-only values, filled by parts as a large model's tapes are.

@@ -42,7 +42,8 @@ pub fn run(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
         }
         Err(
             e @ (graphsim_codegen::CodegenError::Model { .. }
-            | graphsim_codegen::CodegenError::Name { .. }),
+            | graphsim_codegen::CodegenError::Name { .. }
+            | graphsim_codegen::CodegenError::OverLimit(_)),
         ) => {
             crate::errln!("error: {e}");
             return Ok(ExitCode::from(EXIT_BAD_INPUT));
