@@ -103,10 +103,21 @@ pub fn build(exprs: &[Atom], params: &[Atom], probe: &[f64]) -> Result<Tape, Str
         };
         instructions.push(Instruction { target, op });
     }
+    // Symbolica's count can include temporaries no instruction uses (four outputs and no
+    // temporary reported as five): the tape holds the ones it writes.
+    let temps = instructions
+        .iter()
+        .filter_map(|i| match i.target {
+            Slot::Temp(k) => Some(k + 1),
+            _ => None,
+        })
+        .max()
+        .unwrap_or(0)
+        .min(exported.temporary_count);
     let tape = Tape {
         inputs: exported.input_count,
         outputs: exported.output_count,
-        temps: exported.temporary_count,
+        temps,
         constants: exported.constants.clone(),
         instructions,
     };

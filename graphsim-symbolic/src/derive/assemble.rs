@@ -2,7 +2,7 @@
 //! a row mentions a state's rate, rows signed so that M's diagonal is positive.
 
 use super::eliminate::Reduced;
-use super::swell::{bounded, settled};
+use super::swell::{bounded, bounded_size, bytes, settled, substituted_bytes};
 use super::symbols::{positions_in, substitute_map, var};
 use super::{Deriver, ModeDerivation};
 use crate::print::Style;
@@ -32,12 +32,12 @@ impl Deriver<'_> {
         // Every solution in the states alone, later ones first (each names only unknowns
         // solved after it), so that substituting is one pass per expression.
         let mut resolved: HashMap<Symbol, Atom> = HashMap::with_capacity(reduced.solutions.len());
+        let what = || "the size in bytes of a solved unknown written in the states".to_owned();
         for (y, value) in reduced.solutions.iter().rev() {
+            let size = substituted_bytes(value, |s| resolved.get(&s).map(bytes));
+            bounded_size(size, what).map_err(|over| d.fail("too-large", over.to_string()))?;
             let value = settled(substitute_map(value, &resolved));
-            bounded(&value, || {
-                "the size in bytes of a solved unknown written in the states".to_owned()
-            })
-            .map_err(|over| d.fail("too-large", over.to_string()))?;
+            bounded(&value, what).map_err(|over| d.fail("too-large", over.to_string()))?;
             resolved.insert(*y, value);
         }
         d.resolved = resolved;

@@ -1,7 +1,7 @@
 //! Elimination: algebraic unknowns solved from the residuals, constraints that remove
 //! states, until one residual per state is left.
 
-use super::swell::{bounded, settled};
+use super::swell::{bounded, bounded_size, bytes, settled, substituted_bytes};
 use super::symbols::{error, mentions_any, positions_in, var};
 use super::{Deriver, ModeDerivation};
 use crate::print::Style;
@@ -357,9 +357,11 @@ impl Residuals {
             if let Some((atom, owner)) = &mut self.slots[k]
                 && atom.contains_symbol(y)
             {
+                let what = || "the size in bytes of an equation".to_owned();
+                let size = substituted_bytes(atom, |s| (s == y).then(|| bytes(value)));
+                bounded_size(size, what).map_err(|over| (*owner, over))?;
                 *atom = atom.replace(var(y)).with(value.clone());
-                bounded(atom, || "the size in bytes of an equation".to_owned())
-                    .map_err(|over| (*owner, over))?;
+                bounded(atom, what).map_err(|over| (*owner, over))?;
                 changed.push(k);
             }
         }

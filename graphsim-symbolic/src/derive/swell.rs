@@ -13,7 +13,7 @@ use std::collections::HashMap;
 use std::hash::{Hash, Hasher};
 use std::panic::AssertUnwindSafe;
 use std::sync::Once;
-use symbolica::atom::{Atom, AtomCore, AtomView};
+use symbolica::atom::{Atom, AtomCore, AtomView, Symbol};
 
 /// Solutions up to this size are left as derived (the shipped models' largest is 169).
 const SETTLE_BYTES: usize = 1024;
@@ -67,8 +67,36 @@ fn quietly<R>(f: impl FnOnce() -> R) -> Option<R> {
 
 /// `atom` against the `equation_bytes` limit.
 pub(super) fn bounded(atom: &Atom, what: impl FnOnce() -> String) -> Result<(), OverLimit> {
+    bounded_size(bytes(atom), what)
+}
+
+/// The size `atom` would have with each symbol `sizes` knows replaced by a value of that
+/// many bytes, counted before the replacement makes it: a residual that names an unknown
+/// a thousand times, given a megabyte's solution, would be a gigabyte at once.
+pub(super) fn substituted_bytes(atom: &Atom, sizes: impl Fn(Symbol) -> Option<u64>) -> u64 {
+    let mut total = bytes(atom);
+    let mut pending = vec![atom.as_view()];
+    while let Some(v) = pending.pop() {
+        match v {
+            AtomView::Var(var) => {
+                total = total.saturating_add(sizes(var.get_symbol()).unwrap_or(0))
+            }
+            AtomView::Num(_) => {}
+            AtomView::Pow(power) => {
+                let (base, exponent) = power.get_base_exp();
+                pending.extend([base, exponent]);
+            }
+            AtomView::Mul(product) => pending.extend(product.iter()),
+            AtomView::Add(sum) => pending.extend(sum.iter()),
+            AtomView::Fun(f) => pending.extend(f.iter()),
+        }
+    }
+    total
+}
+
+/// `size` against the `equation_bytes` limit.
+pub(super) fn bounded_size(size: u64, what: impl FnOnce() -> String) -> Result<(), OverLimit> {
     let limits = Limits::current();
-    let size = bytes(atom);
     if size > limits.equation_bytes as u64 {
         limits.check("equation_bytes", what(), size)
     } else {
@@ -76,7 +104,7 @@ pub(super) fn bounded(atom: &Atom, what: impl FnOnce() -> String) -> Result<(), 
     }
 }
 
-fn bytes(atom: &Atom) -> u64 {
+pub(super) fn bytes(atom: &Atom) -> u64 {
     atom.as_view().get_byte_size() as u64
 }
 
