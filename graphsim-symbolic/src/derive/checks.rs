@@ -59,7 +59,7 @@ impl Deriver<'_> {
                 self.variable(e, graphsim_core::VariableKind::Through)
             );
             let power = self.parse(&text).map_err(|m| d.fail("symbolica", m))?;
-            powers.push(d.in_states(&power));
+            powers.push(d.in_states(&power)?);
         }
         let values = tape::build(&powers, &frame.atoms, &frame.probe)
             .map(|tape| tape.evaluate_alloc(&frame.probe))

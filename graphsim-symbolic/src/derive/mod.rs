@@ -94,9 +94,16 @@ impl ModeDerivation<'_> {
         vec![error(code, format!("mode {}: {message}", self.name))]
     }
 
-    /// `atom` with the switches' signs fixed and every eliminated unknown replaced.
-    fn in_states(&self, atom: &Atom) -> Atom {
-        symbols::substitute_map(&self.fix_signs(atom.clone()), &self.resolved)
+    /// `atom` with the switches' signs fixed and every eliminated unknown replaced, its
+    /// size counted before it is made (an output may name many large unknowns).
+    fn in_states(&self, atom: &Atom) -> Result<Atom, Vec<Diagnostic>> {
+        let fixed = self.fix_signs(atom.clone());
+        let size = swell::substituted_bytes(&fixed, |s| self.resolved.get(&s).map(swell::bytes));
+        swell::bounded_size(size, || {
+            "the size in bytes of an output or guard written in the states".to_owned()
+        })
+        .map_err(|over| self.fail("too-large", over.to_string()))?;
+        Ok(symbols::substitute_map(&fixed, &self.resolved))
     }
 
     fn fix_signs(&self, atom: Atom) -> Atom {

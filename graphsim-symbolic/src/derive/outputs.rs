@@ -53,7 +53,7 @@ impl Deriver<'_> {
             let atom = self
                 .read(source, &d.coefficients)
                 .map_err(|m| d.fail("expression", format!("output `{name}`: {m}")))?;
-            let value = d.in_states(&atom);
+            let value = d.in_states(&atom)?;
             d.outputs.push((name.clone(), value));
         }
         self.power_balance(d, &named)
@@ -118,7 +118,7 @@ impl Deriver<'_> {
                 terms.join(" + ")
             };
             let atom = self.parse(&text).map_err(|m| d.fail("symbolica", m))?;
-            let value = d.in_states(&atom);
+            let value = d.in_states(&atom)?;
             d.outputs.push((name.to_owned(), value));
         }
         Ok(())
@@ -152,7 +152,7 @@ impl Deriver<'_> {
                 direction: exit.direction,
                 description: format!("edge {id} {}", exit.reason),
             };
-            let value = d.in_states(&atom);
+            let value = d.in_states(&atom)?;
             d.guards.push((guard, value));
         }
         for s in &model.switches {
@@ -175,7 +175,7 @@ impl Deriver<'_> {
                     s.name, s.condition
                 ),
             };
-            let value = d.in_states(&atom);
+            let value = d.in_states(&atom)?;
             d.guards.push((guard, value));
         }
         Ok(())
