@@ -224,11 +224,9 @@ impl<'s, 'a> Integrator<'s, 'a> {
         }
         check_sizes(setup, system.output_names().len())?;
         if setup.settings.method == super::Method::Ros2 {
-            let largest = modes.iter().map(|m| m.states.len()).max().unwrap_or(0);
-            crate::Limits::current().check(
-                "dense_states",
+            super::system::check_dense(
+                &modes,
                 "the states ros2 factors densely at every step (in the largest mode)",
-                largest as u64,
             )?;
         }
         let n = setup.state.len();

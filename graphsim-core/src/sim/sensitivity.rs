@@ -68,16 +68,9 @@ impl SensitivitySystem {
         if inner.implicit().is_none() || inner.sensitivities().is_none() {
             return Err(SensitivityError::Unsupported);
         }
-        let largest = inner
-            .modes()
-            .iter()
-            .map(|m| m.states.len())
-            .max()
-            .unwrap_or(0);
-        crate::Limits::current().check(
-            "dense_states",
+        super::system::check_dense(
+            inner.modes(),
             "the states whose mass matrix and Jacobians the sensitivity equations take densely at every evaluation (in the largest mode)",
-            largest as u64,
         )?;
         let mut all_states: Vec<String> = Vec::new();
         for mode in inner.modes() {

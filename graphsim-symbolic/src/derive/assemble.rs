@@ -2,8 +2,8 @@
 //! a row mentions a state's rate, rows signed so that M's diagonal is positive.
 
 use super::eliminate::Reduced;
-use super::swell::{bounded, bounded_size, bytes, settled, substituted_bytes};
-use super::symbols::{positions_in, substitute_map, var};
+use super::swell::{bounded, settled, substituted};
+use super::symbols::{positions_in, var};
 use super::{Deriver, ModeDerivation};
 use crate::print::Style;
 use crate::tape;
@@ -34,9 +34,9 @@ impl Deriver<'_> {
         let mut resolved: HashMap<Symbol, Atom> = HashMap::with_capacity(reduced.solutions.len());
         let what = || "the size in bytes of a solved unknown written in the states".to_owned();
         for (y, value) in reduced.solutions.iter().rev() {
-            let size = substituted_bytes(value, |s| resolved.get(&s).map(bytes));
-            bounded_size(size, what).map_err(|over| d.fail("too-large", over.to_string()))?;
-            let value = settled(substitute_map(value, &resolved));
+            let value = substituted(value, &resolved, what)
+                .map_err(|over| d.fail("too-large", over.to_string()))?;
+            let value = settled(value);
             bounded(&value, what).map_err(|over| d.fail("too-large", over.to_string()))?;
             resolved.insert(*y, value);
         }

@@ -1,7 +1,7 @@
 //! Elimination: algebraic unknowns solved from the residuals, constraints that remove
 //! states, until one residual per state is left.
 
-use super::swell::{bounded, bounded_size, bytes, settled, substituted_bytes};
+use super::swell::{bounded, settled, substituted};
 use super::symbols::{error, mentions_any, positions_in, var};
 use super::{Deriver, ModeDerivation};
 use crate::print::Style;
@@ -84,11 +84,7 @@ impl Deriver<'_> {
             ));
         };
         let x = self.symbols.primary[s];
-        let coef = r.derivative(x);
-        let rest = r.replace(var(x)).with(Atom::num(0));
-        let solution = settled(-(rest / coef));
-        bounded(&solution, || self.solving(owner, s))
-            .map_err(|over| self.swollen(d, owner, s, over))?;
+        let solution = self.solve_for(d, &r, owner, s)?;
         let inputs: HashSet<Symbol> = self.symbols.inputs.iter().copied().collect();
         if mentions_any(&solution, &inputs) {
             // The state would follow an input whose rate nobody gives.
@@ -245,11 +241,7 @@ impl Deriver<'_> {
             queued.remove(&k);
             let (r, owner) = open.remove(k);
             let y = self.symbols.primary[e];
-            let coef = r.derivative(y);
-            let rest = r.replace(var(y)).with(Atom::num(0));
-            let solution = settled(-(rest / coef));
-            bounded(&solution, || self.solving(owner, e))
-                .map_err(|over| self.swollen(d, owner, e, over))?;
+            let solution = self.solve_for(d, &r, owner, e)?;
             algebraic.remove(&e);
             unknowns.remove(&y);
             let changed = open
@@ -270,12 +262,28 @@ impl Deriver<'_> {
         Ok(())
     }
 
-    fn solving(&self, owner: usize, unknown: usize) -> String {
+    /// Residual `r` (edge `owner`'s equation, linear in edge `unknown`'s primary) solved
+    /// for that primary, settled and bounded.
+    fn solve_for(
+        &self,
+        d: &ModeDerivation<'_>,
+        r: &Atom,
+        owner: usize,
+        unknown: usize,
+    ) -> Result<Atom, Vec<Diagnostic>> {
+        let y = self.symbols.primary[unknown];
+        let coef = r.derivative(y);
+        let rest = r.replace(var(y)).with(Atom::num(0));
+        let solution = settled(-(rest / coef));
         let edges = &self.graph.model().edges;
-        format!(
-            "the size in bytes of edge {}'s equation solved for edge {}'s variable",
-            edges[owner].id, edges[unknown].id
-        )
+        bounded(&solution, || {
+            format!(
+                "the size in bytes of edge {}'s equation solved for edge {}'s variable",
+                edges[owner].id, edges[unknown].id
+            )
+        })
+        .map_err(|over| self.swollen(d, owner, unknown, over))?;
+        Ok(solution)
     }
 
     /// An equation of the mode outgrew the bound while edge `owner`'s equation took
@@ -352,15 +360,14 @@ impl Residuals {
         let mut candidates = self.occurs.remove(&y).unwrap_or_default();
         candidates.sort_unstable();
         candidates.dedup();
+        let values = HashMap::from([(y, value.clone())]);
         let mut changed = Vec::new();
         for k in candidates {
             if let Some((atom, owner)) = &mut self.slots[k]
                 && atom.contains_symbol(y)
             {
                 let what = || "the size in bytes of an equation".to_owned();
-                let size = substituted_bytes(atom, |s| (s == y).then(|| bytes(value)));
-                bounded_size(size, what).map_err(|over| (*owner, over))?;
-                *atom = atom.replace(var(y)).with(value.clone());
+                *atom = substituted(atom, &values, what).map_err(|over| (*owner, over))?;
                 bounded(atom, what).map_err(|over| (*owner, over))?;
                 changed.push(k);
             }

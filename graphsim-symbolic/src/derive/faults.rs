@@ -5,7 +5,7 @@
 //! switch or output that wrote it, with the expression.
 
 use super::Deriver;
-use super::symbols::{error, internal_token};
+use super::symbols::{children, error, internal_token};
 use crate::print::Style;
 use crate::tape;
 use graphsim_core::CoefficientValue;
@@ -249,17 +249,4 @@ pub(super) fn oversized_power(view: AtomView<'_>) -> Option<(Atom, String)> {
         }
     }
     children(view).into_iter().find_map(oversized_power)
-}
-
-fn children(view: AtomView<'_>) -> Vec<AtomView<'_>> {
-    match view {
-        AtomView::Pow(p) => {
-            let (base, exponent) = p.get_base_exp();
-            vec![base, exponent]
-        }
-        AtomView::Fun(f) => f.iter().collect(),
-        AtomView::Mul(m) => m.iter().collect(),
-        AtomView::Add(a) => a.iter().collect(),
-        AtomView::Num(_) | AtomView::Var(_) => Vec::new(),
-    }
 }

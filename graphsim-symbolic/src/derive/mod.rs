@@ -97,13 +97,10 @@ impl ModeDerivation<'_> {
     /// `atom` with the switches' signs fixed and every eliminated unknown replaced, its
     /// size counted before it is made (an output may name many large unknowns).
     fn in_states(&self, atom: &Atom) -> Result<Atom, Vec<Diagnostic>> {
-        let fixed = self.fix_signs(atom.clone());
-        let size = swell::substituted_bytes(&fixed, |s| self.resolved.get(&s).map(swell::bytes));
-        swell::bounded_size(size, || {
+        swell::substituted(&self.fix_signs(atom.clone()), &self.resolved, || {
             "the size in bytes of an output or guard written in the states".to_owned()
         })
-        .map_err(|over| self.fail("too-large", over.to_string()))?;
-        Ok(symbols::substitute_map(&fixed, &self.resolved))
+        .map_err(|over| self.fail("too-large", over.to_string()))
     }
 
     fn fix_signs(&self, atom: Atom) -> Atom {

@@ -7,6 +7,7 @@
 //! shape, so the equations of ordinary models read as their authors wrote them. What
 //! still grows meets the `equation_bytes` limit.
 
+use super::symbols::{children, substitute_map};
 use graphsim_core::{Limits, OverLimit};
 use std::cell::Cell;
 use std::collections::HashMap;
@@ -70,32 +71,30 @@ pub(super) fn bounded(atom: &Atom, what: impl FnOnce() -> String) -> Result<(), 
     bounded_size(bytes(atom), what)
 }
 
-/// The size `atom` would have with each symbol `sizes` knows replaced by a value of that
-/// many bytes, counted before the replacement makes it: a residual that names an unknown
-/// a thousand times, given a megabyte's solution, would be a gigabyte at once.
-pub(super) fn substituted_bytes(atom: &Atom, sizes: impl Fn(Symbol) -> Option<u64>) -> u64 {
-    let mut total = bytes(atom);
+/// `atom` with the symbols `values` names replaced, once the size that gives has been
+/// counted against the `equation_bytes` limit: a residual that names an unknown a
+/// thousand times, given a megabyte's solution, would be a gigabyte at once.
+pub(super) fn substituted(
+    atom: &Atom,
+    values: &HashMap<Symbol, Atom>,
+    what: impl FnOnce() -> String,
+) -> Result<Atom, OverLimit> {
+    let mut size = bytes(atom);
     let mut pending = vec![atom.as_view()];
     while let Some(v) = pending.pop() {
-        match v {
-            AtomView::Var(var) => {
-                total = total.saturating_add(sizes(var.get_symbol()).unwrap_or(0))
-            }
-            AtomView::Num(_) => {}
-            AtomView::Pow(power) => {
-                let (base, exponent) = power.get_base_exp();
-                pending.extend([base, exponent]);
-            }
-            AtomView::Mul(product) => pending.extend(product.iter()),
-            AtomView::Add(sum) => pending.extend(sum.iter()),
-            AtomView::Fun(f) => pending.extend(f.iter()),
+        if let AtomView::Var(var) = v
+            && let Some(value) = values.get(&var.get_symbol())
+        {
+            size = size.saturating_add(bytes(value));
         }
+        pending.extend(children(v));
     }
-    total
+    bounded_size(size, what)?;
+    Ok(substitute_map(atom, values))
 }
 
 /// `size` against the `equation_bytes` limit.
-pub(super) fn bounded_size(size: u64, what: impl FnOnce() -> String) -> Result<(), OverLimit> {
+fn bounded_size(size: u64, what: impl FnOnce() -> String) -> Result<(), OverLimit> {
     let limits = Limits::current();
     if size > limits.equation_bytes as u64 {
         limits.check("equation_bytes", what(), size)
@@ -104,7 +103,7 @@ pub(super) fn bounded_size(size: u64, what: impl FnOnce() -> String) -> Result<(
     }
 }
 
-pub(super) fn bytes(atom: &Atom) -> u64 {
+fn bytes(atom: &Atom) -> u64 {
     atom.as_view().get_byte_size() as u64
 }
 
@@ -151,30 +150,19 @@ fn costly_to_settle(view: AtomView<'_>) -> bool {
         let expansion = match v {
             AtomView::Pow(power) => {
                 let (base, exponent) = power.get_base_exp();
-                pending.extend([base, exponent]);
                 match exponent.to_owned().to_string().parse::<i64>() {
                     Ok(n) => monomials(summands(base), n.unsigned_abs()),
                     Err(_) => 1.0,
                 }
             }
-            AtomView::Mul(product) => {
-                pending.extend(product.iter());
-                product.iter().map(summands).product()
-            }
-            AtomView::Add(sum) => {
-                pending.extend(sum.iter());
-                1.0
-            }
-            AtomView::Fun(f) => {
-                pending.extend(f.iter());
-                1.0
-            }
+            AtomView::Mul(product) => product.iter().map(summands).product(),
             AtomView::Num(_) if v.to_string().len() > SETTLE_DIGITS => return true,
-            AtomView::Var(_) | AtomView::Num(_) => 1.0,
+            AtomView::Add(_) | AtomView::Fun(_) | AtomView::Var(_) | AtomView::Num(_) => 1.0,
         };
         if expansion > SETTLE_TERMS {
             return true;
         }
+        pending.extend(children(v));
     }
     false
 }
@@ -199,6 +187,6 @@ mod tests {
         assert_eq!(monomials(2.0, 3), 4.0);
         assert_eq!(monomials(3.0, 2), 6.0);
         assert_eq!(monomials(1.0, 50), 1.0);
-        assert!(monomials(10.0, 30.0 as u64) > 2e8);
+        assert!(monomials(10.0, 30) > 2e8);
     }
 }

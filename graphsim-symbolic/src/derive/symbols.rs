@@ -117,6 +117,21 @@ pub(super) fn positions_in(atom: &Atom, table: &HashMap<Symbol, usize>) -> Vec<u
 }
 
 /// Replaces every variable that `map` names by its value, in one pass over `atom`.
+/// The operands of one node of an expression: a power's base and exponent, a function's
+/// arguments, a product's factors, a sum's terms.
+pub(super) fn children(view: AtomView<'_>) -> Vec<AtomView<'_>> {
+    match view {
+        AtomView::Pow(p) => {
+            let (base, exponent) = p.get_base_exp();
+            vec![base, exponent]
+        }
+        AtomView::Fun(f) => f.iter().collect(),
+        AtomView::Mul(m) => m.iter().collect(),
+        AtomView::Add(a) => a.iter().collect(),
+        AtomView::Num(_) | AtomView::Var(_) => Vec::new(),
+    }
+}
+
 pub(super) fn substitute_map(atom: &Atom, map: &HashMap<Symbol, Atom>) -> Atom {
     if map.is_empty() {
         return atom.clone();
