@@ -82,6 +82,8 @@ fn rows() -> Vec<Row> {
         ("sweep of too many runs", Err("torque_converter"), vec!["@sweep", "--scenario", "paper-forward", "--param", "Rp=0.1:0.2:100000", "--param", "It=0.8:1.0:100000"], 2, "the sweep's number of runs (the product of its --param steps) is 10000000000"),
         ("too many threads", Err("torque_converter"), vec!["@sweep", "--scenario", "paper-forward", "--param", "Rp=0.1:0.2:2", "--jobs", "100000"], 2, "--jobs is 100000, more than the limit of 1024"),
         ("sweep whose every run fails", Ok(replaced("rtol = 1e-8", "rtol = 1e-8, max_steps = 20")), vec!["@sweep", "--scenario", "step", "--param", "c=0.5:0.8:3", "--out", "/dev/null"], 3, "every run of the sweep failed"),
+        ("FMU of an unknown scenario", Err("torque_converter"), vec!["@fmu", "--scenario", "nope", "-o", "never.fmu"], 2, "has no scenario `nope`; its scenarios are: paper-forward, engine-braking"),
+        ("FMU baking inputs without a scenario", Err("rotational_msd"), vec!["@fmu", "--bake-inputs", "-o", "never.fmu"], 2, "baking inputs in needs a scenario (--scenario)"),
     ]
 }
 

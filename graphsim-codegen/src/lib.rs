@@ -16,6 +16,7 @@
 //! each with `graphsim_core::include_simulator!("name")`.
 
 mod emit;
+pub mod fmu;
 
 pub use emit::source;
 
@@ -80,26 +81,15 @@ impl CodegenError {
 
 /// Generates the simulator source of one model file.
 pub fn generate(path: &Path) -> Result<String, CodegenError> {
-    let loaded = graphsim_core::read_model_file(path);
-    generate_loaded(path, &loaded)
-}
-
-/// The source for a model file already read.
-fn generate_loaded(path: &Path, loaded: &graphsim_core::Loaded) -> Result<String, CodegenError> {
-    let model = valid_model(path, loaded)?;
-    let origin = path.file_name().map_or_else(
-        || path.display().to_string(),
-        |n| n.to_string_lossy().into_owned(),
-    );
-    generate_from(path, model, &loaded.source.text, &origin)
+    ModelInput::File(path.to_owned()).derived()?.source()
 }
 
 /// Generates the simulator source of a model built in Rust (no file: its TOML, as
 /// [`graphsim_core::write_model`] writes it, is the model source the module documents).
 pub fn generate_model(model: &Model) -> Result<String, CodegenError> {
-    let origin = format!("{}.toml", model.name);
-    let text = graphsim_core::write_model(model);
-    generate_from(Path::new(&origin), model, &text, &origin)
+    ModelInput::Value(Box::new(model.clone()))
+        .derived()?
+        .source()
 }
 
 /// The model of a file read without errors.
@@ -117,32 +107,91 @@ fn valid_model<'l>(
     }
 }
 
-fn generate_from(
-    path: &Path,
-    model: &Model,
-    model_source: &str,
-    origin: &str,
-) -> Result<String, CodegenError> {
-    let report = graphsim_core::check(model);
-    let Some(graph) = report.graph.as_ref().filter(|_| report.is_ok()) else {
-        return Err(CodegenError::Model {
-            path: path.to_owned(),
-            diagnostics: report.diagnostics,
-            map: Box::new(SourceMap::new(path, model_source)),
-        });
-    };
-    let equations = graphsim_symbolic::derive(graph).map_err(|source| CodegenError::Derive {
-        path: path.to_owned(),
-        source,
-    })?;
-    source(&equations, graph.model(), model_source, origin)
+/// A valid model, checked and derived: what a simulator's source and an FMU are made
+/// from.
+pub(crate) struct Derived {
+    pub graph: graphsim_core::Graph,
+    pub equations: graphsim_core::equations::Equations,
+    /// The model's text (includes joined in) and the file name it is known by.
+    pub text: String,
+    pub origin: String,
+    /// Every file the model was read from.
+    pub read: Vec<PathBuf>,
+}
+
+impl Derived {
+    fn new(
+        path: &Path,
+        model: &Model,
+        text: &str,
+        origin: &str,
+        read: Vec<PathBuf>,
+    ) -> Result<Derived, CodegenError> {
+        let report = graphsim_core::check(model);
+        let valid = report.is_ok();
+        let Some(graph) = report.graph.filter(|_| valid) else {
+            return Err(CodegenError::Model {
+                path: path.to_owned(),
+                diagnostics: report.diagnostics,
+                map: Box::new(SourceMap::new(path, text)),
+            });
+        };
+        let equations =
+            graphsim_symbolic::derive(&graph).map_err(|source| CodegenError::Derive {
+                path: path.to_owned(),
+                source,
+            })?;
+        Ok(Derived {
+            graph,
+            equations,
+            text: text.to_owned(),
+            origin: origin.to_owned(),
+            read,
+        })
+    }
+
+    pub fn source(&self) -> Result<String, CodegenError> {
+        source(
+            &self.equations,
+            self.graph.model(),
+            &self.text,
+            &self.origin,
+        )
+    }
 }
 
 /// A model to generate a simulator for: a file, or a model built in Rust.
 #[derive(Debug, Clone)]
-enum ModelInput {
+pub(crate) enum ModelInput {
     File(PathBuf),
     Value(Box<Model>),
+}
+
+impl ModelInput {
+    pub(crate) fn derived(&self) -> Result<Derived, CodegenError> {
+        match self {
+            ModelInput::File(path) => {
+                let loaded = graphsim_core::read_model_file(path);
+                let model = valid_model(path, &loaded)?;
+                let origin = path.file_name().map_or_else(
+                    || path.display().to_string(),
+                    |n| n.to_string_lossy().into_owned(),
+                );
+                Derived::new(
+                    path,
+                    model,
+                    &loaded.source.text,
+                    &origin,
+                    loaded.files.clone(),
+                )
+            }
+            ModelInput::Value(model) => {
+                let origin = format!("{}.toml", model.name);
+                let text = graphsim_core::write_model(model);
+                Derived::new(Path::new(&origin), model, &text, &origin, Vec::new())
+            }
+        }
+    }
 }
 
 /// Generates simulators at build time, like `prost-build` does for protobuf.
@@ -237,24 +286,18 @@ impl Builder {
         let mut generated = Generated::default();
         let mut names = Vec::new();
         for input in &self.models {
-            let (name, text) = match input {
-                ModelInput::File(path) => {
-                    let loaded = graphsim_core::read_model_file(path);
-                    for file in &loaded.files {
-                        if !generated.read.contains(file) {
-                            generated.read.push(file.clone());
-                        }
+            if let ModelInput::File(path) = input {
+                // Watched before deriving, so that a model that fails is rebuilt once
+                // its files are fixed.
+                for file in graphsim_core::read_model_file(path).files {
+                    if !generated.read.contains(&file) {
+                        generated.read.push(file);
                     }
-                    watch(&generated.read);
-                    let text = generate_loaded(path, &loaded)?;
-                    let name = loaded
-                        .model
-                        .as_ref()
-                        .map_or_else(String::new, |m| m.name.clone());
-                    (name, text)
                 }
-                ModelInput::Value(model) => (model.name.clone(), generate_model(model)?),
-            };
+                watch(&generated.read);
+            }
+            let derived = input.derived()?;
+            let (name, text) = (derived.graph.model().name.clone(), derived.source()?);
             let file_name = name.to_lowercase();
             if names.contains(&file_name) {
                 return Err(CodegenError::Name {

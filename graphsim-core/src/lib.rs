@@ -14,6 +14,7 @@ pub mod domain;
 pub mod equations;
 pub mod expr;
 pub mod families;
+pub mod fmi;
 pub mod format;
 pub mod graph;
 pub mod limits;

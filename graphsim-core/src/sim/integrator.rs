@@ -160,8 +160,7 @@ pub(super) struct Position {
     pub(super) t: f64,
     pub(super) y: Vec<f64>,
     /// Switches since time last advanced (chattering is more than a few).
-    pub(super) switches_here: usize,
-    pub(super) last_event_t: f64,
+    pub(super) switches: super::switching::SwitchCount,
 }
 
 /// What a step attempt leads to.
@@ -256,8 +255,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
                 mode: setup.mode,
                 t: setup.t_start,
                 y: setup.state.clone(),
-                switches_here: 0,
-                last_event_t: f64::NEG_INFINITY,
+                switches: Default::default(),
             },
             trajectory: Trajectory::default(),
             out: vec![0.0; n_out + guards],
@@ -417,7 +415,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
                 mode,
                 outputs: self.before[..self.n_out].to_vec(),
             });
-            self.at.switches_here = 0;
+            self.at.switches.advanced();
             return Ok((Flow::Continue, h * factor));
         };
         let flow = self.event(t, t_event, watch)?;

@@ -21,7 +21,7 @@ mod sensitivity;
 mod solve;
 mod sparse;
 mod steady;
-mod switching;
+pub(crate) mod switching;
 mod system;
 mod trajectory;
 

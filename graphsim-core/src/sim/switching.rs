@@ -3,7 +3,7 @@
 //! let time advance (chattering).
 
 use super::integrator::Integrator;
-use super::{Event, EventKind, ModeInfo, Sample, SimError, SwitchPoint};
+use super::{Event, EventKind, HybridSystem, ModeInfo, Sample, SimError, SwitchPoint};
 use crate::equations::Direction;
 
 impl Integrator<'_, '_> {
@@ -62,32 +62,26 @@ impl Integrator<'_, '_> {
         crossing: bool,
         outputs: &[f64],
     ) -> Result<(), SimError> {
-        let from = &self.modes[self.at.mode];
-        let guard = &from.guards[g];
-        let mut elements = from.elements.clone();
-        for (e, m) in &mut elements {
-            if *e == guard.element {
-                *m = guard.to.clone();
-            }
-        }
-        let Some(to) = self.problem.system.find_mode(&elements) else {
-            return Err(SimError::NoTargetMode {
-                element: guard.element.clone(),
-                to: guard.to.clone(),
-                from: from.name.clone(),
-            });
-        };
+        let to = switch_target(&*self.problem.system, &self.modes, self.at.mode, g)?;
         self.trajectory.events.push(Event {
             t: self.at.t,
             kind: EventKind::Switch {
-                element: guard.element.clone(),
+                element: self.modes[self.at.mode].guards[g].element.clone(),
                 from: self.at.mode,
                 to,
             },
             outputs: outputs.to_vec(),
         });
-        let mut mapped = self.mapped_state(to, outputs)?;
-        self.count_switch(to, &mapped)?;
+        let mut mapped = state_by_name(&self.modes[to], &self.output_names, outputs)?;
+        self.at
+            .switches
+            .count(self.at.t)
+            .map_err(|switches| SimError::Chattering {
+                t: self.at.t,
+                switches,
+                mode: self.modes[to].name.clone(),
+                state: mapped.clone(),
+            })?;
         let point = SwitchPoint {
             from: self.at.mode,
             to,
@@ -109,42 +103,93 @@ impl Integrator<'_, '_> {
         self.at.y = mapped;
         Ok(())
     }
+}
 
-    /// The state of mode `to`, each by name from the outputs at the switch.
-    fn mapped_state(&self, to: usize, outputs: &[f64]) -> Result<Vec<f64>, SimError> {
-        let target = &self.modes[to];
-        let mut mapped = Vec::with_capacity(target.states.len());
-        for st in &target.states {
-            let Some(k) = self.output_names.iter().position(|n| n == &st.name) else {
-                return Err(SimError::StateNotAnOutput {
+/// The mode that guard `g` of mode `from` leads to: every element as in `from` but the
+/// guard's, which takes the guard's target mode.
+pub(crate) fn switch_target(
+    system: &dyn HybridSystem,
+    modes: &[ModeInfo],
+    from: usize,
+    g: usize,
+) -> Result<usize, SimError> {
+    let from = &modes[from];
+    let guard = &from.guards[g];
+    let mut elements = from.elements.clone();
+    for (e, m) in &mut elements {
+        if *e == guard.element {
+            *m = guard.to.clone();
+        }
+    }
+    system
+        .find_mode(&elements)
+        .ok_or_else(|| SimError::NoTargetMode {
+            element: guard.element.clone(),
+            to: guard.to.clone(),
+            from: from.name.clone(),
+        })
+}
+
+/// The state of mode `target`, each by name from the outputs at a switch (a state the
+/// old mode held fixed comes out at its fixed value).
+pub(crate) fn state_by_name(
+    target: &ModeInfo,
+    output_names: &[String],
+    outputs: &[f64],
+) -> Result<Vec<f64>, SimError> {
+    target
+        .states
+        .iter()
+        .map(|st| {
+            output_names
+                .iter()
+                .position(|n| n == &st.name)
+                .map(|k| outputs[k])
+                .ok_or_else(|| SimError::StateNotAnOutput {
                     state: st.name.clone(),
                     mode: target.name.clone(),
-                });
-            };
-            mapped.push(outputs[k]);
+                })
+        })
+        .collect()
+}
+
+/// Switches that do not let time advance: more than [`MAX_SWITCHES_AT_ONE_TIME`] at one
+/// instant is chattering (both sides of a switching surface push back).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SwitchCount {
+    here: usize,
+    last_t: f64,
+}
+
+impl Default for SwitchCount {
+    fn default() -> SwitchCount {
+        SwitchCount {
+            here: 0,
+            last_t: f64::NEG_INFINITY,
         }
-        Ok(mapped)
+    }
+}
+
+impl SwitchCount {
+    /// Counts a switch at `t`; the number of switches at this instant when that is
+    /// chattering.
+    pub(crate) fn count(&mut self, t: f64) -> Result<(), usize> {
+        if (t - self.last_t).abs() <= 1e-9 * t.abs().max(1.0) {
+            self.here += 1;
+        } else {
+            self.here = 1;
+        }
+        self.last_t = t;
+        if self.here > MAX_SWITCHES_AT_ONE_TIME {
+            Err(self.here)
+        } else {
+            Ok(())
+        }
     }
 
-    /// More than [`MAX_SWITCHES_AT_ONE_TIME`] switches without time advancing is
-    /// chattering: both sides of a switching surface push back.
-    fn count_switch(&mut self, to: usize, mapped: &[f64]) -> Result<(), SimError> {
-        let at = &mut self.at;
-        if (at.t - at.last_event_t).abs() <= 1e-9 * at.t.abs().max(1.0) {
-            at.switches_here += 1;
-        } else {
-            at.switches_here = 1;
-        }
-        at.last_event_t = at.t;
-        if at.switches_here > MAX_SWITCHES_AT_ONE_TIME {
-            return Err(SimError::Chattering {
-                t: at.t,
-                switches: at.switches_here,
-                mode: self.modes[to].name.clone(),
-                state: mapped.to_vec(),
-            });
-        }
-        Ok(())
+    /// Time advanced by a step: the switches before it are not at this instant.
+    pub(crate) fn advanced(&mut self) {
+        self.here = 0;
     }
 }
 

@@ -218,8 +218,9 @@ impl std::fmt::Debug for SwitchPoint<'_> {
     }
 }
 
-/// A scenario input as a function of time.
-pub type TimeFunction = Box<dyn Fn(f64) -> f64>;
+/// A scenario input as a function of time (`Send`, so that a system holding one, such
+/// as an FMU instance, can move between the threads of an importer).
+pub type TimeFunction = Box<dyn Fn(f64) -> f64 + Send>;
 
 /// A model the runtime can integrate: generated code or the interpreted IR.
 pub trait HybridSystem {

@@ -2,7 +2,8 @@
 
 use crate::EXIT_BAD_INPUT;
 use crate::output::{check_file, write_or_print};
-use std::path::PathBuf;
+use graphsim_codegen::CodegenError;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
@@ -15,44 +16,48 @@ pub struct GenerateArgs {
 }
 
 pub fn run(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
-    let path = match graphsim_generated::builtin_model(&args.model) {
-        Some(builtin) if !std::path::Path::new(&args.model).exists() => {
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("..")
-                .join(builtin.path)
-        }
-        _ => PathBuf::from(&args.model),
-    };
-    crate::output::protect(&graphsim_core::read_model_file(&path).files);
+    let path = model_path(&args.model);
     if let Some(Err(refused)) = args.out.as_deref().map(|p| check_file("--out", p)) {
         return Ok(refused.report());
     }
     crate::symbolica_notice();
     let generated = graphsim_codegen::generate(&path);
     graphsim_symbolic::release();
-    let source = match generated {
-        Ok(s) => s,
-        Err(graphsim_codegen::CodegenError::Derive { path, source }) => {
-            let map = graphsim_core::read_model_file(&path).source;
-            return Ok(crate::input::derivation_failed(&source, &map));
+    match generated {
+        Ok(source) => {
+            write_or_print(args.out.as_deref(), &source)?;
+            Ok(ExitCode::SUCCESS)
         }
-        Err(e @ graphsim_codegen::CodegenError::Io { .. }) => {
-            crate::errln!("error: {e}");
-            return Ok(ExitCode::from(crate::EXIT_IO));
-        }
-        Err(
-            e @ (graphsim_codegen::CodegenError::Model { .. }
-            | graphsim_codegen::CodegenError::Name { .. }
-            | graphsim_codegen::CodegenError::OverLimit(_)),
-        ) => {
-            crate::errln!("error: {e}");
-            return Ok(ExitCode::from(EXIT_BAD_INPUT));
-        }
-        Err(e) => {
-            crate::errln!("error: {e}");
-            return Ok(ExitCode::FAILURE);
-        }
+        Err(e) => Ok(codegen_failed(e)),
+    }
+}
+
+/// The file of a model a command names (a built-in model's is its shipped file), its
+/// files protected from being overwritten by the command's outputs.
+pub fn model_path(name: &str) -> PathBuf {
+    let path = match graphsim_generated::builtin_model(name) {
+        Some(builtin) if !Path::new(name).exists() => Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("..")
+            .join(builtin.path),
+        _ => PathBuf::from(name),
     };
-    write_or_print(args.out.as_deref(), &source)?;
-    Ok(ExitCode::SUCCESS)
+    crate::output::protect(&graphsim_core::read_model_file(&path).files);
+    path
+}
+
+/// A failed code generation reported with its exit code.
+pub fn codegen_failed(error: CodegenError) -> ExitCode {
+    let code = match &error {
+        CodegenError::Derive { path, source } => {
+            let map = graphsim_core::read_model_file(path).source;
+            return crate::input::derivation_failed(source, &map);
+        }
+        CodegenError::Io { .. } => crate::EXIT_IO,
+        CodegenError::Model { .. } | CodegenError::Name { .. } | CodegenError::OverLimit(_) => {
+            EXIT_BAD_INPUT
+        }
+        _ => 1,
+    };
+    crate::errln!("error: {error}");
+    ExitCode::from(code)
 }

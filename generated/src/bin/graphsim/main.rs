@@ -4,6 +4,7 @@ mod characteristic;
 mod check;
 mod equations;
 mod family;
+mod fmu;
 mod generate;
 mod input;
 mod output;
@@ -93,6 +94,8 @@ enum Command {
     Sensitivity(sensitivity::SensitivityArgs),
     /// Run a scenario over a grid of parameter values in parallel: one summary row per run.
     Sweep(sweep::SweepArgs),
+    /// Export a model as an FMI 3.0 FMU (model exchange and co-simulation) for other tools.
+    Fmu(fmu::FmuArgs),
     /// Write a scalable model family (RC ladder, mass-spring-damper or rotational chain) of N stages.
     Family(family::FamilyArgs),
 }
@@ -114,6 +117,7 @@ fn main() -> ExitCode {
         Command::Sensitivity(args) => sensitivity::run(&args),
         Command::Sweep(args) => sweep::run(&args),
         Command::Family(args) => family::run(&args),
+        Command::Fmu(args) => fmu::run(&args),
     };
     match outcome {
         Ok(code) => code,

@@ -1,0 +1,99 @@
+//! `graphsim fmu`: a model as an FMI 3.0 FMU (model exchange and co-simulation) for
+//! Simulink, Dymola, OpenModelica, FMPy and the other FMI importers.
+
+use crate::generate::{codegen_failed, model_path};
+use crate::output::check_file;
+use graphsim_codegen::fmu::{FmuBuilder, FmuError, Interfaces};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Interface {
+    /// Model exchange: the importer integrates the states.
+    Me,
+    /// Co-simulation: graphsim's integrator runs inside each step.
+    Cs,
+    Both,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct FmuArgs {
+    /// A model file, or the name of a built-in model.
+    pub model: String,
+    /// Write the FMU here (default: `<model>.fmu` in the current directory).
+    #[arg(short, long)]
+    pub out: Option<PathBuf>,
+    /// The FMI interfaces the FMU offers.
+    #[arg(long, value_enum, default_value = "both")]
+    pub interface: Interface,
+    /// Start from this scenario: its initial state and modes are the FMU's start, its
+    /// span and tolerance the default experiment, its solver co-simulation's.
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// Make the scenario's inputs functions of time inside the FMU, instead of FMI
+    /// inputs the importer drives (needs --scenario).
+    #[arg(long)]
+    pub bake_inputs: bool,
+    /// Where the FMU crates are built [default: $GRAPHSIM_FMU_BUILD_DIR, else
+    /// ~/.cache/graphsim/fmu]; shared between exports.
+    #[arg(long)]
+    pub build_dir: Option<PathBuf>,
+}
+
+pub fn run(args: &FmuArgs) -> anyhow::Result<ExitCode> {
+    let path = model_path(&args.model);
+    let out = args.out.clone().unwrap_or_else(|| {
+        let stem = path
+            .file_stem()
+            .map_or_else(|| "model".to_owned(), |s| s.to_string_lossy().into_owned());
+        PathBuf::from(format!("{stem}.fmu"))
+    });
+    if let Err(refused) = check_file("--out", &out) {
+        return Ok(refused.report());
+    }
+    let interfaces = Interfaces {
+        model_exchange: args.interface != Interface::Cs,
+        co_simulation: args.interface != Interface::Me,
+    };
+    let mut builder = FmuBuilder::new()
+        .model(&path)
+        .interfaces(interfaces)
+        .bake_inputs(args.bake_inputs);
+    if let Some(scenario) = &args.scenario {
+        builder = builder.scenario(scenario);
+    }
+    if let Some(dir) = &args.build_dir {
+        builder = builder.build_dir(dir);
+    }
+    crate::symbolica_notice();
+    let started = Instant::now();
+    let exported = builder.export(&out);
+    graphsim_symbolic::release();
+    let exported = match exported {
+        Ok(exported) => exported,
+        Err(FmuError::Codegen(e)) => return Ok(codegen_failed(e)),
+        Err(e) => {
+            crate::errln!("error: {e}");
+            let code = match e {
+                FmuError::Options(_) => crate::EXIT_BAD_INPUT,
+                FmuError::Io { .. } => crate::EXIT_IO,
+                _ => 1,
+            };
+            return Ok(ExitCode::from(code));
+        }
+    };
+    let offered = match args.interface {
+        Interface::Me => "model exchange",
+        Interface::Cs => "co-simulation",
+        Interface::Both => "model exchange and co-simulation",
+    };
+    crate::errln!(
+        "wrote {} ({} bytes; FMI 3.0 {offered}; binaries/x86_64-linux/{}.so) in {:.1} s",
+        exported.path.display(),
+        exported.bytes,
+        exported.identifier,
+        started.elapsed().as_secs_f64()
+    );
+    Ok(ExitCode::SUCCESS)
+}

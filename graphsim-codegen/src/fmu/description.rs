@@ -1,0 +1,553 @@
+//! `modelDescription.xml` (FMI 3.0) from a derived model and the variables
+//! [`Layout`] gives its system.
+
+use super::Options;
+use crate::Derived;
+use graphsim_core::equations::Equations;
+use graphsim_core::fmi::{Layout, METHODS, Role, SolverSetting};
+use graphsim_core::sim::{HybridSystem, InterpretedSystem};
+use quick_xml::Writer;
+use quick_xml::events::{BytesDecl, Event};
+use std::io;
+
+/// Units an engineer reads in another unit, with the factor FMI's `DisplayUnit` takes
+/// (displayed = factor · value).
+const DISPLAY_UNITS: [(&str, &str, f64); 4] = [
+    ("rad/s", "rpm", 30.0 / std::f64::consts::PI),
+    ("rad", "deg", 180.0 / std::f64::consts::PI),
+    ("Pa", "bar", 1e-5),
+    ("m^3/s", "l/min", 6e4),
+];
+
+/// What one variable says besides its role.
+struct About {
+    unit: Option<String>,
+    description: String,
+}
+
+/// The model description, its instantiation token left as `{token}`.
+pub(super) fn write(
+    derived: &Derived,
+    system: &InterpretedSystem,
+    layout: &Layout,
+    options: &Options,
+    identifier: &str,
+) -> io::Result<String> {
+    let model = derived.graph.model();
+    let mut writer = Writer::new_with_indent(Vec::new(), b' ', 2);
+    writer.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)))?;
+    let tool = format!("graphsim {}", env!("CARGO_PKG_VERSION"));
+    writer
+        .create_element("fmiModelDescription")
+        .with_attributes([
+            ("fmiVersion", "3.0"),
+            ("modelName", model.name.as_str()),
+            ("description", model.description.as_str()),
+            ("instantiationToken", super::TOKEN_PLACEHOLDER),
+            ("generationTool", tool.as_str()),
+            ("variableNamingConvention", "flat"),
+        ])
+        .write_inner_content(|w| {
+            interfaces(w, options, identifier)?;
+            unit_definitions(w, derived, system, layout)?;
+            type_definitions(w)?;
+            log_categories(w)?;
+            default_experiment(w, derived, options)?;
+            w.create_element("ModelVariables")
+                .write_inner_content(|w| variables(w, derived, system, layout, options))?;
+            w.create_element("ModelStructure")
+                .write_inner_content(|w| structure(w, &derived.equations, layout))?;
+            Ok(())
+        })?;
+    String::from_utf8(writer.into_inner()).map_err(io::Error::other)
+}
+
+fn interfaces(w: &mut Writer<Vec<u8>>, options: &Options, identifier: &str) -> io::Result<()> {
+    if options.interfaces.model_exchange {
+        w.create_element("ModelExchange")
+            .with_attributes([
+                ("modelIdentifier", identifier),
+                ("canGetAndSetFMUState", "false"),
+                ("canSerializeFMUState", "false"),
+                ("providesDirectionalDerivatives", "true"),
+                ("providesAdjointDerivatives", "true"),
+                ("needsCompletedIntegratorStep", "false"),
+            ])
+            .write_empty()?;
+    }
+    if options.interfaces.co_simulation {
+        w.create_element("CoSimulation")
+            .with_attributes([
+                ("modelIdentifier", identifier),
+                ("canGetAndSetFMUState", "false"),
+                ("canSerializeFMUState", "false"),
+                ("providesDirectionalDerivatives", "true"),
+                ("providesAdjointDerivatives", "true"),
+                ("canHandleVariableCommunicationStepSize", "true"),
+                ("hasEventMode", "true"),
+                ("providesIntermediateUpdate", "false"),
+                ("canReturnEarlyAfterIntermediateUpdate", "false"),
+            ])
+            .write_empty()?;
+    }
+    Ok(())
+}
+
+/// Every unit a variable names, with the display units engineers use for it.
+fn unit_definitions(
+    w: &mut Writer<Vec<u8>>,
+    derived: &Derived,
+    system: &InterpretedSystem,
+    layout: &Layout,
+) -> io::Result<()> {
+    let mut units: Vec<String> = layout
+        .roles
+        .iter()
+        .filter_map(|&role| about(derived, system, layout, role).unit)
+        .collect();
+    units.sort();
+    units.dedup();
+    if units.is_empty() {
+        return Ok(());
+    }
+    w.create_element("UnitDefinitions")
+        .write_inner_content(|w| {
+            for unit in &units {
+                let display: Vec<_> = DISPLAY_UNITS
+                    .iter()
+                    .filter(|(si, _, _)| si == unit)
+                    .collect();
+                let element = w
+                    .create_element("Unit")
+                    .with_attribute(("name", unit.as_str()));
+                if display.is_empty() {
+                    element.write_empty()?;
+                    continue;
+                }
+                element.write_inner_content(|w| {
+                    for (_, name, factor) in display {
+                        w.create_element("DisplayUnit")
+                            .with_attributes([("name", *name), ("factor", &factor.to_string())])
+                            .write_empty()?;
+                    }
+                    Ok(())
+                })?;
+            }
+            Ok(())
+        })?;
+    Ok(())
+}
+
+fn type_definitions(w: &mut Writer<Vec<u8>>) -> io::Result<()> {
+    w.create_element("TypeDefinitions")
+        .write_inner_content(|w| {
+            w.create_element("EnumerationType")
+                .with_attributes([
+                    ("name", "graphsim.Method"),
+                    ("description", "the integrator of a co-simulation step"),
+                ])
+                .write_inner_content(|w| {
+                    for (k, method) in METHODS.iter().enumerate() {
+                        w.create_element("Item")
+                            .with_attributes([
+                                ("name", method.to_string().as_str()),
+                                ("value", &(k + 1).to_string()),
+                            ])
+                            .write_empty()?;
+                    }
+                    Ok(())
+                })?;
+            Ok(())
+        })?;
+    Ok(())
+}
+
+fn log_categories(w: &mut Writer<Vec<u8>>) -> io::Result<()> {
+    w.create_element("LogCategories").write_inner_content(|w| {
+        for (name, description) in [
+            ("logEvents", "mode switches, with the time and the element"),
+            ("logStatusError", "calls that fail, and why"),
+            ("logStatusFatal", "internal errors"),
+        ] {
+            w.create_element("Category")
+                .with_attributes([("name", name), ("description", description)])
+                .write_empty()?;
+        }
+        Ok(())
+    })?;
+    Ok(())
+}
+
+fn default_experiment(
+    w: &mut Writer<Vec<u8>>,
+    derived: &Derived,
+    options: &Options,
+) -> io::Result<()> {
+    let Some(scenario) = options.scenario.as_deref().and_then(|name| {
+        derived
+            .graph
+            .model()
+            .scenarios
+            .iter()
+            .find(|s| s.name == name)
+    }) else {
+        return Ok(());
+    };
+    w.create_element("DefaultExperiment")
+        .with_attributes([
+            ("startTime", scenario.t_start.to_string().as_str()),
+            ("stopTime", &scenario.stop.t_end.to_string()),
+            ("tolerance", &scenario.solver.rtol.to_string()),
+        ])
+        .write_empty()?;
+    Ok(())
+}
+
+fn variables(
+    w: &mut Writer<Vec<u8>>,
+    derived: &Derived,
+    system: &InterpretedSystem,
+    layout: &Layout,
+    options: &Options,
+) -> io::Result<()> {
+    let start_state = super::start_values(derived, system, layout, options);
+    for (vr, &role) in layout.roles.iter().enumerate() {
+        let name = layout.name(role, system);
+        let vr = vr.to_string();
+        let about = about(derived, system, layout, role);
+        let start: String;
+        let mut attributes: Vec<(&str, &str)> = vec![("name", &name), ("valueReference", &vr)];
+        if !about.description.is_empty() {
+            attributes.push(("description", &about.description));
+        }
+        let (element, fields): (&str, Vec<(&str, String)>) = match role {
+            Role::Time => ("Float64", fields([("causality", "independent")])),
+            Role::State(j) => {
+                start = start_state[j].to_string();
+                let causality = if layout.state_outputs[j].is_some() {
+                    "output"
+                } else {
+                    "local"
+                };
+                (
+                    "Float64",
+                    fields([
+                        ("causality", causality),
+                        ("initial", "exact"),
+                        ("start", &start),
+                    ]),
+                )
+            }
+            Role::Derivative(j) => {
+                let of = (1 + j).to_string();
+                (
+                    "Float64",
+                    fields([("causality", "local"), ("derivative", &of)]),
+                )
+            }
+            Role::Parameter(k) => {
+                start = system.parameters()[k].to_string();
+                (
+                    "Float64",
+                    fields([
+                        ("causality", "parameter"),
+                        ("variability", "tunable"),
+                        ("start", &start),
+                    ]),
+                )
+            }
+            Role::Input(_) if options.bake_inputs => ("Float64", fields([("causality", "local")])),
+            Role::Input(_) => ("Float64", fields([("causality", "input"), ("start", "0")])),
+            Role::Output(_) => ("Float64", fields([("causality", "output")])),
+            Role::EventIndicator(_) => ("Float64", fields([("causality", "local")])),
+            Role::ElementMode(_) => (
+                "Int32",
+                fields([("causality", "output"), ("variability", "discrete")]),
+            ),
+            Role::Solver(SolverSetting::Method) => {
+                start = solver_default(derived, options, role);
+                (
+                    "Enumeration",
+                    fields([
+                        ("declaredType", "graphsim.Method"),
+                        ("causality", "parameter"),
+                        ("variability", "tunable"),
+                        ("start", &start),
+                    ]),
+                )
+            }
+            Role::Solver(_) => {
+                start = solver_default(derived, options, role);
+                (
+                    "Float64",
+                    fields([
+                        ("causality", "parameter"),
+                        ("variability", "tunable"),
+                        ("start", &start),
+                    ]),
+                )
+            }
+            _ => ("Float64", fields([("causality", "local")])),
+        };
+        attributes.extend(fields.iter().map(|(k, v)| (*k, v.as_str())));
+        if let Some(unit) = &about.unit {
+            attributes.push(("unit", unit));
+            if let Some((_, display, _)) = DISPLAY_UNITS.iter().find(|(si, _, _)| si == unit) {
+                attributes.push(("displayUnit", display));
+            }
+        }
+        w.create_element(element)
+            .with_attributes(attributes)
+            .write_empty()?;
+    }
+    Ok(())
+}
+
+fn fields<const N: usize>(pairs: [(&'static str, &str); N]) -> Vec<(&'static str, String)> {
+    pairs.iter().map(|(k, v)| (*k, (*v).to_owned())).collect()
+}
+
+/// The scenario's solver settings (or graphsim's defaults) for the FMU's parameters.
+fn solver_default(derived: &Derived, options: &Options, role: Role) -> String {
+    let solver = options
+        .scenario
+        .as_deref()
+        .and_then(|name| {
+            derived
+                .graph
+                .model()
+                .scenarios
+                .iter()
+                .find(|s| s.name == name)
+        })
+        .map(|s| s.solver.clone())
+        .unwrap_or_default();
+    match role {
+        Role::Solver(SolverSetting::Method) => METHODS
+            .iter()
+            .position(|m| *m == solver.method)
+            .map_or(1, |k| k + 1)
+            .to_string(),
+        Role::Solver(SolverSetting::RelativeTolerance) => solver.rtol.to_string(),
+        _ => solver.atol.to_string(),
+    }
+}
+
+/// A variable's unit and description, from the model file.
+fn about(derived: &Derived, system: &InterpretedSystem, layout: &Layout, role: Role) -> About {
+    let model = derived.graph.model();
+    let none = |description: &str| About {
+        unit: None,
+        description: description.to_owned(),
+    };
+    let unit = |u: &str| (!u.is_empty()).then(|| u.to_owned());
+    match role {
+        Role::Time => About {
+            unit: Some("s".to_owned()),
+            description: "time".to_owned(),
+        },
+        Role::Parameter(k) => model
+            .parameters
+            .iter()
+            .find(|p| p.name == system.parameter_names()[k])
+            .map_or_else(
+                || none(""),
+                |p| About {
+                    unit: unit(&p.unit),
+                    description: p.description.clone(),
+                },
+            ),
+        Role::Input(k) => model
+            .inputs
+            .iter()
+            .find(|i| i.name == system.input_names()[k])
+            .map_or_else(
+                || none(""),
+                |i| About {
+                    unit: unit(&i.unit),
+                    description: i.description.clone(),
+                },
+            ),
+        Role::State(j) => output_about(derived, &layout.states[j]),
+        Role::Output(k) => output_about(derived, &system.output_names()[k]),
+        Role::Derivative(j) => none(&format!("the rate of {}", layout.states[j])),
+        Role::EventIndicator(k) => none(&indicator_description(system, k)),
+        Role::ElementMode(k) => {
+            let (element, modes) = &layout.elements[k];
+            let list: Vec<String> = modes
+                .iter()
+                .enumerate()
+                .map(|(i, m)| format!("{i} = {m}"))
+                .collect();
+            none(&format!("the mode of {element}: {}", list.join(", ")))
+        }
+        Role::Solver(SolverSetting::Method) => {
+            none("the integrator of a co-simulation step (model exchange ignores it)")
+        }
+        Role::Solver(SolverSetting::RelativeTolerance) => {
+            none("relative tolerance of a co-simulation step")
+        }
+        Role::Solver(_) => none("absolute tolerance of a co-simulation step"),
+        _ => none(""),
+    }
+}
+
+/// An output's (or a state's) unit: the model's `[outputs]` entry, or the unit of the
+/// domain variable it names.
+fn output_about(derived: &Derived, name: &str) -> About {
+    let graph = &derived.graph;
+    let model = graph.model();
+    if let Some(o) = model.outputs.iter().find(|o| o.name == name) {
+        return About {
+            unit: (!o.unit.is_empty()).then(|| o.unit.clone()),
+            description: o.description.clone(),
+        };
+    }
+    let (edge, kind, description) = match model.variables.iter().find(|v| v.name == name) {
+        Some(v) => (v.edge.clone(), v.variable, v.description.clone()),
+        None => match derived
+            .equations
+            .modes
+            .iter()
+            .flat_map(|m| &m.states)
+            .find(|s| s.name == name)
+        {
+            Some(s) => (s.edge.clone(), s.variable, String::new()),
+            None => {
+                return About {
+                    unit: None,
+                    description: String::new(),
+                };
+            }
+        },
+    };
+    let unit = model
+        .edges
+        .iter()
+        .position(|e| e.id == edge)
+        .map(|e| graph.domain_of_edge(e).variable(kind).unit.clone());
+    About { unit, description }
+}
+
+fn indicator_description(system: &InterpretedSystem, k: usize) -> String {
+    let watched: Vec<String> = system
+        .modes()
+        .iter()
+        .filter_map(|m| {
+            m.guards
+                .get(k)
+                .map(|g| format!("{}: {} -> {}", m.name, g.element, g.to))
+        })
+        .collect();
+    format!(
+        "guard slot {k} (mode: element -> mode): {}",
+        watched.join("; ")
+    )
+}
+
+/// Outputs, state derivatives (with the states they can depend on in some mode),
+/// initial unknowns and event indicators.
+fn structure(w: &mut Writer<Vec<u8>>, equations: &Equations, layout: &Layout) -> io::Result<()> {
+    let vr = |role: Role| layout.value_reference(role).to_string();
+    let outputs: Vec<Role> = layout
+        .roles
+        .iter()
+        .copied()
+        .filter(|role| match role {
+            Role::State(j) => layout.state_outputs[*j].is_some(),
+            Role::Output(_) | Role::ElementMode(_) => true,
+            _ => false,
+        })
+        .collect();
+    for &role in &outputs {
+        w.create_element("Output")
+            .with_attribute(("valueReference", vr(role).as_str()))
+            .write_empty()?;
+    }
+    let dependencies = derivative_dependencies(equations, layout);
+    let inputs: Vec<String> = layout
+        .roles
+        .iter()
+        .filter(|r| matches!(r, Role::Input(_)))
+        .map(|&r| vr(r))
+        .collect();
+    for (j, states) in dependencies.iter().enumerate() {
+        let mut on: Vec<String> = match states {
+            Some(states) => states.iter().map(|&s| vr(Role::State(s))).collect(),
+            None => (0..layout.states.len())
+                .map(|s| vr(Role::State(s)))
+                .collect(),
+        };
+        on.extend(inputs.iter().cloned());
+        w.create_element("ContinuousStateDerivative")
+            .with_attributes([
+                ("valueReference", vr(Role::Derivative(j)).as_str()),
+                ("dependencies", &on.join(" ")),
+            ])
+            .write_empty()?;
+    }
+    for role in outputs
+        .iter()
+        .copied()
+        .filter(|r| !matches!(r, Role::State(_)))
+        .chain((0..layout.states.len()).map(Role::Derivative))
+    {
+        w.create_element("InitialUnknown")
+            .with_attribute(("valueReference", vr(role).as_str()))
+            .write_empty()?;
+    }
+    for k in 0..layout.event_indicators {
+        w.create_element("EventIndicator")
+            .with_attribute(("valueReference", vr(Role::EventIndicator(k)).as_str()))
+            .write_empty()?;
+    }
+    Ok(())
+}
+
+/// For each continuous state's derivative, the states it can depend on in some mode:
+/// q̇ = M⁻¹ f, so row i reaches every row M couples it to, and each of those the states
+/// f and M q̇ depend on. `None` (every state) for a state some mode holds by a constraint.
+fn derivative_dependencies(equations: &Equations, layout: &Layout) -> Vec<Option<Vec<usize>>> {
+    let n = layout.states.len();
+    let mut on: Vec<Option<Vec<usize>>> = vec![Some(Vec::new()); n];
+    for (mode, mode_states) in equations.modes.iter().zip(&layout.mode_states) {
+        let k = mode_states.len();
+        let mut coupled: Vec<Vec<bool>> =
+            (0..k).map(|i| (0..k).map(|j| i == j).collect()).collect();
+        for e in &mode.mass_matrix.entries {
+            coupled[e.row][e.column] = true;
+            coupled[e.column][e.row] = true;
+        }
+        // What M⁻¹ can couple: the transitive closure of M's pattern.
+        for via in 0..k {
+            let through = coupled[via].clone();
+            for row in coupled.iter_mut().filter(|row| row[via]) {
+                for (c, t) in row.iter_mut().zip(&through) {
+                    *c |= *t;
+                }
+            }
+        }
+        for (i, &state) in mode_states.iter().enumerate() {
+            let Some(list) = on[state].as_mut() else {
+                continue;
+            };
+            for e in mode
+                .jacobian
+                .entries
+                .iter()
+                .chain(&mode.mass_jacobian.entries)
+            {
+                if coupled[i][e.row] && !list.contains(&mode_states[e.column]) {
+                    list.push(mode_states[e.column]);
+                }
+            }
+        }
+        for held in (0..n).filter(|s| !mode_states.contains(s)) {
+            on[held] = None;
+        }
+    }
+    for list in on.iter_mut().flatten() {
+        list.sort_unstable();
+    }
+    on
+}

@@ -1,0 +1,73 @@
+//! Co-simulation: a communication step with graphsim's integrator.
+
+use super::{Failure, Instance, Kind, Outcome, Phase, StepOutcome};
+use crate::sim::{EventKind, RunSetup, simulate};
+
+impl Instance {
+    /// One communication step with graphsim's integrator, events and switches inside it.
+    pub fn do_step(&mut self, t: f64, h: f64) -> Outcome<StepOutcome> {
+        let Kind::CoSimulation {
+            early_return_allowed,
+            ..
+        } = self.kind
+        else {
+            return Err(Failure::error(
+                "fmi3DoStep is a co-simulation function; this instance is for model exchange",
+            ));
+        };
+        self.expect_phase("fmi3DoStep", &[Phase::Step])?;
+        if !(h.is_finite() && h > 0.0) {
+            return Err(Failure::error(format!(
+                "the communication step size must be positive, not {h}"
+            )));
+        }
+        if !t.is_finite() || (t - self.t).abs() > 1e-9 * self.t.abs().max(1.0) {
+            return Err(Failure::error(format!(
+                "the communication point {t} is not the FMU's time {}",
+                self.t
+            )));
+        }
+        let q: Vec<f64> = self.layout.mode_states[self.mode]
+            .iter()
+            .map(|&j| self.x[j])
+            .collect();
+        let (held, baked) = (self.u.clone(), self.baked.as_ref());
+        let inputs = |t: f64, u: &mut [f64]| {
+            u.copy_from_slice(&held);
+            if let Some(plan) = baked {
+                plan.evaluate(t, u);
+            }
+        };
+        let setup =
+            RunSetup::new(self.t, self.t + h, self.mode, q, &inputs).with_settings(self.settings);
+        let trajectory = simulate(&mut *self.system, &setup)?;
+        let first_switch = trajectory
+            .events
+            .iter()
+            .find(|e| matches!(e.kind, EventKind::Switch { .. }) && e.t < self.t + h)
+            .map(|e| e.t)
+            .filter(|_| early_return_allowed);
+        let end = match first_switch {
+            Some(te) => trajectory
+                .samples
+                .iter()
+                .rfind(|s| s.t == te)
+                .unwrap_or(trajectory.last()),
+            None => trajectory.last(),
+        };
+        let (mode, end_t, outputs) = (end.mode, end.t, end.outputs.clone());
+        for (j, k) in self.layout.state_outputs.iter().enumerate() {
+            if let Some(k) = k {
+                self.x[j] = outputs[*k];
+            }
+        }
+        self.mode = mode;
+        self.t = if first_switch.is_some() { end_t } else { t + h };
+        self.switches.advanced();
+        self.point = None;
+        Ok(StepOutcome {
+            early_return: first_switch.is_some(),
+            last_time: self.t,
+        })
+    }
+}

@@ -1,0 +1,266 @@
+"""graphsim's FMUs checked by an independent importer, FMPy.
+
+Run by `generated/tests/fmu_export.rs`, which exports the FMUs with `graphsim fmu` and
+writes graphsim's own runs of the same scenarios into a JSON file (the references):
+
+    python check_fmus.py references.json
+
+Every check prints one line; any failure makes the exit status 1.
+"""
+
+import ctypes
+import json
+import sys
+
+import numpy as np
+from fmpy import read_model_description, simulate_fmu
+from fmpy.fmi3 import FMU3Model
+from fmpy.validation import validate_fmu
+from fmpy import extract
+
+FAILURES = []
+
+
+def check(name, ok, detail):
+    print(("ok    " if ok else "FAIL  ") + name + ": " + detail, flush=True)
+    if not ok:
+        FAILURES.append(name)
+
+
+def relative(a, b):
+    return abs(a - b) / max(abs(b), 1e-300)
+
+
+def table(rows, names):
+    """A structured input signal for FMPy from rows of (t, value, ...)."""
+    return np.array([tuple(r) for r in rows], dtype=[("time", float)] + [(n, float) for n in names])
+
+
+def first_change(result, variable):
+    values = result[variable]
+    changed = np.nonzero(values[1:] != values[:-1])[0]
+    return None if len(changed) == 0 else changed[0] + 1
+
+
+def validation(fmus):
+    for path in fmus:
+        problems = validate_fmu(path)
+        check("validate " + path.split("/")[-1], not problems, "; ".join(problems) or "no problems")
+
+
+def paper_forward(case):
+    signal = table(case["inputs"], case["input_names"])
+    for kind, tolerance, extra in [
+        ("ModelExchange", 1e-3, {}),
+        ("CoSimulation", 5e-4, {"early_return_allowed": True}),
+    ]:
+        result = simulate_fmu(
+            case["fmu"], fmi_type=kind, stop_time=case["stop_time"], input=signal,
+            relative_tolerance=1e-8, output_interval=1e-3,
+            output=["omega_p", "omega_t", "omega_s", "Q", "speed_ratio", "mode.22"], **extra)
+        k = first_change(result, "mode.22")
+        if k is None:
+            check(kind + " paper-forward coupling", False, "the stator never freed")
+            continue
+        t_unlock, ratio = result["time"][k], result["speed_ratio"][k]
+        check(kind + " paper-forward coupling time", relative(t_unlock, case["unlock_time"]) < tolerance,
+              f"{t_unlock:.6f} s against graphsim's {case['unlock_time']:.6f} s")
+        check(kind + " paper-forward coupling speed ratio",
+              relative(ratio, case["unlock_speed_ratio"]) < tolerance,
+              f"{ratio:.6f} against {case['unlock_speed_ratio']:.6f}")
+        for name, value in case["final"].items():
+            got = result[name][-1]
+            check(f"{kind} paper-forward {name} at the stop time", relative(got, value) < tolerance,
+                  f"{got:.6f} against {value:.6f}")
+
+
+def engine_braking(case):
+    signal = table(case["inputs"], case["input_names"])
+    result = simulate_fmu(case["fmu"], fmi_type="ModelExchange", stop_time=case["t_end"], input=signal,
+                          relative_tolerance=1e-9, output_interval=1e-3, output=["Q", "mode.flow"])
+    flow, time = result["mode.flow"], result["time"]
+    reversals = [time[i] for i in range(1, len(flow)) if flow[i] != flow[i - 1]]
+    want = case["reversals"]
+    check("ModelExchange engine-braking reversal count", len(reversals) == len(want),
+          f"{len(reversals)} flow reversals, graphsim {len(want)}")
+    if len(reversals) == len(want):
+        worst = max(abs(a - b) for a, b in zip(reversals, want))
+        check("ModelExchange engine-braking reversal times", worst < 1e-3,
+              f"largest difference {worst:.2e} s over {len(want)} reversals")
+
+
+def grid(case):
+    signal = table(case["inputs"], case["input_names"]) if case["inputs"] else None
+    reference_t = np.array(case["t"])
+    for kind in ["ModelExchange", "CoSimulation"]:
+        result = simulate_fmu(case["fmu"], fmi_type=kind, stop_time=case["t_end"], input=signal,
+                              relative_tolerance=1e-11, output_interval=case["step"],
+                              output=list(case["outputs"]))
+        for name, values in case["outputs"].items():
+            values = np.array(values)
+            # The FMU's samples at graphsim's grid (ME records events twice; the last
+            # sample at a time is the one after it).
+            got = np.interp(reference_t, result["time"], result[name])
+            error = np.max(np.abs(got - values)) / np.max(np.abs(values))
+            check(f"{kind} {case['name']} {name}", error < 1e-6,
+                  f"largest difference {error:.2e} of the peak over {len(values)} points")
+
+
+def jacobians(case):
+    """Directional and adjoint derivatives against central differences of the derivatives,
+    at states in each mode."""
+    description = read_model_description(case["fmu"])
+    by_name = {v.name: v for v in description.modelVariables}
+    states = [d.variable.derivative for d in description.derivatives]
+    x_vrs = [s.valueReference for s in states]
+    dx_vrs = [d.variable.valueReference for d in description.derivatives]
+    mode_vrs = [by_name[n].valueReference for n in case["mode_outputs"]]
+    n = len(states)
+    unzipped = extract(case["fmu"])
+    seen = {}
+    for start in case["starts"]:
+        fmu = FMU3Model(guid=description.guid, unzipDirectory=unzipped,
+                        modelIdentifier=description.modelExchange.modelIdentifier, instanceName="jacobian")
+        fmu.instantiate()
+        fmu.enterInitializationMode()
+        for name, value in start.items():
+            fmu.setFloat64([by_name[name].valueReference], [value])
+        fmu.exitInitializationMode()
+        fmu.updateDiscreteStates()
+        fmu.enterContinuousTimeMode()
+        mode = tuple(fmu.getInt32(mode_vrs))
+        x = np.array(fmu.getFloat64(x_vrs))
+        exact = np.array([fmu.getDirectionalDerivative(dx_vrs, [x_vrs[j]], [1.0]) for j in range(n)]).T
+        differences = np.zeros((n, n))
+        for j in range(n):
+            h = 1e-6 * max(1.0, abs(x[j]))
+            rates = []
+            for sign in (1, -1):
+                moved = x.copy()
+                moved[j] += sign * h
+                fmu.setContinuousStates(moved.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), n)
+                rates.append(np.array(fmu.getFloat64(dx_vrs)))
+            differences[:, j] = (rates[0] - rates[1]) / (2 * h)
+        fmu.setContinuousStates(x.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), n)
+        seed = np.linspace(0.5, 1.5, n)
+        adjoint = np.array(fmu.getAdjointDerivative(dx_vrs, x_vrs, list(seed)))
+        scale = np.max(np.abs(exact), axis=0)
+        scale[scale == 0] = 1.0
+        worst = np.max(np.abs(exact - differences) / scale)
+        adjoint_error = np.max(np.abs(adjoint - seed @ exact)) / max(np.max(np.abs(seed @ exact)), 1e-300)
+        fmu.terminate()
+        fmu.freeInstance()
+        seen.setdefault(mode, []).append((worst, adjoint_error))
+    for mode, errors in sorted(seen.items()):
+        worst = max(e for e, _ in errors)
+        adjoint = max(a for _, a in errors)
+        check(f"directional derivatives in mode {mode}", worst < 1e-6 and adjoint < 1e-9,
+              f"{len(errors)} states: largest relative difference from central differences {worst:.1e}, "
+              f"adjoint against directional {adjoint:.1e}")
+    several = all(len(errors) >= 3 for errors in seen.values())
+    check("directional derivatives cover every mode", len(seen) == case["modes"] and several,
+          f"{len(seen)} of {case['modes']} modes reached, at least three states in each: {several}")
+
+
+def misuse(case):
+    """Wrong calls: each returns the documented status, logs why, and the process lives."""
+    description = read_model_description(case["fmu"])
+    unzipped = extract(case["fmu"])
+    by_name = {v.name: v for v in description.modelVariables}
+    messages = []
+
+    @ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p)
+    def log(environment, status, category, message):
+        messages.append((status, message.decode()))
+
+    def fresh(kind="me"):
+        fmu = FMU3Model(guid=description.guid, unzipDirectory=unzipped,
+                        modelIdentifier=description.modelExchange.modelIdentifier, instanceName="misuse")
+        dll = fmu.dll
+        dll.fmi3InstantiateModelExchange.restype = ctypes.c_void_p
+        dll.fmi3InstantiateCoSimulation.restype = ctypes.c_void_p
+        return fmu, dll
+
+    def expect(name, status, want, needle):
+        logged = [m for s, m in messages if needle in m]
+        check("misuse: " + name, status == want and bool(logged),
+              f"status {status} (want {want}); logged: {logged[-1] if logged else 'nothing'}")
+        messages.clear()
+
+    fmu, dll = fresh()
+    token = description.guid.encode()
+    bad = dll.fmi3InstantiateModelExchange(b"x", b"{not-the-token}", b"", False, False, None, log)
+    expect("wrong instantiation token", 3 if not bad else 0, 3, "instantiation token")
+
+    handle = ctypes.c_void_p(dll.fmi3InstantiateModelExchange(b"x", token, b"", False, False, None, log))
+    values = (ctypes.c_double * 2)()
+    vrs = (ctypes.c_uint32 * 2)(99999, 1)
+    expect("unknown value reference", dll.fmi3GetFloat64(handle, vrs, 1, values, 1), 3, "99999")
+    vrs[0] = by_name["Q"].valueReference
+    expect("values fewer than value references", dll.fmi3GetFloat64(handle, vrs, 2, values, 1), 3,
+           "value references but")
+    ints = (ctypes.c_int32 * 1)()
+    expect("a Float64 read as Int32", dll.fmi3GetInt32(handle, vrs, 1, ints, 1), 3, "Float64 variable")
+    flags = [ctypes.c_bool() for _ in range(3)]
+    last = ctypes.c_double()
+    status = dll.fmi3DoStep(handle, ctypes.c_double(0), ctypes.c_double(0.1), False,
+                            ctypes.byref(flags[0]), ctypes.byref(flags[1]), ctypes.byref(flags[2]), ctypes.byref(last))
+    expect("fmi3DoStep on a model-exchange instance", status, 3, "co-simulation function")
+    one = (ctypes.c_uint32 * 1)(by_name["speed_ratio"].valueReference)
+    value = (ctypes.c_double * 1)(1.0)
+    expect("setting an output", dll.fmi3SetFloat64(handle, one, 1, value, 1), 3, "the FMU calculates it")
+    one[0] = 0
+    expect("setting the independent variable", dll.fmi3SetFloat64(handle, one, 1, value, 1), 3, "cannot set time")
+    one[0] = by_name["Ip"].valueReference
+    value[0] = float("nan")
+    expect("a NaN parameter", dll.fmi3SetFloat64(handle, one, 1, value, 1), 3, "cannot be NaN")
+    one[0] = by_name["solver.rtol"].valueReference
+    value[0] = -1e-6
+    expect("a negative tolerance", dll.fmi3SetFloat64(handle, one, 1, value, 1), 3, "must be positive")
+    expect("fmi3ExitInitializationMode before entering it", dll.fmi3ExitInitializationMode(handle), 3,
+           "not allowed in Instantiated")
+    expect("fmi3GetFMUState (not provided)", dll.fmi3GetFMUState(handle, None), 3, "not provided")
+    dll.fmi3FreeInstance(handle)
+    dll.fmi3FreeInstance(handle)
+    status = dll.fmi3EnterInitializationMode(handle, False, ctypes.c_double(0), ctypes.c_double(0), False,
+                                             ctypes.c_double(0))
+    check("misuse: freeing twice, then a call", status == 3,
+          f"the second free returned, the call after it gave status {status}; the process lives")
+    survivor = ctypes.c_void_p(dll.fmi3InstantiateModelExchange(b"y", token, b"", False, False, None, log))
+    check("misuse: a new instance after all that", bool(survivor.value), "instantiated")
+    dll.fmi3FreeInstance(survivor)
+
+
+def readme_example(case):
+    """The README's FMPy example, run on the paper-forward FMU."""
+    import contextlib
+    import io
+    import re
+    with open(case["readme"]) as f:
+        readme = f.read()
+    code = re.search(r"```python\n(.*?)```", readme, re.S).group(1).replace('"tc.fmu"', repr(case["fmu"]))
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        exec(code, {})
+    coupling = float(printed.getvalue().split()[0])
+    check("the README's FMPy example", relative(coupling, case["unlock_time"]) < 1e-3,
+          f"prints {coupling:.4f} s, graphsim's coupling point is {case['unlock_time']:.4f} s")
+
+
+def main():
+    with open(sys.argv[1]) as f:
+        references = json.load(f)
+    validation(references["fmus"])
+    paper_forward(references["paper_forward"])
+    engine_braking(references["engine_braking"])
+    for case in references["grids"]:
+        grid(case)
+    jacobians(references["jacobians"])
+    misuse(references["misuse"])
+    readme_example(references["readme"])
+    print(f"{len(FAILURES)} failed" if FAILURES else "all FMPy checks passed")
+    sys.exit(1 if FAILURES else 0)
+
+
+if __name__ == "__main__":
+    main()
