@@ -81,14 +81,16 @@ impl CodegenError {
 
 /// Generates the simulator source of one model file.
 pub fn generate(path: &Path) -> Result<String, CodegenError> {
-    ModelInput::File(path.to_owned()).derived()?.source()
+    ModelInput::File(path.to_owned())
+        .derived(graphsim_symbolic::Options::default())?
+        .source()
 }
 
 /// Generates the simulator source of a model built in Rust (no file: its TOML, as
 /// [`graphsim_core::write_model`] writes it, is the model source the module documents).
 pub fn generate_model(model: &Model) -> Result<String, CodegenError> {
     ModelInput::Value(Box::new(model.clone()))
-        .derived()?
+        .derived(graphsim_symbolic::Options::default())?
         .source()
 }
 
@@ -126,6 +128,7 @@ impl Derived {
         text: &str,
         origin: &str,
         read: Vec<PathBuf>,
+        options: graphsim_symbolic::Options,
     ) -> Result<Derived, CodegenError> {
         let report = graphsim_core::check(model);
         let valid = report.is_ok();
@@ -136,11 +139,12 @@ impl Derived {
                 map: Box::new(SourceMap::new(path, text)),
             });
         };
-        let equations =
-            graphsim_symbolic::derive(&graph).map_err(|source| CodegenError::Derive {
+        let equations = graphsim_symbolic::derive_with(&graph, options).map_err(|source| {
+            CodegenError::Derive {
                 path: path.to_owned(),
                 source,
-            })?;
+            }
+        })?;
         Ok(Derived {
             graph,
             equations,
@@ -168,7 +172,10 @@ pub(crate) enum ModelInput {
 }
 
 impl ModelInput {
-    pub(crate) fn derived(&self) -> Result<Derived, CodegenError> {
+    pub(crate) fn derived(
+        &self,
+        options: graphsim_symbolic::Options,
+    ) -> Result<Derived, CodegenError> {
         match self {
             ModelInput::File(path) => {
                 let loaded = graphsim_core::read_model_file(path);
@@ -183,12 +190,20 @@ impl ModelInput {
                     &loaded.source.text,
                     &origin,
                     loaded.files.clone(),
+                    options,
                 )
             }
             ModelInput::Value(model) => {
                 let origin = format!("{}.toml", model.name);
                 let text = graphsim_core::write_model(model);
-                Derived::new(Path::new(&origin), model, &text, &origin, Vec::new())
+                Derived::new(
+                    Path::new(&origin),
+                    model,
+                    &text,
+                    &origin,
+                    Vec::new(),
+                    options,
+                )
             }
         }
     }
@@ -296,7 +311,7 @@ impl Builder {
                 }
                 watch(&generated.read);
             }
-            let derived = input.derived()?;
+            let derived = input.derived(graphsim_symbolic::Options::default())?;
             let (name, text) = (derived.graph.model().name.clone(), derived.source()?);
             let file_name = name.to_lowercase();
             if names.contains(&file_name) {

@@ -66,6 +66,10 @@ fn a_model_built_in_rust_exports_to_a_self_contained_fmu() {
             .any(|w| w == repository.as_bytes()),
         "the binary names the repository ({repository})"
     );
+    assert!(
+        !binary.windows(9).any(|w| w == b"symbolica"),
+        "the binary links symbolica"
+    );
     let so = dir.join("disk.so");
     std::fs::write(&so, &binary).unwrap();
     let dynamic = std::process::Command::new("readelf")

@@ -425,6 +425,37 @@ pub struct ModeEquations {
     pub sensitivities: Vec<Sensitivity>,
     pub layout: Layout,
     pub tapes: ModeTapes,
+    /// The derivatives through the inputs and of the outputs, where they were asked for
+    /// (an FMU's directional derivatives, linear models).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub io_jacobians: Option<IoJacobians>,
+}
+
+/// The derivatives of f through the inputs and of the outputs y = g(t, q, q̇, u, p): with
+/// ∂f/∂q, ∂(M v)/∂q and M they give every block of a linear model, ∂q̇/∂u = M⁻¹ ∂f/∂u and
+/// dy/dq = ∂g/∂q + ∂g/∂q̇ ∂q̇/∂q.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IoJacobians {
+    /// ∂f/∂u (states × inputs).
+    pub rhs_input: SparseMatrix,
+    /// ∂g/∂q, ∂g/∂q̇ (outputs × states) and ∂g/∂u (outputs × inputs).
+    pub output_state: SparseMatrix,
+    pub output_rate: SparseMatrix,
+    pub output_input: SparseMatrix,
+    /// → the entries of the four, in this order, each in its matrix's order.
+    pub tape: Tape,
+}
+
+impl IoJacobians {
+    /// The four matrices, in the tape's order.
+    pub fn matrices(&self) -> [&SparseMatrix; 4] {
+        [
+            &self.rhs_input,
+            &self.output_state,
+            &self.output_rate,
+            &self.output_input,
+        ]
+    }
 }
 
 impl ModeEquations {
@@ -648,19 +679,44 @@ impl Equations {
             tape.check(inputs, values)
                 .map_err(|e| format!("the {name} tape: {e}"))?;
         }
+        if let Some(io) = &mode.io_jacobians {
+            let (m, p) = (self.inputs.len(), mode.outputs.len());
+            for (name, matrix, shape) in [
+                ("df/du", &io.rhs_input, (n, m)),
+                ("dg/dq", &io.output_state, (p, n)),
+                ("dg/dq'", &io.output_rate, (p, n)),
+                ("dg/du", &io.output_input, (p, m)),
+            ] {
+                matrix
+                    .check_shape(shape)
+                    .map_err(|e| format!("{name}: {e}"))?;
+            }
+            let values = io.matrices().iter().map(|x| x.entries.len()).sum();
+            io.tape
+                .check(inputs, values)
+                .map_err(|e| format!("the input and output Jacobian tape: {e}"))?;
+        }
         Ok(())
     }
 }
 
 impl SparseMatrix {
     fn check_square(&self, n: usize) -> Result<(), String> {
-        if (self.rows, self.columns) != (n, n) {
+        self.check_shape((n, n))
+    }
+
+    fn check_shape(&self, (rows, columns): (usize, usize)) -> Result<(), String> {
+        if (self.rows, self.columns) != (rows, columns) {
             return Err(format!(
-                "{} × {} where the mode has {n} states",
+                "{} × {} where the mode needs {rows} × {columns}",
                 self.rows, self.columns
             ));
         }
-        match self.entries.iter().find(|e| e.row >= n || e.column >= n) {
+        match self
+            .entries
+            .iter()
+            .find(|e| e.row >= rows || e.column >= columns)
+        {
             Some(e) => Err(format!("an entry at ({}, {}) outside it", e.row, e.column)),
             None => Ok(()),
         }

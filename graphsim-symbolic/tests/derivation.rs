@@ -633,3 +633,104 @@ fn an_algebraic_loop_that_swells_derives_to_the_hand_derived_equation() {
         assert_close(&got, &[-(p2 + p1 / 2.0) * x1 / p1], 1e-12, "damper loop");
     }
 }
+
+/// The input and output Jacobians (derived on request, as for an FMU): each entry of
+/// ∂f/∂u, ∂g/∂q, ∂g/∂q̇ and ∂g/∂u against a central difference of f or of the outputs g.
+#[test]
+fn io_jacobians_match_finite_differences() {
+    assert!(
+        equations("torque_converter")
+            .modes
+            .iter()
+            .all(|m| m.io_jacobians.is_none()),
+        "the default derivation has none"
+    );
+    let graph = graph("torque_converter");
+    let options = graphsim_symbolic::Options::default().with_io_jacobians();
+    let eq = graphsim_symbolic::derive_with(&graph, options).unwrap();
+    let params = eq.parameter_values();
+    let mut rng = Random(21);
+    for mode in &eq.modes {
+        let io = mode.io_jacobians.as_ref().expect("asked for");
+        let n = mode.states.len();
+        let sign = if mode.element_mode("flow") == Some("backward") {
+            -1.0
+        } else {
+            1.0
+        };
+        let mut q: Vec<f64> = (0..n).map(|_| rng.between(100.0, 600.0)).collect();
+        q[n - 1] = sign * rng.between(0.02, 0.15);
+        let qdot: Vec<f64> = (0..n).map(|_| rng.between(-50.0, 50.0)).collect();
+        let u = vec![rng.between(100.0, 400.0), rng.between(-500.0, -100.0)];
+        let evaluate =
+            |tape: &graphsim_core::equations::Tape, q: &[f64], qdot: &[f64], u: &[f64]| {
+                let mut input = Vec::new();
+                mode.layout.assemble(1.0, q, qdot, u, &params, &mut input);
+                tape.evaluate_alloc(&input)
+            };
+        let entries = evaluate(&io.tape, &q, &qdot, &u);
+        let p = mode.outputs.len();
+        // Each block as a function of one argument vector: f of u, g of q, q̇ and u.
+        type Of<'a> = Box<dyn Fn(&[f64]) -> Vec<f64> + 'a>;
+        let blocks: [(&str, Vec<f64>, Of); 4] = [
+            (
+                "df/du",
+                u.clone(),
+                Box::new(|u: &[f64]| mode.mass_and_rhs(1.0, &q, u, &params).1),
+            ),
+            (
+                "dg/dq",
+                q.clone(),
+                Box::new(|x: &[f64]| evaluate(&mode.tapes.outputs, x, &qdot, &u)[..p].to_vec()),
+            ),
+            (
+                "dg/dq'",
+                qdot.clone(),
+                Box::new(|v: &[f64]| evaluate(&mode.tapes.outputs, &q, v, &u)[..p].to_vec()),
+            ),
+            (
+                "dg/du",
+                u.clone(),
+                Box::new(|w: &[f64]| evaluate(&mode.tapes.outputs, &q, &qdot, w)[..p].to_vec()),
+            ),
+        ];
+        let mut at = 0;
+        for ((what, point, of), matrix) in blocks.iter().zip(io.matrices()) {
+            let mut dense = vec![0.0; matrix.rows * matrix.columns];
+            for (e, value) in matrix.entries.iter().zip(&entries[at..]) {
+                dense[e.row * matrix.columns + e.column] = *value;
+            }
+            at += matrix.entries.len();
+            for j in 0..matrix.columns {
+                let h = 1e-6 * point[j].abs().max(1e-3);
+                let (mut up, mut down) = (point.clone(), point.clone());
+                up[j] += h;
+                down[j] -= h;
+                let (a, b) = (of(&up), of(&down));
+                for i in 0..matrix.rows {
+                    let difference = (a[i] - b[i]) / (2.0 * h);
+                    let analytic = dense[i * matrix.columns + j];
+                    assert!(
+                        (analytic - difference).abs()
+                            <= 1e-6 * analytic.abs().max(difference.abs()).max(1e-6),
+                        "{}: {what}[{i}][{j}] = {analytic}, finite difference {difference}",
+                        mode.name
+                    );
+                }
+            }
+        }
+        assert_eq!(at, entries.len(), "{}: every entry read", mode.name);
+        let k = eq.modes.iter().position(|m| m.name == mode.name).unwrap();
+        let mut system = graphsim_core::sim::InterpretedSystem::new(eq.clone()).unwrap();
+        let mut through_the_runtime = vec![0.0; entries.len()];
+        graphsim_core::sim::HybridSystem::io_jacobians(&mut system)
+            .expect("the interpreter offers what the IR has")
+            .io_jacobians(k, 1.0, &q, &qdot, &u, &mut through_the_runtime)
+            .unwrap();
+        assert_eq!(
+            through_the_runtime, entries,
+            "{}: the interpreter's",
+            mode.name
+        );
+    }
+}

@@ -107,15 +107,17 @@ def grid(case):
 
 
 def jacobians(case):
-    """Directional and adjoint derivatives against central differences of the derivatives,
-    at states in each mode."""
+    """Directional and adjoint derivatives (of the state derivatives and the outputs, by
+    the states and the inputs) against central differences, at states in each mode."""
     description = read_model_description(case["fmu"])
     by_name = {v.name: v for v in description.modelVariables}
-    states = [d.variable.derivative for d in description.derivatives]
-    x_vrs = [s.valueReference for s in states]
+    x_vrs = [d.variable.derivative.valueReference for d in description.derivatives]
     dx_vrs = [d.variable.valueReference for d in description.derivatives]
+    u_vrs = [v.valueReference for v in description.modelVariables if v.causality == "input"]
+    y_vrs = [o.variable.valueReference for o in description.outputs if o.variable.type == "Float64"]
     mode_vrs = [by_name[n].valueReference for n in case["mode_outputs"]]
-    n = len(states)
+    n = len(x_vrs)
+    unknowns, knowns = dx_vrs + y_vrs, x_vrs + u_vrs
     unzipped = extract(case["fmu"])
     seen = {}
     for start in case["starts"]:
@@ -130,22 +132,27 @@ def jacobians(case):
         fmu.enterContinuousTimeMode()
         mode = tuple(fmu.getInt32(mode_vrs))
         x = np.array(fmu.getFloat64(x_vrs))
-        exact = np.array([fmu.getDirectionalDerivative(dx_vrs, [x_vrs[j]], [1.0]) for j in range(n)]).T
-        differences = np.zeros((n, n))
-        for j in range(n):
-            h = 1e-6 * max(1.0, abs(x[j]))
-            rates = []
+        u = np.array(fmu.getFloat64(u_vrs))
+        exact = np.array([fmu.getDirectionalDerivative(unknowns, [k], [1.0]) for k in knowns]).T
+        differences = np.zeros_like(exact)
+        point = np.concatenate([x, u])
+        for j in range(len(knowns)):
+            h = 1e-6 * max(1.0, abs(point[j]))
+            values = []
             for sign in (1, -1):
-                moved = x.copy()
+                moved = point.copy()
                 moved[j] += sign * h
-                fmu.setContinuousStates(moved.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), n)
-                rates.append(np.array(fmu.getFloat64(dx_vrs)))
-            differences[:, j] = (rates[0] - rates[1]) / (2 * h)
+                fmu.setContinuousStates(moved[:n].ctypes.data_as(ctypes.POINTER(ctypes.c_double)), n)
+                fmu.setFloat64(u_vrs, list(moved[n:]))
+                values.append(np.array(fmu.getFloat64(unknowns)))
+            differences[:, j] = (values[0] - values[1]) / (2 * h)
         fmu.setContinuousStates(x.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), n)
-        seed = np.linspace(0.5, 1.5, n)
-        adjoint = np.array(fmu.getAdjointDerivative(dx_vrs, x_vrs, list(seed)))
-        scale = np.max(np.abs(exact), axis=0)
-        scale[scale == 0] = 1.0
+        fmu.setFloat64(u_vrs, list(u))
+        seed = np.linspace(0.5, 1.5, len(unknowns))
+        adjoint = np.array(fmu.getAdjointDerivative(unknowns, knowns, list(seed), len(knowns)))
+        # Each row against its own size: the rows (rates, torques, pressures) differ by
+        # orders of magnitude.
+        scale = np.maximum(np.max(np.abs(differences), axis=1, keepdims=True), 1e-12)
         worst = np.max(np.abs(exact - differences) / scale)
         adjoint_error = np.max(np.abs(adjoint - seed @ exact)) / max(np.max(np.abs(seed @ exact)), 1e-300)
         fmu.terminate()
@@ -155,8 +162,8 @@ def jacobians(case):
         worst = max(e for e, _ in errors)
         adjoint = max(a for _, a in errors)
         check(f"directional derivatives in mode {mode}", worst < 1e-6 and adjoint < 1e-9,
-              f"{len(errors)} states: largest relative difference from central differences {worst:.1e}, "
-              f"adjoint against directional {adjoint:.1e}")
+              f"{len(errors)} states, {len(unknowns)} unknowns by {len(knowns)} knowns: largest difference "
+              f"from central differences {worst:.1e} of the row's size, adjoint against directional {adjoint:.1e}")
     several = all(len(errors) >= 3 for errors in seen.values())
     check("directional derivatives cover every mode", len(seen) == case["modes"] and several,
           f"{len(seen)} of {case['modes']} modes reached, at least three states in each: {several}")

@@ -50,6 +50,7 @@ pub fn source(
         simulator(equations, &modes),
         system_impl(equations, &modes, &scenario_arms),
         capability_impls(&modes),
+        io_impl(&modes),
         embedding(),
     ];
     let functions = modes.iter().flat_map(|m| &m.functions);
@@ -245,7 +246,8 @@ fn check_size(equations: &Equations) -> Result<(), CodegenError> {
                 &tapes.jacobian,
                 &tapes.sensitivity,
             ]
-            .iter()
+            .into_iter()
+            .chain(mode.io_jacobians.as_ref().map(|io| &io.tape))
             .map(|tape| tape.instructions.len())
             .sum::<usize>()
         })
@@ -381,6 +383,13 @@ fn system_impl(
     let np = index(equations.parameters.len());
     let rate_arms = modes.iter().map(|m| &m.rate);
     let output_arms = modes.iter().map(|m| &m.outputs);
+    let io_method = io_arms(modes).map(|_| {
+        quote! {
+            fn io_jacobians(&mut self) -> Option<&mut dyn graphsim_core::sim::InputOutputJacobians> {
+                Some(self)
+            }
+        }
+    });
     let p_pattern = if scenario_arms.is_empty() {
         quote!(_p)
     } else {
@@ -450,6 +459,30 @@ fn system_impl(
 
             fn sensitivities(&mut self) -> Option<&mut dyn graphsim_core::sim::ParameterSensitivities> {
                 Some(self)
+            }
+
+            #io_method
+        }
+    }
+}
+
+/// Every mode's arm of `io_jacobians`, where the IR has them in every mode.
+fn io_arms(modes: &[ModeCode]) -> Option<Vec<&TokenStream>> {
+    modes.iter().map(|m| m.io.as_ref()).collect()
+}
+
+/// `InputOutputJacobians` for the simulator, where the IR has them.
+fn io_impl(modes: &[ModeCode]) -> TokenStream {
+    let Some(arms) = io_arms(modes) else {
+        return TokenStream::new();
+    };
+    quote! {
+        impl graphsim_core::sim::InputOutputJacobians for Simulator {
+            fn io_jacobians(&mut self, mode: usize, t: f64, q: &[f64], qdot: &[f64], u: &[f64], out: &mut [f64]) -> Result<(), graphsim_core::sim::SystemError> {
+                match mode {
+                    #(#arms)*
+                    _ => Err(graphsim_core::sim::SystemError::NoSuchMode(mode)),
+                }
             }
         }
     }

@@ -26,6 +26,8 @@ pub(super) struct ModeCode {
     pub(super) mass: TokenStream,
     pub(super) jacobian: TokenStream,
     pub(super) sensitivity: TokenStream,
+    /// Its arm of `io_jacobians`, where the IR has the input and output Jacobians.
+    pub(super) io: Option<TokenStream>,
     /// Its `ModeInfo`.
     pub(super) info: TokenStream,
     /// Its entry of `Simulator::factors` (a sparse factorization for a large mode).
@@ -167,9 +169,65 @@ pub(super) fn mode_code(
     code.add(sensitivity);
     code.scratch_values = code.scratch_values.max(mode.tapes.sensitivity.outputs);
     code.sensitivity = sensitivity_arm(&m);
+    if let Some(io) = &mode.io_jacobians {
+        io_code(&m, io, hoisted, &mut code);
+    }
     mode_info(&m, &mut code);
     code
 }
+
+/// The input and output Jacobians: their patterns, their function and its arm.
+fn io_code(
+    m: &Mode<'_>,
+    io: &graphsim_core::equations::IoJacobians,
+    hoisted: &mut Hoisted,
+    code: &mut ModeCode,
+) {
+    for (name, matrix) in IO_PATTERNS.iter().zip(io.matrices()) {
+        code.statics.push(pattern_table(
+            &m.pattern_name(name),
+            " Row and column of each entry (not zero) of one of the input and output Jacobians.",
+            matrix,
+        ));
+    }
+    let entries: usize = io.matrices().iter().map(|x| x.entries.len()).sum();
+    let sig = m.signature(
+        format!("io_jacobians_{}", m.k),
+        format!(
+            " Mode `{}`: the entries of df/du, then those of dg/dq, dg/dq' and dg/du of the outputs g.",
+            m.mode.name
+        ),
+        vec![("out", entries)],
+    );
+    let emitted = mode_tape(
+        &sig,
+        &io.tape,
+        m.mode.layout,
+        &|o| {
+            let o = index(o);
+            quote!(out[#o])
+        },
+        hoisted,
+    );
+    code.add(emitted);
+    let (ki, name, count) = (
+        index(m.k),
+        format_ident!("io_jacobians_{}", m.k),
+        index(entries),
+    );
+    let q_qdot_u = m.q_qdot_u();
+    code.io = Some(quote! {
+        #ki => {
+            #q_qdot_u
+            let out = graphsim_core::sim::array_mut::<#count>("the input and output Jacobians' entries", out)?;
+            #name(t, q, qdot, u, &self.p, &self.pre, out, &mut self.tmp);
+            Ok(())
+        }
+    });
+}
+
+/// The names of the input and output Jacobians' pattern tables, in `IoJacobians` order.
+const IO_PATTERNS: [&str; 4] = ["RHS_INPUT", "OUTPUT_STATE", "OUTPUT_RATE", "OUTPUT_INPUT"];
 
 impl ModeCode {
     fn add(&mut self, emitted: Emitted) {
@@ -584,4 +642,12 @@ fn mode_info(m: &Mode<'_>, code: &mut ModeCode) {
         )
         .with_patterns(&#mass[..], &#jacobian[..], &#mass_jacobian[..])
     };
+    if let Some(io) = &mode.io_jacobians {
+        let patterns = IO_PATTERNS.iter().zip(io.matrices()).map(|(name, x)| {
+            let (table, rows, columns) = (m.pattern_name(name), index(x.rows), index(x.columns));
+            quote!(graphsim_core::sim::Pattern::new(#rows, #columns, &#table[..]))
+        });
+        let info = &code.info;
+        code.info = quote!(#info.with_io_patterns([#(#patterns),*]));
+    }
 }

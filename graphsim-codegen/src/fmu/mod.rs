@@ -165,7 +165,7 @@ impl FmuBuilder {
         let Some(input) = &self.model else {
             return Err(FmuError::Options("no model given".to_owned()));
         };
-        let derived = input.derived()?;
+        let derived = input.derived(derive_options())?;
         self.check_options(derived.graph.model())?;
         package::write_crate(&derived, &self.options, dir.as_ref())
     }
@@ -175,7 +175,7 @@ impl FmuBuilder {
         let Some(input) = &self.model else {
             return Err(FmuError::Options("no model given".to_owned()));
         };
-        let derived = input.derived()?;
+        let derived = input.derived(derive_options())?;
         self.check_options(derived.graph.model())?;
         let build_dir = self.build_dir.clone().unwrap_or_else(default_build_dir);
         let dir = build_dir.join(package::identifier(&derived.graph.model().name));
@@ -210,6 +210,12 @@ impl FmuBuilder {
             _ => Ok(()),
         }
     }
+}
+
+/// An FMU's derivation: with the input and output Jacobians its directional derivatives
+/// are made of.
+fn derive_options() -> graphsim_symbolic::Options {
+    graphsim_symbolic::Options::default().with_io_jacobians()
 }
 
 fn default_build_dir() -> PathBuf {

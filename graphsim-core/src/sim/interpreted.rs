@@ -1,12 +1,10 @@
 //! The interpreted path: any model's equations IR, run through its tapes.
 
 use super::{
-    GuardInfo, HybridSystem, ImplicitSystem, ModeInfo, ParameterSensitivities, SparseLu,
-    SystemError, TimeFunction, expect_len,
+    GuardInfo, HybridSystem, ImplicitSystem, InputOutputJacobians, ModeInfo,
+    ParameterSensitivities, Pattern, SparseLu, SystemError, TimeFunction, expect_len,
 };
-use crate::equations::{
-    Equations, InconsistentEquations, ModeEquations, ModeTapes, Tape, solve_mass,
-};
+use crate::equations::{Equations, InconsistentEquations, ModeEquations, Tape, solve_mass};
 
 /// Runs the equations IR directly, without generated code: for models just written.
 #[derive(Debug, Clone)]
@@ -36,11 +34,19 @@ fn mode_info(m: &ModeEquations) -> ModeInfo {
     let pattern = |matrix: &crate::equations::SparseMatrix| -> Vec<(usize, usize)> {
         matrix.entries.iter().map(|e| (e.row, e.column)).collect()
     };
-    ModeInfo::new(m.name.clone(), m.elements.clone(), m.states.clone(), guards).with_patterns(
-        pattern(&m.mass_matrix),
-        pattern(&m.jacobian),
-        pattern(&m.mass_jacobian),
-    )
+    let info = ModeInfo::new(m.name.clone(), m.elements.clone(), m.states.clone(), guards)
+        .with_patterns(
+            pattern(&m.mass_matrix),
+            pattern(&m.jacobian),
+            pattern(&m.mass_jacobian),
+        );
+    match &m.io_jacobians {
+        Some(io) => info.with_io_patterns(
+            io.matrices()
+                .map(|x| Pattern::new(x.rows, x.columns, pattern(x))),
+        ),
+        None => info,
+    }
 }
 
 impl InterpretedSystem {
@@ -103,7 +109,7 @@ impl InterpretedSystem {
     /// equations while the scratch buffers, other fields, are written.
     fn run(
         &mut self,
-        which: fn(&ModeTapes) -> &Tape,
+        which: fn(&ModeEquations) -> Option<&Tape>,
         mode: usize,
         t: f64,
         q: &[f64],
@@ -120,7 +126,9 @@ impl InterpretedSystem {
         if !qdot.is_empty() {
             expect_len("the state's rate", qdot.len(), equations.layout.states)?;
         }
-        let tape = which(&equations.tapes);
+        let tape = which(equations).ok_or(SystemError::Unsupported(
+            "input and output Jacobians (derive with them: Options::with_io_jacobians)",
+        ))?;
         equations
             .layout
             .assemble(t, q, qdot, u, &self.parameters, &mut self.input);
@@ -171,7 +179,7 @@ impl HybridSystem for InterpretedSystem {
         u: &[f64],
         qdot: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(|tapes| &tapes.dynamics, mode, t, q, &[], u)?;
+        self.run(|m| Some(&m.tapes.dynamics), mode, t, q, &[], u)?;
         let n = q.len();
         expect_len("the state's rate", qdot.len(), n)?;
         let entries = self.modes[mode].mass.len();
@@ -202,7 +210,7 @@ impl HybridSystem for InterpretedSystem {
         u: &[f64],
         out: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(|tapes| &tapes.outputs, mode, t, q, qdot, u)?;
+        self.run(|m| Some(&m.tapes.outputs), mode, t, q, qdot, u)?;
         let written = self.out.len();
         if out.len() < written {
             return Err(SystemError::Length {
@@ -246,6 +254,44 @@ impl HybridSystem for InterpretedSystem {
     fn sensitivities(&mut self) -> Option<&mut dyn ParameterSensitivities> {
         Some(self)
     }
+
+    fn io_jacobians(&mut self) -> Option<&mut dyn InputOutputJacobians> {
+        let derived = self
+            .equations
+            .modes
+            .iter()
+            .all(|m| m.io_jacobians.is_some());
+        if derived { Some(self) } else { None }
+    }
+}
+
+impl InputOutputJacobians for InterpretedSystem {
+    fn io_jacobians(
+        &mut self,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        qdot: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), SystemError> {
+        self.run(
+            |m| m.io_jacobians.as_ref().map(|io| &io.tape),
+            mode,
+            t,
+            q,
+            qdot,
+            u,
+        )?;
+        let entries: usize = self.modes[mode].io.iter().map(Pattern::len).sum();
+        expect_len(
+            "the input and output Jacobians' entries",
+            out.len(),
+            entries,
+        )?;
+        out.copy_from_slice(&self.out[..entries]);
+        Ok(())
+    }
 }
 
 impl ImplicitSystem for InterpretedSystem {
@@ -258,7 +304,7 @@ impl ImplicitSystem for InterpretedSystem {
         m: &mut [f64],
         f: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(|tapes| &tapes.dynamics, mode, t, q, &[], u)?;
+        self.run(|m| Some(&m.tapes.dynamics), mode, t, q, &[], u)?;
         let entries = self.modes[mode].mass.len();
         expect_len("M's entries", m.len(), entries)?;
         expect_len("f", f.len(), q.len())?;
@@ -277,7 +323,7 @@ impl ImplicitSystem for InterpretedSystem {
         df: &mut [f64],
         dmv: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(|tapes| &tapes.jacobian, mode, t, q, qdot, u)?;
+        self.run(|m| Some(&m.tapes.jacobian), mode, t, q, qdot, u)?;
         let info = &self.modes[mode];
         expect_len("df/dq's entries", df.len(), info.jacobian.len())?;
         expect_len("d(Mv)/dq's entries", dmv.len(), info.mass_jacobian.len())?;
@@ -298,7 +344,7 @@ impl ParameterSensitivities for InterpretedSystem {
         u: &[f64],
         out: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(|tapes| &tapes.sensitivity, mode, t, q, qdot, u)?;
+        self.run(|m| Some(&m.tapes.sensitivity), mode, t, q, qdot, u)?;
         let n = q.len();
         expect_len("the forcing", out.len(), n * self.parameters.len())?;
         out.fill(0.0);

@@ -42,7 +42,8 @@ pub use steady::{
 };
 pub use switching::MAX_SWITCHES_AT_ONE_TIME;
 pub use system::{
-    GuardInfo, HybridSystem, ImplicitSystem, ModeInfo, ParameterSensitivities, Pattern,
-    SwitchPoint, SystemError, TimeFunction, array, array_mut, expect_len, finite_rate, prefix_mut,
+    GuardInfo, HybridSystem, ImplicitSystem, InputOutputJacobians, ModeInfo,
+    ParameterSensitivities, Pattern, SwitchPoint, SystemError, TimeFunction, array, array_mut,
+    expect_len, finite_rate, prefix_mut,
 };
 pub use trajectory::{Event, EventKind, Sample, SimError, Trajectory};

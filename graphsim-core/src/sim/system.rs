@@ -124,6 +124,9 @@ pub struct ModeInfo {
     pub jacobian: Pattern,
     /// Where ∂(M v)/∂q's entries are (none where M is constant).
     pub mass_jacobian: Pattern,
+    /// Where the entries of ∂f/∂u, ∂g/∂q, ∂g/∂q̇ and ∂g/∂u are, for a system with
+    /// [`InputOutputJacobians`] (empty otherwise).
+    pub io: [Pattern; 4],
 }
 
 impl ModeInfo {
@@ -142,7 +145,15 @@ impl ModeInfo {
             mass: Pattern::new(n, n, Vec::new()),
             jacobian: Pattern::new(n, n, Vec::new()),
             mass_jacobian: Pattern::new(n, n, Vec::new()),
+            io: std::array::from_fn(|_| Pattern::new(0, 0, Vec::new())),
         }
+    }
+
+    /// The same mode with the patterns of its input and output Jacobians, in
+    /// [`InputOutputJacobians`] order (∂f/∂u, ∂g/∂q, ∂g/∂q̇, ∂g/∂u).
+    pub fn with_io_patterns(mut self, io: [Pattern; 4]) -> ModeInfo {
+        self.io = io;
+        self
     }
 
     /// The same mode with the sparsity patterns of its matrices.
@@ -275,6 +286,10 @@ pub trait HybridSystem {
     fn sensitivities(&mut self) -> Option<&mut dyn ParameterSensitivities> {
         None
     }
+    /// The derivatives through the inputs and of the outputs, where the system has them.
+    fn io_jacobians(&mut self) -> Option<&mut dyn InputOutputJacobians> {
+        None
+    }
     /// The mode with every listed element in the listed mode, if there is one.
     fn find_mode(&self, elements: &[(String, String)]) -> Option<usize> {
         self.modes().iter().position(|m| {
@@ -310,6 +325,23 @@ pub trait ImplicitSystem {
         u: &[f64],
         df: &mut [f64],
         dmv: &mut [f64],
+    ) -> Result<(), SystemError>;
+}
+
+/// The derivatives through the inputs and of the outputs y = g(t, q, q̇, u): with
+/// M and the Jacobians of [`ImplicitSystem`] they give a linear model's every block.
+pub trait InputOutputJacobians {
+    /// Writes the entries of ∂f/∂u, ∂g/∂q, ∂g/∂q̇ and ∂g/∂u, one matrix after another,
+    /// each in the order of its pattern in [`ModeInfo::io`], into `out`.
+    #[allow(clippy::too_many_arguments)]
+    fn io_jacobians(
+        &mut self,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        qdot: &[f64],
+        u: &[f64],
+        out: &mut [f64],
     ) -> Result<(), SystemError>;
 }
 
@@ -433,6 +465,9 @@ impl<S: HybridSystem + ?Sized> HybridSystem for Box<S> {
     }
     fn sensitivities(&mut self) -> Option<&mut dyn ParameterSensitivities> {
         (**self).sensitivities()
+    }
+    fn io_jacobians(&mut self) -> Option<&mut dyn InputOutputJacobians> {
+        (**self).io_jacobians()
     }
     fn find_mode(&self, elements: &[(String, String)]) -> Option<usize> {
         (**self).find_mode(elements)

@@ -22,6 +22,8 @@ pub(super) struct Derivatives {
     pub(super) mass_jacobian: Vec<(usize, usize, Atom)>,
     /// For each parameter (by model index) the equations read.
     pub(super) by_parameter: BTreeMap<usize, ParameterDerivatives>,
+    /// ∂f/∂u, ∂g/∂q, ∂g/∂q̇ and ∂g/∂u of the outputs g, when asked for.
+    pub(super) io: Option<[Vec<(usize, usize, Atom)>; 4]>,
 }
 
 impl Deriver<'_> {
@@ -65,7 +67,29 @@ impl Deriver<'_> {
             jacobian,
             mass_jacobian,
             by_parameter,
+            io: self.options.io_jacobians.then(|| self.io_derivatives(d)),
         }
+    }
+
+    /// ∂f/∂u, then the outputs' derivatives by q, q̇ and u.
+    fn io_derivatives(&self, d: &ModeDerivation<'_>) -> [Vec<(usize, usize, Atom)>; 4] {
+        let positions = |symbols: &[Symbol]| -> HashMap<Symbol, usize> {
+            symbols.iter().enumerate().map(|(i, &s)| (s, i)).collect()
+        };
+        let states: Vec<Symbol> = d.states.iter().map(|&s| self.symbols.primary[s]).collect();
+        let rates: Vec<Symbol> = d
+            .states
+            .iter()
+            .map(|&s| self.symbols.derivative[s])
+            .collect();
+        let inputs = &self.symbols.inputs;
+        let outputs: Vec<Atom> = d.outputs.iter().map(|(_, g)| g.clone()).collect();
+        [
+            sparse_derivatives(&d.rhs, inputs, &positions(inputs)),
+            sparse_derivatives(&outputs, &states, &positions(&states)),
+            sparse_derivatives(&outputs, &rates, &positions(&rates)),
+            sparse_derivatives(&outputs, inputs, &positions(inputs)),
+        ]
     }
 
     /// Each parameter's symbol → its model index.

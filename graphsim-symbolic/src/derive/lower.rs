@@ -9,8 +9,8 @@ use crate::print::Style;
 use crate::tape;
 use graphsim_core::diagnostic::Diagnostic;
 use graphsim_core::equations::{
-    Entry, ModeEquations, ModeTapes, NamedExpression, ScenarioInput, Sensitivity, SparseMatrix,
-    StateVariable, Tape,
+    Entry, IoJacobians, ModeEquations, ModeTapes, NamedExpression, ScenarioInput, Sensitivity,
+    SparseMatrix, StateVariable, Tape,
 };
 use std::collections::HashMap;
 use symbolica::atom::{Atom, AtomCore};
@@ -40,6 +40,10 @@ impl Deriver<'_> {
         )?;
         let (sensitivities, sensitivity_exprs) = self.sensitivities(&d, &derivatives);
         let sensitivity_tape = build(sensitivity_exprs)?;
+        let io_jacobians = match &derivatives.io {
+            Some(blocks) => Some(self.io_jacobians(&d, blocks, &build)?),
+            None => None,
+        };
         let print = |x: &Atom| self.printer.print(x, Style::Plain);
         let parameter_position = self.parameter_positions();
         Ok(ModeEquations {
@@ -96,6 +100,31 @@ impl Deriver<'_> {
                 jacobian: jacobian_tape,
                 sensitivity: sensitivity_tape,
             },
+            io_jacobians,
+        })
+    }
+
+    /// The input and output Jacobians as matrices and one tape over their entries.
+    fn io_jacobians(
+        &self,
+        d: &ModeDerivation<'_>,
+        blocks: &[Vec<(usize, usize, Atom)>; 4],
+        build: &dyn Fn(Vec<Atom>) -> Result<Tape, Vec<Diagnostic>>,
+    ) -> Result<IoJacobians, Vec<Diagnostic>> {
+        let (n, m, p) = (
+            d.states.len(),
+            self.graph.model().inputs.len(),
+            d.outputs.len(),
+        );
+        let [rhs_input, output_state, output_rate, output_input] = blocks;
+        let tape = build(blocks.iter().flat_map(|b| entry_values(b)).collect())?;
+        let shaped = |rows, columns, entries| self.shaped(rows, columns, entries, Style::Plain);
+        Ok(IoJacobians {
+            rhs_input: shaped(n, m, rhs_input),
+            output_state: shaped(p, n, output_state),
+            output_rate: shaped(p, n, output_rate),
+            output_input: shaped(p, m, output_input),
+            tape,
         })
     }
 
@@ -140,9 +169,19 @@ impl Deriver<'_> {
         style: Style,
     ) -> SparseMatrix {
         let n = d.states.len();
+        self.shaped(n, n, entries, style)
+    }
+
+    fn shaped(
+        &self,
+        rows: usize,
+        columns: usize,
+        entries: &[(usize, usize, Atom)],
+        style: Style,
+    ) -> SparseMatrix {
         SparseMatrix {
-            rows: n,
-            columns: n,
+            rows,
+            columns,
             entries: entries
                 .iter()
                 .map(|(row, column, x)| Entry {

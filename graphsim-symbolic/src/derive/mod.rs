@@ -43,12 +43,22 @@ use symbols::{Symbols, error, special_functions};
 pub struct Options {
     /// Every edge's through and across variable as an output, besides the named ones.
     pub all_edge_variables: bool,
+    /// ∂f/∂u and the outputs' derivatives by q, q̇ and u ([`IoJacobians`]) too.
+    ///
+    /// [`IoJacobians`]: graphsim_core::equations::IoJacobians
+    pub io_jacobians: bool,
 }
 
 impl Options {
     /// Every edge variable among the outputs too.
     pub fn with_all_edge_variables(mut self) -> Options {
         self.all_edge_variables = true;
+        self
+    }
+
+    /// The derivatives through the inputs and of the outputs too.
+    pub fn with_io_jacobians(mut self) -> Options {
+        self.io_jacobians = true;
         self
     }
 }
