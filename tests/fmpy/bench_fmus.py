@@ -7,6 +7,7 @@ own run, in one run of this script, with the ratios.
 (Run it from the repository root, inside `unshare -n` like every command that derives.)
 """
 
+import os
 import re
 import shutil
 import statistics
@@ -31,9 +32,9 @@ def timed(function, repeats=REPEATS):
     return statistics.median(times), result
 
 
-def export(build_dir, fmu):
+def export(build_dir, fmu, scenario="paper-forward"):
     start = time.perf_counter()
-    subprocess.run([GRAPHSIM, "fmu", "torque_converter", "--scenario", "paper-forward", "-o", fmu,
+    subprocess.run([GRAPHSIM, "fmu", "torque_converter", "--scenario", scenario, "-o", fmu,
                     "--build-dir", build_dir], check=True, capture_output=True)
     return time.perf_counter() - start
 
@@ -50,6 +51,9 @@ def main():
     fmu = f"{work}/tc.fmu"
     cold = export(f"{work}/build", fmu)
     warm = export(f"{work}/build", fmu)
+    rebuilt = export(f"{work}/build", f"{work}/braking.fmu", "engine-braking")
+    rebuilt_again = export(f"{work}/build", fmu)
+    size = os.path.getsize(fmu)
     stop_time = 17.214382
     ramp = np.array([(0, 200, -500), (5, 510, -500), (stop_time, 510, -500)],
                     dtype=[("time", float), ("pump_torque", float), ("turbine_torque", float)])
@@ -63,6 +67,8 @@ def main():
         rows.append((rtol, me, cs, own))
     print(f"export, first (graphsim-core compiled for the FMU crates): {cold:.1f} s")
     print(f"export, again into the same build directory (derivation, code generation, cargo finding the binary up to date, zip): {warm:.1f} s")
+    print(f"export with the FMU crate rebuilt (another scenario, then this one again): {rebuilt:.1f} s, {rebuilt_again:.1f} s")
+    print(f"the FMU: {size} bytes")
     print("paper-forward to the stop time, outputs every 0.01 s (FMPy) / every step (graphsim):")
     for rtol, me, cs, own in rows:
         print(f"  rtol {rtol:g}: FMPy ME {me * 1e3:.1f} ms, FMPy CS {cs * 1e3:.1f} ms, graphsim {own * 1e3:.3f} ms;"
