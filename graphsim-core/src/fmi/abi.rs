@@ -23,7 +23,7 @@ static INSTANCES: Mutex<BTreeMap<usize, Arc<Mutex<Instance>>>> = Mutex::new(BTre
 static NEXT_HANDLE: AtomicUsize = AtomicUsize::new(1);
 
 /// The longest array a call may pass (a bound on what a bad length could make us read).
-const MAX_ARRAY: usize = 1 << 24;
+const MAX_ARRAY: usize = 1 << 20;
 
 fn registry() -> std::sync::MutexGuard<'static, BTreeMap<usize, Arc<Mutex<Instance>>>> {
     INSTANCES

@@ -16,13 +16,12 @@ impl Instance {
     ) -> Outcome {
         expect_count(knowns.len(), seed.len())?;
         expect_count(unknowns.len(), sensitivity.len())?;
-        let jacobian = self.jacobian(unknowns, knowns)?;
-        for (i, s) in sensitivity.iter_mut().enumerate() {
-            *s = (0..knowns.len())
-                .map(|j| jacobian[i * knowns.len() + j] * seed[j])
-                .sum();
-        }
-        Ok(())
+        sensitivity.fill(0.0);
+        self.jacobian_columns(unknowns, knowns, |c, column| {
+            for (s, d) in sensitivity.iter_mut().zip(column) {
+                *s += d * seed[c];
+            }
+        })
     }
 
     /// seedᵀ · ∂(unknowns)/∂(knowns).
@@ -35,19 +34,21 @@ impl Instance {
     ) -> Outcome {
         expect_count(unknowns.len(), seed.len())?;
         expect_count(knowns.len(), sensitivity.len())?;
-        let jacobian = self.jacobian(unknowns, knowns)?;
-        for (j, s) in sensitivity.iter_mut().enumerate() {
-            *s = (0..unknowns.len())
-                .map(|i| seed[i] * jacobian[i * knowns.len() + j])
-                .sum();
-        }
-        Ok(())
+        self.jacobian_columns(unknowns, knowns, |c, column| {
+            sensitivity[c] = seed.iter().zip(column).map(|(s, d)| s * d).sum();
+        })
     }
 
-    /// The Jacobian block, row-major, from the current mode's [`Linearization`]. Only the
-    /// rows of states the mode holds by a constraint (and every entry of a system without
-    /// symbolic Jacobians) are central differences.
-    fn jacobian(&mut self, unknowns: &[u32], knowns: &[u32]) -> Outcome<Vec<f64>> {
+    /// Each column of the Jacobian block (one known, every unknown) in turn, from the
+    /// current mode's [`Linearization`]: memory for one column, however many knowns an
+    /// importer lists. Only the rows of states the mode holds by a constraint (and every
+    /// entry of a system without symbolic Jacobians) are central differences.
+    fn jacobian_columns(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        mut each: impl FnMut(usize, &[f64]),
+    ) -> Outcome {
         let rows = self.roles(unknowns, "an unknown: a derivative or an output", |r| {
             matches!(r, Role::Derivative(_) | Role::Output(_) | Role::State(_))
         })?;
@@ -64,11 +65,11 @@ impl Instance {
             })
             .collect();
         let exact = self.linearization()?;
-        let mut block = vec![0.0; rows.len() * columns.len()];
+        let mut values = vec![0.0; rows.len()];
         for (c, &column) in columns.iter().enumerate() {
             let mut differences: Option<Differences> = None;
-            for (r, &row) in rows.iter().enumerate() {
-                let value = match exact.as_ref().and_then(|e| e.entry(row, column)) {
+            for (value, &row) in values.iter_mut().zip(&rows) {
+                *value = match exact.as_ref().and_then(|e| e.entry(row, column)) {
                     Some(value) => value,
                     None => {
                         if differences.is_none() {
@@ -77,10 +78,10 @@ impl Instance {
                         differences.as_ref().map_or(0.0, |d| d.row(row, self))
                     }
                 };
-                block[r * columns.len() + c] = value;
             }
+            each(c, &values);
         }
-        Ok(block)
+        Ok(())
     }
 
     /// The roles of value references that must each be `what`.
