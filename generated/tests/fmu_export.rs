@@ -22,6 +22,7 @@ fn work_dir() -> PathBuf {
 }
 
 struct Exports {
+    plain: PathBuf,
     paper_forward: PathBuf,
     engine_braking: PathBuf,
     msd: PathBuf,
@@ -57,6 +58,7 @@ fn exports() -> &'static Exports {
         };
         let user_model = root().join("tests/build-script-example/dc_motor.toml");
         Exports {
+            plain: export("torque_converter", "tc_plain.fmu", &[]),
             paper_forward: export(
                 "torque_converter",
                 "tc.fmu",
@@ -229,9 +231,10 @@ fn references() -> Value {
     })
     .collect();
     json!({
-        "fmus": [&fmus.paper_forward, &fmus.engine_braking, &fmus.msd, &fmus.rlc, &fmus.user_file],
+        "fmus": [&fmus.plain, &fmus.paper_forward, &fmus.engine_braking, &fmus.msd, &fmus.rlc, &fmus.user_file],
         "paper_forward": {
-            "fmu": fmus.paper_forward, "inputs": rows, "input_names": names, "stop_time": stop_time,
+            "fmu": fmus.paper_forward, "plain": fmus.plain,
+            "start_values": {"omega_p": 280.0, "omega_t": 0.0, "omega_s": 0.0, "Q": 0.13}, "inputs": rows, "input_names": names, "stop_time": stop_time,
             "unlock_time": unlock, "unlock_speed_ratio": forward.output("speed_ratio").unwrap()[at_unlock],
             "final": finals,
         },

@@ -434,6 +434,21 @@ fn tellegen_holds_in_every_mode_of_every_model() {
 }
 
 /// The Jacobian ∂f/∂q and the sensitivities ∂f/∂p, ∂(M q̇)/∂p against central differences.
+/// A random state of a torque converter mode (its flow's sign as the mode has it) and a
+/// random rate.
+fn operating_point(mode: &ModeEquations, rng: &mut Random) -> (Vec<f64>, Vec<f64>) {
+    let n = mode.states.len();
+    let sign = if mode.element_mode("flow") == Some("backward") {
+        -1.0
+    } else {
+        1.0
+    };
+    let mut q: Vec<f64> = (0..n).map(|_| rng.between(100.0, 600.0)).collect();
+    q[n - 1] = sign * rng.between(0.02, 0.15);
+    let qdot = (0..n).map(|_| rng.between(-50.0, 50.0)).collect();
+    (q, qdot)
+}
+
 #[test]
 fn derivatives_match_finite_differences() {
     let eq = equations("torque_converter");
@@ -441,15 +456,8 @@ fn derivatives_match_finite_differences() {
     let mut rng = Random(8);
     for mode in &eq.modes {
         let n = mode.states.len();
-        let sign = if mode.element_mode("flow") == Some("backward") {
-            -1.0
-        } else {
-            1.0
-        };
-        let mut q: Vec<f64> = (0..n).map(|_| rng.between(100.0, 600.0)).collect();
-        q[n - 1] = sign * rng.between(0.02, 0.15);
+        let (q, qdot) = operating_point(mode, &mut rng);
         let u = [300.0, -400.0];
-        let qdot: Vec<f64> = (0..n).map(|_| rng.between(-50.0, 50.0)).collect();
         let mut input = Vec::new();
         mode.layout
             .assemble(1.0, &q, &qdot, &u, &params, &mut input);
@@ -652,15 +660,7 @@ fn io_jacobians_match_finite_differences() {
     let mut rng = Random(21);
     for mode in &eq.modes {
         let io = mode.io_jacobians.as_ref().expect("asked for");
-        let n = mode.states.len();
-        let sign = if mode.element_mode("flow") == Some("backward") {
-            -1.0
-        } else {
-            1.0
-        };
-        let mut q: Vec<f64> = (0..n).map(|_| rng.between(100.0, 600.0)).collect();
-        q[n - 1] = sign * rng.between(0.02, 0.15);
-        let qdot: Vec<f64> = (0..n).map(|_| rng.between(-50.0, 50.0)).collect();
+        let (q, qdot) = operating_point(mode, &mut rng);
         let u = vec![rng.between(100.0, 400.0), rng.between(-500.0, -100.0)];
         let evaluate =
             |tape: &graphsim_core::equations::Tape, q: &[f64], qdot: &[f64], u: &[f64]| {

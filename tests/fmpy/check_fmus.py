@@ -49,15 +49,22 @@ def validation(fmus):
 
 
 def paper_forward(case):
+    """The paper's run through the FMU exported from the scenario, and through the one
+    exported plain (`graphsim fmu torque_converter`) with the scenario's start values given
+    by FMPy."""
     signal = table(case["inputs"], case["input_names"])
-    for kind, tolerance, extra in [
-        ("ModelExchange", 1e-3, {}),
-        ("CoSimulation", 5e-4, {"early_return_allowed": True}),
+    for label, kind, tolerance, extra in [
+        ("ModelExchange", "ModelExchange", 1e-3, {"fmu": case["fmu"]}),
+        ("CoSimulation", "CoSimulation", 5e-4, {"fmu": case["fmu"], "early_return_allowed": True}),
+        ("ModelExchange (plain FMU, start values from FMPy)", "ModelExchange", 1e-3,
+         {"fmu": case["plain"], "start_values": case["start_values"]}),
     ]:
+        fmu = extra.pop("fmu")
         result = simulate_fmu(
-            case["fmu"], fmi_type=kind, stop_time=case["stop_time"], input=signal,
+            fmu, fmi_type=kind, stop_time=case["stop_time"], input=signal,
             relative_tolerance=1e-8, output_interval=1e-3,
             output=["omega_p", "omega_t", "omega_s", "Q", "speed_ratio", "mode.22"], **extra)
+        kind = label
         k = first_change(result, "mode.22")
         if k is None:
             check(kind + " paper-forward coupling", False, "the stator never freed")

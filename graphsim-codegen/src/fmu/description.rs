@@ -340,7 +340,6 @@ fn about(derived: &Derived, system: &InterpretedSystem, layout: &Layout, role: R
         unit: None,
         description: description.to_owned(),
     };
-    let unit = |u: &str| (!u.is_empty()).then(|| u.to_owned());
     match role {
         Role::Time => About {
             unit: Some("s".to_owned()),
@@ -350,24 +349,12 @@ fn about(derived: &Derived, system: &InterpretedSystem, layout: &Layout, role: R
             .parameters
             .iter()
             .find(|p| p.name == system.parameter_names()[k])
-            .map_or_else(
-                || none(""),
-                |p| About {
-                    unit: unit(&p.unit),
-                    description: p.description.clone(),
-                },
-            ),
+            .map_or_else(|| none(""), |p| described(&p.unit, &p.description)),
         Role::Input(k) => model
             .inputs
             .iter()
             .find(|i| i.name == system.input_names()[k])
-            .map_or_else(
-                || none(""),
-                |i| About {
-                    unit: unit(&i.unit),
-                    description: i.description.clone(),
-                },
-            ),
+            .map_or_else(|| none(""), |i| described(&i.unit, &i.description)),
         Role::State(j) => output_about(derived, &layout.states[j]),
         Role::Output(k) => output_about(derived, &system.output_names()[k]),
         Role::Derivative(j) => none(&format!("the rate of {}", layout.states[j])),
@@ -392,16 +379,21 @@ fn about(derived: &Derived, system: &InterpretedSystem, layout: &Layout, role: R
     }
 }
 
+/// A unit and a description as the model file gives them (no unit where it says none).
+fn described(unit: &str, description: &str) -> About {
+    About {
+        unit: (!unit.is_empty()).then(|| unit.to_owned()),
+        description: description.to_owned(),
+    }
+}
+
 /// An output's (or a state's) unit: the model's `[outputs]` entry, or the unit of the
 /// domain variable it names.
 fn output_about(derived: &Derived, name: &str) -> About {
     let graph = &derived.graph;
     let model = graph.model();
     if let Some(o) = model.outputs.iter().find(|o| o.name == name) {
-        return About {
-            unit: (!o.unit.is_empty()).then(|| o.unit.clone()),
-            description: o.description.clone(),
-        };
+        return described(&o.unit, &o.description);
     }
     let (edge, kind, description) = match model.variables.iter().find(|v| v.name == name) {
         Some(v) => (v.edge.clone(), v.variable, v.description.clone()),

@@ -290,9 +290,7 @@ impl Instance {
 
     fn inputs_at(&self, t: f64) -> Vec<f64> {
         let mut u = self.u.clone();
-        if let Some(plan) = &self.baked {
-            plan.evaluate(t, &mut u);
-        }
+        inputs_over_time(self.u.clone(), self.baked.as_ref())(t, &mut u);
         u
     }
 
@@ -529,23 +527,19 @@ impl Instance {
             .iter()
             .map(|&j| self.x[j])
             .collect();
-        let (held, baked) = (self.u.clone(), self.baked.as_ref());
-        let inputs = |t: f64, u: &mut [f64]| {
-            u.copy_from_slice(&held);
-            if let Some(plan) = baked {
-                plan.evaluate(t, u);
-            }
-        };
-        let point = SwitchPoint {
-            from,
-            to,
-            guard: g,
-            t: self.t,
-            crossing,
-            before: &before,
-            inputs: &inputs,
-        };
-        self.system.after_switch(&point, &mut mapped)?;
+        {
+            let inputs = inputs_over_time(self.u.clone(), self.baked.as_ref());
+            let point = SwitchPoint {
+                from,
+                to,
+                guard: g,
+                t: self.t,
+                crossing,
+                before: &before,
+                inputs: &inputs,
+            };
+            self.system.after_switch(&point, &mut mapped)?;
+        }
         for (i, &j) in self.layout.mode_states[to].iter().enumerate() {
             self.x[j] = mapped[i];
         }
@@ -656,6 +650,17 @@ impl Instance {
 
     pub fn indicator_count(&self) -> usize {
         self.layout.event_indicators
+    }
+}
+
+/// The inputs as a function of time: the importer's, held, or where they are baked in,
+/// the scenario's.
+fn inputs_over_time(held: Vec<f64>, baked: Option<&InputPlan>) -> impl Fn(f64, &mut [f64]) + '_ {
+    move |t, u| {
+        u.copy_from_slice(&held);
+        if let Some(plan) = baked {
+            plan.evaluate(t, u);
+        }
     }
 }
 

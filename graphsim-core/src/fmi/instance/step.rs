@@ -31,13 +31,7 @@ impl Instance {
             .iter()
             .map(|&j| self.x[j])
             .collect();
-        let (held, baked) = (self.u.clone(), self.baked.as_ref());
-        let inputs = |t: f64, u: &mut [f64]| {
-            u.copy_from_slice(&held);
-            if let Some(plan) = baked {
-                plan.evaluate(t, u);
-            }
-        };
+        let inputs = super::inputs_over_time(self.u.clone(), self.baked.as_ref());
         let setup =
             RunSetup::new(self.t, self.t + h, self.mode, q, &inputs).with_settings(self.settings);
         let trajectory = simulate(&mut *self.system, &setup)?;
