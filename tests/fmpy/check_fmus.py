@@ -56,6 +56,8 @@ def paper_forward(case):
     for label, kind, tolerance, extra in [
         ("ModelExchange", "ModelExchange", 1e-3, {"fmu": case["fmu"]}),
         ("CoSimulation", "CoSimulation", 5e-4, {"fmu": case["fmu"], "early_return_allowed": True}),
+        ("CoSimulation with Dopri5 (solver.method = 2)", "CoSimulation", 5e-4,
+         {"fmu": case["fmu"], "early_return_allowed": True, "start_values": {"solver.method": 2}}),
         ("ModelExchange (plain FMU, start values from FMPy)", "ModelExchange", 1e-3,
          {"fmu": case["plain"], "start_values": case["start_values"]}),
     ]:

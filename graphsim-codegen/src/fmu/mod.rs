@@ -103,6 +103,17 @@ pub struct Exported {
     pub read: Vec<PathBuf>,
 }
 
+/// An FMU in memory ([`FmuBuilder::package`]).
+#[derive(Debug, Clone)]
+#[non_exhaustive]
+pub struct Packaged {
+    /// The FMU (a zip archive).
+    pub bytes: Vec<u8>,
+    pub identifier: String,
+    pub token: String,
+    pub read: Vec<PathBuf>,
+}
+
 /// The FMU crate [`FmuBuilder::write_crate`] wrote.
 #[derive(Debug, Clone)]
 #[non_exhaustive]
@@ -172,6 +183,12 @@ impl FmuBuilder {
 
     /// Writes, builds and zips the FMU into `fmu` (replaced whole, or left as it was).
     pub fn export(&self, fmu: impl AsRef<Path>) -> Result<Exported, FmuError> {
+        package::write(self.package()?, fmu.as_ref())
+    }
+
+    /// Writes and builds the FMU crate and zips the FMU in memory, for a caller that
+    /// writes the file itself.
+    pub fn package(&self) -> Result<Packaged, FmuError> {
         let Some(input) = &self.model else {
             return Err(FmuError::Options("no model given".to_owned()));
         };
@@ -181,7 +198,7 @@ impl FmuBuilder {
         let dir = build_dir.join(package::identifier(&derived.graph.model().name));
         let written = package::write_crate(&derived, &self.options, &dir)?;
         let binary = package::build(&written, &build_dir.join("target"))?;
-        package::zip(&written, &binary, fmu.as_ref())
+        package::zip(&written, &binary)
     }
 
     fn check_options(&self, model: &Model) -> Result<(), FmuError> {

@@ -1,6 +1,6 @@
 //! The FMU crate on disk, its build with cargo, and the zip.
 
-use super::{Exported, FmuCrate, FmuError, Options, TOKEN_PLACEHOLDER};
+use super::{Exported, FmuCrate, FmuError, Options, Packaged, TOKEN_PLACEHOLDER};
 use crate::Derived;
 use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
@@ -251,22 +251,27 @@ pub(super) fn build(fmu_crate: &FmuCrate, target: &Path) -> Result<PathBuf, FmuE
         .join(format!("lib{}.so", fmu_crate.identifier)))
 }
 
-/// Zips the FMU through a temporary file beside it, so a failure leaves no half FMU.
-pub(super) fn zip(fmu_crate: &FmuCrate, binary: &Path, fmu: &Path) -> Result<Exported, FmuError> {
+/// The FMU as bytes: the description and the binary, zipped.
+pub(super) fn zip(fmu_crate: &FmuCrate, binary: &Path) -> Result<Packaged, FmuError> {
+    use std::io::Write;
     let so = std::fs::read(binary).map_err(FmuError::io(binary))?;
-    let file_name = fmu
-        .file_name()
-        .map_or_else(|| "fmu".to_owned(), |n| n.to_string_lossy().into_owned());
-    let temporary = fmu.with_file_name(format!(".{file_name}.partial"));
-    let written = write_zip(&temporary, fmu_crate, &so)
-        .and_then(|()| std::fs::rename(&temporary, fmu).map_err(FmuError::io(fmu)));
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&temporary);
-        return Err(e);
+    let mut archive = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    let options = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated);
+    let name = format!("binaries/x86_64-linux/{}.so", fmu_crate.identifier);
+    let failed = |e: zip::result::ZipError| FmuError::Io {
+        path: binary.to_owned(),
+        source: std::io::Error::other(e),
+    };
+    for (entry, bytes) in [
+        ("modelDescription.xml", fmu_crate.description.as_bytes()),
+        (name.as_str(), so.as_slice()),
+    ] {
+        archive.start_file(entry, options).map_err(failed)?;
+        archive.write_all(bytes).map_err(FmuError::io(binary))?;
     }
-    let bytes = std::fs::metadata(fmu).map_err(FmuError::io(fmu))?.len();
-    Ok(Exported {
-        path: fmu.to_owned(),
+    let bytes = archive.finish().map_err(failed)?.into_inner();
+    Ok(Packaged {
         bytes,
         identifier: fmu_crate.identifier.clone(),
         token: fmu_crate.token.clone(),
@@ -274,24 +279,24 @@ pub(super) fn zip(fmu_crate: &FmuCrate, binary: &Path, fmu: &Path) -> Result<Exp
     })
 }
 
-fn write_zip(path: &Path, fmu_crate: &FmuCrate, so: &[u8]) -> Result<(), FmuError> {
-    use std::io::Write;
-    let file = std::fs::File::create(path).map_err(FmuError::io(path))?;
-    let mut archive = zip::ZipWriter::new(file);
-    let options = zip::write::SimpleFileOptions::default()
-        .compression_method(zip::CompressionMethod::Deflated);
-    let binary = format!("binaries/x86_64-linux/{}.so", fmu_crate.identifier);
-    let failed = |e: zip::result::ZipError| FmuError::Io {
-        path: path.to_owned(),
-        source: std::io::Error::other(e),
-    };
-    for (name, bytes) in [
-        ("modelDescription.xml", fmu_crate.description.as_bytes()),
-        (binary.as_str(), so),
-    ] {
-        archive.start_file(name, options).map_err(failed)?;
-        archive.write_all(bytes).map_err(FmuError::io(path))?;
+/// Writes an FMU through a temporary file beside it, so a failure leaves no half FMU.
+pub(super) fn write(packaged: Packaged, fmu: &Path) -> Result<Exported, FmuError> {
+    let file_name = fmu
+        .file_name()
+        .map_or_else(|| "fmu".to_owned(), |n| n.to_string_lossy().into_owned());
+    let temporary = fmu.with_file_name(format!(".{file_name}.partial"));
+    let written = std::fs::write(&temporary, &packaged.bytes)
+        .and_then(|()| std::fs::rename(&temporary, fmu))
+        .map_err(FmuError::io(fmu));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&temporary);
     }
-    archive.finish().map_err(failed)?;
-    Ok(())
+    written?;
+    Ok(Exported {
+        path: fmu.to_owned(),
+        bytes: packaged.bytes.len() as u64,
+        identifier: packaged.identifier,
+        token: packaged.token,
+        read: packaged.read,
+    })
 }

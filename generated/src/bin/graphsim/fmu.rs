@@ -68,10 +68,10 @@ pub fn run(args: &FmuArgs) -> anyhow::Result<ExitCode> {
     }
     crate::symbolica_notice();
     let started = Instant::now();
-    let exported = builder.export(&out);
+    let packaged = builder.package();
     graphsim_symbolic::release();
-    let exported = match exported {
-        Ok(exported) => exported,
+    let packaged = match packaged {
+        Ok(packaged) => packaged,
         Err(FmuError::Codegen(e)) => return Ok(codegen_failed(e)),
         Err(e) => {
             crate::errln!("error: {e}");
@@ -88,11 +88,12 @@ pub fn run(args: &FmuArgs) -> anyhow::Result<ExitCode> {
         Interface::Cs => "co-simulation",
         Interface::Both => "model exchange and co-simulation",
     };
-    crate::errln!(
+    crate::output::write_file(&out, &packaged.bytes)?;
+    crate::outln!(
         "wrote {} ({} bytes; FMI 3.0 {offered}; binaries/x86_64-linux/{}.so) in {:.1} s",
-        exported.path.display(),
-        exported.bytes,
-        exported.identifier,
+        out.display(),
+        packaged.bytes.len(),
+        packaged.identifier,
         started.elapsed().as_secs_f64()
     );
     Ok(ExitCode::SUCCESS)
