@@ -129,6 +129,7 @@ def jacobians(case):
     unknowns, knowns = dx_vrs + y_vrs, x_vrs + u_vrs
     unzipped = extract(case["fmu"])
     seen = {}
+    nonzero = set()
     for start in case["starts"]:
         fmu = FMU3Model(guid=description.guid, unzipDirectory=unzipped,
                         modelIdentifier=description.modelExchange.modelIdentifier, instanceName="jacobian")
@@ -167,15 +168,36 @@ def jacobians(case):
         fmu.terminate()
         fmu.freeInstance()
         seen.setdefault(mode, []).append((worst, adjoint_error))
+        nonzero.update(zip(*np.nonzero(exact)))
     for mode, errors in sorted(seen.items()):
         worst = max(e for e, _ in errors)
         adjoint = max(a for _, a in errors)
         check(f"directional derivatives in mode {mode}", worst < 1e-6 and adjoint < 1e-9,
               f"{len(errors)} states, {len(unknowns)} unknowns by {len(knowns)} knowns: largest difference "
               f"from central differences {worst:.1e} of the row's size, adjoint against directional {adjoint:.1e}")
+    declared = declared_dependencies(case["fmu"])
+    undeclared = sorted({(unknowns[r], knowns[c]) for r, c in nonzero
+                         if declared.get(unknowns[r]) is not None and knowns[c] not in declared[unknowns[r]]})
+    check("the model structure's dependencies hold every derivative that is not zero", not undeclared,
+          f"{len(nonzero)} (unknown, known) pairs not zero somewhere, undeclared: {undeclared or 'none'}")
     several = all(len(errors) >= 3 for errors in seen.values())
     check("directional derivatives cover every mode", len(seen) == case["modes"] and several,
           f"{len(seen)} of {case['modes']} modes reached, at least three states in each: {several}")
+
+
+def declared_dependencies(fmu):
+    """Each output's and derivative's `dependencies` in the model structure, by value
+    reference: a set, or None where the attribute is left out (every known)."""
+    import xml.etree.ElementTree as ET
+    import zipfile
+    with zipfile.ZipFile(fmu) as archive:
+        root = ET.fromstring(archive.read("modelDescription.xml"))
+    declared = {}
+    for element in root.find("ModelStructure"):
+        if element.tag in ("Output", "ContinuousStateDerivative"):
+            on = element.get("dependencies")
+            declared[int(element.get("valueReference"))] = None if on is None else {int(v) for v in on.split()}
+    return declared
 
 
 def misuse(case):

@@ -8,6 +8,7 @@ use graphsim_core::fmi::{Layout, METHODS, Role, SolverSetting};
 use graphsim_core::sim::{HybridSystem, InterpretedSystem};
 use quick_xml::Writer;
 use quick_xml::events::{BytesDecl, Event};
+use std::collections::BTreeSet;
 use std::io;
 
 /// Units an engineer reads in another unit, with the factor FMI's `DisplayUnit` takes
@@ -437,109 +438,166 @@ fn indicator_description(system: &InterpretedSystem, k: usize) -> String {
     )
 }
 
-/// Outputs, state derivatives (with the states they can depend on in some mode),
-/// initial unknowns and event indicators.
+/// Outputs and state derivatives (each with what it can depend on in some mode), initial
+/// unknowns and event indicators.
 fn structure(w: &mut Writer<Vec<u8>>, equations: &Equations, layout: &Layout) -> io::Result<()> {
     let vr = |role: Role| layout.value_reference(role).to_string();
-    let outputs: Vec<Role> = layout
+    let depends = Dependencies::of(equations, layout);
+    let listed = |on: &Option<BTreeSet<u32>>| {
+        on.as_ref()
+            .map(|set| set.iter().map(u32::to_string).collect::<Vec<_>>().join(" "))
+    };
+    let outputs: Vec<(Role, Option<String>)> = layout
         .roles
         .iter()
-        .copied()
-        .filter(|role| match role {
-            Role::State(j) => layout.state_outputs[*j].is_some(),
-            Role::Output(_) | Role::ElementMode(_) => true,
-            _ => false,
+        .filter_map(|&role| match role {
+            Role::State(j) => layout.state_outputs[j].map(|k| (role, listed(&depends.outputs[k]))),
+            Role::Output(k) => Some((role, listed(&depends.outputs[k]))),
+            Role::ElementMode(_) => Some((role, None)),
+            _ => None,
         })
         .collect();
-    for &role in &outputs {
-        w.create_element("Output")
-            .with_attribute(("valueReference", vr(role).as_str()))
-            .write_empty()?;
+    let element = |w: &mut Writer<Vec<u8>>, name: &str, role: Role, on: Option<&str>| {
+        let reference = vr(role);
+        let mut attributes = vec![("valueReference", reference.as_str())];
+        attributes.extend(on.map(|on| ("dependencies", on)));
+        w.create_element(name)
+            .with_attributes(attributes)
+            .write_empty()
+            .map(|_| ())
+    };
+    for (role, on) in &outputs {
+        element(w, "Output", *role, on.as_deref())?;
     }
-    let dependencies = derivative_dependencies(equations, layout);
-    let inputs: Vec<String> = layout
-        .roles
-        .iter()
-        .filter(|r| matches!(r, Role::Input(_)))
-        .map(|&r| vr(r))
-        .collect();
-    for (j, states) in dependencies.iter().enumerate() {
-        let mut on: Vec<String> = match states {
-            Some(states) => states.iter().map(|&s| vr(Role::State(s))).collect(),
-            None => (0..layout.states.len())
-                .map(|s| vr(Role::State(s)))
-                .collect(),
-        };
-        on.extend(inputs.iter().cloned());
-        w.create_element("ContinuousStateDerivative")
-            .with_attributes([
-                ("valueReference", vr(Role::Derivative(j)).as_str()),
-                ("dependencies", &on.join(" ")),
-            ])
-            .write_empty()?;
+    for (j, on) in depends.derivatives.iter().enumerate() {
+        element(
+            w,
+            "ContinuousStateDerivative",
+            Role::Derivative(j),
+            listed(on).as_deref(),
+        )?;
     }
     for role in outputs
         .iter()
-        .copied()
+        .map(|(role, _)| *role)
         .filter(|r| !matches!(r, Role::State(_)))
         .chain((0..layout.states.len()).map(Role::Derivative))
     {
-        w.create_element("InitialUnknown")
-            .with_attribute(("valueReference", vr(role).as_str()))
-            .write_empty()?;
+        element(w, "InitialUnknown", role, None)?;
     }
     for k in 0..layout.event_indicators {
-        w.create_element("EventIndicator")
-            .with_attribute(("valueReference", vr(Role::EventIndicator(k)).as_str()))
-            .write_empty()?;
+        element(w, "EventIndicator", Role::EventIndicator(k), None)?;
     }
     Ok(())
 }
 
-/// For each continuous state's derivative, the states it can depend on in some mode:
-/// q̇ = M⁻¹ f, so row i reaches every row M couples it to, and each of those the states
-/// f and M q̇ depend on. `None` (every state) for a state some mode holds by a constraint.
-fn derivative_dependencies(equations: &Equations, layout: &Layout) -> Vec<Option<Vec<usize>>> {
-    let n = layout.states.len();
-    let mut on: Vec<Option<Vec<usize>>> = vec![Some(Vec::new()); n];
-    for (mode, mode_states) in equations.modes.iter().zip(&layout.mode_states) {
-        let k = mode_states.len();
-        let mut coupled: Vec<Vec<bool>> =
-            (0..k).map(|i| (0..k).map(|j| i == j).collect()).collect();
-        for e in &mode.mass_matrix.entries {
-            coupled[e.row][e.column] = true;
-            coupled[e.column][e.row] = true;
-        }
-        // What M⁻¹ can couple: the transitive closure of M's pattern.
-        for via in 0..k {
-            let through = coupled[via].clone();
-            for row in coupled.iter_mut().filter(|row| row[via]) {
-                for (c, t) in row.iter_mut().zip(&through) {
-                    *c |= *t;
+/// What each state derivative and each output can depend on in some mode, as the value
+/// references of states and inputs; `None` where it can depend on every one.
+struct Dependencies {
+    derivatives: Vec<Option<BTreeSet<u32>>>,
+    /// By the system's output index.
+    outputs: Vec<Option<BTreeSet<u32>>>,
+}
+
+impl Dependencies {
+    /// From the sparsity of each mode's matrices: q̇ = M⁻¹ f, so a rate reaches every row
+    /// M couples it to and each of those what f and M q̇ read (∂f/∂q, ∂(M q̇)/∂q, ∂f/∂u);
+    /// an output reads ∂g/∂q's states, ∂g/∂u's inputs and what the rates in ∂g/∂q̇ read.
+    /// A state some mode holds by a constraint, and every output of a derivation without
+    /// the input and output Jacobians, can depend on everything.
+    fn of(equations: &Equations, layout: &Layout) -> Dependencies {
+        let p = equations.modes.first().map_or(0, |m| m.outputs.len());
+        let mut depends = Dependencies {
+            derivatives: vec![Some(BTreeSet::new()); layout.states.len()],
+            outputs: vec![Some(BTreeSet::new()); p],
+        };
+        let state = |j: usize| layout.value_reference(Role::State(j));
+        let input = |k: usize| layout.value_reference(Role::Input(k));
+        let inputs = equations.inputs.len();
+        for (mode, mode_states) in equations.modes.iter().zip(&layout.mode_states) {
+            let coupled = mass_coupling(mode);
+            let io = mode.io_jacobians.as_ref();
+            let rates: Vec<BTreeSet<u32>> = (0..mode_states.len())
+                .map(|i| {
+                    let couples = |row: usize| coupled[i][row];
+                    let mut on: BTreeSet<u32> = mode
+                        .jacobian
+                        .entries
+                        .iter()
+                        .chain(&mode.mass_jacobian.entries)
+                        .filter(|e| couples(e.row))
+                        .map(|e| state(mode_states[e.column]))
+                        .collect();
+                    match io {
+                        Some(io) => on.extend(
+                            io.rhs_input
+                                .entries
+                                .iter()
+                                .filter(|e| couples(e.row))
+                                .map(|e| input(e.column)),
+                        ),
+                        None => on.extend((0..inputs).map(input)),
+                    }
+                    on
+                })
+                .collect();
+            for (i, &j) in mode_states.iter().enumerate() {
+                join(&mut depends.derivatives[j], Some(&rates[i]));
+            }
+            for held in (0..layout.states.len()).filter(|s| !mode_states.contains(s)) {
+                depends.derivatives[held] = None;
+            }
+            for (k, on) in depends.outputs.iter_mut().enumerate() {
+                let Some(io) = io else {
+                    *on = None;
+                    continue;
+                };
+                let row = |matrix: &graphsim_core::equations::SparseMatrix| -> Vec<usize> {
+                    matrix
+                        .entries
+                        .iter()
+                        .filter(|e| e.row == k)
+                        .map(|e| e.column)
+                        .collect()
+                };
+                let mut reads: BTreeSet<u32> = row(&io.output_state)
+                    .into_iter()
+                    .map(|j| state(mode_states[j]))
+                    .collect();
+                reads.extend(row(&io.output_input).into_iter().map(input));
+                for i in row(&io.output_rate) {
+                    reads.extend(&rates[i]);
                 }
+                join(on, Some(&reads));
             }
         }
-        for (i, &state) in mode_states.iter().enumerate() {
-            let Some(list) = on[state].as_mut() else {
-                continue;
-            };
-            for e in mode
-                .jacobian
-                .entries
-                .iter()
-                .chain(&mode.mass_jacobian.entries)
-            {
-                if coupled[i][e.row] && !list.contains(&mode_states[e.column]) {
-                    list.push(mode_states[e.column]);
-                }
+        depends
+    }
+}
+
+/// `on` ∪ `more`, where `None` is everything.
+fn join(on: &mut Option<BTreeSet<u32>>, more: Option<&BTreeSet<u32>>) {
+    match (on.as_mut(), more) {
+        (Some(set), Some(more)) => set.extend(more),
+        _ => *on = None,
+    }
+}
+
+/// Which rows of a mode M⁻¹ can couple: the transitive closure of M's pattern.
+fn mass_coupling(mode: &graphsim_core::equations::ModeEquations) -> Vec<Vec<bool>> {
+    let k = mode.states.len();
+    let mut coupled: Vec<Vec<bool>> = (0..k).map(|i| (0..k).map(|j| i == j).collect()).collect();
+    for e in &mode.mass_matrix.entries {
+        coupled[e.row][e.column] = true;
+        coupled[e.column][e.row] = true;
+    }
+    for via in 0..k {
+        let through = coupled[via].clone();
+        for row in coupled.iter_mut().filter(|row| row[via]) {
+            for (c, t) in row.iter_mut().zip(&through) {
+                *c |= *t;
             }
         }
-        for held in (0..n).filter(|s| !mode_states.contains(s)) {
-            on[held] = None;
-        }
     }
-    for list in on.iter_mut().flatten() {
-        list.sort_unstable();
-    }
-    on
+    coupled
 }
