@@ -499,6 +499,11 @@ struct Dependencies {
     outputs: Vec<Option<BTreeSet<u32>>>,
 }
 
+/// The longest dependency list the description writes: beyond it an unknown is declared
+/// to depend on every known, which keeps the description, and the sets behind it, linear in
+/// the model's size.
+const LONGEST_DEPENDENCY_LIST: usize = 256;
+
 impl Dependencies {
     /// From the sparsity of each mode's matrices: q̇ = M⁻¹ f, so a rate reaches every row
     /// M couples it to and each of those what f and M q̇ read (∂f/∂q, ∂(M q̇)/∂q, ∂f/∂u);
@@ -514,65 +519,79 @@ impl Dependencies {
         let state = |j: usize| layout.value_reference(Role::State(j));
         let input = |k: usize| layout.value_reference(Role::Input(k));
         let inputs = equations.inputs.len();
-        for (mode, mode_states) in equations.modes.iter().zip(&layout.mode_states) {
-            let coupled = mass_coupling(mode);
+        for (m, (mode, mode_states)) in equations.modes.iter().zip(&layout.mode_states).enumerate()
+        {
+            let component = mass_components(mode);
             let io = mode.io_jacobians.as_ref();
-            let rates: Vec<BTreeSet<u32>> = (0..mode_states.len())
-                .map(|i| {
-                    let couples = |row: usize| coupled[i][row];
-                    let mut on: BTreeSet<u32> = mode
-                        .jacobian
-                        .entries
-                        .iter()
-                        .chain(&mode.mass_jacobian.entries)
-                        .filter(|e| couples(e.row))
-                        .map(|e| state(mode_states[e.column]))
-                        .collect();
-                    match io {
-                        Some(io) => on.extend(
-                            io.rhs_input
-                                .entries
-                                .iter()
-                                .filter(|e| couples(e.row))
-                                .map(|e| input(e.column)),
-                        ),
-                        None => on.extend((0..inputs).map(input)),
-                    }
-                    on
-                })
-                .collect();
-            for (i, &j) in mode_states.iter().enumerate() {
-                join(&mut depends.derivatives[j], Some(&rates[i]));
+            // What the rates of each group of rows M couples read.
+            let mut reads: Vec<BTreeSet<u32>> = vec![BTreeSet::new(); mode_states.len()];
+            for e in mode
+                .jacobian
+                .entries
+                .iter()
+                .chain(&mode.mass_jacobian.entries)
+            {
+                reads[component[e.row]].insert(state(mode_states[e.column]));
             }
-            for held in (0..layout.states.len()).filter(|s| !mode_states.contains(s)) {
+            for (i, set) in reads.iter_mut().enumerate() {
+                match io {
+                    Some(io) => set.extend(
+                        io.rhs_input
+                            .entries
+                            .iter()
+                            .filter(|e| component[e.row] == i)
+                            .map(|e| input(e.column)),
+                    ),
+                    None if component[i] == i => set.extend((0..inputs).map(input)),
+                    None => {}
+                }
+            }
+            let rate = |i: usize| capped(&reads[component[i]]);
+            for (i, &j) in mode_states.iter().enumerate() {
+                join(&mut depends.derivatives[j], rate(i));
+            }
+            for &held in &layout.held[m] {
                 depends.derivatives[held] = None;
             }
-            for (k, on) in depends.outputs.iter_mut().enumerate() {
-                let Some(io) = io else {
-                    *on = None;
-                    continue;
-                };
-                let row = |matrix: &graphsim_core::equations::SparseMatrix| -> Vec<usize> {
-                    matrix
-                        .entries
-                        .iter()
-                        .filter(|e| e.row == k)
-                        .map(|e| e.column)
-                        .collect()
-                };
-                let mut reads: BTreeSet<u32> = row(&io.output_state)
-                    .into_iter()
-                    .map(|j| state(mode_states[j]))
-                    .collect();
-                reads.extend(row(&io.output_input).into_iter().map(input));
-                for i in row(&io.output_rate) {
-                    reads.extend(&rates[i]);
-                }
-                join(on, Some(&reads));
+            let Some(io) = io else {
+                depends.outputs.fill(None);
+                continue;
+            };
+            let mut outputs: Vec<Option<BTreeSet<u32>>> = vec![Some(BTreeSet::new()); p];
+            for e in &io.output_state.entries {
+                join(
+                    &mut outputs[e.row],
+                    Some(&BTreeSet::from([state(mode_states[e.column])])),
+                );
+            }
+            for e in &io.output_input.entries {
+                join(
+                    &mut outputs[e.row],
+                    Some(&BTreeSet::from([input(e.column)])),
+                );
+            }
+            for e in &io.output_rate.entries {
+                join(&mut outputs[e.row], rate(e.column));
+            }
+            for (on, more) in depends.outputs.iter_mut().zip(&outputs) {
+                join(on, more.as_ref());
+            }
+        }
+        for on in depends.derivatives.iter_mut().chain(&mut depends.outputs) {
+            if on
+                .as_ref()
+                .is_some_and(|set| set.len() > LONGEST_DEPENDENCY_LIST)
+            {
+                *on = None;
             }
         }
         depends
     }
+}
+
+/// A set, or everything where it is longer than the description lists.
+fn capped(set: &BTreeSet<u32>) -> Option<&BTreeSet<u32>> {
+    (set.len() <= LONGEST_DEPENDENCY_LIST).then_some(set)
 }
 
 /// `on` ∪ `more`, where `None` is everything.
@@ -583,21 +602,21 @@ fn join(on: &mut Option<BTreeSet<u32>>, more: Option<&BTreeSet<u32>>) {
     }
 }
 
-/// Which rows of a mode M⁻¹ can couple: the transitive closure of M's pattern.
-fn mass_coupling(mode: &graphsim_core::equations::ModeEquations) -> Vec<Vec<bool>> {
-    let k = mode.states.len();
-    let mut coupled: Vec<Vec<bool>> = (0..k).map(|i| (0..k).map(|j| i == j).collect()).collect();
-    for e in &mode.mass_matrix.entries {
-        coupled[e.row][e.column] = true;
-        coupled[e.column][e.row] = true;
-    }
-    for via in 0..k {
-        let through = coupled[via].clone();
-        for row in coupled.iter_mut().filter(|row| row[via]) {
-            for (c, t) in row.iter_mut().zip(&through) {
-                *c |= *t;
-            }
+/// The rows M⁻¹ can couple, as groups: each row's group is named by its smallest row
+/// (the connected components of M's pattern, by union-find).
+fn mass_components(mode: &graphsim_core::equations::ModeEquations) -> Vec<usize> {
+    let mut parent: Vec<usize> = (0..mode.states.len()).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
         }
+        i
     }
-    coupled
+    for e in &mode.mass_matrix.entries {
+        let (a, b) = (root(&mut parent, e.row), root(&mut parent, e.column));
+        let (low, high) = (a.min(b), a.max(b));
+        parent[high] = low;
+    }
+    (0..parent.len()).map(|i| root(&mut parent, i)).collect()
 }

@@ -345,10 +345,7 @@ impl Instance {
 
     /// The continuous states `mode` does not have, whose value its outputs give.
     fn held_states(&self, mode: usize) -> Vec<usize> {
-        (0..self.layout.states.len())
-            .filter(|j| !self.layout.mode_states[mode].contains(j))
-            .filter(|&j| self.layout.state_outputs[j].is_some())
-            .collect()
+        self.layout.held[mode].clone()
     }
 
     /// The rate of a state the mode holds by a constraint (a locked clutch's speed): the

@@ -4,6 +4,7 @@
 //! construction.
 
 use crate::sim::{HybridSystem, Method};
+use std::collections::{HashMap, HashSet};
 
 /// What one value reference stands for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -49,6 +50,9 @@ pub struct Layout {
     /// For each continuous state, the system output of the same name (a mode that does
     /// not have the state gives its value there).
     pub state_outputs: Vec<Option<usize>>,
+    /// For each mode, the continuous states it does not have but gives a value (an
+    /// output of their name): the states it holds by a constraint.
+    pub held: Vec<Vec<usize>>,
     /// The system outputs that are not states, in the system's order.
     pub outputs: Vec<usize>,
     /// Each two-mode element or switch with its modes, in the order the modes name them.
@@ -65,29 +69,40 @@ impl Layout {
         let mut by_size: Vec<usize> = (0..modes.len()).collect();
         by_size.sort_by_key(|&m| std::cmp::Reverse(modes[m].states.len()));
         let mut states: Vec<String> = Vec::new();
+        let mut position: HashMap<String, usize> = HashMap::new();
         for &m in &by_size {
             for st in &modes[m].states {
-                if !states.contains(&st.name) {
+                if !position.contains_key(&st.name) {
+                    position.insert(st.name.clone(), states.len());
                     states.push(st.name.clone());
                 }
             }
         }
-        let mode_states = modes
+        let mode_states: Vec<Vec<usize>> = modes
             .iter()
-            .map(|mode| {
-                mode.states
-                    .iter()
-                    .map(|st| states.iter().position(|s| s == &st.name).unwrap_or(0))
+            .map(|mode| mode.states.iter().map(|st| position[&st.name]).collect())
+            .collect();
+        let output_names = system.output_names();
+        let output_position: HashMap<&str, usize> = output_names
+            .iter()
+            .enumerate()
+            .map(|(k, o)| (o.as_str(), k))
+            .collect();
+        let state_outputs: Vec<Option<usize>> = states
+            .iter()
+            .map(|s| output_position.get(s.as_str()).copied())
+            .collect();
+        let held = mode_states
+            .iter()
+            .map(|own| {
+                let own: HashSet<usize> = own.iter().copied().collect();
+                (0..states.len())
+                    .filter(|j| !own.contains(j) && state_outputs[*j].is_some())
                     .collect()
             })
             .collect();
-        let output_names = system.output_names();
-        let state_outputs = states
-            .iter()
-            .map(|s| output_names.iter().position(|o| o == s))
-            .collect();
         let outputs = (0..output_names.len())
-            .filter(|&k| !states.contains(&output_names[k]))
+            .filter(|&k| !position.contains_key(&output_names[k]))
             .collect::<Vec<_>>();
         let mut elements: Vec<(String, Vec<String>)> = Vec::new();
         for mode in modes {
@@ -121,6 +136,7 @@ impl Layout {
             states,
             mode_states,
             state_outputs,
+            held,
             outputs,
             elements,
             event_indicators,
