@@ -257,7 +257,8 @@ def misuse(case):
     expect("a negative tolerance", dll.fmi3SetFloat64(handle, one, 1, value, 1), 3, "must be positive")
     expect("fmi3ExitInitializationMode before entering it", dll.fmi3ExitInitializationMode(handle), 3,
            "not allowed in Instantiated")
-    expect("fmi3GetFMUState (not provided)", dll.fmi3GetFMUState(handle, None), 3, "not provided")
+    expect("fmi3EnterConfigurationMode (not provided)", dll.fmi3EnterConfigurationMode(handle), 3,
+           "not provided")
     dll.fmi3FreeInstance(handle)
     dll.fmi3FreeInstance(handle)
     status = dll.fmi3EnterInitializationMode(handle, False, ctypes.c_double(0), ctypes.c_double(0), False,
@@ -267,6 +268,63 @@ def misuse(case):
     survivor = ctypes.c_void_p(dll.fmi3InstantiateModelExchange(b"y", token, b"", False, False, None, log))
     check("misuse: a new instance after all that", bool(survivor.value), "instantiated")
     dll.fmi3FreeInstance(survivor)
+
+
+def fmu_states(case):
+    """A co-simulation run from a saved FMU state, and from that state serialized and read
+    back, retraces the run from where the state was taken, through the stator's unlocking,
+    to the bit."""
+    from fmpy.fmi3 import FMU3Slave
+    description = read_model_description(case["fmu"])
+    by_name = {v.name: v.valueReference for v in description.modelVariables}
+    fmu = FMU3Slave(guid=description.guid, unzipDirectory=extract(case["fmu"]),
+                    modelIdentifier=description.coSimulation.modelIdentifier, instanceName="states")
+    fmu.instantiate()
+    fmu.enterInitializationMode()
+    fmu.setFloat64([by_name["pump_torque"], by_name["turbine_torque"]], [510.0, -500.0])
+    fmu.exitInitializationMode()
+    h, watched = 0.01, [by_name["omega_p"], by_name["omega_s"], by_name["Q"]]
+
+    def run(t, steps):
+        values = []
+        for _ in range(steps):
+            fmu.doStep(t, h)
+            t += h
+            values.append(fmu.getFloat64(watched))
+        return t, values
+
+    t, _ = run(0.0, 100)
+    modes_before = fmu.getInt32([by_name["mode.22"]])
+    state = fmu.getFMUState()
+    t_end, ahead = run(t, 800)
+    modes_after = fmu.getInt32([by_name["mode.22"]])
+    fmu.setFMUState(state)
+    _, again = run(t, 800)
+    restored = fmu.deserializeFMUState(fmu.serializeFMUState(state))
+    fmu.setFMUState(restored)
+    _, third = run(t, 800)
+    check("FMU state: saved and restored, then serialized and read back",
+          ahead == again == third and modes_before != modes_after,
+          f"800 steps from t = {t:.2f} to {t_end:.2f} s (the stator frees on the way: mode.22 "
+          f"{modes_before[0]} -> {modes_after[0]}) retraced exactly, twice")
+    fmu.freeFMUState(state)
+    messages = []
+    try:
+        fmu.fmi3SetFMUState(fmu.component, restored)
+        fmu.freeFMUState(restored)
+        fmu.fmi3SetFMUState(fmu.component, restored)
+        outcome = "accepted"
+    except Exception as e:
+        outcome = str(e)
+    check("FMU state: a freed state is refused", "status 3" in outcome, outcome)
+    try:
+        fmu.deserializeFMUState(b"GSFMUST1" + b"\x00" * 40)
+        outcome = "accepted"
+    except Exception as e:
+        outcome = str(e)
+    check("FMU state: bytes that are not a state are refused", "status 3" in outcome, outcome)
+    fmu.terminate()
+    fmu.freeInstance()
 
 
 def readme_example(case):
@@ -295,6 +353,7 @@ def main():
         grid(case)
     jacobians(references["jacobians"])
     misuse(references["misuse"])
+    fmu_states(references["misuse"])
     readme_example(references["readme"])
     print(f"{len(FAILURES)} failed" if FAILURES else "all FMPy checks passed")
     sys.exit(1 if FAILURES else 0)

@@ -68,8 +68,8 @@ fn interfaces(w: &mut Writer<Vec<u8>>, options: &Options, identifier: &str) -> i
         w.create_element("ModelExchange")
             .with_attributes([
                 ("modelIdentifier", identifier),
-                ("canGetAndSetFMUState", "false"),
-                ("canSerializeFMUState", "false"),
+                ("canGetAndSetFMUState", "true"),
+                ("canSerializeFMUState", "true"),
                 ("providesDirectionalDerivatives", "true"),
                 ("providesAdjointDerivatives", "true"),
                 ("needsCompletedIntegratorStep", "false"),
@@ -80,8 +80,8 @@ fn interfaces(w: &mut Writer<Vec<u8>>, options: &Options, identifier: &str) -> i
         w.create_element("CoSimulation")
             .with_attributes([
                 ("modelIdentifier", identifier),
-                ("canGetAndSetFMUState", "false"),
-                ("canSerializeFMUState", "false"),
+                ("canGetAndSetFMUState", "true"),
+                ("canSerializeFMUState", "true"),
                 ("providesDirectionalDerivatives", "true"),
                 ("providesAdjointDerivatives", "true"),
                 ("canHandleVariableCommunicationStepSize", "true"),

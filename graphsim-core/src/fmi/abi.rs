@@ -577,3 +577,101 @@ pub unsafe fn derivative(
         }
     })
 }
+
+// --- FMU states ---------------------------------------------------------------------------
+
+/// `fmi3GetFMUState`: the instance's state saved under the handle in `*state` (a new
+/// handle where that is NULL or not one of this instance's).
+pub unsafe fn get_state(handle: Handle, state: *mut *mut c_void) -> i32 {
+    call(handle, "fmi3GetFMUState", |i| {
+        // SAFETY: the importer's out-pointer for this call.
+        let slot = unsafe { output(state, 1, "FMUState")? };
+        let held = slot[0].addr();
+        let id = if i.snapshots.contains_key(&held) {
+            held
+        } else {
+            NEXT_HANDLE.fetch_add(1, Ordering::Relaxed)
+        };
+        let snapshot = i.snapshot();
+        i.snapshots.insert(id, snapshot);
+        slot[0] = std::ptr::without_provenance_mut(id);
+        Ok(())
+    })
+}
+
+fn saved(i: &Instance, state: *mut c_void) -> Outcome<&super::Snapshot> {
+    i.snapshots.get(&state.addr()).ok_or_else(|| {
+        Failure::error("the FMUState is not one this instance gave out, or it was freed")
+    })
+}
+
+pub fn set_state(handle: Handle, state: *mut c_void) -> i32 {
+    call(handle, "fmi3SetFMUState", |i| {
+        let snapshot = saved(i, state)?.clone();
+        i.restore(&snapshot)
+    })
+}
+
+pub unsafe fn free_state(handle: Handle, state: *mut *mut c_void) -> i32 {
+    call(handle, "fmi3FreeFMUState", |i| {
+        // SAFETY: the importer's pointer to its handle, for this call.
+        let slot = unsafe { output(state, 1, "FMUState")? };
+        if slot[0].is_null() {
+            return Ok(());
+        }
+        saved(i, slot[0])?;
+        i.snapshots.remove(&slot[0].addr());
+        slot[0] = std::ptr::null_mut();
+        Ok(())
+    })
+}
+
+pub unsafe fn serialized_size(handle: Handle, state: *mut c_void, size: *mut usize) -> i32 {
+    call(handle, "fmi3SerializedFMUStateSize", |i| {
+        let bytes = i.serialize(saved(i, state)?).len();
+        // SAFETY: the importer's out-pointer for this call.
+        unsafe { put(size, bytes, "size") }
+    })
+}
+
+pub unsafe fn serialize_state(
+    handle: Handle,
+    state: *mut c_void,
+    bytes: *mut u8,
+    size: usize,
+) -> i32 {
+    call(handle, "fmi3SerializeFMUState", |i| {
+        let serialized = i.serialize(saved(i, state)?);
+        if serialized.len() != size {
+            return Err(Failure::error(format!(
+                "the state takes {} bytes, not {size} (fmi3SerializedFMUStateSize says how many)",
+                serialized.len()
+            )));
+        }
+        // SAFETY: the importer's buffer of `size` bytes for this call.
+        unsafe { output(bytes, size, "serializedState")? }.copy_from_slice(&serialized);
+        Ok(())
+    })
+}
+
+pub unsafe fn deserialize_state(
+    handle: Handle,
+    bytes: *const u8,
+    size: usize,
+    state: *mut *mut c_void,
+) -> i32 {
+    call(handle, "fmi3DeserializeFMUState", |i| {
+        // SAFETY: the importer's buffer and out-pointer for this call.
+        let (bytes, slot) = unsafe {
+            (
+                input(bytes, size, "serializedState")?,
+                output(state, 1, "FMUState")?,
+            )
+        };
+        let snapshot = i.deserialize(bytes)?;
+        let id = NEXT_HANDLE.fetch_add(1, Ordering::Relaxed);
+        i.snapshots.insert(id, snapshot);
+        slot[0] = std::ptr::without_provenance_mut(id);
+        Ok(())
+    })
+}

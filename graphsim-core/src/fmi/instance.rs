@@ -2,8 +2,11 @@
 //! C functions ([`super::abi`]) check pointers and lengths and come here.
 
 mod derivatives;
+mod state;
 mod step;
 mod values;
+
+pub use state::Snapshot;
 
 use super::layout::{Layout, Role};
 use crate::sim::switching::{SwitchCount, inconsistent_guard, state_by_name, switch_target};
@@ -165,6 +168,8 @@ pub struct Instance {
     pub phase: Phase,
     /// A call panicked inside graphsim: the instance can only be freed.
     pub broken: bool,
+    /// The FMU states the importer holds, by handle.
+    pub snapshots: std::collections::BTreeMap<usize, Snapshot>,
     definition: &'static Definition,
     system: Box<dyn HybridSystem + Send>,
     layout: Layout,
@@ -211,6 +216,7 @@ impl Instance {
             logger,
             phase: Phase::Instantiated,
             broken: false,
+            snapshots: Default::default(),
             definition,
             u: vec![0.0; system.input_names().len()],
             system,

@@ -14,7 +14,7 @@ mod layout;
 
 pub use instance::{
     Definition, DiscreteUpdate, Failure, Instance, Interfaces, Kind, LogCallback, Logger, Outcome,
-    Phase, Status, StepOutcome,
+    Phase, Snapshot, Status, StepOutcome,
 };
 pub use layout::{Layout, METHODS, Role, SolverSetting};
 
@@ -134,14 +134,43 @@ macro_rules! export_fmu {
             );
             $crate::export_fmu!(@unsupported
                 fmi3GetNumberOfVariableDependencies fmi3GetVariableDependencies
-                fmi3GetFMUState fmi3SetFMUState fmi3FreeFMUState fmi3SerializedFMUStateSize
-                fmi3SerializeFMUState fmi3DeserializeFMUState fmi3EnterConfigurationMode
+                fmi3EnterConfigurationMode
                 fmi3ExitConfigurationMode fmi3GetIntervalDecimal fmi3GetIntervalFraction
                 fmi3GetShiftDecimal fmi3GetShiftFraction fmi3SetIntervalDecimal
                 fmi3SetIntervalFraction fmi3SetShiftDecimal fmi3SetShiftFraction
                 fmi3EvaluateDiscreteStates fmi3GetOutputDerivatives
                 fmi3ActivateModelPartition
             );
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetFMUState(i: *mut c_void, state: *mut *mut c_void) -> i32 {
+                unsafe { abi::get_state(i, state) }
+            }
+            #[unsafe(no_mangle)]
+            pub extern "C" fn fmi3SetFMUState(i: *mut c_void, state: *mut c_void) -> i32 {
+                abi::set_state(i, state)
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3FreeFMUState(i: *mut c_void, state: *mut *mut c_void) -> i32 {
+                unsafe { abi::free_state(i, state) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
+                i: *mut c_void, state: *mut c_void, size: *mut usize,
+            ) -> i32 {
+                unsafe { abi::serialized_size(i, state, size) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SerializeFMUState(
+                i: *mut c_void, state: *mut c_void, bytes: *mut u8, size: usize,
+            ) -> i32 {
+                unsafe { abi::serialize_state(i, state, bytes, size) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3DeserializeFMUState(
+                i: *mut c_void, bytes: *const u8, size: usize, state: *mut *mut c_void,
+            ) -> i32 {
+                unsafe { abi::deserialize_state(i, bytes, size, state) }
+            }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
                 i: *mut c_void, unknowns: *const u32, n_unknowns: usize, knowns: *const u32,
