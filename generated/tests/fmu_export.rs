@@ -447,4 +447,166 @@ mod c_api {
             );
         }
     }
+
+    /// A hostile importer: thousands of calls in random order with random value
+    /// references, lengths, values (NaN and infinities among them) and handles, on several
+    /// instances. Every call returns a status of the standard, and the process lives.
+    #[test]
+    fn random_calls_get_statuses_not_crashes() {
+        let (binary, token, _) = unpack(&exports().paper_forward);
+        let library = unsafe { libloading::Library::new(&binary) }.unwrap();
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move |n: u64| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed % n
+        };
+        let values = [0.0, 1.0, -1.0, 280.0, 1e300, f64::NAN, f64::INFINITY, -0.05];
+        unsafe {
+            let me: libloading::Symbol<Instantiate> =
+                library.get(b"fmi3InstantiateModelExchange").unwrap();
+            let unary: Vec<libloading::Symbol<Unary>> = [
+                &b"fmi3ExitInitializationMode"[..],
+                b"fmi3EnterEventMode",
+                b"fmi3EnterContinuousTimeMode",
+                b"fmi3EnterStepMode",
+                b"fmi3Terminate",
+                b"fmi3Reset",
+            ]
+            .iter()
+            .map(|name| library.get(*name).unwrap())
+            .collect();
+            let enter_init: libloading::Symbol<EnterInit> =
+                library.get(b"fmi3EnterInitializationMode").unwrap();
+            let get: libloading::Symbol<Floats> = library.get(b"fmi3GetFloat64").unwrap();
+            let set: libloading::Symbol<
+                unsafe extern "C" fn(*mut c_void, *const u32, usize, *const f64, usize) -> i32,
+            > = library.get(b"fmi3SetFloat64").unwrap();
+            let vector: Vec<libloading::Symbol<Vector>> = [
+                &b"fmi3GetContinuousStateDerivatives"[..],
+                b"fmi3GetEventIndicators",
+                b"fmi3GetContinuousStates",
+            ]
+            .iter()
+            .map(|name| library.get(*name).unwrap())
+            .collect();
+            let set_states: libloading::Symbol<
+                unsafe extern "C" fn(*mut c_void, *const f64, usize) -> i32,
+            > = library.get(b"fmi3SetContinuousStates").unwrap();
+            let set_time: libloading::Symbol<unsafe extern "C" fn(*mut c_void, f64) -> i32> =
+                library.get(b"fmi3SetTime").unwrap();
+            let update: libloading::Symbol<
+                unsafe extern "C" fn(
+                    *mut c_void,
+                    *mut bool,
+                    *mut bool,
+                    *mut bool,
+                    *mut bool,
+                    *mut bool,
+                    *mut f64,
+                ) -> i32,
+            > = library.get(b"fmi3UpdateDiscreteStates").unwrap();
+            let directional: libloading::Symbol<
+                unsafe extern "C" fn(
+                    *mut c_void,
+                    *const u32,
+                    usize,
+                    *const u32,
+                    usize,
+                    *const f64,
+                    usize,
+                    *mut f64,
+                    usize,
+                ) -> i32,
+            > = library.get(b"fmi3GetDirectionalDerivative").unwrap();
+            let free: libloading::Symbol<unsafe extern "C" fn(*mut c_void)> =
+                library.get(b"fmi3FreeInstance").unwrap();
+            let token = std::ffi::CString::new(token).unwrap();
+            let mut handles: Vec<*mut c_void> = Vec::new();
+            let mut statuses = [0usize; 5];
+            for _ in 0..20_000 {
+                if handles.len() < 3 {
+                    let h = me(
+                        c"fuzz".as_ptr(),
+                        token.as_ptr(),
+                        c"".as_ptr(),
+                        false,
+                        false,
+                        std::ptr::null_mut(),
+                        logger,
+                    );
+                    assert!(!h.is_null());
+                    handles.push(h);
+                }
+                // Now and then a handle that was freed or never given out.
+                let handle = match next(20) {
+                    0 => std::ptr::without_provenance_mut(usize::MAX - next(1000) as usize),
+                    _ => handles[next(handles.len() as u64) as usize],
+                };
+                let n = next(6) as usize;
+                let vrs: Vec<u32> = (0..n).map(|_| next(52) as u32).collect();
+                let mut buffer: Vec<f64> =
+                    (0..n.max(4)).map(|_| values[next(8) as usize]).collect();
+                let status = match next(10) {
+                    0 => unary[next(unary.len() as u64) as usize](handle),
+                    1 => enter_init(
+                        handle,
+                        next(2) == 0,
+                        1e-6,
+                        values[next(8) as usize],
+                        false,
+                        0.0,
+                    ),
+                    2 => get(
+                        handle,
+                        vrs.as_ptr(),
+                        n,
+                        buffer.as_mut_ptr(),
+                        next(6) as usize,
+                    ),
+                    3 => set(handle, vrs.as_ptr(), n, buffer.as_ptr(), next(6) as usize),
+                    4 => vector[next(vector.len() as u64) as usize](
+                        handle,
+                        buffer.as_mut_ptr(),
+                        next(5) as usize,
+                    ),
+                    5 => set_states(handle, buffer.as_ptr(), next(5) as usize),
+                    6 => set_time(handle, values[next(8) as usize]),
+                    7 => {
+                        let mut flags = [false; 5];
+                        let mut next_time = 0.0;
+                        let [a, b, c, d, e] = &mut flags;
+                        update(handle, a, b, c, d, e, &mut next_time)
+                    }
+                    8 => {
+                        let knowns: Vec<u32> = (0..n).map(|_| next(52) as u32).collect();
+                        let mut out = vec![0.0; n];
+                        directional(
+                            handle,
+                            vrs.as_ptr(),
+                            n,
+                            knowns.as_ptr(),
+                            n,
+                            buffer.as_ptr(),
+                            n,
+                            out.as_mut_ptr(),
+                            n,
+                        )
+                    }
+                    _ => {
+                        let k = next(handles.len() as u64) as usize;
+                        free(handles.swap_remove(k));
+                        0
+                    }
+                };
+                assert!((0..=4).contains(&status), "status {status}");
+                statuses[status as usize] += 1;
+            }
+            for h in handles {
+                free(h);
+            }
+            assert!(statuses[0] > 1000 && statuses[3] > 1000, "{statuses:?}");
+        }
+    }
 }
