@@ -216,80 +216,11 @@ fn variables(
         let name = layout.name(role, system);
         let vr = vr.to_string();
         let about = about(derived, system, layout, role);
-        let start: String;
         let mut attributes: Vec<(&str, &str)> = vec![("name", &name), ("valueReference", &vr)];
         if !about.description.is_empty() {
             attributes.push(("description", &about.description));
         }
-        let (element, fields): (&str, Vec<(&str, String)>) = match role {
-            Role::Time => ("Float64", fields([("causality", "independent")])),
-            Role::State(j) => {
-                start = start_state[j].to_string();
-                let causality = if layout.state_outputs[j].is_some() {
-                    "output"
-                } else {
-                    "local"
-                };
-                (
-                    "Float64",
-                    fields([
-                        ("causality", causality),
-                        ("initial", "exact"),
-                        ("start", &start),
-                    ]),
-                )
-            }
-            Role::Derivative(j) => {
-                let of = (1 + j).to_string();
-                (
-                    "Float64",
-                    fields([("causality", "local"), ("derivative", &of)]),
-                )
-            }
-            Role::Parameter(k) => {
-                start = system.parameters()[k].to_string();
-                (
-                    "Float64",
-                    fields([
-                        ("causality", "parameter"),
-                        ("variability", "tunable"),
-                        ("start", &start),
-                    ]),
-                )
-            }
-            Role::Input(_) if options.bake_inputs => ("Float64", fields([("causality", "local")])),
-            Role::Input(_) => ("Float64", fields([("causality", "input"), ("start", "0")])),
-            Role::Output(_) => ("Float64", fields([("causality", "output")])),
-            Role::EventIndicator(_) => ("Float64", fields([("causality", "local")])),
-            Role::ElementMode(_) => (
-                "Int32",
-                fields([("causality", "output"), ("variability", "discrete")]),
-            ),
-            Role::Solver(SolverSetting::Method) => {
-                start = solver_default(derived, options, role);
-                (
-                    "Enumeration",
-                    fields([
-                        ("declaredType", "graphsim.Method"),
-                        ("causality", "parameter"),
-                        ("variability", "tunable"),
-                        ("start", &start),
-                    ]),
-                )
-            }
-            Role::Solver(_) => {
-                start = solver_default(derived, options, role);
-                (
-                    "Float64",
-                    fields([
-                        ("causality", "parameter"),
-                        ("variability", "tunable"),
-                        ("start", &start),
-                    ]),
-                )
-            }
-            _ => ("Float64", fields([("causality", "local")])),
-        };
+        let (element, fields) = kind_of(role, derived, system, layout, options, &start_state);
         attributes.extend(fields.iter().map(|(k, v)| (*k, v.as_str())));
         if let Some(unit) = &about.unit {
             attributes.push(("unit", unit));
@@ -302,6 +233,61 @@ fn variables(
             .write_empty()?;
     }
     Ok(())
+}
+
+/// A variable's element (its type) and its causality, variability, start and the like.
+fn kind_of(
+    role: Role,
+    derived: &Derived,
+    system: &InterpretedSystem,
+    layout: &Layout,
+    options: &Options,
+    start_state: &[f64],
+) -> (&'static str, Vec<(&'static str, String)>) {
+    let tunable = |start: String| {
+        fields([
+            ("causality", "parameter"),
+            ("variability", "tunable"),
+            ("start", &start),
+        ])
+    };
+    match role {
+        Role::Time => ("Float64", fields([("causality", "independent")])),
+        Role::State(j) => {
+            let causality = if layout.state_outputs[j].is_some() {
+                "output"
+            } else {
+                "local"
+            };
+            let start = start_state[j].to_string();
+            let exact = [
+                ("causality", causality),
+                ("initial", "exact"),
+                ("start", &start),
+            ];
+            ("Float64", fields(exact))
+        }
+        Role::Derivative(j) => {
+            let of = (1 + j).to_string();
+            let local = [("causality", "local"), ("derivative", &of)];
+            ("Float64", fields(local))
+        }
+        Role::Parameter(k) => ("Float64", tunable(system.parameters()[k].to_string())),
+        Role::Input(_) if options.bake_inputs => ("Float64", fields([("causality", "local")])),
+        Role::Input(_) => ("Float64", fields([("causality", "input"), ("start", "0")])),
+        Role::Output(_) => ("Float64", fields([("causality", "output")])),
+        Role::ElementMode(_) => (
+            "Int32",
+            fields([("causality", "output"), ("variability", "discrete")]),
+        ),
+        Role::Solver(SolverSetting::Method) => {
+            let mut enumeration = fields([("declaredType", "graphsim.Method")]);
+            enumeration.extend(tunable(solver_default(derived, options, role)));
+            ("Enumeration", enumeration)
+        }
+        Role::Solver(_) => ("Float64", tunable(solver_default(derived, options, role))),
+        _ => ("Float64", fields([("causality", "local")])),
+    }
 }
 
 fn fields<const N: usize>(pairs: [(&'static str, &str); N]) -> Vec<(&'static str, String)> {

@@ -36,6 +36,27 @@ pub enum SolverSetting {
     AbsoluteTolerance,
 }
 
+const SOLVER_SETTINGS: [SolverSetting; 3] = [
+    SolverSetting::Method,
+    SolverSetting::RelativeTolerance,
+    SolverSetting::AbsoluteTolerance,
+];
+
+/// Each two-mode element or switch with its modes, in the order the modes name them.
+fn element_modes(modes: &[crate::sim::ModeInfo]) -> Vec<(String, Vec<String>)> {
+    let mut elements: Vec<(String, Vec<String>)> = Vec::new();
+    for mode in modes {
+        for (element, its_mode) in &mode.elements {
+            match elements.iter_mut().find(|(e, _)| e == element) {
+                Some((_, list)) if !list.contains(its_mode) => list.push(its_mode.clone()),
+                Some(_) => {}
+                None => elements.push((element.clone(), vec![its_mode.clone()])),
+            }
+        }
+    }
+    elements
+}
+
 /// The methods a co-simulation step may use, in the order the FMU numbers them (from 1).
 pub const METHODS: [Method; 3] = [Method::Rkf45, Method::Dopri5, Method::Ros2];
 
@@ -104,16 +125,7 @@ impl Layout {
         let outputs = (0..output_names.len())
             .filter(|&k| !position.contains_key(&output_names[k]))
             .collect::<Vec<_>>();
-        let mut elements: Vec<(String, Vec<String>)> = Vec::new();
-        for mode in modes {
-            for (element, its_mode) in &mode.elements {
-                match elements.iter_mut().find(|(e, _)| e == element) {
-                    Some((_, list)) if !list.contains(its_mode) => list.push(its_mode.clone()),
-                    Some(_) => {}
-                    None => elements.push((element.clone(), vec![its_mode.clone()])),
-                }
-            }
-        }
+        let elements = element_modes(modes);
         let event_indicators = modes.iter().map(|m| m.guards.len()).max().unwrap_or(0);
         let n = states.len();
         let mut roles = vec![Role::Time];
@@ -124,14 +136,7 @@ impl Layout {
         roles.extend(outputs.iter().map(|&k| Role::Output(k)));
         roles.extend((0..event_indicators).map(Role::EventIndicator));
         roles.extend((0..elements.len()).map(Role::ElementMode));
-        roles.extend(
-            [
-                SolverSetting::Method,
-                SolverSetting::RelativeTolerance,
-                SolverSetting::AbsoluteTolerance,
-            ]
-            .map(Role::Solver),
-        );
+        roles.extend(SOLVER_SETTINGS.map(Role::Solver));
         Layout {
             states,
             mode_states,
