@@ -154,6 +154,21 @@ impl Derived {
         })
     }
 
+    /// A model file already read.
+    fn loaded(
+        path: &Path,
+        loaded: &graphsim_core::Loaded,
+        options: graphsim_symbolic::Options,
+    ) -> Result<Derived, CodegenError> {
+        let model = valid_model(path, loaded)?;
+        let origin = path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        let files = loaded.files.clone();
+        Derived::new(path, model, &loaded.source.text, &origin, files, options)
+    }
+
     pub fn source(&self) -> Result<String, CodegenError> {
         source(
             &self.equations,
@@ -178,20 +193,7 @@ impl ModelInput {
     ) -> Result<Derived, CodegenError> {
         match self {
             ModelInput::File(path) => {
-                let loaded = graphsim_core::read_model_file(path);
-                let model = valid_model(path, &loaded)?;
-                let origin = path.file_name().map_or_else(
-                    || path.display().to_string(),
-                    |n| n.to_string_lossy().into_owned(),
-                );
-                Derived::new(
-                    path,
-                    model,
-                    &loaded.source.text,
-                    &origin,
-                    loaded.files.clone(),
-                    options,
-                )
+                Derived::loaded(path, &graphsim_core::read_model_file(path), options)
             }
             ModelInput::Value(model) => {
                 let origin = format!("{}.toml", model.name);
@@ -301,17 +303,22 @@ impl Builder {
         let mut generated = Generated::default();
         let mut names = Vec::new();
         for input in &self.models {
-            if let ModelInput::File(path) = input {
-                // Watched before deriving, so that a model that fails is rebuilt once
-                // its files are fixed.
-                for file in graphsim_core::read_model_file(path).files {
-                    if !generated.read.contains(&file) {
-                        generated.read.push(file);
+            let options = graphsim_symbolic::Options::default();
+            let derived = match input {
+                ModelInput::File(path) => {
+                    let loaded = graphsim_core::read_model_file(path);
+                    // Watched before deriving, so that a model that fails is rebuilt once
+                    // its files are fixed.
+                    for file in &loaded.files {
+                        if !generated.read.contains(file) {
+                            generated.read.push(file.clone());
+                        }
                     }
+                    watch(&generated.read);
+                    Derived::loaded(path, &loaded, options)?
                 }
-                watch(&generated.read);
-            }
-            let derived = input.derived(graphsim_symbolic::Options::default())?;
+                ModelInput::Value(_) => input.derived(options)?,
+            };
             let (name, text) = (derived.graph.model().name.clone(), derived.source()?);
             let file_name = name.to_lowercase();
             if names.contains(&file_name) {

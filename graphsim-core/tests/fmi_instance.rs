@@ -120,7 +120,9 @@ fn a_switch_that_never_settles_is_chattering_and_an_error() {
     let (status, message) = log.last().expect("a logged reason");
     assert_eq!(*status, 3);
     assert!(
-        message.starts_with("fmi3ExitInitializationMode: chattering: 9 mode switches at t = 0"),
+        message.starts_with(
+            "fmi3ExitInitializationMode: chattering at t = 0: 9 mode switches without time advancing"
+        ),
         "{message}"
     );
     abi::free(handle);

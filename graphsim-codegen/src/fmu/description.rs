@@ -3,6 +3,7 @@
 
 use super::Options;
 use crate::Derived;
+use graphsim_core::Scenario;
 use graphsim_core::equations::Equations;
 use graphsim_core::fmi::{Layout, METHODS, Role, SolverSetting};
 use graphsim_core::sim::{HybridSystem, InterpretedSystem};
@@ -35,6 +36,10 @@ pub(super) fn write(
     identifier: &str,
 ) -> io::Result<String> {
     let model = derived.graph.model();
+    let scenario = options
+        .scenario
+        .as_deref()
+        .and_then(|name| graphsim_core::sim::find_scenario(model, name).ok());
     let mut writer = Writer::new_with_indent(Vec::new(), b' ', 2);
     writer.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)))?;
     let tool = format!("graphsim {}", env!("CARGO_PKG_VERSION"));
@@ -53,9 +58,11 @@ pub(super) fn write(
             unit_definitions(w, derived, system, layout)?;
             type_definitions(w)?;
             log_categories(w)?;
-            default_experiment(w, derived, options)?;
+            default_experiment(w, scenario)?;
             w.create_element("ModelVariables")
-                .write_inner_content(|w| variables(w, derived, system, layout, options))?;
+                .write_inner_content(|w| {
+                    variables(w, derived, system, layout, options, scenario)
+                })?;
             w.create_element("ModelStructure")
                 .write_inner_content(|w| structure(w, &derived.equations, layout))?;
             Ok(())
@@ -179,19 +186,8 @@ fn log_categories(w: &mut Writer<Vec<u8>>) -> io::Result<()> {
     Ok(())
 }
 
-fn default_experiment(
-    w: &mut Writer<Vec<u8>>,
-    derived: &Derived,
-    options: &Options,
-) -> io::Result<()> {
-    let Some(scenario) = options.scenario.as_deref().and_then(|name| {
-        derived
-            .graph
-            .model()
-            .scenarios
-            .iter()
-            .find(|s| s.name == name)
-    }) else {
+fn default_experiment(w: &mut Writer<Vec<u8>>, scenario: Option<&Scenario>) -> io::Result<()> {
+    let Some(scenario) = scenario else {
         return Ok(());
     };
     w.create_element("DefaultExperiment")
@@ -210,6 +206,7 @@ fn variables(
     system: &InterpretedSystem,
     layout: &Layout,
     options: &Options,
+    scenario: Option<&Scenario>,
 ) -> io::Result<()> {
     let start_state = super::start_values(derived, system, layout, options);
     for (vr, &role) in layout.roles.iter().enumerate() {
@@ -220,7 +217,7 @@ fn variables(
         if !about.description.is_empty() {
             attributes.push(("description", &about.description));
         }
-        let (element, fields) = kind_of(role, derived, system, layout, options, &start_state);
+        let (element, fields) = kind_of(role, system, layout, options, scenario, &start_state);
         attributes.extend(fields.iter().map(|(k, v)| (*k, v.as_str())));
         if let Some(unit) = &about.unit {
             attributes.push(("unit", unit));
@@ -238,10 +235,10 @@ fn variables(
 /// A variable's element (its type) and its causality, variability, start and the like.
 fn kind_of(
     role: Role,
-    derived: &Derived,
     system: &InterpretedSystem,
     layout: &Layout,
     options: &Options,
+    scenario: Option<&Scenario>,
     start_state: &[f64],
 ) -> (&'static str, Vec<(&'static str, String)>) {
     let tunable = |start: String| {
@@ -282,10 +279,10 @@ fn kind_of(
         ),
         Role::Solver(SolverSetting::Method) => {
             let mut enumeration = fields([("declaredType", "graphsim.Method")]);
-            enumeration.extend(tunable(solver_default(derived, options, role)));
+            enumeration.extend(tunable(solver_default(scenario, role)));
             ("Enumeration", enumeration)
         }
-        Role::Solver(_) => ("Float64", tunable(solver_default(derived, options, role))),
+        Role::Solver(_) => ("Float64", tunable(solver_default(scenario, role))),
         _ => ("Float64", fields([("causality", "local")])),
     }
 }
@@ -295,20 +292,8 @@ fn fields<const N: usize>(pairs: [(&'static str, &str); N]) -> Vec<(&'static str
 }
 
 /// The scenario's solver settings (or graphsim's defaults) for the FMU's parameters.
-fn solver_default(derived: &Derived, options: &Options, role: Role) -> String {
-    let solver = options
-        .scenario
-        .as_deref()
-        .and_then(|name| {
-            derived
-                .graph
-                .model()
-                .scenarios
-                .iter()
-                .find(|s| s.name == name)
-        })
-        .map(|s| s.solver.clone())
-        .unwrap_or_default();
+fn solver_default(scenario: Option<&Scenario>, role: Role) -> String {
+    let solver = scenario.map(|s| s.solver.clone()).unwrap_or_default();
     match role {
         Role::Solver(SolverSetting::Method) => METHODS
             .iter()

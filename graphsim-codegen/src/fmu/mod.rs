@@ -173,12 +173,7 @@ impl FmuBuilder {
 
     /// Writes the FMU crate (`Cargo.toml`, `src/`, `modelDescription.xml`) into `dir`.
     pub fn write_crate(&self, dir: impl AsRef<Path>) -> Result<FmuCrate, FmuError> {
-        let Some(input) = &self.model else {
-            return Err(FmuError::Options("no model given".to_owned()));
-        };
-        let derived = input.derived(derive_options())?;
-        self.check_options(derived.graph.model())?;
-        package::write_crate(&derived, &self.options, dir.as_ref())
+        package::write_crate(&self.derived()?, &self.options, dir.as_ref())
     }
 
     /// Writes, builds and zips the FMU into `fmu` (replaced whole, or left as it was).
@@ -189,11 +184,7 @@ impl FmuBuilder {
     /// Writes and builds the FMU crate and zips the FMU in memory, for a caller that
     /// writes the file itself.
     pub fn package(&self) -> Result<Packaged, FmuError> {
-        let Some(input) = &self.model else {
-            return Err(FmuError::Options("no model given".to_owned()));
-        };
-        let derived = input.derived(derive_options())?;
-        self.check_options(derived.graph.model())?;
+        let derived = self.derived()?;
         let build_dir = self.build_dir.clone().unwrap_or_else(default_build_dir);
         let dir = build_dir.join(package::identifier(&derived.graph.model().name));
         let written = package::write_crate(&derived, &self.options, &dir)?;
@@ -201,31 +192,29 @@ impl FmuBuilder {
         package::zip(&written, &binary)
     }
 
-    fn check_options(&self, model: &Model) -> Result<(), FmuError> {
+    /// The model derived for an FMU, the options checked: those that need no model
+    /// before the derivation (which waits for symbolica), the scenario after.
+    fn derived(&self) -> Result<Derived, FmuError> {
+        let Some(input) = &self.model else {
+            return Err(FmuError::Options("no model given".to_owned()));
+        };
         let interfaces = self.options.interfaces;
         if !(interfaces.model_exchange || interfaces.co_simulation) {
             return Err(FmuError::Options(
                 "an FMU needs model exchange, co-simulation or both".to_owned(),
             ));
         }
-        match &self.options.scenario {
-            None if self.options.bake_inputs => Err(FmuError::Options(
+        if self.options.bake_inputs && self.options.scenario.is_none() {
+            return Err(FmuError::Options(
                 "baking inputs in needs a scenario (--scenario) to take them from".to_owned(),
-            )),
-            Some(name) if !model.scenarios.iter().any(|s| &s.name == name) => {
-                let known: Vec<&str> = model.scenarios.iter().map(|s| s.name.as_str()).collect();
-                Err(FmuError::Options(format!(
-                    "model `{}` has no scenario `{name}`; its scenarios are: {}",
-                    model.name,
-                    if known.is_empty() {
-                        "none".to_owned()
-                    } else {
-                        known.join(", ")
-                    }
-                )))
-            }
-            _ => Ok(()),
+            ));
         }
+        let derived = input.derived(derive_options())?;
+        if let Some(name) = &self.options.scenario {
+            graphsim_core::sim::find_scenario(derived.graph.model(), name)
+                .map_err(|e| FmuError::Options(e.to_string()))?;
+        }
+        Ok(derived)
     }
 }
 
@@ -266,9 +255,7 @@ fn start_values(
         return start;
     };
     if let Ok(plan) = graphsim_core::sim::plan(derived.graph.model(), scenario, system) {
-        for (i, &j) in layout.mode_states[plan.mode].iter().enumerate() {
-            start[j] = plan.state[i];
-        }
+        layout.scatter(plan.mode, &plan.state, &mut start);
     }
     start
 }

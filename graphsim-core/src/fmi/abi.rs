@@ -22,6 +22,11 @@ type Handle = *mut c_void;
 static INSTANCES: Mutex<BTreeMap<usize, Arc<Mutex<Instance>>>> = Mutex::new(BTreeMap::new());
 static NEXT_HANDLE: AtomicUsize = AtomicUsize::new(1);
 
+/// A handle (of an instance or an FMU state) never given out before.
+fn fresh_handle() -> usize {
+    NEXT_HANDLE.fetch_add(1, Ordering::Relaxed)
+}
+
 /// The longest array a call may pass (a bound on what a bad length could make us read).
 const MAX_ARRAY: usize = 1 << 20;
 
@@ -178,18 +183,13 @@ pub unsafe fn instantiate(
             let message = format!("instance {name}: this FMU was exported without {kind:?}");
             return refused(&logger, message);
         }
-        let probe = Logger {
-            callback: logger.callback,
-            environment: logger.environment,
-            on: logger.on,
-        };
         match Instance::new(definition, name.clone(), kind, logger) {
             Ok(instance) => {
-                let handle = NEXT_HANDLE.fetch_add(1, Ordering::Relaxed);
+                let handle = fresh_handle();
                 registry().insert(handle, Arc::new(Mutex::new(instance)));
                 std::ptr::without_provenance_mut(handle)
             }
-            Err(failure) => refused(&probe, format!("instance {name}: {}", failure.message)),
+            Err(failure) => refused(&logger, format!("instance {name}: {}", failure.message)),
         }
     }));
     made.unwrap_or(std::ptr::null_mut())
@@ -484,8 +484,7 @@ pub unsafe fn get_vector(handle: Handle, which: Vector, out: *mut f64, n: usize)
             Vector::Derivatives => i.derivatives(out),
             Vector::EventIndicators => i.event_indicators(out),
             Vector::Nominals => {
-                let mut states = vec![0.0; out.len()];
-                i.continuous_states(&mut states)?;
+                i.expect_states(out.len())?;
                 out.fill(1.0);
                 Ok(())
             }
@@ -590,7 +589,7 @@ pub unsafe fn get_state(handle: Handle, state: *mut *mut c_void) -> i32 {
         let id = if i.snapshots.contains_key(&held) {
             held
         } else {
-            NEXT_HANDLE.fetch_add(1, Ordering::Relaxed)
+            fresh_handle()
         };
         let snapshot = i.snapshot();
         i.snapshots.insert(id, snapshot);
@@ -669,7 +668,7 @@ pub unsafe fn deserialize_state(
             )
         };
         let snapshot = i.deserialize(bytes)?;
-        let id = NEXT_HANDLE.fetch_add(1, Ordering::Relaxed);
+        let id = fresh_handle();
         i.snapshots.insert(id, snapshot);
         slot[0] = std::ptr::without_provenance_mut(id);
         Ok(())

@@ -96,6 +96,7 @@ pub enum Phase {
 }
 
 /// The importer's logger.
+#[derive(Clone, Copy)]
 pub struct Logger {
     pub callback: Option<LogCallback>,
     /// The importer's instance environment pointer (its address; handed back as is).
@@ -245,9 +246,7 @@ impl Instance {
         self.initial_mode = plan.mode;
         self.mode = plan.mode;
         self.t = plan.t_start;
-        for (i, &j) in self.layout.mode_states[plan.mode].iter().enumerate() {
-            self.x[j] = plan.state[i];
-        }
+        self.layout.scatter(plan.mode, &plan.state, &mut self.x);
         self.settings = plan.settings;
         if self.definition.bake_inputs {
             self.breakpoints = breakpoints(&model, scenario);
@@ -275,6 +274,20 @@ impl Instance {
         }
     }
 
+    /// Whether a co-simulation instance may return early from a step, or the error for
+    /// a co-simulation function called on a model-exchange instance.
+    fn expect_co_simulation(&self, function: &str) -> Outcome<bool> {
+        match self.kind {
+            Kind::CoSimulation {
+                early_return_allowed,
+                ..
+            } => Ok(early_return_allowed),
+            Kind::ModelExchange => Err(Failure::error(format!(
+                "{function} is a co-simulation function; this instance is for model exchange"
+            ))),
+        }
+    }
+
     fn expect_model_exchange(&self, function: &str) -> Outcome {
         if self.is_model_exchange() {
             Ok(())
@@ -295,8 +308,8 @@ impl Instance {
     }
 
     fn inputs_at(&self, t: f64) -> Vec<f64> {
-        let mut u = self.u.clone();
-        inputs_over_time(self.u.clone(), self.baked.as_ref())(t, &mut u);
+        let mut u = vec![0.0; self.u.len()];
+        inputs_over_time(&self.u, self.baked.as_ref())(t, &mut u);
         u
     }
 
@@ -306,8 +319,11 @@ impl Instance {
     fn evaluated(&mut self) -> Outcome<&Point> {
         if self.point.is_none() {
             let u = self.inputs_at(self.t);
-            let point = self.evaluate(self.mode, self.t, &self.x.clone(), &u)?;
-            self.point = Some(point);
+            // Taken out for the call (evaluate borrows the instance), put back whatever it gives.
+            let x = std::mem::take(&mut self.x);
+            let point = self.evaluate(self.mode, self.t, &x, &u);
+            self.x = x;
+            self.point = Some(point?);
         }
         Ok(self.point.as_ref().expect("evaluated above"))
     }
@@ -317,10 +333,9 @@ impl Instance {
     fn evaluate(&mut self, mode: usize, t: f64, x: &[f64], u: &[f64]) -> Outcome<Point> {
         let (qdot, outputs) = self.mode_point(mode, t, x, u)?;
         let mut derivatives = vec![0.0; x.len()];
-        for (i, &j) in self.layout.mode_states[mode].iter().enumerate() {
-            derivatives[j] = qdot[i];
-        }
-        for j in self.held_states(mode) {
+        self.layout.scatter(mode, &qdot, &mut derivatives);
+        for h in 0..self.layout.held[mode].len() {
+            let j = self.layout.held[mode][h];
             derivatives[j] = self.held_rate(mode, t, x, u, &derivatives, j)?;
         }
         Ok(Point {
@@ -337,21 +352,13 @@ impl Instance {
         x: &[f64],
         u: &[f64],
     ) -> Outcome<(Vec<f64>, Vec<f64>)> {
-        let q: Vec<f64> = self.layout.mode_states[mode]
-            .iter()
-            .map(|&j| x[j])
-            .collect();
+        let q = self.layout.gather(mode, x);
         let mut qdot = vec![0.0; q.len()];
         self.system.rate(mode, t, &q, u, &mut qdot)?;
         let guards = self.system.modes()[mode].guards.len();
         let mut outputs = vec![0.0; self.system.output_names().len() + guards];
         self.system.outputs(mode, t, &q, &qdot, u, &mut outputs)?;
         Ok((qdot, outputs))
-    }
-
-    /// The continuous states `mode` does not have, whose value its outputs give.
-    fn held_states(&self, mode: usize) -> Vec<usize> {
-        self.layout.held[mode].clone()
     }
 
     /// The rate of a state the mode holds by a constraint (a locked clutch's speed): the
@@ -377,11 +384,8 @@ impl Instance {
                 .map(|(v, d)| v + sign * delta * d)
                 .collect();
             let time = t + sign * delta;
-            let inputs = if self.baked.is_some() {
-                self.inputs_at(time)
-            } else {
-                u.to_vec()
-            };
+            let mut inputs = vec![0.0; u.len()];
+            inputs_over_time(u, self.baked.as_ref())(time, &mut inputs);
             Ok(self.mode_point(mode, time, &moved, &inputs)?.1[k])
         };
         let (ahead, behind) = (side(1.0)?, side(-1.0)?);
@@ -449,11 +453,7 @@ impl Instance {
     }
 
     pub fn enter_step_mode(&mut self) -> Outcome {
-        if self.is_model_exchange() {
-            return Err(Failure::error(
-                "fmi3EnterStepMode is a co-simulation function; this instance is for model exchange",
-            ));
-        }
+        self.expect_co_simulation("fmi3EnterStepMode")?;
         self.expect_phase("fmi3EnterStepMode", &[Phase::Event])?;
         self.phase = Phase::Step;
         Ok(())
@@ -466,15 +466,7 @@ impl Instance {
 
     /// Back to the Instantiated phase with the start values.
     pub fn reset(&mut self) -> Outcome {
-        let logger = std::mem::replace(
-            &mut self.logger,
-            Logger {
-                callback: None,
-                environment: 0,
-                on: false,
-            },
-        );
-        *self = Instance::new(self.definition, self.name.clone(), self.kind, logger)?;
+        *self = Instance::new(self.definition, self.name.clone(), self.kind, self.logger)?;
         Ok(())
     }
 
@@ -521,17 +513,16 @@ impl Instance {
         let n_out = self.system.output_names().len();
         let mut mapped = state_by_name(&modes[to], self.system.output_names(), &outputs[..n_out])?;
         if let Err(switches) = self.switches.count(self.t) {
-            return Err(Failure::error(format!(
-                "chattering: {switches} mode switches at t = {} without time advancing (last into mode {}); both sides of a switching surface push back",
-                self.t, modes[to].name
-            )));
+            return Err(Failure::from(crate::sim::SimError::Chattering {
+                t: self.t,
+                switches,
+                mode: modes[to].name.clone(),
+                state: mapped,
+            }));
         }
-        let before: Vec<f64> = self.layout.mode_states[from]
-            .iter()
-            .map(|&j| self.x[j])
-            .collect();
+        let before = self.layout.gather(from, &self.x);
         {
-            let inputs = inputs_over_time(self.u.clone(), self.baked.as_ref());
+            let inputs = inputs_over_time(&self.u, self.baked.as_ref());
             let point = SwitchPoint {
                 from,
                 to,
@@ -543,9 +534,7 @@ impl Instance {
             };
             self.system.after_switch(&point, &mut mapped)?;
         }
-        for (i, &j) in self.layout.mode_states[to].iter().enumerate() {
-            self.x[j] = mapped[i];
-        }
+        self.layout.scatter(to, &mapped, &mut self.x);
         self.mode = to;
         self.point = None;
         self.hold_to_outputs()?;
@@ -565,7 +554,7 @@ impl Instance {
     /// locked clutch's speed), so that the importer's state vector is the physical one.
     fn hold_to_outputs(&mut self) -> Outcome {
         let outputs = self.evaluated()?.outputs.clone();
-        for j in self.held_states(self.mode) {
+        for &j in &self.layout.held[self.mode] {
             if let Some(k) = self.layout.state_outputs[j] {
                 self.x[j] = outputs[k];
             }
@@ -636,7 +625,7 @@ impl Instance {
         Ok(())
     }
 
-    fn expect_states(&self, got: usize) -> Outcome {
+    pub fn expect_states(&self, got: usize) -> Outcome {
         if got == self.layout.states.len() {
             Ok(())
         } else {
@@ -658,9 +647,12 @@ impl Instance {
 
 /// The inputs as a function of time: the importer's, held, or where they are baked in,
 /// the scenario's.
-fn inputs_over_time(held: Vec<f64>, baked: Option<&InputPlan>) -> impl Fn(f64, &mut [f64]) + '_ {
+fn inputs_over_time<'a>(
+    held: &'a [f64],
+    baked: Option<&'a InputPlan>,
+) -> impl Fn(f64, &mut [f64]) + 'a {
     move |t, u| {
-        u.copy_from_slice(&held);
+        u.copy_from_slice(held);
         if let Some(plan) = baked {
             plan.evaluate(t, u);
         }

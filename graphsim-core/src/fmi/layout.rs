@@ -149,6 +149,18 @@ impl Layout {
         }
     }
 
+    /// Mode `mode`'s state vector, taken from the FMU's continuous states `x`.
+    pub fn gather(&self, mode: usize, x: &[f64]) -> Vec<f64> {
+        self.mode_states[mode].iter().map(|&j| x[j]).collect()
+    }
+
+    /// Writes mode `mode`'s state vector (or its rate) `q` into the FMU's `x`.
+    pub fn scatter(&self, mode: usize, q: &[f64], x: &mut [f64]) {
+        for (&j, v) in self.mode_states[mode].iter().zip(q) {
+            x[j] = *v;
+        }
+    }
+
     pub fn role(&self, value_reference: u32) -> Option<Role> {
         self.roles.get(value_reference as usize).copied()
     }

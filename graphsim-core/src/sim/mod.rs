@@ -28,7 +28,7 @@ mod trajectory;
 pub use integrator::{RunSetup, Settings, StopRule, simulate};
 pub use interpreted::{InterpretedSystem, UnknownParameter};
 pub use method::Method;
-pub use plan::{InputPlan, Plan, PlanError, plan};
+pub use plan::{InputPlan, Plan, PlanError, find_scenario, plan};
 pub use run::{
     InputOverride, NameKind, Overrides, Run, RunError, RunEvent, RunStats, Simulation,
     embedded_model,

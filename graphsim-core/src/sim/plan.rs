@@ -142,16 +142,23 @@ fn list(names: &[String]) -> String {
     }
 }
 
-/// Builds the plan of scenario `name` of `model` for `system`; inputs written as
-/// expressions come from [`HybridSystem::scenario_input`].
-pub fn plan(model: &Model, name: &str, system: &dyn HybridSystem) -> Result<Plan, PlanError> {
-    let Some(scenario) = model.scenarios.iter().find(|s| s.name == name) else {
-        return Err(PlanError::UnknownScenario {
+/// Scenario `name` of `model`, or the error that lists its scenarios.
+pub fn find_scenario<'m>(model: &'m Model, name: &str) -> Result<&'m Scenario, PlanError> {
+    model
+        .scenarios
+        .iter()
+        .find(|s| s.name == name)
+        .ok_or_else(|| PlanError::UnknownScenario {
             model: model.name.clone(),
             scenario: name.to_owned(),
             known: model.scenarios.iter().map(|s| s.name.clone()).collect(),
-        });
-    };
+        })
+}
+
+/// Builds the plan of scenario `name` of `model` for `system`; inputs written as
+/// expressions come from [`HybridSystem::scenario_input`].
+pub fn plan(model: &Model, name: &str, system: &dyn HybridSystem) -> Result<Plan, PlanError> {
+    let scenario = find_scenario(model, name)?;
     let inputs = input_plan(scenario, system)?;
     let mode = initial_mode(scenario, system)?;
     let state = initial_state(scenario, system, mode)?;

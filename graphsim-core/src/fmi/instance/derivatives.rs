@@ -125,9 +125,9 @@ impl Instance {
         )?;
         let (t, u) = (self.t, self.inputs_at(self.t));
         let states = self.layout.mode_states[mode].clone();
-        let q: Vec<f64> = states.iter().map(|&j| self.x[j]).collect();
+        let q = self.layout.gather(mode, &self.x);
         let derivatives = self.evaluated()?.derivatives.clone();
-        let qdot: Vec<f64> = states.iter().map(|&j| derivatives[j]).collect();
+        let qdot = self.layout.gather(mode, &derivatives);
         let Some(implicit) = self.system.implicit() else {
             return Ok(None);
         };

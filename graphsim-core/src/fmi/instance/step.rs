@@ -1,20 +1,12 @@
 //! Co-simulation: a communication step with graphsim's integrator.
 
-use super::{Failure, Instance, Kind, Outcome, Phase, StepOutcome};
+use super::{Failure, Instance, Outcome, Phase, StepOutcome};
 use crate::sim::{EventKind, RunSetup, simulate};
 
 impl Instance {
     /// One communication step with graphsim's integrator, events and switches inside it.
     pub fn do_step(&mut self, t: f64, h: f64) -> Outcome<StepOutcome> {
-        let Kind::CoSimulation {
-            early_return_allowed,
-            ..
-        } = self.kind
-        else {
-            return Err(Failure::error(
-                "fmi3DoStep is a co-simulation function; this instance is for model exchange",
-            ));
-        };
+        let early_return_allowed = self.expect_co_simulation("fmi3DoStep")?;
         self.expect_phase("fmi3DoStep", &[Phase::Step])?;
         if !(h.is_finite() && h > 0.0) {
             return Err(Failure::error(format!(
@@ -27,11 +19,8 @@ impl Instance {
                 self.t
             )));
         }
-        let q: Vec<f64> = self.layout.mode_states[self.mode]
-            .iter()
-            .map(|&j| self.x[j])
-            .collect();
-        let inputs = super::inputs_over_time(self.u.clone(), self.baked.as_ref());
+        let q = self.layout.gather(self.mode, &self.x);
+        let inputs = super::inputs_over_time(&self.u, self.baked.as_ref());
         let setup =
             RunSetup::new(self.t, self.t + h, self.mode, q, &inputs).with_settings(self.settings);
         let trajectory = simulate(&mut *self.system, &setup)?;
