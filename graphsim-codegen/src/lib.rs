@@ -347,10 +347,7 @@ impl Builder {
 /// never leaves half a source.
 fn write_source(out_dir: &Path, name: &str, text: &str) -> Result<PathBuf, CodegenError> {
     let target = out_dir.join(format!("{name}.rs"));
-    let temporary = out_dir.join(format!(".{name}.rs.partial"));
-    std::fs::write(&temporary, text)
-        .and_then(|()| std::fs::rename(&temporary, &target))
-        .map_err(|source| CodegenError::Io {
+    graphsim_core::write_atomically(&target, text.as_bytes()).map_err(|source| CodegenError::Io {
             path: target.clone(),
             source,
         })?;

@@ -24,10 +24,13 @@ pub mod sim;
 pub mod states;
 pub mod tree;
 
-pub use check::{Report, can_name_a_parameter, check, is_safe_model_name};
+pub use check::{Report, can_name_a_parameter, check, closest, is_safe_model_name};
 pub use diagnostic::{Diagnostic, Location, Place, Severity, SourceMap};
 pub use domain::{Domain, DomainRegistry, DomainTaken, Variable, VariableKind, builtin_domains};
-pub use format::{Loaded, Resolver, parse_model, parse_model_with, read_model_file, write_model};
+pub use format::{
+    Loaded, Resolver, SavedEquationsError, parse_model, parse_model_with, parse_saved_equations,
+    read_model_file, read_saved_equations, saved_equations, write_atomically, write_model,
+};
 pub use graph::{Component, Graph};
 pub use limits::{LimitError, Limits, OverLimit};
 pub use matrices::{FundamentalMatrices, SignedMatrix};

@@ -281,17 +281,7 @@ pub(super) fn zip(fmu_crate: &FmuCrate, binary: &Path) -> Result<Packaged, FmuEr
 
 /// Writes an FMU through a temporary file beside it, so a failure leaves no half FMU.
 pub(super) fn write(packaged: Packaged, fmu: &Path) -> Result<Exported, FmuError> {
-    let file_name = fmu
-        .file_name()
-        .map_or_else(|| "fmu".to_owned(), |n| n.to_string_lossy().into_owned());
-    let temporary = fmu.with_file_name(format!(".{file_name}.partial"));
-    let written = std::fs::write(&temporary, &packaged.bytes)
-        .and_then(|()| std::fs::rename(&temporary, fmu))
-        .map_err(FmuError::io(fmu));
-    if written.is_err() {
-        let _ = std::fs::remove_file(&temporary);
-    }
-    written?;
+    graphsim_core::write_atomically(fmu, &packaged.bytes).map_err(FmuError::io(fmu))?;
     Ok(Exported {
         path: fmu.to_owned(),
         bytes: packaged.bytes.len() as u64,

@@ -11,9 +11,12 @@ mod scenarios;
 mod scope;
 pub use scope::can_name_a_parameter;
 mod structure;
+mod report_json;
 mod suggest;
 
-pub(crate) use suggest::{closest, did_you_mean};
+pub use report_json::report_json;
+pub use suggest::closest;
+pub(crate) use suggest::did_you_mean;
 
 use crate::diagnostic::{Diagnostic, Severity, SourceMap, render};
 use crate::domain::DomainRegistry;

@@ -1,6 +1,7 @@
 //! "Did you mean ...?": the nearest known name to a misspelt one.
 
-pub(crate) fn closest<'a>(
+/// The known name nearest to `word` when it is near enough to be the one meant.
+pub fn closest<'a>(
     word: &str,
     candidates: impl IntoIterator<Item = &'a str>,
 ) -> Option<&'a str> {

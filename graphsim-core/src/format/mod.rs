@@ -8,9 +8,13 @@
 
 mod include;
 mod read;
+mod saved;
 mod schema;
 mod write;
 
+pub use saved::{
+    SavedEquationsError, parse_saved_equations, read_saved_equations, saved_equations,
+};
 pub use write::write_model;
 
 use crate::diagnostic::{Diagnostic, Place, SourceMap};
@@ -58,6 +62,24 @@ pub fn read_bounded(path: &Path) -> std::io::Result<Vec<u8>> {
         ));
     }
     Ok(bytes)
+}
+
+/// Writes a file through a temporary file beside it, renamed over it, so that a failure
+/// (a full disk, a kill) never leaves it half-written.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let name = path.file_name().ok_or_else(|| {
+        std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file's path")
+    })?;
+    let temporary = path.with_file_name(format!(
+        ".{}.{}.partial",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let written = std::fs::write(&temporary, bytes).and_then(|()| std::fs::rename(&temporary, path));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&temporary);
+    }
+    written
 }
 
 /// [`read_bounded`] as UTF-8 text.

@@ -21,6 +21,7 @@ mod sensitivity;
 mod solve;
 mod sparse;
 mod steady;
+mod summary;
 pub(crate) mod switching;
 mod system;
 mod trajectory;
@@ -30,7 +31,7 @@ pub use interpreted::{InterpretedSystem, UnknownParameter};
 pub use method::Method;
 pub use plan::{InputPlan, Plan, PlanError, find_scenario, plan};
 pub use run::{
-    InputOverride, NameKind, Overrides, Run, RunError, RunEvent, RunStats, Simulation,
+    InputOverride, NameKind, Overrides, Run, RunError, RunEvent, RunParts, RunStats, Simulation,
     embedded_model,
 };
 pub use sensitivity::{SensitivityError, SensitivitySystem, sensitivity_name};
@@ -40,6 +41,7 @@ pub use steady::{
     CharacteristicMap, CharacteristicPoint, SteadyError, SteadyProblem, SteadyState,
     characteristic, solve_steady,
 };
+pub use summary::RunSummary;
 pub use switching::MAX_SWITCHES_AT_ONE_TIME;
 pub use system::{
     GuardInfo, HybridSystem, ImplicitSystem, InputOutputJacobians, ModeInfo,

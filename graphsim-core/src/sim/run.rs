@@ -155,7 +155,7 @@ pub enum RunError {
     Simulation(#[from] SimError),
     #[error(transparent)]
     System(#[from] SystemError),
-    #[error("the model has no {kind} `{name}`; it has {}", .known.join(", "))]
+    #[error("the model has no {kind} `{name}`; it has {}{}", .known.join(", "), crate::check::did_you_mean(crate::closest(.name, .known.iter().map(String::as_str))))]
     UnknownName {
         kind: NameKind,
         name: String,
@@ -266,8 +266,9 @@ impl Overrides {
         self
     }
 
-    /// The solver settings and the end time into a plan, each checked.
-    fn apply_settings(&self, plan: &mut super::Plan) -> Result<(), RunError> {
+    /// The solver settings and the end time into a plan, each checked (the parameters,
+    /// inputs and initial values are [`Simulation::run_with`]'s to apply).
+    pub fn apply_settings(&self, plan: &mut super::Plan) -> Result<(), RunError> {
         let positive = |setting: &'static str, value: f64| {
             if value.is_finite() && value > 0.0 {
                 Ok(value)
@@ -425,4 +426,32 @@ impl Run {
     pub fn trajectory(&self) -> &Trajectory {
         &self.trajectory
     }
+
+    /// The run taken apart, its columns moved out (for a caller that hands them on, as
+    /// the Python package does into numpy, without copying them).
+    pub fn into_parts(self) -> RunParts {
+        RunParts {
+            output_names: self.output_names,
+            mode_names: self.mode_names,
+            time: self.time,
+            columns: self.columns,
+            modes: self.modes,
+            events: self.events,
+            stats: self.stats,
+        }
+    }
+}
+
+/// A [`Run`]'s samples by column: `columns[k]` is output `output_names[k]` at each time
+/// of `time`, and `modes[i]` indexes `mode_names`.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct RunParts {
+    pub output_names: Vec<String>,
+    pub mode_names: Vec<String>,
+    pub time: Vec<f64>,
+    pub columns: Vec<Vec<f64>>,
+    pub modes: Vec<usize>,
+    pub events: Vec<RunEvent>,
+    pub stats: RunStats,
 }

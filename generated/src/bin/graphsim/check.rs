@@ -3,8 +3,7 @@
 use crate::EXIT_BAD_INPUT;
 use crate::input::read_and_check;
 use graphsim_core::diagnostic::render;
-use graphsim_core::{Diagnostic, Graph, Severity, SourceMap, VariableKind};
-use serde_json::{Value, json};
+use graphsim_core::{Graph, VariableKind};
 use std::fmt::Write as _;
 use std::process::ExitCode;
 
@@ -22,7 +21,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
     let valid = checked.is_valid();
     let (graph, diagnostics, loaded_source) = (checked.graph, checked.diagnostics, checked.source);
     if args.json {
-        let out = json_report(
+        let out = graphsim_core::check::report_json(
             graph.as_ref().filter(|_| valid),
             &diagnostics,
             &loaded_source,
@@ -239,86 +238,3 @@ fn matrices(s: &mut String, graph: &Graph) {
     );
 }
 
-fn json_report(graph: Option<&Graph>, diagnostics: &[Diagnostic], source: &SourceMap) -> Value {
-    let diagnostics: Vec<Value> = diagnostics
-        .iter()
-        .map(|d| {
-            let location = source.locate(d);
-            json!({
-                "severity": if d.severity == Severity::Error { "error" } else { "warning" },
-                "code": d.code,
-                "message": d.message,
-                "edges": d.edges,
-                "file": source.file.display().to_string(),
-                "line": location.as_ref().map(|l| l.line),
-                "column": location.as_ref().map(|l| l.column),
-                "help": d.help,
-            })
-        })
-        .collect();
-    let Some(graph) = graph else {
-        return json!({ "valid": false, "diagnostics": diagnostics });
-    };
-    let model = &graph.model();
-    let edges: Vec<Value> = model
-        .edges
-        .iter()
-        .enumerate()
-        .map(|(e, edge)| {
-            json!({
-                "id": edge.id,
-                "name": edge.name,
-                "type": edge.type_name,
-                "kind": graph.kinds()[e],
-                "domain": graph.domain_of_edge(e).name,
-                "from": edge.from,
-                "to": edge.to,
-                "through": graph.edge_variable_name(e, VariableKind::Through),
-                "across": graph.edge_variable_name(e, VariableKind::Across),
-            })
-        })
-        .collect();
-    let ids = |edges: &[usize]| {
-        edges
-            .iter()
-            .map(|&e| model.edges[e].id.clone())
-            .collect::<Vec<_>>()
-    };
-    let rows = |m: &graphsim_core::SignedMatrix| {
-        (0..m.rows.len())
-            .map(|r| m.dense_row(r))
-            .collect::<Vec<_>>()
-    };
-    let states = |list: Vec<graphsim_core::State>| {
-        list.into_iter()
-            .map(|st| json!({ "name": st.name, "edge": model.edges[st.edge].id, "variable": st.variable }))
-            .collect::<Vec<_>>()
-    };
-    let modes: Vec<Value> = graph
-        .modes()
-        .iter()
-        .map(|mode| {
-            let elements: serde_json::Map<String, Value> =
-                mode.elements.iter().map(|(e, m)| (e.clone(), Value::from(m.clone()))).collect();
-            json!({ "name": mode.name(), "elements": elements, "states": states(graph.states_in(mode)) })
-        })
-        .collect();
-    json!({
-        "valid": true,
-        "model": model.name,
-        "nodes": model.nodes.iter().enumerate().map(|(n, node)| json!({
-            "name": node.name,
-            "domain": node.domain,
-            "datum": graph.components().iter().any(|c| c.datum == n),
-        })).collect::<Vec<_>>(),
-        "edges": edges,
-        "tree": ids(&graph.tree().branches),
-        "cotree": ids(&graph.tree().chords),
-        "tree_pinned": graph.tree().pinned,
-        "cutset_matrix": rows(&graph.matrices().cutset),
-        "circuit_matrix": rows(&graph.matrices().circuit),
-        "states": states(graph.states()),
-        "modes": modes,
-        "diagnostics": diagnostics,
-    })
-}

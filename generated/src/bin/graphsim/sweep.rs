@@ -7,7 +7,7 @@ use crate::input::{ModelInput, SystemSource, load_checked};
 use crate::output::{Refused, check_dir, check_file, write_file, write_or_print};
 use crate::simulate::{SolverArgs, csv};
 use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL};
-use graphsim_core::sim::{EventKind, HybridSystem, Trajectory, plan, simulate};
+use graphsim_core::sim::{HybridSystem, RunSummary, Trajectory, plan, simulate};
 use rayon::prelude::*;
 use std::collections::HashSet;
 use std::fmt::Write as _;
@@ -52,14 +52,6 @@ struct Outcome {
     result: Result<RunSummary, String>,
     worker: Option<usize>,
     seconds: f64,
-}
-
-struct RunSummary {
-    t_final: f64,
-    final_mode: String,
-    outputs: Vec<f64>,
-    switches: Vec<(String, f64)>,
-    steps: u64,
 }
 
 /// `NAME=FROM:TO:STEPS` as the name and its values.
@@ -380,23 +372,7 @@ fn run_one(
     args.solver.apply(&mut plan)?;
     let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
     let trajectory = simulate(system, &plan.setup(&inputs)).map_err(|e| e.to_string())?;
-    let last = trajectory.last();
-    let modes = system.modes();
-    let switches = trajectory
-        .events
-        .iter()
-        .filter_map(|e| match &e.kind {
-            EventKind::Switch { element, .. } => Some((element.clone(), e.t)),
-            _ => None,
-        })
-        .collect();
-    let summary = RunSummary {
-        t_final: last.t,
-        final_mode: modes[last.mode].name.clone(),
-        outputs: last.outputs.clone(),
-        switches,
-        steps: trajectory.accepted_steps,
-    };
+    let summary = RunSummary::of(system, &trajectory);
     Ok((trajectory, summary))
 }
 
@@ -432,18 +408,13 @@ fn summary_csv(
         }
         match &o.result {
             Ok(r) => {
-                let times: Vec<String> = r
-                    .switches
-                    .iter()
-                    .map(|(element, t)| format!("{element}@{t:?}"))
-                    .collect();
                 let _ = write!(
                     s,
                     ",ok,{:?},\"{}\",{},\"{}\",{}",
                     r.t_final,
                     r.final_mode,
                     r.switches.len(),
-                    times.join(" "),
+                    r.switch_times(),
                     r.steps
                 );
                 for &i in report {
