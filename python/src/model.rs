@@ -1,0 +1,394 @@
+//! A loaded model: its description, and where its simulators come from (the generated
+//! code compiled into this module for a built-in model, the equations IR through the
+//! interpreter for any other).
+
+use crate::errors::{self, model_error};
+use graphsim_core::equations::Equations;
+use graphsim_core::sim::{HybridSystem, InterpretedSystem};
+use graphsim_core::{Diagnostic, Model, SourceMap};
+use graphsim_generated::{BUILTIN_MODELS, BuiltinModel, builtin_for, builtin_model};
+use pyo3::prelude::*;
+use pyo3::types::PyBytes;
+use std::collections::HashMap;
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+
+/// Where a model's simulators come from.
+#[derive(Clone)]
+pub enum Source {
+    Generated(&'static BuiltinModel),
+    /// What a pickled model or a saved file carries.
+    Interpreted(Arc<Interpreted>),
+}
+
+/// A model's equations, and the interpreted system made from them that every run clones.
+pub struct Interpreted {
+    system: InterpretedSystem,
+    equations: Equations,
+}
+
+#[pyclass(module = "graphsim._graphsim", name = "NativeModel", frozen)]
+pub struct NativeModel {
+    pub model: Arc<Model>,
+    pub source: Source,
+    /// The file or built-in name it was loaded from, for messages.
+    pub origin: String,
+    pub source_map: Arc<SourceMap>,
+}
+
+impl NativeModel {
+    /// A fresh system with the model's parameters.
+    pub fn system(&self) -> Box<dyn HybridSystem + Send> {
+        match &self.source {
+            Source::Generated(builtin) => (builtin.simulator)(),
+            Source::Interpreted(prototype) => Box::new(prototype.system.clone()),
+        }
+    }
+
+    fn interpreted(
+        model: Model,
+        equations: Equations,
+        origin: String,
+        source_map: SourceMap,
+    ) -> PyResult<NativeModel> {
+        let system = InterpretedSystem::new(equations.clone())
+            .map_err(|e| model_error(&format!("{origin}: {e}"), &[], None))?;
+        Ok(NativeModel {
+            model: Arc::new(model),
+            source: Source::Interpreted(Arc::new(Interpreted { system, equations })),
+            origin,
+            source_map: Arc::new(source_map),
+        })
+    }
+
+    /// The saved equations file's text (a model that runs its generated code has no IR).
+    fn saved(&self) -> Option<String> {
+        match &self.source {
+            Source::Interpreted(prototype) => Some(graphsim_core::saved_equations(
+                &self.model,
+                &prototype.equations,
+            )),
+            Source::Generated(_) => None,
+        }
+    }
+}
+
+/// Models derived in this process, by file text, so each is derived once.
+static DERIVED: Mutex<Option<HashMap<String, Arc<Interpreted>>>> = Mutex::new(None);
+
+/// The text a model file's derivation is cached under: the model written back whole,
+/// includes joined, so that an edited include is a different model.
+fn cache_key(model: &Model) -> String {
+    graphsim_core::write_model(model)
+}
+
+/// Reads and checks a model the way the CLI does: a file if one is there, else a
+/// built-in model's name.
+fn read_checked(name: &str) -> PyResult<(Model, SourceMap)> {
+    let path = Path::new(name);
+    let loaded = if path.exists() {
+        graphsim_core::read_model_file(path)
+    } else if let Some(builtin) = builtin_model(name) {
+        graphsim_generated::parse_builtin(builtin)
+    } else {
+        let names: Vec<&str> = BUILTIN_MODELS.iter().map(|m| m.name).collect();
+        let suggestion = graphsim_core::closest(name, names.iter().copied())
+            .map(|s| format!("; did you mean `{s}`?"))
+            .unwrap_or_default();
+        let message = format!(
+            "`{name}` is neither a model file nor a built-in model; the built-in models are {}{suggestion}",
+            names.join(", ")
+        );
+        return Err(model_error(&message, &[], None));
+    };
+    let mut diagnostics = loaded.diagnostics;
+    let report = loaded.model.as_ref().map(graphsim_core::check);
+    if let Some(report) = &report {
+        diagnostics.extend(report.diagnostics.iter().cloned());
+    }
+    match (loaded.model, report) {
+        (Some(model), Some(report))
+            if report.graph.is_some() && !diagnostics.iter().any(Diagnostic::is_error) =>
+        {
+            Ok((model, loaded.source))
+        }
+        _ => {
+            let errors = diagnostics.iter().filter(|d| d.is_error()).count();
+            let message = format!(
+                "{}: {errors} error(s); the model is not valid",
+                loaded.source.file.display()
+            );
+            Err(model_error(&message, &diagnostics, Some(&loaded.source)))
+        }
+    }
+}
+
+/// Derives a model's equations (symbolica, behind graphsim's machine-wide lock), or takes
+/// them from this process's earlier derivation of the same model.
+fn derived(model: &Model, source: &SourceMap, py: Python<'_>) -> PyResult<Arc<Interpreted>> {
+    let key = cache_key(model);
+    if let Some(found) = DERIVED
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .get_or_insert_with(HashMap::new)
+        .get(&key)
+    {
+        return Ok(found.clone());
+    }
+    errors::symbolica_notice(py)?;
+    let report = graphsim_core::check(model);
+    let graph = report
+        .graph
+        .ok_or_else(|| model_error("the model is not valid", &report.diagnostics, Some(source)))?;
+    let derived = py.detach(|| {
+        let derived = graphsim_symbolic::derive(&graph);
+        // Simulating needs no symbolica: let another process derive meanwhile.
+        graphsim_symbolic::release();
+        derived
+    });
+    let equations = derived.map_err(|e| errors::derive_error(&e, source))?;
+    let system = InterpretedSystem::new(equations.clone())
+        .map_err(|e| model_error(&format!("internal error: {e}"), &[], None))?;
+    let entry = Arc::new(Interpreted { system, equations });
+    DERIVED
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .get_or_insert_with(HashMap::new)
+        .insert(key, entry.clone());
+    Ok(entry)
+}
+
+/// Loads a model file or a built-in model; `interpreted` runs a built-in model's IR
+/// instead of its generated code.
+#[pyfunction]
+#[pyo3(signature = (name_or_path, interpreted = false))]
+pub fn load(py: Python<'_>, name_or_path: &str, interpreted: bool) -> PyResult<NativeModel> {
+    let (model, source_map) = read_checked(name_or_path)?;
+    if !interpreted && let Some(builtin) = builtin_for(&model) {
+        return Ok(NativeModel {
+            model: Arc::new(model),
+            source: Source::Generated(builtin),
+            origin: name_or_path.to_owned(),
+            source_map: Arc::new(source_map),
+        });
+    }
+    let entry = derived(&model, &source_map, py)?;
+    Ok(NativeModel {
+        model: Arc::new(model),
+        source: Source::Interpreted(entry),
+        origin: name_or_path.to_owned(),
+        source_map: Arc::new(source_map),
+    })
+}
+
+/// Loads a saved equations file: no derivation, no symbolica.
+#[pyfunction]
+pub fn load_equations(py: Python<'_>, path: &str) -> PyResult<NativeModel> {
+    let read = py.detach(|| graphsim_core::read_saved_equations(Path::new(path)));
+    from_saved(read, path)
+}
+
+/// A model from the text a pickled model carries.
+#[pyfunction]
+fn restore_saved(py: Python<'_>, bytes: &[u8]) -> PyResult<NativeModel> {
+    let read = py.detach(|| graphsim_core::parse_saved_equations("<pickled model>", bytes));
+    from_saved(read, "<pickled model>")
+}
+
+/// A built-in model from its name in a pickle.
+#[pyfunction]
+fn restore_builtin(name: &str) -> PyResult<NativeModel> {
+    let builtin = builtin_model(name).ok_or_else(|| {
+        model_error(
+            &format!("no built-in model `{name}` in this graphsim"),
+            &[],
+            None,
+        )
+    })?;
+    let loaded = graphsim_generated::parse_builtin(builtin);
+    let model = loaded
+        .model
+        .ok_or_else(|| model_error(&format!("built-in model `{name}` does not read"), &[], None))?;
+    Ok(NativeModel {
+        model: Arc::new(model),
+        source: Source::Generated(builtin),
+        origin: name.to_owned(),
+        source_map: Arc::new(loaded.source),
+    })
+}
+
+fn from_saved(
+    read: Result<(Model, Equations), graphsim_core::SavedEquationsError>,
+    origin: &str,
+) -> PyResult<NativeModel> {
+    match read {
+        Ok((model, equations)) => {
+            let source_map = SourceMap::new(Path::new(origin), &graphsim_core::write_model(&model));
+            NativeModel::interpreted(model, equations, origin.to_owned(), source_map)
+        }
+        Err(graphsim_core::SavedEquationsError::Model { diagnostics, .. }) => Err(model_error(
+            &format!("{origin}: the model it holds is not valid"),
+            &diagnostics,
+            None,
+        )),
+        Err(e) => Err(model_error(&e.to_string(), &[], None)),
+    }
+}
+
+#[pymethods]
+impl NativeModel {
+    #[getter]
+    fn name(&self) -> &str {
+        &self.model.name
+    }
+
+    #[getter]
+    fn description(&self) -> &str {
+        &self.model.description
+    }
+
+    #[getter]
+    fn origin(&self) -> &str {
+        &self.origin
+    }
+
+    /// "generated" or "interpreted".
+    #[getter]
+    fn path(&self) -> &'static str {
+        match self.source {
+            Source::Generated(_) => "generated",
+            Source::Interpreted(_) => "interpreted",
+        }
+    }
+
+    /// Each parameter as (name, SI value, unit, description).
+    fn parameters(&self) -> Vec<(String, f64, String, String)> {
+        self.model
+            .parameters
+            .iter()
+            .map(|p| {
+                (
+                    p.name.clone(),
+                    p.value,
+                    p.unit.clone(),
+                    p.description.clone(),
+                )
+            })
+            .collect()
+    }
+
+    /// Each input as (name, unit, description).
+    fn inputs(&self) -> Vec<(String, String, String)> {
+        self.model
+            .inputs
+            .iter()
+            .map(|u| (u.name.clone(), u.unit.clone(), u.description.clone()))
+            .collect()
+    }
+
+    /// Each output as (name, unit, description); the simulator's order.
+    fn outputs(&self) -> Vec<(String, String, String)> {
+        let system = self.system();
+        system
+            .output_names()
+            .iter()
+            .map(|name| {
+                let declared = self.model.outputs.iter().find(|o| o.name == *name);
+                (
+                    name.clone(),
+                    declared.map(|o| o.unit.clone()).unwrap_or_default(),
+                    declared.map(|o| o.description.clone()).unwrap_or_default(),
+                )
+            })
+            .collect()
+    }
+
+    /// Each scenario as (name, t_end, method, rtol, atol).
+    fn scenarios(&self) -> Vec<(String, f64, String, f64, f64)> {
+        let system = self.system();
+        self.model
+            .scenarios
+            .iter()
+            .filter_map(|s| {
+                let plan = graphsim_core::sim::plan(&self.model, &s.name, system.as_ref()).ok()?;
+                Some((
+                    s.name.clone(),
+                    plan.t_end,
+                    plan.settings.method.name().to_owned(),
+                    plan.settings.rtol,
+                    plan.settings.atol,
+                ))
+            })
+            .collect()
+    }
+
+    /// The mode names of the simulator, in its order.
+    fn modes(&self) -> Vec<String> {
+        self.system()
+            .modes()
+            .iter()
+            .map(|m| m.name.clone())
+            .collect()
+    }
+
+    /// `graphsim check --json`'s report, as JSON text.
+    fn check(&self) -> String {
+        let report = graphsim_core::check(&self.model);
+        let valid = report.graph.is_some() && report.is_ok();
+        graphsim_core::check::report_json(
+            report.graph.as_ref().filter(|_| valid),
+            &report.diagnostics,
+            &self.source_map,
+        )
+        .to_string()
+    }
+
+    /// The model as TOML, includes joined.
+    fn to_toml(&self) -> String {
+        graphsim_core::write_model(&self.model)
+    }
+
+    /// Writes the model and its equations IR to `path` (through a temporary file, so a
+    /// failure leaves nothing half-written).
+    fn save_equations(&self, py: Python<'_>, path: &str) -> PyResult<()> {
+        let Some(text) = self.saved() else {
+            return Err(errors::setting_error(&format!(
+                "`{}` runs its generated code and has no equations IR in this process; \
+                 load it with interpreted=True to save its equations",
+                self.model.name
+            )));
+        };
+        py.detach(|| graphsim_core::write_atomically(Path::new(path), text.as_bytes()))
+            .map_err(|e| pyo3::exceptions::PyOSError::new_err(format!("{path}: {e}")))
+    }
+
+    /// Pickles a built-in model by name, any other with its equations (so that whoever
+    /// unpickles it, a Dask worker say, needs no derivation and no symbolica).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let module = py.import("graphsim._graphsim")?;
+        match &self.source {
+            Source::Generated(builtin) => Ok((
+                module.getattr("restore_builtin")?,
+                (builtin.name,).into_pyobject(py)?.into_any(),
+            )),
+            Source::Interpreted(prototype) => {
+                let text = graphsim_core::saved_equations(&self.model, &prototype.equations);
+                Ok((
+                    module.getattr("restore_saved")?,
+                    (PyBytes::new(py, text.as_bytes()),)
+                        .into_pyobject(py)?
+                        .into_any(),
+                ))
+            }
+        }
+    }
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<NativeModel>()?;
+    m.add_function(wrap_pyfunction!(load, m)?)?;
+    m.add_function(wrap_pyfunction!(load_equations, m)?)?;
+    m.add_function(wrap_pyfunction!(restore_saved, m)?)?;
+    m.add_function(wrap_pyfunction!(restore_builtin, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,353 @@
+//! One run from Python: the scenario with its changes, run with the GIL released, and
+//! its columns moved into numpy arrays.
+
+use crate::errors::{self, setting_error};
+use crate::model::NativeModel;
+use graphsim_core::sim::{
+    HybridSystem, InputOverride, Method, Overrides, Run, RunError, SensitivitySystem, Simulation,
+    plan, simulate,
+};
+use numpy::{IntoPyArray, PyReadonlyArray1};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
+use std::sync::{Arc, Mutex};
+
+/// The solver settings and end time a call may change.
+#[derive(Debug, Clone, Default)]
+pub struct Settings {
+    pub t_end: Option<f64>,
+    pub method: Option<Method>,
+    pub rtol: Option<f64>,
+    pub atol: Option<f64>,
+    pub output_step: Option<f64>,
+}
+
+impl Settings {
+    pub fn new(
+        t_end: Option<f64>,
+        method: Option<&str>,
+        rtol: Option<f64>,
+        atol: Option<f64>,
+        output_step: Option<f64>,
+    ) -> PyResult<Settings> {
+        let method = method
+            .map(|name| {
+                Method::named(name).ok_or_else(|| {
+                    let known: Vec<String> =
+                        Method::ALL.iter().map(|m| m.name().to_owned()).collect();
+                    errors::unknown_name(
+                        "method",
+                        name,
+                        &known,
+                        &format!(
+                            "there is no method `{name}`; the methods are {}",
+                            known.join(", ")
+                        ),
+                    )
+                })
+            })
+            .transpose()?;
+        Ok(Settings {
+            t_end,
+            method,
+            rtol,
+            atol,
+            output_step,
+        })
+    }
+
+    /// These settings as overrides (to which a run adds its parameters and inputs).
+    pub fn overrides(&self) -> Overrides {
+        let mut o = Overrides::new();
+        o.t_end = self.t_end;
+        o.method = self.method;
+        o.rtol = self.rtol;
+        o.atol = self.atol;
+        o.output_step = self.output_step;
+        o
+    }
+}
+
+/// The scenario a call names, or the model's first.
+pub fn scenario_name(model: &NativeModel, scenario: Option<&str>) -> PyResult<String> {
+    match scenario {
+        Some(s) => Ok(s.to_owned()),
+        None => model
+            .model
+            .scenarios
+            .first()
+            .map(|s| s.name.clone())
+            .ok_or_else(|| {
+                setting_error(&format!(
+                    "model `{}` has no scenarios; add a [scenarios.NAME] table",
+                    model.model.name
+                ))
+            }),
+    }
+}
+
+/// The first error a Python input function raised during a run (the run is told NaN
+/// and stops; the error is raised after it).
+type Raised = Arc<Mutex<Option<PyErr>>>;
+
+/// A table of an input over time: linear between its points, its end values held
+/// outside them.
+fn table(name: &str, t: Vec<f64>, v: Vec<f64>) -> PyResult<InputOverride> {
+    let bad = |why: String| setting_error(&format!("inputs[{name:?}]: {why}"));
+    if t.is_empty() || t.len() != v.len() {
+        return Err(bad(format!(
+            "a table is (times, values) of one length, at least 1; these have {} and {}",
+            t.len(),
+            v.len()
+        )));
+    }
+    graphsim_core::Limits::current()
+        .check(
+            "grid_points",
+            format!("inputs[{name:?}]'s table points"),
+            t.len() as u64,
+        )
+        .map_err(|e| bad(e.to_string()))?;
+    if let Some(k) = (0..t.len()).find(|&k| !t[k].is_finite() || !v[k].is_finite()) {
+        return Err(bad(format!(
+            "point {k} is ({}, {}): times and values must be finite",
+            t[k], v[k]
+        )));
+    }
+    if let Some(k) = (1..t.len()).find(|&k| t[k] <= t[k - 1]) {
+        return Err(bad(format!(
+            "times must increase strictly; point {k} is at {} after {}",
+            t[k],
+            t[k - 1]
+        )));
+    }
+    Ok(InputOverride::Function(Arc::new(move |time| {
+        interpolate(&t, &v, time)
+    })))
+}
+
+fn interpolate(t: &[f64], v: &[f64], time: f64) -> f64 {
+    let after = t.partition_point(|&x| x <= time);
+    if after == 0 {
+        return v[0];
+    }
+    if after == t.len() {
+        return v[t.len() - 1];
+    }
+    let (t0, t1) = (t[after - 1], t[after]);
+    let w = (time - t0) / (t1 - t0);
+    v[after - 1] + w * (v[after] - v[after - 1])
+}
+
+/// A Python function of time as an input; it runs with the GIL taken for each call.
+fn callable(name: &str, f: Py<PyAny>, raised: &Raised) -> InputOverride {
+    let raised = raised.clone();
+    let name = name.to_owned();
+    InputOverride::Function(Arc::new(move |t| {
+        Python::attach(|py| {
+            let value = f.call1(py, (t,)).and_then(|v| v.extract::<f64>(py));
+            value.unwrap_or_else(|e| {
+                let mut first = raised.lock().unwrap_or_else(|p| p.into_inner());
+                if first.is_none() {
+                    let note = format!("while evaluating inputs[{name:?}] at t = {t}");
+                    let _ = e.value(py).call_method1("add_note", (note,));
+                    *first = Some(e);
+                }
+                f64::NAN
+            })
+        })
+    }))
+}
+
+/// Python's inputs as overrides: a number, a function of t, or a (times, values) table.
+fn input_overrides(
+    inputs: Option<&Bound<'_, PyDict>>,
+    raised: &Raised,
+) -> PyResult<Vec<(String, InputOverride)>> {
+    let Some(inputs) = inputs else {
+        return Ok(Vec::new());
+    };
+    let mut out = Vec::with_capacity(inputs.len());
+    for (key, value) in inputs.iter() {
+        let name: String = key.extract()?;
+        let input = if let Ok(x) = value.extract::<f64>() {
+            InputOverride::Constant(x)
+        } else if let Ok(pair) = value.cast::<PyTuple>()
+            && pair.len() == 2
+        {
+            let times: PyReadonlyArray1<f64> = pair.get_item(0)?.extract()?;
+            let values: PyReadonlyArray1<f64> = pair.get_item(1)?.extract()?;
+            table(&name, times.as_array().to_vec(), values.as_array().to_vec())?
+        } else if value.is_callable() {
+            callable(&name, value.clone().unbind(), raised)
+        } else {
+            return Err(setting_error(&format!(
+                "inputs[{name:?}] must be a number, a function of t, or a (times, values) table; it is {}",
+                value.get_type().name()?
+            )));
+        };
+        out.push((name, input));
+    }
+    Ok(out)
+}
+
+fn named_values(values: Option<&Bound<'_, PyDict>>, what: &str) -> PyResult<Vec<(String, f64)>> {
+    let Some(values) = values else {
+        return Ok(Vec::new());
+    };
+    values
+        .iter()
+        .map(|(k, v)| {
+            let name: String = k.extract()?;
+            let value: f64 = v
+                .extract()
+                .map_err(|_| setting_error(&format!("{what}[{name:?}] must be a number")))?;
+            Ok((name, value))
+        })
+        .collect()
+}
+
+/// The state names of each mode, for a `SimulationError`'s `state`.
+pub fn state_names(system: &dyn HybridSystem) -> impl Fn(&str) -> Vec<String> + '_ {
+    move |mode: &str| {
+        system
+            .modes()
+            .iter()
+            .find(|m| m.name == mode)
+            .map(|m| m.states.iter().map(|s| s.name.clone()).collect())
+            .unwrap_or_default()
+    }
+}
+
+/// A run as the dict `graphsim.Run` is made from; its columns become numpy arrays
+/// without a copy.
+pub fn run_dict<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    out.set_item("scenario", run.scenario())?;
+    let parts = run.into_parts();
+    out.set_item("t", parts.time.into_pyarray(py))?;
+    let columns = PyList::empty(py);
+    for column in parts.columns {
+        columns.append(column.into_pyarray(py))?;
+    }
+    out.set_item("names", parts.output_names)?;
+    out.set_item("columns", columns)?;
+    let modes: Vec<i64> = parts.modes.iter().map(|&m| m as i64).collect();
+    out.set_item("mode_index", modes.into_pyarray(py))?;
+    out.set_item("mode_names", parts.mode_names)?;
+    let events = PyList::empty(py);
+    for e in parts.events {
+        events.append((e.t, e.element, e.from, e.to))?;
+    }
+    out.set_item("events", events)?;
+    let stats = PyDict::new(py);
+    stats.set_item("accepted_steps", parts.stats.accepted_steps)?;
+    stats.set_item("rejected_steps", parts.stats.rejected_steps)?;
+    stats.set_item("rate_evaluations", parts.stats.rate_evaluations)?;
+    out.set_item("stats", stats)?;
+    Ok(out)
+}
+
+/// Runs a scenario with its changes on a fresh system.
+pub fn run_scenario(
+    model: &NativeModel,
+    scenario: &str,
+    overrides: &Overrides,
+) -> Result<Run, RunError> {
+    Simulation::new(model.system(), (*model.model).clone()).run_with(scenario, overrides)
+}
+
+#[pymethods]
+impl NativeModel {
+    #[pyo3(signature = (scenario=None, params=None, inputs=None, initial=None, t_end=None, method=None, rtol=None, atol=None, output_step=None))]
+    #[allow(clippy::too_many_arguments)] // Python's keyword arguments, each optional
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        scenario: Option<&str>,
+        params: Option<&Bound<'py, PyDict>>,
+        inputs: Option<&Bound<'py, PyDict>>,
+        initial: Option<&Bound<'py, PyDict>>,
+        t_end: Option<f64>,
+        method: Option<&str>,
+        rtol: Option<f64>,
+        atol: Option<f64>,
+        output_step: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let scenario = scenario_name(self, scenario)?;
+        let mut overrides = Settings::new(t_end, method, rtol, atol, output_step)?.overrides();
+        overrides.parameters = named_values(params, "params")?;
+        overrides.initial = named_values(initial, "initial")?;
+        let raised: Raised = Arc::default();
+        overrides.inputs = input_overrides(inputs, &raised)?;
+        let outcome = py.detach(|| run_scenario(self, &scenario, &overrides));
+        drop(overrides);
+        if let Some(e) = raised.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            return Err(e);
+        }
+        match outcome {
+            Ok(run) => run_dict(py, run),
+            Err(e) => Err(errors::run_error(e, &state_names(self.system().as_ref()))),
+        }
+    }
+
+    /// The scenario with ∂state/∂parameter for the named parameters integrated along.
+    #[pyo3(signature = (parameters, scenario=None, t_end=None, method=None, rtol=None, atol=None, output_step=None))]
+    #[allow(clippy::too_many_arguments)] // Python's keyword arguments, each optional
+    fn sensitivity<'py>(
+        &self,
+        py: Python<'py>,
+        parameters: Vec<String>,
+        scenario: Option<&str>,
+        t_end: Option<f64>,
+        method: Option<&str>,
+        rtol: Option<f64>,
+        atol: Option<f64>,
+        output_step: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let scenario = scenario_name(self, scenario)?;
+        let overrides = Settings::new(t_end, method, rtol, atol, output_step)?.overrides();
+        let outcome = py.detach(|| sensitivity_run(self, &scenario, &parameters, &overrides));
+        match outcome {
+            Ok(run) => run_dict(py, run),
+            Err(Failure::Run(e)) => {
+                let system = self.system();
+                Err(errors::run_error(e, &state_names(system.as_ref())))
+            }
+            Err(Failure::Sensitivity(e)) => match e {
+                graphsim_core::sim::SensitivityError::UnknownParameter { name, known } => {
+                    let message = format!(
+                        "the model has no parameter `{name}`; it has {}",
+                        known.join(", ")
+                    );
+                    Err(errors::unknown_name("parameter", &name, &known, &message))
+                }
+                other => Err(setting_error(&other.to_string())),
+            },
+        }
+    }
+}
+
+enum Failure {
+    Run(RunError),
+    Sensitivity(graphsim_core::sim::SensitivityError),
+}
+
+fn sensitivity_run(
+    model: &NativeModel,
+    scenario: &str,
+    parameters: &[String],
+    overrides: &Overrides,
+) -> Result<Run, Failure> {
+    let inner = model.system();
+    let mut plan =
+        plan(&model.model, scenario, inner.as_ref()).map_err(|e| Failure::Run(e.into()))?;
+    overrides.apply_settings(&mut plan).map_err(Failure::Run)?;
+    let names: Vec<&str> = parameters.iter().map(String::as_str).collect();
+    let mut system = SensitivitySystem::new(inner, &names).map_err(Failure::Sensitivity)?;
+    plan.state = system.initial_state(&plan.state);
+    let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
+    let trajectory =
+        simulate(&mut system, &plan.setup(&inputs)).map_err(|e| Failure::Run(e.into()))?;
+    Ok(Run::new(scenario, &system, trajectory))
+}
