@@ -81,20 +81,7 @@ fn exports() -> &'static Exports {
 }
 
 fn python() -> PathBuf {
-    let python = std::env::var_os("GRAPHSIM_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root().join(".venv/bin/python"));
-    let has_fmpy = std::process::Command::new(&python)
-        .args(["-c", "import fmpy"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    assert!(
-        has_fmpy,
-        "the FMU checks need FMPy: `python3 -m venv .venv && .venv/bin/pip install -r tests/fmpy/requirements.txt` \
-         at the repository root (as .ci/run does), or GRAPHSIM_PYTHON naming a Python with fmpy ({} has none)",
-        python.display()
-    );
-    python
+    common::python_with("fmpy", "tests/fmpy/requirements.txt")
 }
 
 fn tight() -> Overrides {

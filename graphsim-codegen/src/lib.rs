@@ -347,9 +347,11 @@ impl Builder {
 /// never leaves half a source.
 fn write_source(out_dir: &Path, name: &str, text: &str) -> Result<PathBuf, CodegenError> {
     let target = out_dir.join(format!("{name}.rs"));
-    graphsim_core::write_atomically(&target, text.as_bytes()).map_err(|source| CodegenError::Io {
+    graphsim_core::write_atomically(&target, text.as_bytes()).map_err(|source| {
+        CodegenError::Io {
             path: target.clone(),
             source,
-        })?;
+        }
+    })?;
     Ok(target)
 }

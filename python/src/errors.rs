@@ -137,7 +137,10 @@ pub fn run_error(error: RunError, state_names: &dyn Fn(&str) -> Vec<String>) -> 
             scenario, known, ..
         }) => unknown_name("scenario", scenario, known, &error.to_string()),
         RunError::Simulation(e) => simulation_error(e, state_names),
-        RunError::BadSetting { .. } | RunError::Plan(_) | RunError::System(_) => {
+        RunError::BadSetting { .. }
+        | RunError::NotFinite { .. }
+        | RunError::Plan(_)
+        | RunError::System(_) => {
             setting_error(&error.to_string())
         }
         _ => raise("GraphsimError", &error.to_string(), |_| Ok(())),

@@ -93,7 +93,7 @@ type Raised = Arc<Mutex<Option<PyErr>>>;
 /// A table of an input over time: linear between its points, its end values held
 /// outside them.
 fn table(name: &str, t: Vec<f64>, v: Vec<f64>) -> PyResult<InputOverride> {
-    let bad = |why: String| setting_error(&format!("inputs[{name:?}]: {why}"));
+    let bad = |why: String| setting_error(&format!("inputs['{name}']: {why}"));
     if t.is_empty() || t.len() != v.len() {
         return Err(bad(format!(
             "a table is (times, values) of one length, at least 1; these have {} and {}",
@@ -104,7 +104,7 @@ fn table(name: &str, t: Vec<f64>, v: Vec<f64>) -> PyResult<InputOverride> {
     graphsim_core::Limits::current()
         .check(
             "grid_points",
-            format!("inputs[{name:?}]'s table points"),
+            format!("inputs['{name}']'s table points"),
             t.len() as u64,
         )
         .map_err(|e| bad(e.to_string()))?;
@@ -135,8 +135,9 @@ fn interpolate(t: &[f64], v: &[f64], time: f64) -> f64 {
         return v[t.len() - 1];
     }
     let (t0, t1) = (t[after - 1], t[after]);
-    let w = (time - t0) / (t1 - t0);
-    v[after - 1] + w * (v[after] - v[after - 1])
+    // The order of a scenario's ramp, from + (to − from)(t − start)/duration: a table
+    // of a ramp's corners gives the ramp's own values.
+    v[after - 1] + (v[after] - v[after - 1]) * (time - t0) / (t1 - t0)
 }
 
 /// A Python function of time as an input; it runs with the GIL taken for each call.
@@ -149,7 +150,7 @@ fn callable(name: &str, f: Py<PyAny>, raised: &Raised) -> InputOverride {
             value.unwrap_or_else(|e| {
                 let mut first = raised.lock().unwrap_or_else(|p| p.into_inner());
                 if first.is_none() {
-                    let note = format!("while evaluating inputs[{name:?}] at t = {t}");
+                    let note = format!("while evaluating inputs['{name}'] at t = {t}");
                     let _ = e.value(py).call_method1("add_note", (note,));
                     *first = Some(e);
                 }
@@ -182,7 +183,7 @@ fn input_overrides(
             callable(&name, value.clone().unbind(), raised)
         } else {
             return Err(setting_error(&format!(
-                "inputs[{name:?}] must be a number, a function of t, or a (times, values) table; it is {}",
+                "inputs['{name}'] must be a number, a function of t, or a (times, values) table; it is {}",
                 value.get_type().name()?
             )));
         };
@@ -201,7 +202,7 @@ fn named_values(values: Option<&Bound<'_, PyDict>>, what: &str) -> PyResult<Vec<
             let name: String = k.extract()?;
             let value: f64 = v
                 .extract()
-                .map_err(|_| setting_error(&format!("{what}[{name:?}] must be a number")))?;
+                .map_err(|_| setting_error(&format!("{what}['{name}'] must be a number")))?;
             Ok((name, value))
         })
         .collect()

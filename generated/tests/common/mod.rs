@@ -51,3 +51,22 @@ impl Drop for Scratch {
         let _ = std::fs::remove_dir_all(&self.0);
     }
 }
+
+/// The Python of the environment `.ci/run` makes (`.venv` at the repository root, or
+/// `GRAPHSIM_PYTHON`), checked to have `module`, which `requirements` installs.
+pub fn python_with(module: &str, requirements: &str) -> PathBuf {
+    let python = std::env::var_os("GRAPHSIM_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join(".venv/bin/python"));
+    let has_it = Command::new(&python)
+        .args(["-c", &format!("import {module}")])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    assert!(
+        has_it,
+        "this test needs the Python module {module}: `python3 -m venv .venv && .venv/bin/pip install -r {requirements}` \
+         at the repository root (as .ci/run does), or GRAPHSIM_PYTHON naming a Python with it ({} has none)",
+        python.display()
+    );
+    python
+}

@@ -10,8 +10,8 @@ mod expressions;
 mod scenarios;
 mod scope;
 pub use scope::can_name_a_parameter;
-mod structure;
 mod report_json;
+mod structure;
 mod suggest;
 
 pub use report_json::report_json;

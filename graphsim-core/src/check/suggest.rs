@@ -1,10 +1,7 @@
 //! "Did you mean ...?": the nearest known name to a misspelt one.
 
 /// The known name nearest to `word` when it is near enough to be the one meant.
-pub fn closest<'a>(
-    word: &str,
-    candidates: impl IntoIterator<Item = &'a str>,
-) -> Option<&'a str> {
+pub fn closest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
     candidates
         .into_iter()
         .map(|c| (edit_distance(word, c), c))

@@ -118,7 +118,11 @@ fn fits(model: &Model, equations: &Equations) -> Result<(), String> {
         ));
     }
     let parameters: Vec<&str> = model.parameters.iter().map(|p| p.name.as_str()).collect();
-    let derived: Vec<&str> = equations.parameters.iter().map(|p| p.name.as_str()).collect();
+    let derived: Vec<&str> = equations
+        .parameters
+        .iter()
+        .map(|p| p.name.as_str())
+        .collect();
     if parameters != derived {
         return Err(format!(
             "their parameters are {derived:?}, the model's {parameters:?}"
@@ -127,7 +131,9 @@ fn fits(model: &Model, equations: &Equations) -> Result<(), String> {
     let inputs: Vec<&str> = model.inputs.iter().map(|u| u.name.as_str()).collect();
     let derived: Vec<&str> = equations.inputs.iter().map(|u| u.name.as_str()).collect();
     if inputs != derived {
-        return Err(format!("their inputs are {derived:?}, the model's {inputs:?}"));
+        return Err(format!(
+            "their inputs are {derived:?}, the model's {inputs:?}"
+        ));
     }
     Ok(())
 }

@@ -75,6 +75,7 @@ impl<S: HybridSystem> Simulation<S> {
             let mut values = system.parameters().to_vec();
             for (name, value) in &overrides.parameters {
                 let k = find(system.parameter_names(), name, NameKind::Parameter)?;
+                finite(NameKind::Parameter, name, *value)?;
                 values[k] = *value;
             }
             system.set_parameters(&values)?;
@@ -91,6 +92,7 @@ impl<S: HybridSystem> Simulation<S> {
             .collect();
         for (name, value) in &overrides.initial {
             let k = find(&states, name, NameKind::State)?;
+            finite(NameKind::State, name, *value)?;
             plan.state[k] = *value;
         }
         overrides.apply_settings(&mut plan)?;
@@ -134,6 +136,18 @@ impl std::fmt::Display for NameKind {
     }
 }
 
+fn finite(kind: NameKind, name: &str, value: f64) -> Result<(), RunError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(RunError::NotFinite {
+            kind,
+            name: name.to_owned(),
+            value,
+        })
+    }
+}
+
 fn find(names: &[String], name: &str, kind: NameKind) -> Result<usize, RunError> {
     names
         .iter()
@@ -163,6 +177,13 @@ pub enum RunError {
     },
     #[error("{setting} = {value} must be a positive number")]
     BadSetting { setting: &'static str, value: f64 },
+    /// A parameter or initial value given for one run that is NaN or infinite.
+    #[error("{kind} `{name}` = {value} must be a finite number")]
+    NotFinite {
+        kind: NameKind,
+        name: String,
+        value: f64,
+    },
     /// A generated module's embedded model did not read back (it always should).
     #[error("the embedded model does not read: {0}")]
     EmbeddedModel(String),

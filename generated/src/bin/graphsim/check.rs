@@ -237,4 +237,3 @@ fn matrices(s: &mut String, graph: &Graph) {
         graph.matrices().circuit.nonzeros()
     );
 }
-

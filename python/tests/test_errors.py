@@ -1,0 +1,112 @@
+"""Every bad input raises the documented exception with a message that says what to do,
+never a crash and never a Rust panic's text."""
+
+import numpy as np
+import pytest
+
+import graphsim
+
+TC = graphsim.load("torque_converter")
+
+BAD_CALLS = [
+    ("unknown model", lambda: graphsim.load("torque_convertor"), graphsim.ModelError, "did you mean `torque_converter`"),
+    ("unknown scenario", lambda: TC.simulate("paper-forwrd"), graphsim.UnknownNameError, "did you mean `paper-forward`"),
+    ("unknown parameter", lambda: TC.simulate(params={"Rpp": 0.1}), graphsim.UnknownNameError, "did you mean `Rp`"),
+    ("unknown input", lambda: TC.simulate(inputs={"pump_torq": 1.0}), graphsim.UnknownNameError, "did you mean `pump_torque`"),
+    ("unknown state", lambda: TC.simulate(initial={"omega_q": 1.0}), graphsim.UnknownNameError, "omega_p"),
+    ("unknown output", lambda: TC.simulate()["omgea_t"], graphsim.UnknownNameError, "did you mean `omega_t`"),
+    ("unknown method", lambda: TC.simulate(method="rk45"), graphsim.UnknownNameError, "rkf45, dopri5, ros2"),
+    ("negative rtol", lambda: TC.simulate(rtol=-1e-6), graphsim.SettingError, "rtol = -0.000001 must be a positive number"),
+    ("end before start", lambda: TC.simulate(t_end=-1.0), graphsim.SettingError, "t_end = -1"),
+    ("NaN parameter", lambda: TC.simulate(params={"Rp": float("nan")}), graphsim.SettingError, "Rp"),
+    ("parameter not a number", lambda: TC.simulate(params={"Rp": "big"}), graphsim.SettingError, "params['Rp'] must be a number"),
+    ("table times not increasing", lambda: TC.simulate(inputs={"pump_torque": ([0, 2, 1], [1, 2, 3])}), graphsim.SettingError, "increase strictly"),
+    ("table lengths differ", lambda: TC.simulate(inputs={"pump_torque": ([0, 1], [1, 2, 3])}), graphsim.SettingError, "one length"),
+    ("table with NaN", lambda: TC.simulate(inputs={"pump_torque": ([0, 1], [1, float("nan")])}), graphsim.SettingError, "finite"),
+    ("input of the wrong kind", lambda: TC.simulate(inputs={"pump_torque": "high"}), graphsim.SettingError, "a number, a function of t"),
+    ("function returning text", lambda: TC.simulate(inputs={"pump_torque": lambda t: "x"}), TypeError, ""),
+    ("sensitivity to no parameter", lambda: TC.sensitivity(["Rz"]), graphsim.UnknownNameError, "Rp"),
+    ("characteristic without one", lambda: graphsim.load("rotational_msd").characteristic(), graphsim.SettingError, "[characteristic]"),
+    ("characteristic of NaN ratios", lambda: TC.characteristic([0.1, float("nan")]), graphsim.SettingError, "finite"),
+    ("characteristic at speed 0", lambda: TC.characteristic(speed=0.0), graphsim.SettingError, "positive"),
+    ("sweep of no parameter", lambda: graphsim.sweep(TC, "paper-forward", {"Rz": [1.0]}), graphsim.UnknownNameError, "it has rho"),
+    ("sweep reporting no output", lambda: graphsim.sweep(TC, "paper-forward", {"Rp": [0.1]}, report=["nope"]), graphsim.UnknownNameError, "omega_p"),
+    ("sweep of a NaN value", lambda: graphsim.sweep(TC, "paper-forward", {"Rp": [0.1, float("nan")]}), graphsim.SettingError, "not a finite number"),
+    ("sweep on zero threads", lambda: graphsim.sweep(TC, "paper-forward", {"Rp": [0.1]}, threads=0), graphsim.SettingError, "at least 1"),
+    ("sweep of something else", lambda: graphsim.sweep(TC, "paper-forward", [0.1, 0.2]), graphsim.SettingError, "grid_or_samples"),
+    ("saving a generated model's equations", lambda: TC.save_equations("/tmp/never.json"), graphsim.SettingError, "interpreted=True"),
+    ("equations file missing", lambda: graphsim.load_equations("/nonexistent/x.json"), graphsim.ModelError, "/nonexistent/x.json"),
+]
+
+
+@pytest.mark.parametrize("case,call,exception,fragment", BAD_CALLS, ids=[c[0] for c in BAD_CALLS])
+def test_bad_input_raises_the_documented_exception(case, call, exception, fragment):
+    with pytest.raises(exception) as caught:
+        call()
+    message = str(caught.value)
+    assert fragment in message, message
+    for panic_text in ("panicked", "RUST_BACKTRACE", "unwrap()", "src/"):
+        assert panic_text not in message, message
+    assert isinstance(caught.value, (graphsim.GraphsimError, TypeError))
+
+
+def test_unknown_names_carry_the_valid_ones():
+    with pytest.raises(graphsim.UnknownNameError) as caught:
+        TC.simulate(params={"Rpp": 0.1})
+    error = caught.value
+    assert error.kind == "parameter" and error.name == "Rpp" and error.suggestion == "Rp"
+    assert "Rt" in error.known
+    assert isinstance(error, KeyError)
+
+
+def test_an_invalid_model_file_lists_its_diagnostics_with_their_place(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(
+        '[model]\nname = "bad"\n\n[nodes]\ng = { domain = "rotational", datum = true }\n\n'
+        '[[edge]]\nid = "1"\ntype = "inertia"\nfrom = "a"\nto = "g"\nvalue = "1"\n'
+    )
+    with pytest.raises(graphsim.ModelError) as caught:
+        graphsim.load(bad)
+    diagnostics = caught.value.diagnostics
+    assert diagnostics, "a diagnostic for the unknown node"
+    first = diagnostics[0]
+    assert first.severity == "error" and first.file == str(bad)
+    assert first.line == 10 and first.edges == ["1"]
+    assert "bad.toml:10" in str(caught.value)
+
+
+@pytest.mark.parametrize(
+    "content,fragment",
+    [
+        (b"not json", "not a graphsim equations file"),
+        (b'{"format": "graphsim-equations", "version": 99, "model": "", "equations": {}}', "not a graphsim equations file"),
+        (b"\xff\xfe", "not a graphsim equations file"),
+    ],
+)
+def test_a_bad_equations_file_is_refused(tmp_path, content, fragment):
+    path = tmp_path / "eq.json"
+    path.write_bytes(content)
+    with pytest.raises(graphsim.ModelError, match=fragment):
+        graphsim.load_equations(path)
+
+
+def test_an_equations_file_whose_ir_does_not_fit_is_refused(fig2_file, tmp_path):
+    import json
+
+    model = graphsim.load(fig2_file)
+    good = tmp_path / "good.json"
+    model.save_equations(good)
+    data = json.loads(good.read_text())
+    data["equations"]["parameters"] = data["equations"]["parameters"][:1]
+    (tmp_path / "cut.json").write_text(json.dumps(data))
+    with pytest.raises(graphsim.ModelError, match="do not fit|layout"):
+        graphsim.load_equations(tmp_path / "cut.json")
+
+
+def test_saving_equations_leaves_no_half_file(fig2_file, tmp_path):
+    model = graphsim.load(fig2_file)
+    with pytest.raises(OSError):
+        model.save_equations(tmp_path / "missing-dir" / "eq.json")
+    assert not (tmp_path / "missing-dir").exists()
+    model.save_equations(tmp_path / "eq.json")
+    assert [p.name for p in tmp_path.iterdir()] == ["eq.json"]

@@ -1,0 +1,93 @@
+"""Runs from Python against the CLI's CSV for the same settings."""
+
+import numpy as np
+import pytest
+
+import graphsim
+
+SCENARIOS = [
+    (name, scenario)
+    for name in graphsim.BUILTIN_MODELS
+    for scenario in graphsim.load(name).scenarios
+]
+
+
+def assert_same_run(run, frame, rtol):
+    assert len(run) == len(frame)
+    np.testing.assert_allclose(run.t, frame["t"], rtol=rtol, atol=0)
+    for name in run.outputs:
+        scale = max(1.0, float(np.max(np.abs(frame[name]))))
+        np.testing.assert_allclose(run[name], frame[name], rtol=0, atol=rtol * scale, err_msg=name)
+    assert list(run.modes) == list(frame["mode"])
+
+
+@pytest.mark.parametrize("model,scenario", SCENARIOS)
+def test_generated_runs_equal_the_cli(model, scenario, cli, read_csv, tmp_path):
+    cli("simulate", model, "--scenario", scenario, "--out", tmp_path / "run.csv")
+    run = graphsim.load(model).simulate(scenario)
+    assert run.scenario == scenario
+    assert_same_run(run, read_csv(tmp_path / "run.csv"), 1e-12)
+
+
+@pytest.mark.parametrize("model,scenario", SCENARIOS)
+def test_interpreted_runs_equal_the_cli(model, scenario, cli, read_csv, tmp_path):
+    model_ir = graphsim.load(model, interpreted=True)
+    assert model_ir.path == "interpreted"
+    cli("simulate", model, "--scenario", scenario, "--interpreted", "--out", tmp_path / "ir.csv")
+    assert_same_run(model_ir.simulate(scenario), read_csv(tmp_path / "ir.csv"), 1e-12)
+    # Against the generated code, on a grid, to the documented agreement: 1e-12 at a
+    # tight tolerance; at the scenario's own, 1e-8 (a rounding difference may tip one
+    # step-size decision of a loose run).
+    t_end = graphsim.load(model).scenarios[scenario].t_end
+    step = t_end / 200
+    for tolerance, agreement in ((None, 1e-8), (1e-10, 1e-12)):
+        flags = [] if tolerance is None else ["--rtol", tolerance, "--atol", tolerance / 100]
+        settings = {} if tolerance is None else {"rtol": tolerance, "atol": tolerance / 100}
+        cli("simulate", model, "--scenario", scenario, "--output-step", step, *flags, "--out", tmp_path / "gen.csv")
+        run = model_ir.simulate(scenario, output_step=step, **settings)
+        assert_same_run(run, read_csv(tmp_path / "gen.csv"), agreement)
+
+
+def test_settings_reach_the_run(cli, read_csv, tmp_path):
+    cli(
+        "simulate", "torque_converter", "--scenario", "paper-forward", "--method", "dopri5",
+        "--rtol", "1e-8", "--atol", "1e-10", "--output-step", "0.01", "--out", tmp_path / "run.csv",
+    )
+    run = graphsim.load("torque_converter").simulate(
+        "paper-forward", method="dopri5", rtol=1e-8, atol=1e-10, output_step=0.01
+    )
+    assert_same_run(run, read_csv(tmp_path / "run.csv"), 1e-12)
+    # The paper's coupling point (README's table), from the run's events.
+    coupling = run.switches()[0]
+    assert coupling.element == "22" and coupling.from_mode.startswith("22=locked")
+    assert abs(coupling.time - 7.858) < 1e-3
+
+
+def test_the_default_scenario_is_the_first():
+    tc = graphsim.load("torque_converter")
+    assert tc.simulate().scenario == next(iter(tc.scenarios)) == "paper-forward"
+
+
+def test_a_run_describes_itself():
+    run = graphsim.load("torque_converter").simulate("paper-forward")
+    assert run.outputs[:4] == ["omega_p", "omega_t", "omega_s", "Q"]
+    assert run["omega_t"].dtype == np.float64 and run["omega_t"].shape == run.t.shape
+    assert run.stats.accepted_steps > 0 and run.stats.rate_evaluations > run.stats.accepted_steps
+    assert run.events[-1].element is None  # the stop
+    assert np.all(np.diff(run.t) >= 0)
+    frame = run.to_pandas()
+    assert list(frame.columns) == ["t", *run.outputs, "mode"]
+    assert frame["omega_p"].iloc[-1] == run.final("omega_p")
+    # The run stops where omega_s reaches 80, located to the run's tolerance.
+    assert abs(run.final("omega_s") - 80) < 1e-4
+
+
+def test_parameters_and_initial_values_change_one_run_only():
+    tc = graphsim.load("torque_converter")
+    nominal = tc.simulate("paper-forward")
+    changed = tc.simulate("paper-forward", params={"Rp": 0.12}, initial={"omega_p": 300})
+    assert changed["omega_p"][0] == 300
+    assert changed.final("omega_t") != nominal.final("omega_t")
+    again = tc.simulate("paper-forward")
+    np.testing.assert_array_equal(again["omega_t"], nominal["omega_t"])
+    assert tc.parameters["Rp"].value != 0.12
