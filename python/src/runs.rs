@@ -292,6 +292,27 @@ impl NativeModel {
         }
     }
 
+    /// Each of `repeats` runs of `scenario` as it stands, timed inside Rust (seconds):
+    /// the same work as `simulate` without Python's side of it, for the overhead
+    /// benchmark (python/benchmarks/bench.py).
+    fn time_native_runs(&self, py: Python<'_>, scenario: &str, repeats: u64) -> PyResult<Vec<f64>> {
+        graphsim_core::Limits::current()
+            .check("repeats", "repeats", repeats)
+            .map_err(|e| setting_error(&e.to_string()))?;
+        let overrides = Overrides::new();
+        py.detach(|| {
+            (0..repeats)
+                .map(|_| {
+                    let started = std::time::Instant::now();
+                    let run = run_scenario(self, scenario, &overrides)?;
+                    std::hint::black_box(run);
+                    Ok(started.elapsed().as_secs_f64())
+                })
+                .collect::<Result<Vec<f64>, RunError>>()
+        })
+        .map_err(|e| errors::run_error(e, &state_names(self.system().as_ref())))
+    }
+
     /// The scenario with ∂state/∂parameter for the named parameters integrated along.
     #[pyo3(signature = (parameters, scenario=None, t_end=None, method=None, rtol=None, atol=None, output_step=None))]
     #[allow(clippy::too_many_arguments)] // Python's keyword arguments, each optional
