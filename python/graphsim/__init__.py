@@ -43,6 +43,7 @@ from . import _graphsim
 from ._errors import (
     Diagnostic,
     GraphsimError,
+    LockTimeout,
     ModelError,
     SettingError,
     SimulationError,
@@ -71,6 +72,7 @@ __all__ = [
     "Event",
     "GraphsimError",
     "Input",
+    "LockTimeout",
     "Model",
     "ModelError",
     "Output",
@@ -492,15 +494,24 @@ class Model:
         return f"<graphsim.Model {self.name!r} ({self.path})>"
 
 
-def load(name_or_path: Union[str, os.PathLike], *, interpreted: bool = False) -> Model:
+def load(
+    name_or_path: Union[str, os.PathLike],
+    *,
+    interpreted: bool = False,
+    lock_timeout: Optional[float] = None,
+) -> Model:
     """A model file, or a built-in model by name (``graphsim.BUILTIN_MODELS``).
 
     A built-in model runs its generated code (``interpreted=True`` runs its equations
     IR instead). A model file is read, checked, its equations derived once per process
-    (symbolica, behind graphsim's machine-wide lock; see ``SYMBOLICA_TERMS``) and run
-    through the interpreter. Raises ``ModelError`` with ``.diagnostics``.
+    and run through the interpreter. Raises ``ModelError`` with ``.diagnostics``.
+
+    Deriving uses symbolica, behind graphsim's machine-wide lock (``SYMBOLICA_TERMS``):
+    while another process derives, this one says so on stderr and waits, as long as it
+    takes or ``lock_timeout`` seconds (``GRAPHSIM_LOCK_TIMEOUT``), then raises
+    ``LockTimeout``.
     """
-    return Model(_graphsim.load(os.fspath(name_or_path), interpreted))
+    return Model(_graphsim.load(os.fspath(name_or_path), interpreted, lock_timeout))
 
 
 def load_equations(path: Union[str, os.PathLike]) -> Model:

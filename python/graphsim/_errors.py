@@ -88,3 +88,15 @@ class UnknownNameError(GraphsimError, KeyError):
 class SettingError(GraphsimError, ValueError):
     """A value given to a call that cannot be used (a negative tolerance, an end time
     before the start, a table whose times do not increase, ...)."""
+
+
+class LockTimeout(GraphsimError, TimeoutError):
+    """A derivation gave up waiting for symbolica's machine-wide lock (``lock_timeout``).
+
+    ``lock`` is the lock file, ``holder`` the process id holding it when known.
+    """
+
+    def __init__(self, message: str, *, lock: str, holder: Optional[int] = None) -> None:
+        super().__init__(message)
+        self.lock = lock
+        self.holder = holder

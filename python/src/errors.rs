@@ -155,8 +155,33 @@ pub fn derive_error(error: &graphsim_symbolic::DeriveError, source: &SourceMap) 
             diagnostics,
             Some(source),
         ),
+        graphsim_symbolic::DeriveError::Worker(graphsim_symbolic::WorkerError::LockTimeout {
+            holder,
+            ..
+        }) => raise("LockTimeout", &error.to_string(), |kwargs| {
+            kwargs.set_item("lock", holder.path.display().to_string())?;
+            kwargs.set_item("holder", holder.process.as_ref().map(|(pid, _)| *pid))
+        }),
         other => raise("GraphsimError", &other.to_string(), |_| Ok(())),
     }
+}
+
+/// Says on Python's stderr (a notebook's, where it shows) that a derivation waits for
+/// symbolica's machine-wide lock, and for whom.
+pub fn say_lock_wait(holder: &graphsim_symbolic::LockHolder) {
+    Python::attach(|py| {
+        let text = format!(
+            "graphsim: waiting for the symbolica lock {holder}; symbolica runs one derivation \
+             per machine at a time (graphsim.load(..., lock_timeout=SECONDS) gives up instead)\n"
+        );
+        let said = py
+            .import("sys")
+            .and_then(|sys| sys.getattr("stderr"))
+            .and_then(|stderr| stderr.call_method1("write", (text,)));
+        if said.is_err() {
+            eprint!("graphsim: waiting for the symbolica lock {holder}");
+        }
+    });
 }
 
 static NOTICE_GIVEN: AtomicBool = AtomicBool::new(false);

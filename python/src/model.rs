@@ -125,7 +125,12 @@ fn read_checked(name: &str) -> PyResult<(Model, SourceMap)> {
 
 /// Derives a model's equations (symbolica, behind graphsim's machine-wide lock), or takes
 /// them from this process's earlier derivation of the same model.
-fn derived(model: &Model, source: &SourceMap, py: Python<'_>) -> PyResult<Arc<Interpreted>> {
+fn derived(
+    model: &Model,
+    source: &SourceMap,
+    lock_timeout: Option<f64>,
+    py: Python<'_>,
+) -> PyResult<Arc<Interpreted>> {
     let key = cache_key(model);
     if let Some(found) = DERIVED
         .lock()
@@ -136,6 +141,18 @@ fn derived(model: &Model, source: &SourceMap, py: Python<'_>) -> PyResult<Arc<In
         return Ok(found.clone());
     }
     errors::symbolica_notice(py)?;
+    let mut options = graphsim_symbolic::LockOptions::from_env()
+        .map_err(|e| errors::setting_error(&e.to_string()))?;
+    options.on_wait = errors::say_lock_wait;
+    if let Some(seconds) = lock_timeout {
+        if !(seconds.is_finite() && seconds >= 0.0) {
+            return Err(errors::setting_error(&format!(
+                "lock_timeout = {seconds} must be a number of seconds, 0 or more"
+            )));
+        }
+        options.timeout = Some(std::time::Duration::from_secs_f64(seconds));
+    }
+    graphsim_symbolic::set_lock_options(options);
     let report = graphsim_core::check(model);
     let graph = report
         .graph
@@ -159,10 +176,16 @@ fn derived(model: &Model, source: &SourceMap, py: Python<'_>) -> PyResult<Arc<In
 }
 
 /// Loads a model file or a built-in model; `interpreted` runs a built-in model's IR
-/// instead of its generated code.
+/// instead of its generated code; a derivation waits `lock_timeout` seconds at most for
+/// symbolica's lock (`GRAPHSIM_LOCK_TIMEOUT`, else as long as it takes).
 #[pyfunction]
-#[pyo3(signature = (name_or_path, interpreted = false))]
-pub fn load(py: Python<'_>, name_or_path: &str, interpreted: bool) -> PyResult<NativeModel> {
+#[pyo3(signature = (name_or_path, interpreted = false, lock_timeout = None))]
+pub fn load(
+    py: Python<'_>,
+    name_or_path: &str,
+    interpreted: bool,
+    lock_timeout: Option<f64>,
+) -> PyResult<NativeModel> {
     let (model, source_map) = read_checked(name_or_path)?;
     if !interpreted && let Some(builtin) = builtin_for(&model) {
         return Ok(NativeModel {
@@ -172,7 +195,7 @@ pub fn load(py: Python<'_>, name_or_path: &str, interpreted: bool) -> PyResult<N
             source_map: Arc::new(source_map),
         });
     }
-    let entry = derived(&model, &source_map, py)?;
+    let entry = derived(&model, &source_map, lock_timeout, py)?;
     Ok(NativeModel {
         model: Arc::new(model),
         source: Source::Interpreted(entry),

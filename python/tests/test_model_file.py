@@ -77,3 +77,39 @@ def test_to_toml_reads_back_to_the_same_model(fig2_file, tmp_path):
     run_a = model.simulate("step")
     run_b = graphsim.load(again).simulate("step")
     np.testing.assert_array_equal(run_a["omega_out"], run_b["omega_out"])
+
+
+def test_a_derivation_queues_for_the_symbolica_lock_and_says_for_whom(tmp_path, capfd):
+    lock = tmp_path / "symbolica.lock"
+    model_file = tmp_path / "queued.toml"
+    from conftest import FIG2
+
+    model_file.write_text(FIG2.replace('name = "fig2_file"', 'name = "queued"'))
+    holder = subprocess.Popen(
+        [sys.executable, "-c", textwrap.dedent(f"""
+            import fcntl, os, sys, time
+            f = open({str(lock)!r}, "a+")
+            fcntl.flock(f, fcntl.LOCK_EX)
+            f.seek(0); f.truncate(); f.write(str(os.getpid())); f.flush()
+            print("held", flush=True)
+            time.sleep(30)
+        """)],
+        stdout=subprocess.PIPE, text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        env_before = os.environ.get("GRAPHSIM_SYMBOLICA_LOCK")
+        os.environ["GRAPHSIM_SYMBOLICA_LOCK"] = str(lock)
+        try:
+            with __import__("pytest").raises(graphsim.LockTimeout) as caught:
+                graphsim.load(model_file, lock_timeout=0.3)
+        finally:
+            if env_before is None:
+                del os.environ["GRAPHSIM_SYMBOLICA_LOCK"]
+            else:
+                os.environ["GRAPHSIM_SYMBOLICA_LOCK"] = env_before
+        assert caught.value.holder == holder.pid
+        assert f"process {holder.pid}" in capfd.readouterr().err
+    finally:
+        holder.kill()
+        holder.wait()
