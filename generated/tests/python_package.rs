@@ -13,15 +13,26 @@ use std::process::Command;
 fn the_python_package_installs_and_passes_its_tests() {
     let python = common::python_with("pytest", "python/requirements-test.txt");
     let bin = python.parent().map(PathBuf::from).unwrap_or_default();
-    let path = std::env::join_paths(
-        std::iter::once(bin).chain(std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default())),
-    )
+    let path = std::env::join_paths(std::iter::once(bin).chain(std::env::split_paths(
+        &std::env::var_os("PATH").unwrap_or_default(),
+    )))
     .unwrap();
     // A build directory of its own: this test's cargo cannot wait on the one running it.
     let target = root().join("target/python");
     let installed = Command::new(&python)
-        .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check"])
-        .args(["--no-build-isolation", "--no-index", "--no-deps", "--force-reinstall"])
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+        ])
+        .args([
+            "--no-build-isolation",
+            "--no-index",
+            "--no-deps",
+            "--force-reinstall",
+        ])
         .arg(root().join("python"))
         .env("PATH", &path)
         .env("CARGO_TARGET_DIR", &target)
@@ -31,7 +42,9 @@ fn the_python_package_installs_and_passes_its_tests() {
     assert!(installed.success(), "pip install ./python failed");
     // Inside `unshare -n` the loopback interface is down; the Dask cluster needs it.
     // Outside a namespace of our own this fails harmlessly (it is up already).
-    let _ = Command::new("ip").args(["link", "set", "lo", "up"]).status();
+    let _ = Command::new("ip")
+        .args(["link", "set", "lo", "up"])
+        .status();
     let tested = Command::new(&python)
         .args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
         .arg(root().join("python/tests"))
@@ -41,5 +54,8 @@ fn the_python_package_installs_and_passes_its_tests() {
         .env("GRAPHSIM_PYTHON_OUT", root().join("target/python-tests"))
         .status()
         .expect("pytest runs");
-    assert!(tested.success(), "the Python package's tests failed (pytest's report is above)");
+    assert!(
+        tested.success(),
+        "the Python package's tests failed (pytest's report is above)"
+    );
 }

@@ -334,7 +334,9 @@ class CheckReport:
 
 
 def _settings(t_end, method, rtol, atol, output_step) -> Dict[str, Any]:
-    return dict(t_end=t_end, method=method, rtol=rtol, atol=atol, output_step=output_step)
+    """The solver settings a call changes, as the native module takes them."""
+    given = dict(t_end=t_end, method=method, rtol=rtol, atol=atol, output_step=output_step)
+    return {k: v for k, v in given.items() if v is not None}
 
 
 def _input_value(name: str, value: Any) -> Any:
@@ -448,11 +450,7 @@ class Model:
             None if params is None else dict(params),
             converted,
             None if initial is None else dict(initial),
-            t_end,
-            method,
-            rtol,
-            atol,
-            output_step,
+            _settings(t_end, method, rtol, atol, output_step),
         )
         return Run(raw)
 
@@ -473,7 +471,7 @@ class Model:
         if isinstance(parameters, str):
             parameters = [parameters]
         raw = self._native.sensitivity(
-            list(parameters), scenario, t_end, method, rtol, atol, output_step
+            list(parameters), scenario, _settings(t_end, method, rtol, atol, output_step)
         )
         return Run(raw)
 
@@ -554,7 +552,7 @@ def _grid(axes: Mapping[str, Sequence[float]]) -> Samples:
 def _sweep_chunk(native: Any, scenario: str, names: List[str], values: np.ndarray,
                  report: Optional[List[str]], settings: Dict[str, Any]) -> Dict[str, Any]:
     """One chunk of a sweep's runs, on one thread (a Dask task)."""
-    return native.sweep(scenario, names, values, report, 1, **settings)
+    return native.sweep(scenario, names, values, report, 1, settings)
 
 
 _SUMMARY_LISTS = ("status", "final_mode", "switch_times")
@@ -627,7 +625,7 @@ def sweep(
     reported = None if report is None else list(report)
     native = model._native
     if client is None:
-        summary = native.sweep(scenario, names, values, reported, threads, **settings)
+        summary = native.sweep(scenario, names, values, reported, threads, settings)
     else:
         summary = _sweep_on_dask(client, native, scenario, names, values, reported, settings, chunk_size)
     return _summary_table(names, values, summary, as_frame)
@@ -642,7 +640,7 @@ def _sweep_on_dask(client, native, scenario, names, values, reported, settings, 
         chunk_size = max(1, math.ceil(runs / (4 * workers)))
     if chunk_size < 1:
         raise SettingError(f"chunk_size {chunk_size} must be at least 1")
-    native.sweep(scenario, names, values[:0], reported, 1, **settings)
+    native.sweep(scenario, names, values[:0], reported, 1, settings)
     shared = client.scatter(native, broadcast=True)
     starts = range(0, runs, chunk_size)
     futures = [
@@ -654,7 +652,7 @@ def _sweep_on_dask(client, native, scenario, names, values, reported, settings, 
     ]
     chunks = client.gather(futures)
     if not chunks:
-        return native.sweep(scenario, names, values, reported, 1, **settings)
+        return native.sweep(scenario, names, values, reported, 1, settings)
     return _joined(chunks)
 
 

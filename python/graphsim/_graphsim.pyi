@@ -9,6 +9,8 @@ import numpy.typing as npt
 __version__: str
 BUILTIN_MODELS: List[str]
 
+# Any of t_end, method, rtol, atol, output_step.
+_Settings = Dict[str, Union[float, str]]
 _Input = Union[float, Callable[[float], float], Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]]
 
 def load(
@@ -42,21 +44,13 @@ class NativeModel:
         params: Optional[Dict[str, float]] = None,
         inputs: Optional[Dict[str, _Input]] = None,
         initial: Optional[Dict[str, float]] = None,
-        t_end: Optional[float] = None,
-        method: Optional[str] = None,
-        rtol: Optional[float] = None,
-        atol: Optional[float] = None,
-        output_step: Optional[float] = None,
+        settings: Optional[_Settings] = None,
     ) -> Dict[str, Any]: ...
     def sensitivity(
         self,
         parameters: List[str],
         scenario: Optional[str] = None,
-        t_end: Optional[float] = None,
-        method: Optional[str] = None,
-        rtol: Optional[float] = None,
-        atol: Optional[float] = None,
-        output_step: Optional[float] = None,
+        settings: Optional[_Settings] = None,
     ) -> Dict[str, Any]: ...
     def characteristic(
         self, ratios: npt.NDArray[np.float64], speed: Optional[float] = None
@@ -68,11 +62,7 @@ class NativeModel:
         values: npt.NDArray[np.float64],
         report: Optional[List[str]] = None,
         threads: Optional[int] = None,
-        t_end: Optional[float] = None,
-        method: Optional[str] = None,
-        rtol: Optional[float] = None,
-        atol: Optional[float] = None,
-        output_step: Optional[float] = None,
+        settings: Optional[_Settings] = None,
     ) -> Dict[str, Any]: ...
     def time_native_runs(self, scenario: str, repeats: int) -> float: ...
     def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]: ...

@@ -140,9 +140,7 @@ pub fn run_error(error: RunError, state_names: &dyn Fn(&str) -> Vec<String>) -> 
         RunError::BadSetting { .. }
         | RunError::NotFinite { .. }
         | RunError::Plan(_)
-        | RunError::System(_) => {
-            setting_error(&error.to_string())
-        }
+        | RunError::System(_) => setting_error(&error.to_string()),
         _ => raise("GraphsimError", &error.to_string(), |_| Ok(())),
     }
 }

@@ -23,36 +23,48 @@ pub struct Settings {
 }
 
 impl Settings {
-    pub fn new(
-        t_end: Option<f64>,
-        method: Option<&str>,
-        rtol: Option<f64>,
-        atol: Option<f64>,
-        output_step: Option<f64>,
-    ) -> PyResult<Settings> {
-        let method = method
-            .map(|name| {
-                Method::named(name).ok_or_else(|| {
-                    let known: Vec<String> =
-                        Method::ALL.iter().map(|m| m.name().to_owned()).collect();
-                    errors::unknown_name(
-                        "method",
-                        name,
-                        &known,
-                        &format!(
-                            "there is no method `{name}`; the methods are {}",
-                            known.join(", ")
-                        ),
-                    )
-                })
-            })
-            .transpose()?;
+    const KEYS: [&'static str; 5] = ["t_end", "method", "rtol", "atol", "output_step"];
+
+    /// The settings a Python call gives as a dict (`graphsim._settings`), each checked
+    /// when the run applies it.
+    pub fn from_dict(settings: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
+        let Some(settings) = settings else {
+            return Ok(Settings::default());
+        };
+        for key in settings.keys() {
+            let key: String = key.extract()?;
+            if !Settings::KEYS.contains(&key.as_str()) {
+                let known = Settings::KEYS.map(str::to_owned);
+                let message = format!(
+                    "there is no setting `{key}`; the settings are {}",
+                    known.join(", ")
+                );
+                return Err(errors::unknown_name("setting", &key, &known, &message));
+            }
+        }
+        let number = |key: &str| -> PyResult<Option<f64>> {
+            match settings.get_item(key)? {
+                Some(v) if !v.is_none() => v
+                    .extract::<f64>()
+                    .map(Some)
+                    .map_err(|_| setting_error(&format!("{key} must be a number"))),
+                _ => Ok(None),
+            }
+        };
+        let method = match settings.get_item("method")? {
+            Some(v) if !v.is_none() => {
+                Some(method(&v.extract::<String>().map_err(|_| {
+                    setting_error("method must be a method's name")
+                })?)?)
+            }
+            _ => None,
+        };
         Ok(Settings {
-            t_end,
+            t_end: number("t_end")?,
             method,
-            rtol,
-            atol,
-            output_step,
+            rtol: number("rtol")?,
+            atol: number("atol")?,
+            output_step: number("output_step")?,
         })
     }
 
@@ -66,6 +78,17 @@ impl Settings {
         o.output_step = self.output_step;
         o
     }
+}
+
+fn method(name: &str) -> PyResult<Method> {
+    Method::named(name).ok_or_else(|| {
+        let known: Vec<String> = Method::ALL.iter().map(|m| m.name().to_owned()).collect();
+        let message = format!(
+            "there is no method `{name}`; the methods are {}",
+            known.join(", ")
+        );
+        errors::unknown_name("method", name, &known, &message)
+    })
 }
 
 /// The scenario a call names, or the model's first.
@@ -260,8 +283,7 @@ pub fn run_scenario(
 
 #[pymethods]
 impl NativeModel {
-    #[pyo3(signature = (scenario=None, params=None, inputs=None, initial=None, t_end=None, method=None, rtol=None, atol=None, output_step=None))]
-    #[allow(clippy::too_many_arguments)] // Python's keyword arguments, each optional
+    #[pyo3(signature = (scenario=None, params=None, inputs=None, initial=None, settings=None))]
     fn simulate<'py>(
         &self,
         py: Python<'py>,
@@ -269,14 +291,10 @@ impl NativeModel {
         params: Option<&Bound<'py, PyDict>>,
         inputs: Option<&Bound<'py, PyDict>>,
         initial: Option<&Bound<'py, PyDict>>,
-        t_end: Option<f64>,
-        method: Option<&str>,
-        rtol: Option<f64>,
-        atol: Option<f64>,
-        output_step: Option<f64>,
+        settings: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let scenario = scenario_name(self, scenario)?;
-        let mut overrides = Settings::new(t_end, method, rtol, atol, output_step)?.overrides();
+        let mut overrides = Settings::from_dict(settings)?.overrides();
         overrides.parameters = named_values(params, "params")?;
         overrides.initial = named_values(initial, "initial")?;
         let raised: Raised = Arc::default();
@@ -314,21 +332,16 @@ impl NativeModel {
     }
 
     /// The scenario with ∂state/∂parameter for the named parameters integrated along.
-    #[pyo3(signature = (parameters, scenario=None, t_end=None, method=None, rtol=None, atol=None, output_step=None))]
-    #[allow(clippy::too_many_arguments)] // Python's keyword arguments, each optional
+    #[pyo3(signature = (parameters, scenario=None, settings=None))]
     fn sensitivity<'py>(
         &self,
         py: Python<'py>,
         parameters: Vec<String>,
         scenario: Option<&str>,
-        t_end: Option<f64>,
-        method: Option<&str>,
-        rtol: Option<f64>,
-        atol: Option<f64>,
-        output_step: Option<f64>,
+        settings: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let scenario = scenario_name(self, scenario)?;
-        let overrides = Settings::new(t_end, method, rtol, atol, output_step)?.overrides();
+        let overrides = Settings::from_dict(settings)?.overrides();
         let outcome = py.detach(|| sensitivity_run(self, &scenario, &parameters, &overrides));
         match outcome {
             Ok(run) => run_dict(py, run),

@@ -110,8 +110,8 @@ impl SweepColumns {
 impl NativeModel {
     /// Runs `scenario` once per row of `values` (one column per name in `names`), on
     /// `threads` threads of a pool of its own, and returns each run's summary.
-    #[pyo3(signature = (scenario, names, values, report=None, threads=None, t_end=None, method=None, rtol=None, atol=None, output_step=None))]
-    #[allow(clippy::too_many_arguments)] // Python's keyword arguments, each optional
+    #[pyo3(signature = (scenario, names, values, report=None, threads=None, settings=None))]
+    #[allow(clippy::too_many_arguments)] // the Python call's arguments, as graphsim.sweep passes them
     fn sweep<'py>(
         &self,
         py: Python<'py>,
@@ -120,13 +120,9 @@ impl NativeModel {
         values: PyReadonlyArray2<'py, f64>,
         report: Option<Vec<String>>,
         threads: Option<usize>,
-        t_end: Option<f64>,
-        method: Option<&str>,
-        rtol: Option<f64>,
-        atol: Option<f64>,
-        output_step: Option<f64>,
+        settings: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let settings = Settings::new(t_end, method, rtol, atol, output_step)?;
+        let settings = Settings::from_dict(settings)?;
         let probe = self.system();
         let mut probe_plan = plan(&self.model, scenario, probe.as_ref())
             .map_err(|e| errors::run_error(e.into(), &state_names(probe.as_ref())))?;

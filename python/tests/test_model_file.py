@@ -9,6 +9,7 @@ import sys
 import textwrap
 
 import numpy as np
+import pytest
 
 import graphsim
 
@@ -79,15 +80,19 @@ def test_to_toml_reads_back_to_the_same_model(fig2_file, tmp_path):
     np.testing.assert_array_equal(run_a["omega_out"], run_b["omega_out"])
 
 
-def test_a_derivation_queues_for_the_symbolica_lock_and_says_for_whom(tmp_path, capfd):
-    lock = tmp_path / "symbolica.lock"
-    model_file = tmp_path / "queued.toml"
+def test_a_derivation_queues_for_the_symbolica_lock_and_says_for_whom(tmp_path, capfd, monkeypatch):
     from conftest import FIG2
 
-    model_file.write_text(FIG2.replace('name = "fig2_file"', 'name = "queued"'))
+    lock = tmp_path / "symbolica.lock"
+    monkeypatch.setenv("GRAPHSIM_SYMBOLICA_LOCK", str(lock))
+    derived_before = tmp_path / "derived.toml"
+    derived_before.write_text(FIG2.replace('name = "fig2_file"', 'name = "derived_before"'))
+    graphsim.load(derived_before)
+    queued = tmp_path / "queued.toml"
+    queued.write_text(FIG2.replace('name = "fig2_file"', 'name = "queued"'))
     holder = subprocess.Popen(
         [sys.executable, "-c", textwrap.dedent(f"""
-            import fcntl, os, sys, time
+            import fcntl, os, time
             f = open({str(lock)!r}, "a+")
             fcntl.flock(f, fcntl.LOCK_EX)
             f.seek(0); f.truncate(); f.write(str(os.getpid())); f.flush()
@@ -98,18 +103,30 @@ def test_a_derivation_queues_for_the_symbolica_lock_and_says_for_whom(tmp_path, 
     )
     try:
         assert holder.stdout.readline().strip() == "held"
-        env_before = os.environ.get("GRAPHSIM_SYMBOLICA_LOCK")
-        os.environ["GRAPHSIM_SYMBOLICA_LOCK"] = str(lock)
-        try:
-            with __import__("pytest").raises(graphsim.LockTimeout) as caught:
-                graphsim.load(model_file, lock_timeout=0.3)
-        finally:
-            if env_before is None:
-                del os.environ["GRAPHSIM_SYMBOLICA_LOCK"]
-            else:
-                os.environ["GRAPHSIM_SYMBOLICA_LOCK"] = env_before
+        capfd.readouterr()
+        # Derived once per process: the same model again needs no lock.
+        assert graphsim.load(derived_before, lock_timeout=0.2).path == "interpreted"
+        with pytest.raises(graphsim.LockTimeout) as caught:
+            graphsim.load(queued, lock_timeout=0.3)
         assert caught.value.holder == holder.pid
         assert f"process {holder.pid}" in capfd.readouterr().err
     finally:
         holder.kill()
         holder.wait()
+
+
+def test_runs_release_the_gil():
+    import threading
+
+    tc = graphsim.load("torque_converter")
+    grid = {"Rp": np.linspace(0.11, 0.12, 1000)}
+    done = threading.Event()
+    worker = threading.Thread(target=lambda: (graphsim.sweep(tc, "paper-forward", grid, threads=1), done.set()))
+    worker.start()
+    spins = 0
+    while not done.is_set():
+        spins += 1
+    worker.join()
+    # A run of ~0.25 ms a thousand times: the loop above turns millions of times while
+    # the sweep runs, unless the sweep held the GIL throughout.
+    assert spins > 100_000
