@@ -110,3 +110,51 @@ def test_saving_equations_leaves_no_half_file(fig2_file, tmp_path):
     assert not (tmp_path / "missing-dir").exists()
     model.save_equations(tmp_path / "eq.json")
     assert [p.name for p in tmp_path.iterdir()] == ["eq.json"]
+
+
+def test_hostile_equations_files_are_refused_or_run_never_crash(fig2_file, tmp_path):
+    """Random damage to a saved file's IR (sizes, indices, kinds, values): each load is
+    refused with ModelError or runs; nothing takes the interpreter down."""
+    import json
+    import random
+
+    model = graphsim.load(fig2_file)
+    good = tmp_path / "good.json"
+    model.save_equations(good)
+    original = json.loads(good.read_text())
+
+    def leaves(node, path=()):
+        if isinstance(node, dict):
+            for k, v in node.items():
+                yield from leaves(v, path + (k,))
+        elif isinstance(node, list) and node:
+            for i, v in enumerate(node):
+                yield from leaves(v, path + (i,))
+        else:
+            yield path
+
+    paths = list(leaves(original["equations"]))
+    rng = random.Random(13)
+    damage = [-1, 0, 2**40, 1e308, -1e308, "x", None, [], {}, True, 3]
+    outcomes = {"refused": 0, "ran": 0, "failed run": 0}
+    for k in range(300):
+        data = json.loads(json.dumps(original))
+        for _ in range(rng.randint(1, 3)):
+            path = rng.choice(paths)
+            node = data["equations"]
+            for step in path[:-1]:
+                node = node[step]
+            node[path[-1]] = rng.choice(damage)
+        target = tmp_path / f"damaged-{k}.json"
+        target.write_text(json.dumps(data))
+        try:
+            damaged = graphsim.load_equations(target)
+        except graphsim.ModelError:
+            outcomes["refused"] += 1
+            continue
+        try:
+            damaged.simulate("step", t_end=0.2)
+            outcomes["ran"] += 1
+        except graphsim.GraphsimError:
+            outcomes["failed run"] += 1
+    assert outcomes["refused"] > 100, outcomes
