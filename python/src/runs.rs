@@ -12,72 +12,49 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use std::sync::{Arc, Mutex};
 
-/// The solver settings and end time a call may change.
-#[derive(Debug, Clone, Default)]
-pub struct Settings {
-    pub t_end: Option<f64>,
-    pub method: Option<Method>,
-    pub rtol: Option<f64>,
-    pub atol: Option<f64>,
-    pub output_step: Option<f64>,
-}
+/// The settings a Python call may change: what `graphsim._settings` puts in its dict.
+const SETTINGS: [&str; 5] = ["t_end", "method", "rtol", "atol", "output_step"];
 
-impl Settings {
-    const KEYS: [&'static str; 5] = ["t_end", "method", "rtol", "atol", "output_step"];
-
-    /// The settings a Python call gives as a dict (`graphsim._settings`), each checked
-    /// when the run applies it.
-    pub fn from_dict(settings: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
-        let Some(settings) = settings else {
-            return Ok(Settings::default());
-        };
-        for key in settings.keys() {
-            let key: String = key.extract()?;
-            if !Settings::KEYS.contains(&key.as_str()) {
-                let known = Settings::KEYS.map(str::to_owned);
-                let message = format!(
-                    "there is no setting `{key}`; the settings are {}",
-                    known.join(", ")
-                );
-                return Err(errors::unknown_name("setting", &key, &known, &message));
-            }
+/// Overrides holding the solver settings and end time of a Python call's dict, each
+/// checked when the run applies it.
+pub fn overrides_of(given: Option<&Bound<'_, PyDict>>) -> PyResult<Overrides> {
+    let mut overrides = Overrides::new();
+    let Some(given) = given else {
+        return Ok(overrides);
+    };
+    for key in given.keys() {
+        let key: String = key.extract()?;
+        if !SETTINGS.contains(&key.as_str()) {
+            let known = SETTINGS.map(str::to_owned);
+            let message = format!(
+                "there is no setting `{key}`; the settings are {}",
+                known.join(", ")
+            );
+            return Err(errors::unknown_name("setting", &key, &known, &message));
         }
-        let number = |key: &str| -> PyResult<Option<f64>> {
-            match settings.get_item(key)? {
-                Some(v) if !v.is_none() => v
-                    .extract::<f64>()
-                    .map(Some)
-                    .map_err(|_| setting_error(&format!("{key} must be a number"))),
-                _ => Ok(None),
-            }
-        };
-        let method = match settings.get_item("method")? {
-            Some(v) if !v.is_none() => {
-                Some(method(&v.extract::<String>().map_err(|_| {
-                    setting_error("method must be a method's name")
-                })?)?)
-            }
-            _ => None,
-        };
-        Ok(Settings {
-            t_end: number("t_end")?,
-            method,
-            rtol: number("rtol")?,
-            atol: number("atol")?,
-            output_step: number("output_step")?,
-        })
     }
-
-    /// These settings as overrides (to which a run adds its parameters and inputs).
-    pub fn overrides(&self) -> Overrides {
-        let mut o = Overrides::new();
-        o.t_end = self.t_end;
-        o.method = self.method;
-        o.rtol = self.rtol;
-        o.atol = self.atol;
-        o.output_step = self.output_step;
-        o
-    }
+    let number = |key: &str| -> PyResult<Option<f64>> {
+        match given.get_item(key)? {
+            Some(v) if !v.is_none() => v
+                .extract::<f64>()
+                .map(Some)
+                .map_err(|_| setting_error(&format!("{key} must be a number"))),
+            _ => Ok(None),
+        }
+    };
+    overrides.method = match given.get_item("method")? {
+        Some(v) if !v.is_none() => {
+            Some(method(&v.extract::<String>().map_err(|_| {
+                setting_error("method must be a method's name")
+            })?)?)
+        }
+        _ => None,
+    };
+    overrides.t_end = number("t_end")?;
+    overrides.rtol = number("rtol")?;
+    overrides.atol = number("atol")?;
+    overrides.output_step = number("output_step")?;
+    Ok(overrides)
 }
 
 fn method(name: &str) -> PyResult<Method> {
@@ -294,7 +271,7 @@ impl NativeModel {
         settings: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let scenario = scenario_name(self, scenario)?;
-        let mut overrides = Settings::from_dict(settings)?.overrides();
+        let mut overrides = overrides_of(settings)?;
         overrides.parameters = named_values(params, "params")?;
         overrides.initial = named_values(initial, "initial")?;
         let raised: Raised = Arc::default();
@@ -341,7 +318,7 @@ impl NativeModel {
         settings: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let scenario = scenario_name(self, scenario)?;
-        let overrides = Settings::from_dict(settings)?.overrides();
+        let overrides = overrides_of(settings)?;
         let outcome = py.detach(|| sensitivity_run(self, &scenario, &parameters, &overrides));
         match outcome {
             Ok(run) => run_dict(py, run),

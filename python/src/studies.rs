@@ -3,7 +3,7 @@
 
 use crate::errors::{self, setting_error};
 use crate::model::NativeModel;
-use crate::runs::{Settings, state_names};
+use crate::runs::{overrides_of, state_names};
 use graphsim_core::Limits;
 use graphsim_core::sim::{HybridSystem, Overrides, RunSummary, Simulation, characteristic, plan};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
@@ -122,12 +122,11 @@ impl NativeModel {
         threads: Option<usize>,
         settings: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let settings = Settings::from_dict(settings)?;
+        let settings = overrides_of(settings)?;
         let probe = self.system();
         let mut probe_plan = plan(&self.model, scenario, probe.as_ref())
             .map_err(|e| errors::run_error(e.into(), &state_names(probe.as_ref())))?;
         settings
-            .overrides()
             .apply_settings(&mut probe_plan)
             .map_err(|e| errors::run_error(e, &state_names(probe.as_ref())))?;
         let parameters = positions("parameter", &names, probe.parameter_names())?;
@@ -263,7 +262,7 @@ impl NativeModel {
         &self,
         scenario: &str,
         rows: &[Vec<(String, f64)>],
-        settings: &Settings,
+        settings: &Overrides,
         threads: usize,
     ) -> PyResult<Vec<Result<RunSummary, String>>> {
         let pool = rayon::ThreadPoolBuilder::new()
@@ -276,7 +275,7 @@ impl NativeModel {
                 .map_init(
                     || Simulation::new(self.system(), (*self.model).clone()),
                     |simulation, row| {
-                        let mut overrides: Overrides = settings.overrides();
+                        let mut overrides = settings.clone();
                         overrides.parameters = row.clone();
                         let run = simulation
                             .run_with(scenario, &overrides)

@@ -190,6 +190,7 @@ pub enum RunError {
 }
 
 /// An input's function of time for one run, in place of the scenario's.
+#[derive(Clone)]
 pub enum InputOverride {
     Constant(f64),
     Function(std::sync::Arc<dyn Fn(f64) -> f64 + Send + Sync>),
@@ -220,7 +221,7 @@ impl InputOverride {
 }
 
 /// Changes to a scenario for one run; every name is checked against the system.
-#[derive(Debug, Default)]
+#[derive(Debug, Default, Clone)]
 #[non_exhaustive]
 pub struct Overrides {
     pub parameters: Vec<(String, f64)>,
