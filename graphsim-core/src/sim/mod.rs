@@ -14,6 +14,7 @@ mod events;
 mod grid;
 mod integrator;
 mod interpreted;
+mod linear;
 mod method;
 mod plan;
 mod run;
@@ -28,6 +29,7 @@ mod trajectory;
 
 pub use integrator::{RunSetup, Settings, StopRule, simulate};
 pub use interpreted::{InterpretedSystem, UnknownParameter};
+pub use linear::{Eigenvalue, IoBlocks, Jacobians, LinearError, LinearModel, jacobians, linearize};
 pub use method::Method;
 pub use plan::{InputPlan, Plan, PlanError, find_scenario, plan};
 pub use run::{

@@ -103,8 +103,16 @@ impl SystemSource {
         if !interpreted && let Some(builtin) = graphsim_generated::builtin_for(graph.model()) {
             return Ok(SystemSource::Generated(builtin));
         }
+        SystemSource::interpreted_with(model, graphsim_symbolic::Options::default())
+    }
+
+    /// The equations IR derived with `options` (symbolica), through the interpreter.
+    pub fn interpreted_with(
+        model: &ModelInput,
+        options: graphsim_symbolic::Options,
+    ) -> Result<SystemSource, std::process::ExitCode> {
         crate::symbolica_notice();
-        let derived = graphsim_symbolic::derive(graph);
+        let derived = graphsim_symbolic::derive_with(&model.graph, options);
         graphsim_symbolic::release();
         let system = derived.map_err(|e| e.diagnostics()).and_then(|equations| {
             graphsim_core::sim::InterpretedSystem::new(equations)

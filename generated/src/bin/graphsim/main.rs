@@ -7,6 +7,7 @@ mod family;
 mod fmu;
 mod generate;
 mod input;
+mod linearize;
 mod output;
 mod plots;
 mod sensitivity;
@@ -94,6 +95,8 @@ enum Command {
     Sensitivity(sensitivity::SensitivityArgs),
     /// Run a scenario over a grid of parameter values in parallel: one summary row per run.
     Sweep(sweep::SweepArgs),
+    /// A mode's exact linear model at an operating point: A, B, C, D, eigenvalues, Bode diagrams.
+    Linearize(linearize::LinearizeArgs),
     /// Export a model as an FMI 3.0 FMU (model exchange and co-simulation) for other tools.
     Fmu(fmu::FmuArgs),
     /// Write a scalable model family (RC ladder, mass-spring-damper or rotational chain) of N stages.
@@ -116,6 +119,7 @@ fn main() -> ExitCode {
         Command::Characteristic(args) => characteristic::run(&args),
         Command::Sensitivity(args) => sensitivity::run(&args),
         Command::Sweep(args) => sweep::run(&args),
+        Command::Linearize(args) => linearize::run(&args),
         Command::Family(args) => family::run(&args),
         Command::Fmu(args) => fmu::run(&args),
     };

@@ -108,76 +108,18 @@ impl Instance {
     }
 
     /// The current mode's linear model from the symbolic Jacobians, where the system has
-    /// them: ∂q̇/∂q = M⁻¹(∂f/∂q − ∂(M q̇)/∂q), and with the input and output Jacobians
-    /// ∂q̇/∂u = M⁻¹ ∂f/∂u, dy/dq = ∂g/∂q + ∂g/∂q̇ ∂q̇/∂q, dy/du = ∂g/∂u + ∂g/∂q̇ ∂q̇/∂u.
+    /// them ([`crate::sim::jacobians`]).
     fn linearization(&mut self) -> Outcome<Option<Linearization>> {
         let mode = self.mode;
-        let info = self.system.modes()[mode].clone();
-        let (n, m, p) = (
-            info.states.len(),
-            self.u.len(),
-            self.system.output_names().len(),
-        );
-        crate::Limits::current().check(
-            "dense_states",
-            "the states whose Jacobian an FMU forms densely (in the current mode)",
-            n as u64,
-        )?;
         let (t, u) = (self.t, self.inputs_at(self.t));
-        let states = self.layout.mode_states[mode].clone();
         let q = self.layout.gather(mode, &self.x);
-        let derivatives = self.evaluated()?.derivatives.clone();
-        let qdot = self.layout.gather(mode, &derivatives);
-        let Some(implicit) = self.system.implicit() else {
-            return Ok(None);
-        };
-        let (mut mass, mut f) = (vec![0.0; info.mass.len()], vec![0.0; n]);
-        implicit.mass_and_rhs(mode, t, &q, &u, &mut mass, &mut f)?;
-        let (mut df, mut dmv) = (
-            vec![0.0; info.jacobian.len()],
-            vec![0.0; info.mass_jacobian.len()],
-        );
-        implicit.jacobians(mode, t, &q, &qdot, &u, &mut df, &mut dmv)?;
-        let dense = |pattern: &crate::sim::Pattern, values: &[f64]| {
-            DMatrix::from_row_slice(pattern.rows, pattern.columns, &pattern.dense(values))
-        };
-        let lu = dense(&info.mass, &mass).lu();
-        let singular = || {
-            Failure::error(format!(
-                "the mass matrix of mode {} is singular at t = {t}",
-                info.name
-            ))
-        };
-        let a = dense(&info.jacobian, &df) - dense(&info.mass_jacobian, &dmv);
-        let a_q = lu.solve(&a).ok_or_else(singular)?;
-        let mut exact = Linearization {
-            states,
-            a_q,
-            io: None,
-        };
-        if let Some(io) = self.system.io_jacobians() {
-            let mut values = vec![0.0; info.io.iter().map(|x| x.len()).sum()];
-            io.io_jacobians(mode, t, &q, &qdot, &u, &mut values)?;
-            let mut blocks = Vec::with_capacity(4);
-            let mut at = 0;
-            for pattern in &info.io {
-                let shape = [pattern.rows, pattern.columns];
-                let expected = [[n, m], [p, n], [p, n], [p, m]][blocks.len()];
-                if shape != expected {
-                    return Err(Failure::error(format!(
-                        "mode {}: an input or output Jacobian is {shape:?} where {expected:?} is needed",
-                        info.name
-                    )));
-                }
-                blocks.push(dense(pattern, &values[at..at + pattern.len()]));
-                at += pattern.len();
-            }
-            let a_u = lu.solve(&blocks[0]).ok_or_else(singular)?;
-            let y_q = &blocks[1] + &blocks[2] * &exact.a_q;
-            let y_u = &blocks[3] + &blocks[2] * &a_u;
-            exact.io = Some([a_u, y_q, y_u]);
-        }
-        Ok(Some(exact))
+        let exact = crate::sim::jacobians(&mut *self.system, mode, t, &q, &u)
+            .map_err(|e| Failure::error(e.to_string()))?;
+        Ok(exact.map(|j| Linearization {
+            states: self.layout.mode_states[mode].clone(),
+            a_q: j.a,
+            io: j.io.map(|io| [io.b, io.c, io.d]),
+        }))
     }
 
     /// Central differences of every derivative and output along one known.
