@@ -439,7 +439,7 @@ fn json_form(model_name: &str, model: &LinearModel) -> Value {
             json!({ "re": e.value.re, "im": e.value.im, "natural_frequency": e.natural_frequency, "damping_ratio": e.damping_ratio })
         })
         .collect();
-    json!({
+    let mut form = json!({
         "model": model_name,
         "mode": model.mode,
         "t": model.t,
@@ -451,44 +451,50 @@ fn json_form(model_name: &str, model: &LinearModel) -> Value {
             "inputs": named(&model.inputs, &model.input_values),
             "outputs": named(&model.outputs, &model.output_values),
         },
-        "E": rows(&model.jacobians.mass),
-        "A_implicit": rows(&model.jacobians.a_implicit),
-        "B_implicit": rows(&model.io.b_implicit),
-        "A": rows(&model.jacobians.a),
-        "B": rows(&model.io.b),
-        "C": rows(&model.io.c),
-        "D": rows(&model.io.d),
         "eigenvalues": eigenvalues,
-    })
+    });
+    for b in blocks(model) {
+        form[b.name] = rows(b.matrix);
+    }
+    form
+}
+
+/// One matrix of the linear model with the names of its rows and columns.
+struct Block<'a> {
+    name: &'static str,
+    matrix: &'a DMatrix<f64>,
+    rows: &'a [String],
+    columns: &'a [String],
+}
+
+/// The matrices in the order the formats write them.
+fn blocks(model: &LinearModel) -> [Block<'_>; 7] {
+    let block = |name, matrix, rows, columns| Block {
+        name,
+        matrix,
+        rows,
+        columns,
+    };
+    let (x, u, y) = (&model.states[..], &model.inputs[..], &model.outputs[..]);
+    [
+        block("E", &model.jacobians.mass, x, x),
+        block("A_implicit", &model.jacobians.a_implicit, x, x),
+        block("B_implicit", &model.io.b_implicit, x, u),
+        block("A", &model.jacobians.a, x, x),
+        block("B", &model.io.b, x, u),
+        block("C", &model.io.c, y, x),
+        block("D", &model.io.d, y, u),
+    ]
 }
 
 /// Every entry of every matrix, one per line: `matrix,row,column,value` with the rows
 /// and columns by name.
 fn csv_form(model: &LinearModel) -> String {
     let mut s = String::from("matrix,row,column,value\n");
-    let blocks: [(&str, &DMatrix<f64>, &[String], &[String]); 7] = [
-        ("E", &model.jacobians.mass, &model.states, &model.states),
-        (
-            "A_implicit",
-            &model.jacobians.a_implicit,
-            &model.states,
-            &model.states,
-        ),
-        (
-            "B_implicit",
-            &model.io.b_implicit,
-            &model.states,
-            &model.inputs,
-        ),
-        ("A", &model.jacobians.a, &model.states, &model.states),
-        ("B", &model.io.b, &model.states, &model.inputs),
-        ("C", &model.io.c, &model.outputs, &model.states),
-        ("D", &model.io.d, &model.outputs, &model.inputs),
-    ];
-    for (name, m, row_names, column_names) in blocks {
-        for (r, row) in row_names.iter().enumerate() {
-            for (c, column) in column_names.iter().enumerate() {
-                let _ = writeln!(s, "{name},{row},{column},{:?}", m[(r, c)]);
+    for b in blocks(model) {
+        for (r, row) in b.rows.iter().enumerate() {
+            for (c, column) in b.columns.iter().enumerate() {
+                let _ = writeln!(s, "{},{row},{column},{:?}", b.name, b.matrix[(r, c)]);
             }
         }
     }
