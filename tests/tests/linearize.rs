@@ -246,3 +246,94 @@ fn the_linear_model_predicts_a_small_step_of_the_nonlinear_one() {
     }
     assert!(size > 0.0);
 }
+
+/// The driveline five seconds into its launch (stator locked, accelerating at full
+/// throttle). Its slowest mode is the vehicle, reflected onto the turbine, against the
+/// converter. With the fluid's own dynamics taken as instantaneous, the converter is
+/// its steady map: both torques are ω_p² g(ω_t/ω_p) (every steady term is quadratic in
+/// the speeds and the flow), g from the torque converter's characteristic. Two inertias
+/// are left, the engine and pump (Je + Ip) and the turbine with the vehicle reflected
+/// through the gear and final drive (It + (Jw + r_w² m_v)/(i_g i_fd)²), driven by the
+/// engine torque (slope −2 k_T (ω_p − ω_T) − c_e) and loaded by the drag (slope
+/// ρ CdA v (r_w/(i_g i_fd))²); the slower eigenvalue of that 2 × 2 system is the
+/// closed-form estimate of the full model's slowest.
+#[test]
+fn the_drivelines_slowest_mode_is_the_vehicle_against_the_converter() {
+    let mut system = with_io("driveline");
+    let driveline = model("driveline");
+    let mut plan = graphsim_core::sim::plan(&driveline, "launch", &system).unwrap();
+    plan.t_end = 5.0;
+    let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
+    let trajectory = graphsim_core::sim::simulate(&mut system, &plan.setup(&inputs)).unwrap();
+    let last = trajectory.last();
+    let names = system.output_names().to_vec();
+    let at = |name: &str| last.outputs[names.iter().position(|n| n == name).unwrap()];
+    let states: Vec<String> = system.modes()[last.mode]
+        .states
+        .iter()
+        .map(|s| s.name.clone())
+        .collect();
+    let q: Vec<f64> = states.iter().map(|s| at(s)).collect();
+    let mut u = vec![0.0; system.input_names().len()];
+    plan.inputs.evaluate(last.t, &mut u);
+    let lin = linearize(&mut system, last.mode, last.t, &q, &u).unwrap();
+    assert!(lin.mode.contains("22=locked"), "{}", lin.mode);
+    let slowest = lin.eigenvalues()[0].value;
+    assert_eq!(slowest.im, 0.0);
+
+    let p = |name: &str| parameter(&system, name);
+    let (wp, wt) = (at("omega_p"), at("omega_t"));
+    let throttle = u[system
+        .input_names()
+        .iter()
+        .position(|n| n == "throttle")
+        .unwrap()];
+    let ratio = wt / wp;
+    let h = 1e-4;
+    let mut converter = torque_converter::Simulator::default();
+    let spec = model("torque_converter").characteristic.unwrap();
+    let map = characteristic(
+        &mut converter,
+        &spec,
+        spec.input_speed,
+        &[ratio - h, ratio, ratio + h],
+    )
+    .unwrap();
+    assert_eq!(map.points.len(), 3);
+    let speed2 = map.input_speed * map.input_speed;
+    // ∂/∂ω_p and ∂/∂ω_t of ω_p² g(ω_t/ω_p), g(r) = torque(r)/speed² of the map.
+    let partials = |torque: fn(&graphsim_core::sim::CharacteristicPoint) -> f64| {
+        let g: Vec<f64> = map.points.iter().map(|pt| torque(pt) / speed2).collect();
+        let slope = (g[2] - g[0]) / (2.0 * h);
+        (2.0 * wp * g[1] - wt * slope, wp * slope)
+    };
+    let (pump_by_wp, pump_by_wt) = partials(|pt| pt.input_torque);
+    let (turbine_by_wp, turbine_by_wt) = partials(|pt| pt.output_torque);
+    let n = p("i_g") * p("i_fd");
+    let engine_inertia = p("Je") + p("Ip");
+    let turbine_inertia = p("It") + (p("Jw") + p("r_w").powi(2) * p("m_v")) / (n * n);
+    let engine_slope = -2.0 * p("k_T") * throttle * (wp - p("omega_T")) - p("c_e");
+    let v = wt * p("r_w") / n;
+    let drag_slope = p("rho_air") * p("CdA") * v * (p("r_w") / n).powi(2);
+    // J_p ω_p' = T_e − τ_in(ω_p, ω_t), J_t ω_t' = −τ_out(ω_p, ω_t) − load(ω_t).
+    let two = DMatrix::from_row_slice(
+        2,
+        2,
+        &[
+            (engine_slope - pump_by_wp) / engine_inertia,
+            -pump_by_wt / engine_inertia,
+            -turbine_by_wp / turbine_inertia,
+            (-turbine_by_wt - drag_slope) / turbine_inertia,
+        ],
+    );
+    let estimate = two
+        .complex_eigenvalues()
+        .iter()
+        .map(|e| e.re)
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        (slowest.re - estimate).abs() <= 0.05 * estimate.abs(),
+        "slowest eigenvalue {} against the two-inertia estimate {estimate}",
+        slowest.re
+    );
+}
