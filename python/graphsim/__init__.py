@@ -344,10 +344,13 @@ def _input_value(name: str, value: Any) -> Any:
         if len(value) != 2:
             raise SettingError(f"inputs[{name!r}]: a table is a (times, values) pair")
         times, values = value
-        return (
-            np.ascontiguousarray(times, dtype=np.float64),
-            np.ascontiguousarray(values, dtype=np.float64),
-        )
+        try:
+            return (
+                np.ascontiguousarray(times, dtype=np.float64),
+                np.ascontiguousarray(values, dtype=np.float64),
+            )
+        except (TypeError, ValueError) as e:
+            raise SettingError(f"inputs[{name!r}]: a table's times and values must be numbers ({e})") from None
     return value
 
 

@@ -176,9 +176,15 @@ fn input_overrides(
         } else if let Ok(pair) = value.cast::<PyTuple>()
             && pair.len() == 2
         {
-            let times: PyReadonlyArray1<f64> = pair.get_item(0)?.extract()?;
-            let values: PyReadonlyArray1<f64> = pair.get_item(1)?.extract()?;
-            table(&name, times.as_array().to_vec(), values.as_array().to_vec())?
+            let column = |k: usize| -> PyResult<Vec<f64>> {
+                let array: PyReadonlyArray1<f64> = pair.get_item(k)?.extract().map_err(|_| {
+                    setting_error(&format!(
+                        "inputs['{name}']: a table's times and values must each be one-dimensional sequences of numbers"
+                    ))
+                })?;
+                Ok(array.as_array().to_vec())
+            };
+            table(&name, column(0)?, column(1)?)?
         } else if value.is_callable() {
             callable(&name, value.clone().unbind(), raised)
         } else {
