@@ -82,6 +82,31 @@ pub fn parse_builtin(builtin: &BuiltinModel) -> graphsim_core::Loaded {
     )
 }
 
+/// Reads `name` as a file if one exists there, else as a built-in model's name (what the
+/// CLI and the Python package accept for a model); the error of neither says which
+/// built-in models there are, and the nearest.
+pub fn load_model(name: &str) -> graphsim_core::Loaded {
+    let path = std::path::Path::new(name);
+    if path.exists() {
+        return graphsim_core::read_model_file(path);
+    }
+    if let Some(builtin) = builtin_model(name) {
+        return parse_builtin(builtin);
+    }
+    let mut loaded = graphsim_core::read_model_file(path);
+    if let Some(d) = loaded.diagnostics.first_mut() {
+        let names: Vec<&str> = BUILTIN_MODELS.iter().map(|m| m.name).collect();
+        let nearest = graphsim_core::closest(name, names.iter().copied())
+            .map(|s| format!("; did you mean `{s}`?"))
+            .unwrap_or_default();
+        d.help = Some(format!(
+            "give a model file's path, or a built-in model: {}{nearest}",
+            names.join(", ")
+        ));
+    }
+    loaded
+}
+
 /// The built-in model `model` is, if it is exactly one of them (read from the same text).
 pub fn builtin_for(model: &graphsim_core::Model) -> Option<&'static BuiltinModel> {
     let builtin = BUILTIN_MODELS.iter().find(|b| b.name == model.name)?;

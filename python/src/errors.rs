@@ -3,9 +3,9 @@
 //! `.diagnostics`, never a Rust panic's text.
 
 use graphsim_core::sim::{NameKind, PlanError, RunError, SimError};
-use graphsim_core::{Diagnostic, Severity, SourceMap};
+use graphsim_core::{Diagnostic, SourceMap};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::PyDict;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// An exception class of `graphsim._errors` called with a message and keyword
@@ -27,36 +27,6 @@ fn raise(
     })
 }
 
-fn diagnostic_dict<'py>(
-    py: Python<'py>,
-    d: &Diagnostic,
-    source: Option<&SourceMap>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let out = PyDict::new(py);
-    let location = source.and_then(|s| s.locate(d));
-    out.set_item("code", d.code)?;
-    out.set_item(
-        "severity",
-        if d.severity == Severity::Error {
-            "error"
-        } else {
-            "warning"
-        },
-    )?;
-    out.set_item("message", &d.message)?;
-    out.set_item(
-        "file",
-        source
-            .map(|s| s.file.display().to_string())
-            .filter(|f| !f.is_empty()),
-    )?;
-    out.set_item("line", location.as_ref().map(|l| l.line))?;
-    out.set_item("column", location.as_ref().map(|l| l.column))?;
-    out.set_item("edges", &d.edges)?;
-    out.set_item("help", &d.help)?;
-    Ok(out)
-}
-
 /// `graphsim.ModelError`: the model does not read, check or derive. The message lists
 /// the diagnostics as the CLI renders them (file:line:column, the line, a caret).
 pub fn model_error(message: &str, diagnostics: &[Diagnostic], source: Option<&SourceMap>) -> PyErr {
@@ -66,13 +36,16 @@ pub fn model_error(message: &str, diagnostics: &[Diagnostic], source: Option<&So
     } else {
         format!("{message}\n{}", rendered.trim_end())
     };
+    // The same fields as `graphsim check --json` gives each diagnostic.
+    let none = SourceMap::default();
+    let listed: Vec<serde_json::Value> = diagnostics
+        .iter()
+        .map(|d| graphsim_core::check::diagnostic_json(d, source.unwrap_or(&none)))
+        .collect();
+    let text = serde_json::Value::Array(listed).to_string();
     raise("ModelError", &full, |kwargs| {
-        let py = kwargs.py();
-        let list = PyList::empty(py);
-        for d in diagnostics {
-            list.append(diagnostic_dict(py, d, source)?)?;
-        }
-        kwargs.set_item("diagnostics", list)
+        let parsed = kwargs.py().import("json")?.call_method1("loads", (text,))?;
+        kwargs.set_item("diagnostics", parsed)
     })
 }
 

@@ -5,8 +5,8 @@
 use crate::errors::{self, model_error};
 use graphsim_core::equations::Equations;
 use graphsim_core::sim::{HybridSystem, InterpretedSystem};
-use graphsim_core::{Diagnostic, Model, SourceMap};
-use graphsim_generated::{BUILTIN_MODELS, BuiltinModel, builtin_for, builtin_model};
+use graphsim_core::{Graph, Model, SourceMap};
+use graphsim_generated::{BuiltinModel, builtin_for, builtin_model};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use std::collections::HashMap;
@@ -84,41 +84,19 @@ fn cache_key(model: &Model) -> String {
 
 /// Reads and checks a model the way the CLI does: a file if one is there, else a
 /// built-in model's name.
-fn read_checked(name: &str) -> PyResult<(Model, SourceMap)> {
-    let path = Path::new(name);
-    let loaded = if path.exists() {
-        graphsim_core::read_model_file(path)
-    } else if let Some(builtin) = builtin_model(name) {
-        graphsim_generated::parse_builtin(builtin)
-    } else {
-        let names: Vec<&str> = BUILTIN_MODELS.iter().map(|m| m.name).collect();
-        let suggestion = graphsim_core::closest(name, names.iter().copied())
-            .map(|s| format!("; did you mean `{s}`?"))
-            .unwrap_or_default();
-        let message = format!(
-            "`{name}` is neither a model file nor a built-in model; the built-in models are {}{suggestion}",
-            names.join(", ")
-        );
-        return Err(model_error(&message, &[], None));
-    };
-    let mut diagnostics = loaded.diagnostics;
-    let report = loaded.model.as_ref().map(graphsim_core::check);
-    if let Some(report) = &report {
-        diagnostics.extend(report.diagnostics.iter().cloned());
-    }
-    match (loaded.model, report) {
-        (Some(model), Some(report))
-            if report.graph.is_some() && !diagnostics.iter().any(Diagnostic::is_error) =>
-        {
-            Ok((model, loaded.source))
-        }
-        _ => {
+fn read_checked(name: &str) -> PyResult<(Graph, SourceMap)> {
+    let loaded = graphsim_generated::load_model(name);
+    let (graph, diagnostics) = loaded.checked();
+    let source = loaded.source;
+    match graph {
+        Some(graph) => Ok((graph, source)),
+        None => {
             let errors = diagnostics.iter().filter(|d| d.is_error()).count();
             let message = format!(
                 "{}: {errors} error(s); the model is not valid",
-                loaded.source.file.display()
+                source.file.display()
             );
-            Err(model_error(&message, &diagnostics, Some(&loaded.source)))
+            Err(model_error(&message, &diagnostics, Some(&source)))
         }
     }
 }
@@ -126,12 +104,12 @@ fn read_checked(name: &str) -> PyResult<(Model, SourceMap)> {
 /// Derives a model's equations (symbolica, behind graphsim's machine-wide lock), or takes
 /// them from this process's earlier derivation of the same model.
 fn derived(
-    model: &Model,
+    graph: &Graph,
     source: &SourceMap,
     lock_timeout: Option<f64>,
     py: Python<'_>,
 ) -> PyResult<Arc<Interpreted>> {
-    let key = cache_key(model);
+    let key = cache_key(graph.model());
     if let Some(found) = DERIVED
         .lock()
         .unwrap_or_else(|e| e.into_inner())
@@ -153,12 +131,8 @@ fn derived(
         options.timeout = Some(std::time::Duration::from_secs_f64(seconds));
     }
     graphsim_symbolic::set_lock_options(options);
-    let report = graphsim_core::check(model);
-    let graph = report
-        .graph
-        .ok_or_else(|| model_error("the model is not valid", &report.diagnostics, Some(source)))?;
     let derived = py.detach(|| {
-        let derived = graphsim_symbolic::derive(&graph);
+        let derived = graphsim_symbolic::derive(graph);
         // Simulating needs no symbolica: let another process derive meanwhile.
         graphsim_symbolic::release();
         derived
@@ -186,7 +160,8 @@ pub fn load(
     interpreted: bool,
     lock_timeout: Option<f64>,
 ) -> PyResult<NativeModel> {
-    let (model, source_map) = read_checked(name_or_path)?;
+    let (graph, source_map) = read_checked(name_or_path)?;
+    let model = graph.model().clone();
     if !interpreted && let Some(builtin) = builtin_for(&model) {
         return Ok(NativeModel {
             model: Arc::new(model),
@@ -195,7 +170,7 @@ pub fn load(
             source_map: Arc::new(source_map),
         });
     }
-    let entry = derived(&model, &source_map, lock_timeout, py)?;
+    let entry = derived(&graph, &source_map, lock_timeout, py)?;
     Ok(NativeModel {
         model: Arc::new(model),
         source: Source::Interpreted(entry),

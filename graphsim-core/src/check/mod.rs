@@ -14,7 +14,7 @@ mod report_json;
 mod structure;
 mod suggest;
 
-pub use report_json::report_json;
+pub use report_json::{diagnostic_json, report_json};
 pub use suggest::closest;
 pub(crate) use suggest::did_you_mean;
 

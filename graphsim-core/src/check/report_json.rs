@@ -4,24 +4,28 @@
 use crate::{Diagnostic, Graph, Severity, SourceMap, VariableKind};
 use serde_json::{Value, json};
 
+/// One diagnostic with its file (null where the text came from no file), line and column.
+pub fn diagnostic_json(d: &Diagnostic, source: &SourceMap) -> Value {
+    let location = source.locate(d);
+    let file = source.file.display().to_string();
+    json!({
+        "severity": if d.severity == Severity::Error { "error" } else { "warning" },
+        "code": d.code,
+        "message": d.message,
+        "edges": d.edges,
+        "file": (!file.is_empty()).then_some(file),
+        "line": location.as_ref().map(|l| l.line),
+        "column": location.as_ref().map(|l| l.column),
+        "help": d.help,
+    })
+}
+
 /// The diagnostics with their file, line and column, and, for a valid model (`graph`),
 /// its nodes, edges, tree, matrices, states and modes.
 pub fn report_json(graph: Option<&Graph>, diagnostics: &[Diagnostic], source: &SourceMap) -> Value {
     let diagnostics: Vec<Value> = diagnostics
         .iter()
-        .map(|d| {
-            let location = source.locate(d);
-            json!({
-                "severity": if d.severity == Severity::Error { "error" } else { "warning" },
-                "code": d.code,
-                "message": d.message,
-                "edges": d.edges,
-                "file": source.file.display().to_string(),
-                "line": location.as_ref().map(|l| l.line),
-                "column": location.as_ref().map(|l| l.column),
-                "help": d.help,
-            })
-        })
+        .map(|d| diagnostic_json(d, source))
         .collect();
     let Some(graph) = graph else {
         return json!({ "valid": false, "diagnostics": diagnostics });

@@ -37,6 +37,25 @@ pub struct Loaded {
     pub files: Vec<PathBuf>,
 }
 
+impl Loaded {
+    /// The model checked: its graph when it is valid, and every diagnostic of reading and
+    /// checking (a model whose reading failed is not checked).
+    pub fn checked(&self) -> (Option<crate::Graph>, Vec<Diagnostic>) {
+        let mut diagnostics = self.diagnostics.clone();
+        let Some(model) = self
+            .model
+            .as_ref()
+            .filter(|_| !diagnostics.iter().any(Diagnostic::is_error))
+        else {
+            return (None, diagnostics);
+        };
+        let report = crate::check(model);
+        diagnostics.extend(report.diagnostics);
+        let valid = !diagnostics.iter().any(Diagnostic::is_error);
+        (report.graph.filter(|_| valid), diagnostics)
+    }
+}
+
 /// Reads a whole file, refusing one larger than the `file_bytes` limit before reading
 /// more than that (a device or a growing file ends at the limit too).
 pub fn read_bounded(path: &Path) -> std::io::Result<Vec<u8>> {

@@ -79,25 +79,14 @@ pub fn parse_saved_equations(
             file.format, file.version
         )));
     }
-    let loaded = super::parse_model(Path::new(origin), &file.model);
-    let mut diagnostics = loaded.diagnostics;
-    let report = loaded.model.as_ref().map(crate::check);
-    if let Some(report) = &report {
-        diagnostics.extend(report.diagnostics.iter().cloned());
-    }
-    let model = match (loaded.model, report) {
-        (Some(model), Some(report))
-            if report.graph.is_some() && !diagnostics.iter().any(Diagnostic::is_error) =>
-        {
-            model
-        }
-        _ => {
-            return Err(SavedEquationsError::Model {
-                path: origin.to_owned(),
-                diagnostics,
-            });
-        }
+    let (graph, diagnostics) = super::parse_model(Path::new(origin), &file.model).checked();
+    let Some(graph) = graph else {
+        return Err(SavedEquationsError::Model {
+            path: origin.to_owned(),
+            diagnostics,
+        });
     };
+    let model = graph.model().clone();
     let mismatch = |reason: String| SavedEquationsError::Mismatch {
         path: origin.to_owned(),
         reason,

@@ -170,6 +170,23 @@ pub struct Eigenvalue {
     pub damping_ratio: f64,
 }
 
+/// The named outputs at a point (`HybridSystem::outputs` writes the mode's guards after
+/// them).
+pub fn named_outputs(
+    system: &mut dyn HybridSystem,
+    mode: usize,
+    t: f64,
+    q: &[f64],
+    qdot: &[f64],
+    u: &[f64],
+) -> Result<Vec<f64>, SystemError> {
+    let named = system.output_names().len();
+    let mut outputs = vec![0.0; named + system.modes()[mode].guards.len()];
+    system.outputs(mode, t, q, qdot, u, &mut outputs)?;
+    outputs.truncate(named);
+    Ok(outputs)
+}
+
 /// The linear model of `mode` at `(t, q, u)`; the system must have the input and
 /// output Jacobians.
 pub fn linearize(
@@ -187,11 +204,7 @@ pub fn linearize(
         .ok_or_else(|| LinearError::NoIoJacobians {
             mode: info.name.clone(),
         })?;
-    // The outputs, then the mode's guards, as `HybridSystem::outputs` writes them.
-    let named = system.output_names().len();
-    let mut outputs = vec![0.0; named + info.guards.len()];
-    system.outputs(mode, t, q, &jacobians.rates, u, &mut outputs)?;
-    outputs.truncate(named);
+    let outputs = named_outputs(system, mode, t, q, &jacobians.rates, u)?;
     Ok(LinearModel {
         mode: info.name.clone(),
         t,

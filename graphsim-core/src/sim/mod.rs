@@ -29,7 +29,9 @@ mod trajectory;
 
 pub use integrator::{RunSetup, Settings, StopRule, simulate};
 pub use interpreted::{InterpretedSystem, UnknownParameter};
-pub use linear::{Eigenvalue, IoBlocks, Jacobians, LinearError, LinearModel, jacobians, linearize};
+pub use linear::{
+    Eigenvalue, IoBlocks, Jacobians, LinearError, LinearModel, jacobians, linearize, named_outputs,
+};
 pub use method::Method;
 pub use plan::{InputPlan, Plan, PlanError, find_scenario, plan};
 pub use run::{
@@ -44,7 +46,7 @@ pub use steady::{
     characteristic, solve_steady,
 };
 pub use summary::RunSummary;
-pub use switching::MAX_SWITCHES_AT_ONE_TIME;
+pub use switching::{MAX_SWITCHES_AT_ONE_TIME, state_by_name};
 pub use system::{
     GuardInfo, HybridSystem, ImplicitSystem, InputOutputJacobians, ModeInfo,
     ParameterSensitivities, Pattern, SwitchPoint, SystemError, TimeFunction, array, array_mut,

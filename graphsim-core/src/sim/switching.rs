@@ -132,7 +132,7 @@ pub(crate) fn switch_target(
 
 /// The state of mode `target`, each by name from the outputs at a switch (a state the
 /// old mode held fixed comes out at its fixed value).
-pub(crate) fn state_by_name(
+pub fn state_by_name(
     target: &ModeInfo,
     output_names: &[String],
     outputs: &[f64],

@@ -1,28 +1,7 @@
 //! Finding the model a command names: a file path, or the name of a built-in model.
 
-use graphsim_core::{Loaded, read_model_file};
-use graphsim_generated::{BUILTIN_MODELS, builtin_model};
+use graphsim_generated::{BUILTIN_MODELS, builtin_model, load_model};
 use std::path::Path;
-
-/// Reads `name` as a file if one exists there, else as a built-in model's name.
-pub fn load_model(name: &str) -> Loaded {
-    let path = Path::new(name);
-    if path.exists() {
-        return read_model_file(path);
-    }
-    if let Some(builtin) = builtin_model(name) {
-        return graphsim_generated::parse_builtin(builtin);
-    }
-    let mut loaded = read_model_file(path);
-    if let Some(d) = loaded.diagnostics.first_mut() {
-        let names: Vec<&str> = BUILTIN_MODELS.iter().map(|m| m.name).collect();
-        d.help = Some(format!(
-            "give a model file's path, or a built-in model: {}",
-            names.join(", ")
-        ));
-    }
-    loaded
-}
 
 /// A model read and checked: where it came from, its graph when valid, and every
 /// diagnostic of reading and checking.
@@ -54,15 +33,7 @@ pub fn read_and_check(name: &str) -> Checked {
         files = shipped_files(model);
     }
     crate::output::protect(&files);
-    let mut diagnostics = loaded.diagnostics;
-    let graph = match &loaded.model {
-        Some(model) if !diagnostics.iter().any(graphsim_core::Diagnostic::is_error) => {
-            let report = graphsim_core::check(model);
-            diagnostics.extend(report.diagnostics);
-            report.graph
-        }
-        _ => None,
-    };
+    let (graph, diagnostics) = loaded.checked();
     Checked {
         source: loaded.source,
         graph,

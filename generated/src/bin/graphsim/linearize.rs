@@ -6,7 +6,10 @@ use crate::characteristic::grid;
 use crate::input::{ModelInput, SystemSource, load_checked};
 use crate::output::{check_out_and_plot, write_file, write_or_print};
 use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL, out};
-use graphsim_core::sim::{HybridSystem, LinearModel, characteristic, linearize, plan, simulate};
+use graphsim_core::sim::{
+    HybridSystem, LinearModel, characteristic, linearize, named_outputs, plan, simulate,
+    state_by_name,
+};
 use nalgebra::{Complex, DMatrix};
 use serde_json::{Map, Value, json};
 use std::fmt::Write as _;
@@ -163,50 +166,27 @@ fn mode_named(system: &dyn HybridSystem, name: &str) -> Result<usize, ExitCode> 
 /// switch carries it: a clutch's held speed is the output that says it is 0).
 fn in_mode(system: &mut dyn HybridSystem, point: Point, name: &str) -> Result<Point, ExitCode> {
     let target = mode_named(system, name)?;
-    let outputs = outputs_at(system, &point).map_err(|e| bad(format!("--mode {name}: {e}")))?;
-    let names = system.output_names();
-    let state = system.modes()[target]
-        .states
-        .iter()
-        .map(|s| {
-            names
-                .iter()
-                .position(|n| *n == s.name)
-                .map(|k| outputs[k])
-                .ok_or_else(|| {
-                    bad(format!(
-                        "--mode {name}: its state {} is not among the outputs",
-                        s.name
-                    ))
-                })
+    let mut rates = vec![0.0; point.state.len()];
+    let outputs = system
+        .rate(point.mode, point.t, &point.state, &point.inputs, &mut rates)
+        .and_then(|()| {
+            named_outputs(
+                system,
+                point.mode,
+                point.t,
+                &point.state,
+                &rates,
+                &point.inputs,
+            )
         })
-        .collect::<Result<Vec<f64>, ExitCode>>()?;
+        .map_err(|e| bad(format!("--mode {name}: {e}")))?;
+    let state = state_by_name(&system.modes()[target], system.output_names(), &outputs)
+        .map_err(|e| bad(format!("--mode {name}: {e}")))?;
     Ok(Point {
         mode: target,
         state,
         ..point
     })
-}
-
-/// The outputs at a point of its own mode.
-fn outputs_at(
-    system: &mut dyn HybridSystem,
-    point: &Point,
-) -> Result<Vec<f64>, graphsim_core::sim::SystemError> {
-    let mut rates = vec![0.0; point.state.len()];
-    system.rate(point.mode, point.t, &point.state, &point.inputs, &mut rates)?;
-    let named = system.output_names().len();
-    let mut outputs = vec![0.0; named + system.modes()[point.mode].guards.len()];
-    system.outputs(
-        point.mode,
-        point.t,
-        &point.state,
-        &rates,
-        &point.inputs,
-        &mut outputs,
-    )?;
-    outputs.truncate(named);
-    Ok(outputs)
 }
 
 /// The state and inputs of a scenario's run at `time` (the run stopped there).
@@ -236,18 +216,12 @@ fn point_of_run(
             last.t
         )));
     }
-    let names = system.output_names();
-    let state = system.modes()[last.mode]
-        .states
-        .iter()
-        .map(|s| {
-            names
-                .iter()
-                .position(|n| *n == s.name)
-                .map(|k| last.outputs[k])
-        })
-        .collect::<Option<Vec<f64>>>()
-        .ok_or_else(|| bad("a state of the mode is not among the outputs".to_owned()))?;
+    let state = state_by_name(
+        &system.modes()[last.mode],
+        system.output_names(),
+        &last.outputs,
+    )
+    .map_err(|e| bad(e.to_string()))?;
     let mut u = vec![0.0; system.input_names().len()];
     plan.inputs.evaluate(last.t, &mut u);
     Ok(Point {
