@@ -239,3 +239,48 @@ fn json_for_an_invalid_model_lists_the_diagnostics() {
     );
     assert_eq!(d["edges"][0], "1");
 }
+
+#[test]
+fn strict_units_turns_a_dimension_mismatch_into_an_error() {
+    let text = std::fs::read_to_string(common::root().join("models/rotational_msd.toml"))
+        .expect("the shipped model")
+        .replacen(r#"unit = "kg*m^2""#, r#"unit = "kg""#, 1);
+    let dir = scratch("strict-units");
+    let path = dir.join("disk.toml");
+    std::fs::write(&path, &text).expect("written");
+    let path = path.to_str().expect("a UTF-8 path");
+    let lenient = run(&["check", path]);
+    let stderr = String::from_utf8_lossy(&lenient.stderr);
+    assert!(lenient.status.success(), "{stderr}");
+    assert!(stderr.contains("warning[unit-mismatch]"), "{stderr}");
+    let strict = run(&["check", "--strict-units", path]);
+    let stderr = String::from_utf8_lossy(&strict.stderr);
+    assert_eq!(strict.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("error[unit-mismatch]"), "{stderr}");
+    let line = text
+        .lines()
+        .position(|l| l == r#"value = "I""#)
+        .map(|i| i + 1);
+    assert!(
+        stderr.contains(&format!("disk.toml:{}:", line.unwrap_or(0))),
+        "{stderr}"
+    );
+    // A command that runs the model refuses it too, before anything is derived.
+    let simulate = run(&["simulate", path, "--strict-units", "--scenario", "step"]);
+    assert_eq!(simulate.status.code(), Some(2));
+}
+
+#[test]
+fn every_shipped_model_passes_strict_units() {
+    for name in [
+        "torque_converter",
+        "driveline",
+        "rotational_msd",
+        "rlc_network",
+    ] {
+        let out = run(&["check", name, "--strict-units"]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{name}: {stderr}");
+        assert!(!stderr.contains("warning"), "{name}: {stderr}");
+    }
+}

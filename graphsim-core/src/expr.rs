@@ -49,6 +49,47 @@ const MAX_LITERAL: usize = 64;
 /// [`crate::Limits`], the range of each number, and the exponents of powers
 /// ([`MAX_POWER`], [`MAX_CONSTANT_POWER`]).
 pub fn names(text: &str) -> Result<Vec<NameUse>, SyntaxError> {
+    parse(text).map(|parsed| parsed.names)
+}
+
+/// An expression read into its tree, with every name it uses. The same checks as
+/// [`names`] hold for it.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct Parsed {
+    pub tree: Node,
+    pub names: Vec<NameUse>,
+}
+
+/// One subexpression: where it starts in the text, its value where it is a constant (no
+/// names in it), and its form. Sums and products are flat lists, so a long chain such as
+/// `a + b + c + ...` is one node and the tree is no deeper than the text's nesting, which
+/// [`crate::Limits`] bounds.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct Node {
+    pub offset: usize,
+    pub constant: Option<f64>,
+    pub form: Form,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum Form {
+    Number,
+    Name(String),
+    Negate(Box<Node>),
+    /// Terms, each subtracted (`true`) or added.
+    Sum(Vec<(bool, Node)>),
+    /// Factors, each a divisor (`true`) or a multiplier.
+    Product(Vec<(bool, Node)>),
+    Power(Box<Node>, Box<Node>),
+    /// One of [`FUNCTIONS`] applied to its argument.
+    Call(&'static str, Box<Node>),
+}
+
+/// Reads `text` into its tree; see [`names`] for what is checked.
+pub fn parse(text: &str) -> Result<Parsed, SyntaxError> {
     let limits = crate::Limits::current();
     if let Err(over) = limits.check(
         "expression_bytes",
@@ -69,14 +110,17 @@ pub fn names(text: &str) -> Result<Vec<NameUse>, SyntaxError> {
         depth: 0,
         max_depth: limits.expression_depth,
     };
-    parser.expression()?;
+    let tree = parser.expression()?;
     if let Some(token) = parser.peek() {
         return Err(SyntaxError {
             offset: token.offset,
             message: format!("unexpected `{}` after a complete expression", token.text),
         });
     }
-    Ok(parser.names)
+    Ok(Parsed {
+        tree,
+        names: parser.names,
+    })
 }
 
 /// A comparison `lhs op rhs`, as used by stop conditions and guards.
@@ -319,9 +363,6 @@ struct Parser<'t, 'a> {
     max_depth: usize,
 }
 
-/// A parsed subexpression: its value where it is a constant (no names in it).
-type Parsed = Option<f64>;
-
 impl<'a> Parser<'_, 'a> {
     fn peek(&self) -> Option<&Token<'a>> {
         self.tokens.get(self.pos)
@@ -353,8 +394,8 @@ impl<'a> Parser<'_, 'a> {
     /// stack overflow.
     fn deeper(
         &mut self,
-        step: impl FnOnce(&mut Self) -> Result<Parsed, SyntaxError>,
-    ) -> Result<Parsed, SyntaxError> {
+        step: impl FnOnce(&mut Self) -> Result<Node, SyntaxError>,
+    ) -> Result<Node, SyntaxError> {
         if self.depth >= self.max_depth {
             return Err(SyntaxError {
                 offset: self.offset(),
@@ -370,36 +411,48 @@ impl<'a> Parser<'_, 'a> {
         parsed
     }
 
-    fn expression(&mut self) -> Result<Parsed, SyntaxError> {
+    fn expression(&mut self) -> Result<Node, SyntaxError> {
         self.deeper(|p| {
-            let mut value = p.term()?;
+            let first = p.term()?;
+            let mut terms = vec![(false, first)];
             while let Some(op) = p.peek().filter(|_| p.at_operator(&["+", "-"])) {
                 let minus = op.text == "-";
                 p.pos += 1;
-                let right = p.term()?;
-                value = constant(value, right, |a, b| if minus { a - b } else { a + b });
+                terms.push((minus, p.term()?));
             }
-            Ok(value)
+            Ok(Node::chain(terms, Form::Sum, |acc, minus, x| {
+                if minus { acc - x } else { acc + x }
+            }))
         })
     }
 
-    fn term(&mut self) -> Result<Parsed, SyntaxError> {
-        let mut value = self.unary()?;
+    fn term(&mut self) -> Result<Node, SyntaxError> {
+        let first = self.unary()?;
+        let mut factors = vec![(false, first)];
         while let Some(op) = self.peek().filter(|_| self.at_operator(&["*", "/"])) {
             let divide = op.text == "/";
             self.pos += 1;
-            let right = self.unary()?;
-            value = constant(value, right, |a, b| if divide { a / b } else { a * b });
+            factors.push((divide, self.unary()?));
         }
-        Ok(value)
+        Ok(Node::chain(factors, Form::Product, |acc, divide, x| {
+            if divide { acc / x } else { acc * x }
+        }))
     }
 
-    fn unary(&mut self) -> Result<Parsed, SyntaxError> {
+    fn unary(&mut self) -> Result<Node, SyntaxError> {
         if self.at_operator(&["+", "-"]) {
+            let offset = self.offset();
             let minus = self.peek().is_some_and(|t| t.text == "-");
             self.pos += 1;
-            let value = self.deeper(Self::unary)?;
-            return Ok(value.map(|v| if minus { -v } else { v }));
+            let operand = self.deeper(Self::unary)?;
+            if !minus {
+                return Ok(operand);
+            }
+            return Ok(Node {
+                offset,
+                constant: operand.constant.map(|v| -v),
+                form: Form::Negate(Box::new(operand)),
+            });
         }
         let base = self.atom()?;
         if !self.at_operator(&["^"]) {
@@ -412,10 +465,24 @@ impl<'a> Parser<'_, 'a> {
     }
 
     /// `base^exponent`, with the exponent's size checked where it is a constant.
-    fn power(&self, base: Parsed, exponent: Parsed, at: usize) -> Result<Parsed, SyntaxError> {
-        let Some(e) = exponent else {
-            return Ok(None);
+    fn power(&self, base: Node, exponent: Node, at: usize) -> Result<Node, SyntaxError> {
+        let value = match exponent.constant {
+            Some(e) => self.constant_power(base.constant, e, at)?,
+            None => None,
         };
+        Ok(Node {
+            offset: base.offset,
+            constant: value,
+            form: Form::Power(Box::new(base), Box::new(exponent)),
+        })
+    }
+
+    fn constant_power(
+        &self,
+        base: Option<f64>,
+        e: f64,
+        at: usize,
+    ) -> Result<Option<f64>, SyntaxError> {
         let limit = if base.is_some() {
             MAX_CONSTANT_POWER
         } else {
@@ -446,14 +513,18 @@ impl<'a> Parser<'_, 'a> {
         }
     }
 
-    fn atom(&mut self) -> Result<Parsed, SyntaxError> {
+    fn atom(&mut self) -> Result<Node, SyntaxError> {
         let Some(token) = self.peek().cloned() else {
             return Err(self.error_here("a number, a name or `(`"));
         };
         match token.kind {
             TokenKind::Number => {
                 self.pos += 1;
-                number(&token).map(Some)
+                Ok(Node {
+                    offset: token.offset,
+                    constant: Some(number(&token)?),
+                    form: Form::Number,
+                })
             }
             TokenKind::Open => {
                 self.pos += 1;
@@ -466,7 +537,7 @@ impl<'a> Parser<'_, 'a> {
         }
     }
 
-    fn name_or_call(&mut self, token: &Token<'a>) -> Result<Parsed, SyntaxError> {
+    fn name_or_call(&mut self, token: &Token<'a>) -> Result<Node, SyntaxError> {
         self.pos += 1;
         let is_call = self.peek().is_some_and(|t| t.kind == TokenKind::Open);
         if !is_call {
@@ -483,9 +554,13 @@ impl<'a> Parser<'_, 'a> {
                 name: token.text.to_owned(),
                 offset: token.offset,
             });
-            return Ok(None);
+            return Ok(Node {
+                offset: token.offset,
+                constant: None,
+                form: Form::Name(token.text.to_owned()),
+            });
         }
-        if !FUNCTIONS.contains(&token.text) {
+        let Some(&function) = FUNCTIONS.iter().find(|&&f| f == token.text) else {
             return Err(SyntaxError {
                 offset: token.offset,
                 message: format!(
@@ -494,9 +569,9 @@ impl<'a> Parser<'_, 'a> {
                     FUNCTIONS.join(", ")
                 ),
             });
-        }
+        };
         self.pos += 1;
-        self.expression()?;
+        let argument = self.expression()?;
         if self.peek().is_some_and(|t| t.kind == TokenKind::Comma) {
             return Err(SyntaxError {
                 offset: self.tokens[self.pos].offset,
@@ -506,7 +581,11 @@ impl<'a> Parser<'_, 'a> {
         self.close()?;
         // A function of a constant is a constant, but its value is symbolica's to
         // compute; nothing here needs it.
-        Ok(None)
+        Ok(Node {
+            offset: token.offset,
+            constant: None,
+            form: Form::Call(function, Box::new(argument)),
+        })
     }
 
     fn close(&mut self) -> Result<(), SyntaxError> {
@@ -519,9 +598,29 @@ impl<'a> Parser<'_, 'a> {
     }
 }
 
-/// `a op b` where both are constants.
-fn constant(a: Parsed, b: Parsed, op: impl FnOnce(f64, f64) -> f64) -> Parsed {
-    a.zip(b).map(|(a, b)| op(a, b))
+impl Node {
+    /// One operand alone, or the sum or product `form` of several, folded by `apply`
+    /// where every operand is a constant.
+    fn chain(
+        mut operands: Vec<(bool, Node)>,
+        form: fn(Vec<(bool, Node)>) -> Form,
+        apply: fn(f64, bool, f64) -> f64,
+    ) -> Node {
+        if let [(false, _)] = operands.as_slice() {
+            return operands.swap_remove(0).1;
+        }
+        let constant = operands
+            .iter()
+            .try_fold(None, |acc: Option<f64>, (flag, node)| {
+                let x = node.constant?;
+                Some(Some(acc.map_or(x, |a| apply(a, *flag, x))))
+            });
+        Node {
+            offset: operands[0].1.offset,
+            constant: constant.flatten(),
+            form: form(operands),
+        }
+    }
 }
 
 /// A number literal's value; one too long or out of range is an error.

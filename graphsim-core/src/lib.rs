@@ -23,6 +23,7 @@ pub mod model;
 pub mod sim;
 pub mod states;
 pub mod tree;
+pub mod units;
 
 pub use check::{Report, can_name_a_parameter, check, closest, is_safe_model_name};
 pub use diagnostic::{Diagnostic, Location, Place, Severity, SourceMap};

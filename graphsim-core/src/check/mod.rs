@@ -13,6 +13,9 @@ pub use scope::can_name_a_parameter;
 mod report_json;
 mod structure;
 mod suggest;
+mod units;
+
+pub use units::{UNIT_CODES, strict_units};
 
 pub use report_json::{diagnostic_json, report_json};
 pub use suggest::closest;
@@ -97,6 +100,7 @@ pub fn check(model: &Model) -> Report {
     c.expressions(&kinds);
     c.scenarios(&kinds);
     c.characteristic();
+    c.units(&kinds);
     let graph = if structure_ok {
         let kinds: Vec<EdgeKind> = kinds.into_iter().flatten().collect();
         let (graph, found) = Graph::build(

@@ -52,12 +52,19 @@ impl Reader<'_> {
     /// The span of a string value `text` written inside `outer` (a table's span), so that
     /// an expression inside a flexible table can still be pointed at exactly.
     fn string_inside(&self, outer: &Range<usize>, text: &str) -> Range<usize> {
-        let region = self.source.text.get(outer.clone()).unwrap_or("");
-        for quote in ['"', '\''] {
-            let needle = format!("{quote}{text}{quote}");
-            if let Some(at) = region.find(&needle) {
-                let start = outer.start + at;
-                return start..start + needle.len();
+        // A table written under its own `[header]` spans only the header: its entries
+        // follow it, so the first match after the header's start is the entry's.
+        let regions = [
+            self.source.text.get(outer.clone()),
+            self.source.text.get(outer.start..),
+        ];
+        for region in regions.into_iter().flatten() {
+            for quote in ['"', '\''] {
+                let needle = format!("{quote}{text}{quote}");
+                if let Some(at) = region.find(&needle) {
+                    let start = outer.start + at;
+                    return start..start + needle.len();
+                }
             }
         }
         outer.clone()

@@ -21,6 +21,13 @@ impl Checked {
     }
 }
 
+/// Whether unit diagnostics are errors (`--strict-units`), set once from the flags.
+static STRICT_UNITS: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+pub fn set_strict_units(strict: bool) {
+    STRICT_UNITS.store(strict, std::sync::atomic::Ordering::Relaxed);
+}
+
 /// Reads and checks a model (a file, or a built-in model's name). The files it was read
 /// from are protected: no output may replace them (a built-in model's are the shipped
 /// files in `models/`).
@@ -33,7 +40,13 @@ pub fn read_and_check(name: &str) -> Checked {
         files = shipped_files(model);
     }
     crate::output::protect(&files);
-    let (graph, diagnostics) = loaded.checked();
+    let (mut graph, mut diagnostics) = loaded.checked();
+    if STRICT_UNITS.load(std::sync::atomic::Ordering::Relaxed) {
+        graphsim_core::check::strict_units(&mut diagnostics);
+        if diagnostics.iter().any(graphsim_core::Diagnostic::is_error) {
+            graph = None;
+        }
+    }
     Checked {
         source: loaded.source,
         graph,

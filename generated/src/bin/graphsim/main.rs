@@ -75,6 +75,10 @@ struct Cli {
     /// (default: GRAPHSIM_LOCK_TIMEOUT, else as long as it takes).
     #[arg(long, value_name = "SECONDS", global = true)]
     lock_timeout: Option<f64>,
+    /// Make every unit diagnostic (an unknown unit, a dimension that does not match its
+    /// equation) an error rather than a warning.
+    #[arg(long, global = true)]
+    strict_units: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -158,6 +162,7 @@ fn configure(cli: &Cli) -> Result<(), String> {
         lock.timeout = Some(std::time::Duration::from_secs_f64(seconds));
     }
     graphsim_symbolic::set_lock_options(lock);
+    input::set_strict_units(cli.strict_units);
     Ok(())
 }
 
