@@ -44,6 +44,8 @@ fn rows() -> Vec<Row> {
         ("expression syntax error", Ok(replaced("value = \"c\"", "value = \"c*(\"")), check(), 2, "edge c4 value: `c*(`: expected a number, a name or `(`"),
         ("unknown symbol", Ok(replaced("value = \"c\"", "value = \"c*zeta\"")), check(), 2, "uses `zeta`, which is not a parameter"),
         ("division by a zero parameter", Ok(replaced("c = { value = 0.8", "c = { value = 0.0").replacen("value = \"k\"", "value = \"k/c\"", 1)), check(), 2, "divides by parameter `c`, which is 0"),
+        ("unit that is not one, strict", Ok(replaced("unit = \"N*m/rad\"", "unit = \"N*m/furlong\"")), vec!["--strict-units"], 2, "error[unknown-unit]: parameter `k` has the unit `N*m/furlong`: `furlong` is not a unit"),
+        ("dimension mismatch, strict", Ok(replaced("unit = \"kg*m^2\"", "unit = \"kg\"")), vec!["--strict-units"], 2, "edge I3's value `I` is in kg, but an edge of type `inertia` in the rotational domain"),
         ("tree that cannot be normal", Ok(format!("{}\n[[edge]]\nid = \"w1\"\ntype = \"velocity_driver\"\nfrom = \"a\"\nto = \"g\"\nvalue = \"1\"\n\n[[edge]]\nid = \"w2\"\ntype = \"velocity_driver\"\nfrom = \"a\"\nto = \"g\"\nvalue = \"2\"\n", fig2())), check(), 2, "across drivers w1, w2 form a loop"),
         ("structurally singular mode", Ok(format!("{}\n[[edge]]\nid = \"w\"\ntype = \"velocity_driver\"\nfrom = \"a\"\nto = \"g\"\nvalue = \"F\"\n", fig2()).replacen("initial = { omega = 0, tau_k = 0 }", "initial = { tau_k = 0 }", 1)), equations(), 2, "structurally singular"),
         ("unknown scenario", Err("torque_converter"), run("nope"), 2, "has no scenario `nope`; its scenarios are: paper-forward, engine-braking"),

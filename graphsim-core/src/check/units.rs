@@ -497,7 +497,7 @@ impl Checker<'_> {
             let expected = Expected {
                 dimension,
                 because: format!(
-                    "a `{}` in the {} domain ({law_text}, through in {}, across in {})",
+                    "an edge of type `{}` in the {} domain ({law_text}, through in {}, across in {})",
                     edge.type_name, domain.name, domain.through.unit, domain.across.unit
                 ),
             };
@@ -569,7 +569,7 @@ impl Checker<'_> {
             let expected = Expected {
                 dimension: first,
                 because: format!(
-                    "a `{}` from {between} ({})",
+                    "a transducer of type `{}` from {between} ({})",
                     t.type_name,
                     kind.terminal_equations()
                 ),
