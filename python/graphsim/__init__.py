@@ -500,6 +500,7 @@ def load(
     *,
     interpreted: bool = False,
     lock_timeout: Optional[float] = None,
+    strict_units: bool = False,
 ) -> Model:
     """A model file, or a built-in model by name (``graphsim.BUILTIN_MODELS``).
 
@@ -511,8 +512,14 @@ def load(
     while another process derives, this one says so on stderr and waits, as long as it
     takes or ``lock_timeout`` seconds (``GRAPHSIM_LOCK_TIMEOUT``), then raises
     ``LockTimeout``.
+
+    Unit findings (an unknown unit, a dimension its equation does not take) are
+    warnings in ``Model.check().diagnostics``; ``strict_units=True`` raises
+    ``ModelError`` for them, as ``graphsim check --strict-units`` does.
     """
-    return Model(_graphsim.load(os.fspath(name_or_path), interpreted, lock_timeout))
+    return Model(
+        _graphsim.load(os.fspath(name_or_path), interpreted, lock_timeout, strict_units)
+    )
 
 
 def load_equations(path: Union[str, os.PathLike]) -> Model:

@@ -14,7 +14,10 @@ _Settings = Dict[str, Union[float, str]]
 _Input = Union[float, Callable[[float], float], Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]]
 
 def load(
-    name_or_path: str, interpreted: bool = False, lock_timeout: Optional[float] = None
+    name_or_path: str,
+    interpreted: bool = False,
+    lock_timeout: Optional[float] = None,
+    strict_units: bool = False,
 ) -> NativeModel: ...
 def load_equations(path: str) -> NativeModel: ...
 def restore_saved(bytes: bytes) -> NativeModel: ...

@@ -83,12 +83,15 @@ fn cache_key(model: &Model) -> String {
 }
 
 /// Reads and checks a model the way the CLI does: a file if one is there, else a
-/// built-in model's name.
-fn read_checked(name: &str) -> PyResult<(Graph, SourceMap)> {
+/// built-in model's name; `strict_units` makes unit findings errors.
+fn read_checked(name: &str, strict_units: bool) -> PyResult<(Graph, SourceMap)> {
     let loaded = graphsim_generated::load_model(name);
-    let (graph, diagnostics) = loaded.checked();
+    let (graph, mut diagnostics) = loaded.checked();
+    if strict_units {
+        graphsim_core::check::strict_units(&mut diagnostics);
+    }
     let source = loaded.source;
-    match graph {
+    match graph.filter(|_| !diagnostics.iter().any(|d| d.is_error())) {
         Some(graph) => Ok((graph, source)),
         None => {
             let errors = diagnostics.iter().filter(|d| d.is_error()).count();
@@ -151,16 +154,18 @@ fn derived(
 
 /// Loads a model file or a built-in model; `interpreted` runs a built-in model's IR
 /// instead of its generated code; a derivation waits `lock_timeout` seconds at most for
-/// symbolica's lock (`GRAPHSIM_LOCK_TIMEOUT`, else as long as it takes).
+/// symbolica's lock (`GRAPHSIM_LOCK_TIMEOUT`, else as long as it takes); `strict_units`
+/// refuses a model with any unit finding.
 #[pyfunction]
-#[pyo3(signature = (name_or_path, interpreted = false, lock_timeout = None))]
+#[pyo3(signature = (name_or_path, interpreted = false, lock_timeout = None, strict_units = false))]
 pub fn load(
     py: Python<'_>,
     name_or_path: &str,
     interpreted: bool,
     lock_timeout: Option<f64>,
+    strict_units: bool,
 ) -> PyResult<NativeModel> {
-    let (graph, source_map) = read_checked(name_or_path)?;
+    let (graph, source_map) = read_checked(name_or_path, strict_units)?;
     let model = graph.model().clone();
     if !interpreted && let Some(builtin) = builtin_for(&model) {
         return Ok(NativeModel {

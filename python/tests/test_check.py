@@ -1,6 +1,8 @@
 """Model.check() and the model's description."""
 
 import graphsim
+import pytest
+from conftest import ROOT
 
 
 def test_the_torque_converter_graph_and_tree():
@@ -25,3 +27,18 @@ def test_the_description_lists_names_units_and_scenarios():
     assert (scenario.t_end, scenario.method, scenario.rtol) == (60.0, "rkf45", 1e-5)
     assert len(tc.modes) == 4
     assert set(graphsim.BUILTIN_MODELS) >= {"torque_converter", "rotational_msd", "rlc_network", "driveline"}
+
+
+def test_a_unit_mismatch_is_a_warning_and_strict_units_refuses_it(tmp_path):
+    text = (ROOT / "models" / "rotational_msd.toml").read_text()
+    path = tmp_path / "disk.toml"
+    path.write_text(text.replace('unit = "kg*m^2"', 'unit = "kg"', 1))
+    report = graphsim.load(path).check()
+    found = [d for d in report.diagnostics if d.code == "unit-mismatch"]
+    assert report.valid and len(found) == 1 and found[0].severity == "warning"
+    line = text.splitlines().index('value = "I"') + 1
+    assert found[0].line == line and "needs kg*m^2" in found[0].message
+    with pytest.raises(graphsim.ModelError) as refused:
+        graphsim.load(path, strict_units=True)
+    assert [d.code for d in refused.value.diagnostics if d.severity == "error"] == ["unit-mismatch"]
+    assert graphsim.load("torque_converter", strict_units=True).check().valid
