@@ -61,17 +61,26 @@ pub fn builtin_model(name: &str) -> Option<&'static BuiltinModel> {
     BUILTIN_MODELS.iter().find(|m| m.name == name)
 }
 
+/// The data files the shipped models' scenarios read (their tables), by their path in the
+/// repository, compiled in like the models.
+pub const BUILTIN_DATA: &[(&str, &str)] = &[(
+    "models/driveline_throttle.csv",
+    include_str!("../../models/driveline_throttle.csv"),
+)];
+
 /// Reads a built-in model from the text compiled in, its `[[include]]`s from the other
-/// built-in models' texts (so it needs no files at run time).
+/// built-in models' texts and its tables' files from [`BUILTIN_DATA`] (so it needs no
+/// files at run time).
 pub fn parse_builtin(builtin: &BuiltinModel) -> graphsim_core::Loaded {
     graphsim_core::parse_model_with(
         std::path::Path::new(builtin.path),
         builtin.source,
         &|path: &std::path::Path| {
-            BUILTIN_MODELS
-                .iter()
-                .find(|b| std::path::Path::new(b.path) == path)
-                .map(|b| b.source.to_owned())
+            let models = BUILTIN_MODELS.iter().map(|b| (b.path, b.source));
+            models
+                .chain(BUILTIN_DATA.iter().copied())
+                .find(|(known, _)| std::path::Path::new(known) == path)
+                .map(|(_, text)| text.to_owned())
                 .ok_or_else(|| {
                     std::io::Error::new(
                         std::io::ErrorKind::NotFound,

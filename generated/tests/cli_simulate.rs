@@ -237,3 +237,55 @@ fn the_power_balance_check_reports_a_small_residual() {
         .unwrap();
     assert!(residual < 1e-5, "{line}");
 }
+
+#[test]
+fn a_model_file_reads_its_table_from_a_csv_beside_it() {
+    let dir = scratch("table");
+    let model = std::fs::read_to_string(common::root().join("models/rotational_msd.toml"))
+        .unwrap()
+        .replacen(
+            "inputs = { F = { step = { before = 0, after = 1, at = 0.1 } } }",
+            "inputs = { F = { table = { file = \"logs/torque.csv\", time = \"time\", value = \"F\", interpolation = \"previous\", extrapolation = \"hold\" } } }",
+            1,
+        );
+    std::fs::create_dir_all(dir.join("logs")).unwrap();
+    let trace = "time,F\n0,0\n0.35,1\n1.25,-0.5\n2.5,0\n";
+    std::fs::write(dir.join("logs/torque.csv"), trace).unwrap();
+    std::fs::write(dir.join("disk.toml"), model).unwrap();
+    let (path, csv) = (dir.join("disk.toml"), dir.join("run.csv"));
+    let out = run(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "--scenario",
+        "step",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let times: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    for jump in [0.35, 1.25, 2.5] {
+        assert!(times.contains(&jump), "no sample at the jump t = {jump}");
+    }
+    // The table's file is one the model was read from: no output may replace it.
+    let table = dir.join("logs/torque.csv");
+    let refused = run(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "--scenario",
+        "step",
+        "--out",
+        table.to_str().unwrap(),
+    ]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("which the model was read from"));
+    assert_eq!(std::fs::read_to_string(&table).unwrap(), trace);
+}

@@ -91,53 +91,13 @@ pub fn scenario_name(model: &NativeModel, scenario: Option<&str>) -> PyResult<St
 type Raised = Arc<Mutex<Option<PyErr>>>;
 
 /// A table of an input over time: linear between its points, its end values held
-/// outside them.
+/// outside them; the run steps onto each of its times.
 fn table(name: &str, t: Vec<f64>, v: Vec<f64>) -> PyResult<InputOverride> {
-    let bad = |why: String| setting_error(&format!("inputs['{name}']: {why}"));
-    if t.is_empty() || t.len() != v.len() {
-        return Err(bad(format!(
-            "a table is (times, values) of one length, at least 1; these have {} and {}",
-            t.len(),
-            v.len()
-        )));
+    let table = graphsim_core::InputTable::new(t, v, graphsim_core::Interpolation::Linear, true);
+    match table.problem() {
+        Some(problem) => Err(setting_error(&format!("inputs['{name}']: {problem}"))),
+        None => Ok(InputOverride::Table(Arc::new(table))),
     }
-    graphsim_core::Limits::current()
-        .check(
-            "grid_points",
-            format!("inputs['{name}']'s table points"),
-            t.len() as u64,
-        )
-        .map_err(|e| bad(e.to_string()))?;
-    if let Some(k) = (0..t.len()).find(|&k| !t[k].is_finite() || !v[k].is_finite()) {
-        return Err(bad(format!(
-            "point {k} is ({}, {}): times and values must be finite",
-            t[k], v[k]
-        )));
-    }
-    if let Some(k) = (1..t.len()).find(|&k| t[k] <= t[k - 1]) {
-        return Err(bad(format!(
-            "times must increase strictly; point {k} is at {} after {}",
-            t[k],
-            t[k - 1]
-        )));
-    }
-    Ok(InputOverride::Function(Arc::new(move |time| {
-        interpolate(&t, &v, time)
-    })))
-}
-
-fn interpolate(t: &[f64], v: &[f64], time: f64) -> f64 {
-    let after = t.partition_point(|&x| x <= time);
-    if after == 0 {
-        return v[0];
-    }
-    if after == t.len() {
-        return v[t.len() - 1];
-    }
-    let (t0, t1) = (t[after - 1], t[after]);
-    // The order of a scenario's ramp, from + (to − from)(t − start)/duration: a table
-    // of a ramp's corners gives the ramp's own values.
-    v[after - 1] + (v[after] - v[after - 1]) * (time - t0) / (t1 - t0)
 }
 
 /// A Python function of time as an input; it runs with the GIL taken for each call.

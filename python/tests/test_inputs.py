@@ -28,9 +28,13 @@ def test_a_table_equal_to_the_ramp_reproduces_the_run(scenario_run):
 
 
 def test_a_function_equal_to_the_ramp_reproduces_the_run(scenario_run):
+    # To the solver's tolerance: the run steps onto the ramp's corner at t = 5 s, but a
+    # function's corners are unknown to it.
     ramp = lambda t: 200.0 + 310.0 * min(max(t, 0.0), 5.0) / 5.0
     run = TC.simulate("paper-forward", inputs={"pump_torque": ramp}, output_step=0.01)
-    assert_close_runs(run, scenario_run, 1e-9)
+    np.testing.assert_allclose(run.t, scenario_run.t, rtol=1e-9, atol=0)
+    for name in ("omega_p", "omega_t", "Q"):
+        np.testing.assert_allclose(run[name], scenario_run[name], rtol=1e-4, err_msg=name)
 
 
 def test_a_number_replaces_an_input(scenario_run):
@@ -45,8 +49,9 @@ def test_a_table_holds_its_end_values_outside_it(scenario_run):
     # there), so the run differs from the scenario's only where the ramp is outside.
     table = ([1.0, 4.0], [262.0, 448.0])
     run = TC.simulate("paper-forward", inputs={"pump_torque": table}, output_step=0.01, t_end=6)
+    # The same input written out over the whole run, its corners at the same times.
     held_before = TC.simulate(
-        "paper-forward", inputs={"pump_torque": lambda t: 262.0 if t < 1 else 262.0 + 62.0 * (t - 1) if t < 4 else 448.0},
+        "paper-forward", inputs={"pump_torque": ([0.0, 1.0, 4.0, 6.0], [262.0, 262.0, 448.0, 448.0])},
         output_step=0.01, t_end=6,
     )
     assert_close_runs(run, held_before, 1e-9)

@@ -44,14 +44,17 @@ fn generated_and_interpreted_runs_agree_in_one_call() {
     assert!(unlock.from.contains("22=locked") && unlock.to.contains("22=free"));
     assert_eq!(generated.events().last().unwrap().element, None);
     let omega_s = generated.final_value("omega_s").unwrap();
+    // Located on the step's interpolant, the stop holds to the run's rtol (1e-5).
     assert!(
-        (omega_s - 80.0).abs() <= 1e-6 * 80.0,
+        (omega_s - 80.0).abs() <= 1e-5 * 80.0,
         "stops at omega_s = 80: {omega_s}"
     );
 }
 
-/// An input given as a function in place of the scenario's ramp reproduces the run
-/// exactly, and an output grid gives evenly spaced samples.
+/// An input given as a function in place of the scenario's ramp reproduces the run to
+/// the solver's tolerance (the ramp's corner at t = 5 s is a breakpoint the run steps
+/// onto; a function's corners are not known to it), a table of the ramp's corners
+/// reproduces it exactly, and an output grid gives evenly spaced samples.
 #[test]
 fn an_input_function_equal_to_the_ramp_gives_the_same_run() {
     let plain = torque_converter::run_with("paper-forward", &Overrides::new().output_step(0.5))
@@ -73,7 +76,30 @@ fn an_input_function_equal_to_the_ramp_gives_the_same_run() {
     )
     .expect("runs");
     assert_eq!(plain.time(), replaced.time());
-    assert_eq!(plain.output("omega_p"), replaced.output("omega_p"));
+    let (a, b) = (
+        plain.output("omega_p").unwrap_or(&[]),
+        replaced.output("omega_p").unwrap_or(&[]),
+    );
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(b) {
+        assert!((x - y).abs() <= 1e-4 * x.abs(), "omega_p {x} against {y}");
+    }
+    let corners = graphsim_core::InputTable::new(
+        vec![0.0, 5.0],
+        vec![200.0, 510.0],
+        graphsim_core::Interpolation::Linear,
+        true,
+    );
+    let tabled = torque_converter::run_with(
+        "paper-forward",
+        &Overrides::new().output_step(0.5).input(
+            "pump_torque",
+            graphsim_core::sim::InputOverride::Table(std::sync::Arc::new(corners)),
+        ),
+    )
+    .expect("runs");
+    assert_eq!(plain.time(), tabled.time());
+    assert_eq!(plain.output("omega_p"), tabled.output("omega_p"));
     let t = plain.time();
     assert!(
         t.windows(2)

@@ -67,10 +67,13 @@ fn paper_forward_reaches_the_reference_landmarks() {
         within(wp, 781.7, relative, "final omega_p");
         within(wt, 602.5, relative, "final omega_t");
         let stop_event = t.events.last().unwrap();
+        // The stop is found on the step's cubic Hermite interpolant and the state there is
+        // the method's own step to it: the two agree to the run's tolerance (rtol 1e-5 at
+        // the least), not to the last digit.
         within(
             output(&system, &stop_event.outputs, "omega_s"),
             80.0,
-            1e-6,
+            1e-5,
             "omega_s at the stop",
         );
     }

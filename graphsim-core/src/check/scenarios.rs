@@ -155,6 +155,7 @@ impl<'m> Checker<'m> {
                         );
                     }
                 }
+                InputFunction::Table(table) => self.scenario_table(i, s, input, table),
                 InputFunction::Constant(x) => {
                     if !x.is_finite() {
                         self.push(
@@ -188,6 +189,35 @@ impl<'m> Checker<'m> {
                     )),
                 );
             }
+        }
+    }
+
+    /// A table's samples are usable and, unless it holds its end values, cover the run.
+    fn scenario_table(&mut self, i: usize, s: &Scenario, input: &str, table: &InputTable) {
+        let at = Place::Scenario(i, format!("inputs.{input}"));
+        if let Some(problem) = table.problem() {
+            self.push(
+                Diagnostic::error(
+                    "bad-table",
+                    format!("scenario `{}` input `{input}`: {problem}", s.name),
+                )
+                .at(at),
+            );
+            return;
+        }
+        let (first, last) = table.span();
+        if !table.hold && (s.t_start < first || s.stop.t_end > last) {
+            self.push(
+                Diagnostic::error(
+                    "table-too-short",
+                    format!(
+                        "scenario `{}` input `{input}`: the table covers t = {first} to {last}, but the scenario runs from t = {} to {}",
+                        s.name, s.t_start, s.stop.t_end
+                    ),
+                )
+                .at(at)
+                .help("add `extrapolation = \"hold\"` to hold the first and last values outside the table, or end the scenario within it"),
+            );
         }
     }
 

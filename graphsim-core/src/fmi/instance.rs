@@ -666,13 +666,7 @@ fn breakpoints(model: &crate::Model, scenario: &str) -> Vec<f64> {
         .iter()
         .filter(|s| s.name == scenario)
         .flat_map(|s| &s.inputs)
-        .flat_map(|(_, function)| match *function {
-            crate::InputFunction::Ramp {
-                start, duration, ..
-            } => vec![start, start + duration],
-            crate::InputFunction::Step { at, .. } => vec![at],
-            _ => Vec::new(),
-        })
+        .flat_map(|(_, function)| function.breakpoints())
         .collect();
     times.sort_by(f64::total_cmp);
     times.dedup();

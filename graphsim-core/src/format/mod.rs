@@ -10,6 +10,7 @@ mod include;
 mod read;
 mod saved;
 mod schema;
+mod table;
 mod write;
 
 pub use saved::{

@@ -573,7 +573,7 @@ impl Reader<'_> {
         for (input, f) in s.inputs {
             let span = span_of(&f);
             self.mark(Place::Scenario(i, format!("inputs.{input}")), span.clone());
-            match input_function(f.into_inner()) {
+            match self.input_function(f.into_inner()) {
                 Ok(function) => {
                     if let InputFunction::Expression(text) = &function {
                         let at = self.string_inside(&span, text);
@@ -643,15 +643,31 @@ fn number(value: &Value) -> Option<f64> {
     }
 }
 
+impl Reader<'_> {
+    /// A scenario input's function: a table goes to [`Reader::table_input`], which may
+    /// read a file.
+    fn input_function(&mut self, value: Value) -> Result<InputFunction, String> {
+        match value {
+            Value::Table(mut table) if table.len() == 1 && table.contains_key("table") => {
+                let body = table.remove("table").unwrap_or(Value::Boolean(false));
+                self.table_input(body)
+            }
+            other => input_function(other),
+        }
+    }
+}
+
 fn input_function(value: Value) -> Result<InputFunction, String> {
     if let Some(x) = number(&value) {
         return Ok(InputFunction::Constant(x));
     }
     let Value::Table(table) = value else {
-        return Err("expected a number, or a table with one of `ramp`, `step`, `expr`".to_owned());
+        return Err(
+            "expected a number, or a table with one of `ramp`, `step`, `expr`, `table`".to_owned(),
+        );
     };
     if table.len() != 1 {
-        return Err("expected exactly one of `ramp`, `step`, `expr`".to_owned());
+        return Err("expected exactly one of `ramp`, `step`, `expr`, `table`".to_owned());
     }
     let (kind, body) = table.into_iter().next().expect("one entry");
     let field = |t: &Table, key: &str, default: Option<f64>| -> Result<f64, String> {
@@ -692,7 +708,7 @@ fn input_function(value: Value) -> Result<InputFunction, String> {
             .map(InputFunction::Constant)
             .ok_or_else(|| "`constant` must be a number".to_owned()),
         (other, _) => Err(format!(
-            "`{other}` is not an input function (known: a number, constant, ramp, step, expr)"
+            "`{other}` is not an input function (known: a number, constant, ramp, step, expr, table)"
         )),
     }
 }

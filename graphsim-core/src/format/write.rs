@@ -299,6 +299,18 @@ fn scenario_table(s: &Scenario) -> Table {
                 pairs.insert("expr".into(), text.clone().into());
                 pairs.clone().into()
             }
+            // A table read from a CSV file is written inline: the samples are the model.
+            InputFunction::Table(table) => {
+                let numbers = |xs: &[f64]| Value::Array(xs.iter().map(|&x| x.into()).collect());
+                let mut r = Table::new();
+                r.insert("t".into(), numbers(&table.times));
+                r.insert("value".into(), numbers(&table.values));
+                r.insert("interpolation".into(), table.interpolation.name().into());
+                let extrapolation = if table.hold { "hold" } else { "error" };
+                r.insert("extrapolation".into(), extrapolation.into());
+                pairs.insert("table".into(), r.into());
+                pairs.clone().into()
+            }
         };
         inputs.insert(name.clone(), value);
     }

@@ -292,6 +292,134 @@ pub enum InputFunction {
     },
     /// Any expression of `t` and the parameters.
     Expression(String),
+    /// Samples over time, from the model file or a CSV file beside it.
+    Table(InputTable),
+}
+
+impl InputFunction {
+    /// The times where the function jumps or changes slope, which a run steps to exactly.
+    pub fn breakpoints(&self) -> Vec<f64> {
+        match self {
+            InputFunction::Ramp {
+                start, duration, ..
+            } => vec![*start, start + duration],
+            InputFunction::Step { at, .. } => vec![*at],
+            InputFunction::Table(table) => table.times.clone(),
+            InputFunction::Constant(_) | InputFunction::Expression(_) => Vec::new(),
+        }
+    }
+}
+
+/// An input given by samples: `values[k]` at `times[k]`.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct InputTable {
+    pub times: Vec<f64>,
+    pub values: Vec<f64>,
+    pub interpolation: Interpolation,
+    /// Whether the first and last values hold before and after the table's times; if not,
+    /// a run that reaches outside them is refused.
+    pub hold: bool,
+}
+
+/// How a table gives values between its samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum Interpolation {
+    /// A straight line between neighbouring samples.
+    #[default]
+    Linear,
+    /// Each sample's value until the next sample's time: steps, jumping at each sample.
+    Previous,
+}
+
+impl Interpolation {
+    pub const ALL: [Interpolation; 2] = [Interpolation::Linear, Interpolation::Previous];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Interpolation::Linear => "linear",
+            Interpolation::Previous => "previous",
+        }
+    }
+
+    pub fn named(name: &str) -> Option<Interpolation> {
+        Interpolation::ALL.into_iter().find(|i| i.name() == name)
+    }
+}
+
+impl InputTable {
+    pub fn new(
+        times: Vec<f64>,
+        values: Vec<f64>,
+        interpolation: Interpolation,
+        hold: bool,
+    ) -> InputTable {
+        InputTable {
+            times,
+            values,
+            interpolation,
+            hold,
+        }
+    }
+
+    /// What makes the table unusable, if anything: no samples, columns of two lengths,
+    /// more samples than the `grid_points` limit, a value that is not finite, or times that
+    /// do not increase strictly.
+    pub fn problem(&self) -> Option<String> {
+        let (t, v) = (&self.times, &self.values);
+        if t.is_empty() || t.len() != v.len() {
+            return Some(format!(
+                "a table needs times and values of one length, at least 1; these have {} and {}",
+                t.len(),
+                v.len()
+            ));
+        }
+        if let Err(over) =
+            crate::Limits::current().check("grid_points", "the table's samples", t.len() as u64)
+        {
+            return Some(over.to_string());
+        }
+        if let Some(k) = (0..t.len()).find(|&k| !t[k].is_finite() || !v[k].is_finite()) {
+            return Some(format!(
+                "sample {} is ({}, {}): times and values must be finite numbers",
+                k + 1,
+                t[k],
+                v[k]
+            ));
+        }
+        (1..t.len()).find(|&k| t[k] <= t[k - 1]).map(|k| {
+            format!(
+                "times must increase strictly: sample {} is at t = {}, after t = {}",
+                k + 1,
+                t[k],
+                t[k - 1]
+            )
+        })
+    }
+
+    /// The first and last sample times.
+    pub fn span(&self) -> (f64, f64) {
+        let first = self.times.first().copied().unwrap_or(f64::NAN);
+        (first, self.times.last().copied().unwrap_or(first))
+    }
+
+    /// The value at `t`; outside the samples, the first or last value.
+    pub fn value_at(&self, t: f64) -> f64 {
+        let (times, values) = (&self.times, &self.values);
+        let after = times.partition_point(|&x| x <= t);
+        if after == 0 {
+            return values.first().copied().unwrap_or(f64::NAN);
+        }
+        let last = after - 1;
+        if after == times.len() || self.interpolation == Interpolation::Previous {
+            return values[last];
+        }
+        let (t0, t1) = (times[last], times[after]);
+        // The order of a ramp's own formula, from + (to − from)(t − start)/duration, so a
+        // table of a ramp's corners gives the ramp's values to the last bit.
+        values[last] + (values[after] - values[last]) * (t - t0) / (t1 - t0)
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]

@@ -51,6 +51,20 @@ pub struct RunSetup<'a> {
     pub inputs: &'a dyn Fn(f64, &mut [f64]),
     pub stop: Option<StopRule>,
     pub settings: Settings,
+    /// Times inside the run where an input jumps or changes slope, in increasing order:
+    /// every step ends on one rather than across it, and the inputs are evaluated from
+    /// the left up to it.
+    pub breakpoints: Vec<f64>,
+    /// Inputs given by tables that do not hold their end values: the run must lie within.
+    pub tables: Vec<TableSpan>,
+}
+
+/// The times an input's table covers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableSpan {
+    pub input: String,
+    pub first: f64,
+    pub last: f64,
 }
 
 impl<'a> RunSetup<'a> {
@@ -71,6 +85,8 @@ impl<'a> RunSetup<'a> {
             inputs,
             stop: None,
             settings: Settings::default(),
+            breakpoints: Vec::new(),
+            tables: Vec::new(),
         }
     }
 }
@@ -217,6 +233,19 @@ impl<'s, 'a> Integrator<'s, 'a> {
                 t_end: setup.t_end,
             });
         }
+        if let Some(table) = setup
+            .tables
+            .iter()
+            .find(|s| setup.t_start < s.first || setup.t_end > s.last)
+        {
+            return Err(SimError::BeyondTable {
+                input: table.input.clone(),
+                first: table.first,
+                last: table.last,
+                t_start: setup.t_start,
+                t_end: setup.t_end,
+            });
+        }
         let (rtol, atol) = (setup.settings.rtol, setup.settings.atol);
         if rtol.is_nan() || atol.is_nan() || rtol <= 0.0 || atol <= 0.0 {
             return Err(SimError::Tolerance { rtol, atol });
@@ -245,6 +274,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
                 system,
                 inputs: setup.inputs,
                 u: vec![0.0; inputs],
+                segment_end: f64::INFINITY,
             },
             setup,
             modes,
@@ -291,6 +321,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
         while let Some(g) = self.grid.next_until(self.at.t) {
             self.push_grid(g, start_outputs.clone());
         }
+        self.problem.segment_end = self.next_breakpoint(self.at.t);
         let span = self.setup.t_end - self.setup.t_start;
         let mut h = (span * 1e-4).min(1e-2 * (1.0 + self.at.t.abs()));
         while self.at.t < self.setup.t_end {
@@ -315,7 +346,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
     fn attempt(&mut self, h: &mut f64) -> Result<Flow, SimError> {
         let (t, mode) = (self.at.t, self.at.mode);
         let h_min = 16.0 * f64::EPSILON * t.abs().max(1.0);
-        *h = h.min(self.setup.t_end - t);
+        *h = h.min(self.setup.t_end.min(self.problem.segment_end) - t);
         let stepped = self
             .stepper
             .step(&mut self.problem, mode, t, &self.at.y, *h);
@@ -405,7 +436,12 @@ impl<'s, 'a> Integrator<'s, 'a> {
             if self.trajectory.samples.len() >= self.max_samples {
                 return Err(self.too_many_samples());
             }
-            self.at.t = t + h;
+            let at_breakpoint = t + h >= self.problem.segment_end;
+            self.at.t = if at_breakpoint {
+                self.problem.segment_end
+            } else {
+                t + h
+            };
             self.at.y.copy_from_slice(self.stepper.y_new());
             self.stepper.start_rate_mut().copy_from_slice(&self.f1);
             std::mem::swap(&mut self.before, &mut self.after);
@@ -416,10 +452,34 @@ impl<'s, 'a> Integrator<'s, 'a> {
                 outputs: self.before[..self.n_out].to_vec(),
             });
             self.at.switches.advanced();
+            if at_breakpoint {
+                self.past_breakpoint()?;
+            }
             return Ok((Flow::Continue, h * factor));
         };
         let flow = self.event(t, t_event, watch)?;
         Ok((flow, h))
+    }
+
+    /// The first breakpoint after `t`, or infinity.
+    fn next_breakpoint(&self, t: f64) -> f64 {
+        let breakpoints = &self.setup.breakpoints;
+        breakpoints
+            .get(breakpoints.partition_point(|&b| b <= t))
+            .copied()
+            .unwrap_or(f64::INFINITY)
+    }
+
+    /// Having stepped onto a breakpoint: the next segment begins, and the next step starts
+    /// from the rate with the inputs' values after it.
+    fn past_breakpoint(&mut self) -> Result<(), SimError> {
+        let (mode, t) = (self.at.mode, self.at.t);
+        self.problem.segment_end = self.next_breakpoint(t);
+        let (y, mut f0) = (self.at.y.clone(), std::mem::take(&mut self.f0));
+        let rated = self.rate_at(mode, t, &y, &mut f0);
+        self.stepper.start_rate_mut().copy_from_slice(&f0);
+        self.f0 = f0;
+        rated
     }
 
     /// q̇ at a point, counted; a singular mass matrix there ends the run.

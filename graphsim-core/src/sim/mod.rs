@@ -27,7 +27,7 @@ pub(crate) mod switching;
 mod system;
 mod trajectory;
 
-pub use integrator::{RunSetup, Settings, StopRule, simulate};
+pub use integrator::{RunSetup, Settings, StopRule, TableSpan, simulate};
 pub use interpreted::{InterpretedSystem, UnknownParameter};
 pub use linear::{
     Eigenvalue, IoBlocks, Jacobians, LinearError, LinearModel, jacobians, linearize, named_outputs,

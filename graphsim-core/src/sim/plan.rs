@@ -1,13 +1,16 @@
 //! From a model's scenario to a [`RunSetup`]: inputs as functions of time, the initial
 //! mode and state, the stop rule and the solver settings.
 
-use super::{HybridSystem, RunSetup, Settings, StopRule, TimeFunction};
+use super::{HybridSystem, RunSetup, Settings, StopRule, TableSpan, TimeFunction};
 use crate::expr;
 use crate::model::{InputFunction, Model, Scenario};
 
-/// The inputs of a scenario, evaluated at any time.
+/// The inputs of a scenario, evaluated at any time, with where each jumps or bends and
+/// the span of each table that does not hold its end values.
 pub struct InputPlan {
     functions: Vec<TimeFunction>,
+    breakpoints: Vec<Vec<f64>>,
+    spans: Vec<Option<TableSpan>>,
 }
 
 impl std::fmt::Debug for InputPlan {
@@ -17,8 +20,14 @@ impl std::fmt::Debug for InputPlan {
 }
 
 impl InputPlan {
+    /// Inputs that are smooth functions of time.
     pub fn new(functions: Vec<TimeFunction>) -> InputPlan {
-        InputPlan { functions }
+        let n = functions.len();
+        InputPlan {
+            functions,
+            breakpoints: vec![Vec::new(); n],
+            spans: vec![None; n],
+        }
     }
 
     pub fn evaluate(&self, t: f64, out: &mut [f64]) {
@@ -27,9 +36,25 @@ impl InputPlan {
         }
     }
 
-    /// Replaces input `k`'s function.
-    pub fn replace(&mut self, k: usize, function: TimeFunction) {
+    /// Replaces input `k`'s function, with the times it jumps or bends.
+    pub fn replace(&mut self, k: usize, function: TimeFunction, breakpoints: Vec<f64>) {
         self.functions[k] = function;
+        self.breakpoints[k] = breakpoints;
+        self.spans[k] = None;
+    }
+
+    /// Every input's breakpoints strictly inside (t_start, t_end), in order, once each.
+    fn breakpoints_within(&self, t_start: f64, t_end: f64) -> Vec<f64> {
+        let mut times: Vec<f64> = self
+            .breakpoints
+            .iter()
+            .flatten()
+            .copied()
+            .filter(|&b| b > t_start && b < t_end)
+            .collect();
+        times.sort_by(f64::total_cmp);
+        times.dedup();
+        times
     }
 }
 
@@ -38,9 +63,9 @@ fn time_function(
     function: &InputFunction,
     expression: Option<TimeFunction>,
 ) -> Option<TimeFunction> {
-    Some(match *function {
-        InputFunction::Constant(x) => Box::new(move |_| x),
-        InputFunction::Ramp {
+    Some(match function {
+        &InputFunction::Constant(x) => Box::new(move |_| x),
+        &InputFunction::Ramp {
             from,
             to,
             start,
@@ -54,8 +79,12 @@ fn time_function(
                 from + (to - from) * (t - start) / duration
             }
         }),
-        InputFunction::Step { before, after, at } => {
+        &InputFunction::Step { before, after, at } => {
             Box::new(move |t| if t < at { before } else { after })
+        }
+        InputFunction::Table(table) => {
+            let table = table.clone();
+            Box::new(move |t| table.value_at(t))
         }
         InputFunction::Expression(_) => return expression,
     })
@@ -86,6 +115,8 @@ impl Plan {
             inputs,
             stop: self.stop.clone(),
             settings: self.settings,
+            breakpoints: self.inputs.breakpoints_within(self.t_start, self.t_end),
+            tables: self.inputs.spans.iter().flatten().cloned().collect(),
         }
     }
 }
@@ -244,7 +275,7 @@ fn initial_state(
 }
 
 fn input_plan(scenario: &Scenario, system: &dyn HybridSystem) -> Result<InputPlan, PlanError> {
-    let mut functions = Vec::new();
+    let (mut functions, mut breakpoints, mut spans) = (Vec::new(), Vec::new(), Vec::new());
     for input in system.input_names() {
         let Some((_, function)) = scenario.inputs.iter().find(|(n, _)| n == input) else {
             return Err(PlanError::MissingInput {
@@ -258,8 +289,24 @@ fn input_plan(scenario: &Scenario, system: &dyn HybridSystem) -> Result<InputPla
             input: input.clone(),
         })?;
         functions.push(f);
+        breakpoints.push(function.breakpoints());
+        spans.push(match function {
+            InputFunction::Table(table) if !table.hold => {
+                let (first, last) = table.span();
+                Some(TableSpan {
+                    input: input.clone(),
+                    first,
+                    last,
+                })
+            }
+            _ => None,
+        });
     }
-    Ok(InputPlan { functions })
+    Ok(InputPlan {
+        functions,
+        breakpoints,
+        spans,
+    })
 }
 
 /// `output >= number` (or `<=`, or with the sides swapped) as a stop rule.

@@ -83,7 +83,8 @@ impl<S: HybridSystem> Simulation<S> {
         let mut plan = plan(&self.model, scenario, system)?;
         for (name, input) in &overrides.inputs {
             let k = find(system.input_names(), name, NameKind::Input)?;
-            plan.inputs.replace(k, input.function());
+            plan.inputs
+                .replace(k, input.function(), input.breakpoints());
         }
         let states: Vec<String> = system.modes()[plan.mode]
             .states
@@ -194,6 +195,8 @@ pub enum RunError {
 pub enum InputOverride {
     Constant(f64),
     Function(std::sync::Arc<dyn Fn(f64) -> f64 + Send + Sync>),
+    /// Samples, whose times the run steps to exactly.
+    Table(std::sync::Arc<crate::InputTable>),
 }
 
 impl std::fmt::Debug for InputOverride {
@@ -201,6 +204,7 @@ impl std::fmt::Debug for InputOverride {
         match self {
             InputOverride::Constant(x) => write!(f, "Constant({x})"),
             InputOverride::Function(_) => f.write_str("Function(..)"),
+            InputOverride::Table(table) => write!(f, "Table({} samples)", table.times.len()),
         }
     }
 }
@@ -216,6 +220,17 @@ impl InputOverride {
                 let f = f.clone();
                 Box::new(move |t| f(t))
             }
+            InputOverride::Table(table) => {
+                let table = table.clone();
+                Box::new(move |t| table.value_at(t))
+            }
+        }
+    }
+
+    fn breakpoints(&self) -> Vec<f64> {
+        match self {
+            InputOverride::Table(table) => table.times.clone(),
+            InputOverride::Constant(_) | InputOverride::Function(_) => Vec::new(),
         }
     }
 }

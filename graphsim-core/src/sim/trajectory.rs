@@ -115,6 +115,17 @@ pub enum SimError {
     },
     #[error("the run ends at t = {t_end} before it starts at t = {t_start}")]
     TimeSpan { t_start: f64, t_end: f64 },
+    #[error(
+        "input `{input}`'s table covers t = {first} to {last}, but the run goes from t = {t_start} to {t_end}; \
+         hold its end values (`extrapolation = \"hold\"`) or run within it"
+    )]
+    BeyondTable {
+        input: String,
+        first: f64,
+        last: f64,
+        t_start: f64,
+        t_end: f64,
+    },
     #[error("the output step {0} must be a positive number")]
     BadOutputStep(f64),
     #[error("tolerances must be positive")]

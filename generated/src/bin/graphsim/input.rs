@@ -33,12 +33,13 @@ pub fn set_strict_units(strict: bool) {
 /// files in `models/`).
 pub fn read_and_check(name: &str) -> Checked {
     let loaded = load_model(name);
-    let mut files = loaded.files.clone();
-    if files.is_empty()
-        && let Some(model) = &loaded.model
-    {
-        files = shipped_files(model);
-    }
+    // A built-in model's files are named relative to the repository (`models/...`), not to
+    // where the command runs: protect the shipped files themselves.
+    let is_builtin = !Path::new(name).exists() && builtin_model(name).is_some();
+    let files = match &loaded.model {
+        Some(model) if is_builtin => shipped_files(model),
+        _ => loaded.files.clone(),
+    };
     crate::output::protect(&files);
     let (mut graph, mut diagnostics) = loaded.checked();
     if STRICT_UNITS.load(std::sync::atomic::Ordering::Relaxed) {
@@ -64,6 +65,12 @@ fn shipped_files(model: &graphsim_core::Model) -> Vec<std::path::PathBuf> {
     for other in BUILTIN_MODELS {
         if builtin.source.contains(&format!("\"{}.toml\"", other.name)) {
             files.push(root.join(other.path));
+        }
+    }
+    for (path, _) in graphsim_generated::BUILTIN_DATA {
+        let name = Path::new(path).file_name().and_then(|n| n.to_str());
+        if name.is_some_and(|n| builtin.source.contains(&format!("\"{n}\""))) {
+            files.push(root.join(path));
         }
     }
     files

@@ -59,6 +59,9 @@ pub(crate) struct Problem<'s, 'i> {
     pub(crate) inputs: &'i dyn Fn(f64, &mut [f64]),
     /// The inputs at the time last asked for.
     pub(crate) u: Vec<f64>,
+    /// The next breakpoint: inputs asked for at or after it take their value just
+    /// before it, so that a step ending on a jump sees none of it.
+    pub(crate) segment_end: f64,
 }
 
 impl Problem<'_, '_> {
@@ -70,8 +73,17 @@ impl Problem<'_, '_> {
         y: &[f64],
         out: &mut [f64],
     ) -> Result<(), SystemError> {
-        (self.inputs)(t, &mut self.u);
+        self.evaluate_inputs(t);
         self.system.rate(mode, t, y, &self.u, out)
+    }
+
+    fn evaluate_inputs(&mut self, t: f64) {
+        let from_the_left = if t >= self.segment_end {
+            self.segment_end.next_down()
+        } else {
+            t
+        };
+        (self.inputs)(from_the_left, &mut self.u);
     }
 
     /// The outputs and guards at (t, y) with q̇ given, with the inputs at t.
@@ -83,7 +95,7 @@ impl Problem<'_, '_> {
         qdot: &[f64],
         out: &mut [f64],
     ) -> Result<(), SystemError> {
-        (self.inputs)(t, &mut self.u);
+        self.evaluate_inputs(t);
         self.system.outputs(mode, t, y, qdot, &self.u, out)
     }
 }
