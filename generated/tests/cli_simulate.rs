@@ -67,6 +67,15 @@ fn paper_forward_writes_the_csv_the_figures_and_a_summary() {
     }
 }
 
+/// The time column of a run's CSV.
+fn csv_times(csv: &Path) -> Vec<f64> {
+    let text = std::fs::read_to_string(csv).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect()
+}
+
 #[test]
 fn a_fixed_output_step_puts_the_grid_in_the_csv() {
     let dir = scratch("grid");
@@ -86,12 +95,7 @@ fn a_fixed_output_step_puts_the_grid_in_the_csv() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let text = std::fs::read_to_string(&csv).unwrap();
-    let times: Vec<f64> = text
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').next().unwrap().parse().unwrap())
-        .collect();
+    let times = csv_times(&csv);
     assert_eq!(times.len(), 21, "0, 0.01, ..., 0.2");
     assert!(
         times
@@ -266,12 +270,7 @@ fn a_model_file_reads_its_table_from_a_csv_beside_it() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let text = std::fs::read_to_string(&csv).unwrap();
-    let times: Vec<f64> = text
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').next().unwrap().parse().unwrap())
-        .collect();
+    let times = csv_times(&csv);
     for jump in [0.35, 1.25, 2.5] {
         assert!(times.contains(&jump), "no sample at the jump t = {jump}");
     }

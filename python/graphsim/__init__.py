@@ -93,7 +93,8 @@ __all__ = [
 
 InputValue = Union[float, Callable[[float], float], Tuple[Sequence[float], Sequence[float]]]
 """An input for one run: a number, a function of time, or a ``(times, values)`` table
-(linear between its points, its first and last values held outside them)."""
+(linear between its points, its first and last values held outside them; the run steps
+onto each of its times)."""
 
 
 class Parameter(NamedTuple):
@@ -439,7 +440,9 @@ class Model:
 
         An input is a number, a function of ``t`` (called with the GIL taken, so a
         pure-numpy or table input runs faster), or a ``(times, values)`` table: linear
-        between its points, its first value held before it and its last after it.
+        between its points, its first value held before it and its last after it (a
+        scenario table with ``extrapolation = "hold"``); the run steps onto each of its
+        times, as it does onto a scenario table's.
 
         Raises ``UnknownNameError`` for a name the model does not have (listing the
         valid ones), ``SettingError`` for a value that cannot be used, and
