@@ -11,6 +11,7 @@
 pub mod check;
 pub mod diagnostic;
 pub mod domain;
+pub mod draw;
 pub mod equations;
 pub mod expr;
 pub mod families;

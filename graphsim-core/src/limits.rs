@@ -53,6 +53,9 @@ pub struct Limits {
     pub characteristic_points: usize,
     /// Stages of a family.
     pub family_stages: usize,
+    /// Edges `graphsim draw` draws: past this a drawing is no picture anyone can read,
+    /// only a large file.
+    pub drawn_edges: usize,
     /// Repetitions of one run (`--repeat`).
     pub repeats: u64,
     /// Threads of one sweep (`--jobs`).
@@ -61,7 +64,7 @@ pub struct Limits {
 
 /// Each limit by the name users give it, with its default: one list for the environment,
 /// the command line, the messages and the README.
-const NAMES: [(&str, u64); 19] = [
+const NAMES: [(&str, u64); 20] = [
     ("file_bytes", 64 << 20),
     ("include_files", 256),
     ("edges", 1_000_000),
@@ -79,6 +82,7 @@ const NAMES: [(&str, u64); 19] = [
     ("sweep_runs", 1_000_000),
     ("characteristic_points", 100_000),
     ("family_stages", 100_000),
+    ("drawn_edges", 20_000),
     ("repeats", 1_000_000),
     ("threads", 1024),
 ];
@@ -103,6 +107,7 @@ impl Default for Limits {
             sweep_runs: 0,
             characteristic_points: 0,
             family_stages: 0,
+            drawn_edges: 0,
             repeats: 0,
             threads: 0,
         };
@@ -213,6 +218,7 @@ impl Limits {
             "sweep_runs" => Field::U64(&mut self.sweep_runs),
             "characteristic_points" => Field::Usize(&mut self.characteristic_points),
             "family_stages" => Field::Usize(&mut self.family_stages),
+            "drawn_edges" => Field::Usize(&mut self.drawn_edges),
             "repeats" => Field::U64(&mut self.repeats),
             "threads" => Field::Usize(&mut self.threads),
             _ => return None,

@@ -2,6 +2,7 @@
 
 mod characteristic;
 mod check;
+mod draw;
 mod equations;
 mod family;
 mod fmu;
@@ -101,6 +102,8 @@ enum Command {
     Sweep(sweep::SweepArgs),
     /// A mode's exact linear model at an operating point: A, B, C, D, eigenvalues, Bode diagrams.
     Linearize(linearize::LinearizeArgs),
+    /// Draw the linear graph with its tree: SVG, or DOT for Graphviz.
+    Draw(draw::DrawArgs),
     /// Export a model as an FMI 3.0 FMU (model exchange and co-simulation) for other tools.
     Fmu(fmu::FmuArgs),
     /// Write a scalable model family (RC ladder, mass-spring-damper or rotational chain) of N stages.
@@ -117,6 +120,7 @@ fn main() -> ExitCode {
     }
     let outcome = match cli.command {
         Command::Check(args) => check::run(&args),
+        Command::Draw(args) => draw::run(&args),
         Command::Equations(args) => equations::run(&args),
         Command::Generate(args) => generate::run(&args),
         Command::Simulate(args) => simulate::run(&args),

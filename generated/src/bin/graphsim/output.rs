@@ -21,7 +21,7 @@ pub struct Refused {
 }
 
 impl Refused {
-    fn input(message: String) -> Refused {
+    pub fn input(message: String) -> Refused {
         Refused {
             message,
             code: EXIT_BAD_INPUT,

@@ -1,0 +1,235 @@
+//! The drawings of the linear graphs: every node, edge and transducer drawn and said as
+//! the model has it, arrows from `from` to `to`, nodes apart, and `models/figures/` holding
+//! every shipped model's drawing as `graphsim draw` makes it now.
+
+mod common;
+
+use common::model;
+use graphsim_core::{Graph, check, draw};
+use std::path::Path;
+
+const SHIPPED: [&str; 4] = [
+    "torque_converter",
+    "rotational_msd",
+    "rlc_network",
+    "driveline",
+];
+
+fn graph(name: &str) -> Graph {
+    check(&model(name)).graph.expect("a shipped model is valid")
+}
+
+/// The `<g class="{class}" id="{class}-{id}">…</g>` groups of a drawing, by id.
+fn groups<'a>(svg: &'a str, class: &str) -> Vec<(String, &'a str)> {
+    let opening = format!("<g class=\"{class}\" id=\"{class}-");
+    svg.match_indices(&opening)
+        .map(|(at, _)| {
+            let rest = &svg[at + opening.len()..];
+            let id = &rest[..rest.find('"').unwrap_or(0)];
+            let body = &rest[..rest.find("</g>").unwrap_or(rest.len())];
+            (id.to_owned(), body)
+        })
+        .collect()
+}
+
+fn attribute(fragment: &str, name: &str) -> Option<f64> {
+    let key = format!(" {name}=\"");
+    let at = fragment.find(&key)? + key.len();
+    fragment[at..].split('"').next()?.parse().ok()
+}
+
+/// The numbers of a path's `d`, `M x,y Q bx,by ex,ey`.
+fn path_points(fragment: &str) -> Vec<f64> {
+    let at = fragment.find(" d=\"").map_or(0, |k| k + 4);
+    fragment[at..]
+        .split('"')
+        .next()
+        .unwrap_or("")
+        .split([',', ' ', 'M', 'Q'])
+        .filter_map(|s| s.parse().ok())
+        .collect()
+}
+
+#[test]
+fn every_part_is_drawn_and_said_as_the_model_has_it() {
+    for name in SHIPPED {
+        let g = graph(name);
+        let svg = draw::svg(&g, None);
+        let model = g.model();
+        let nodes = groups(&svg, "node");
+        let edges = groups(&svg, "edge");
+        assert_eq!(nodes.len(), model.nodes.len(), "{name}: nodes");
+        assert_eq!(edges.len(), model.edges.len(), "{name}: edges");
+        assert_eq!(
+            groups(&svg, "transducer").len(),
+            model.transducers.len(),
+            "{name}: transducers"
+        );
+        let centre = |node: &str| {
+            let (_, body) = nodes
+                .iter()
+                .find(|(id, _)| id == node)
+                .expect("the node is drawn");
+            // The node's own circle is its last (a datum has a ring first).
+            let circle = &body[body.rfind("<circle").expect("a circle")..];
+            (
+                attribute(circle, "cx").unwrap_or(f64::NAN),
+                attribute(circle, "cy").unwrap_or(f64::NAN),
+            )
+        };
+        for (e, edge) in model.edges.iter().enumerate() {
+            let (id, body) = &edges[e];
+            assert_eq!(id, &edge.id);
+            let branch = g.tree().contains(e);
+            assert_eq!(
+                body.contains("stroke-dasharray"),
+                !branch,
+                "{name} edge {id}: a chord is dashed"
+            );
+            assert_eq!(
+                body.contains("stroke-width=\"3\""),
+                branch,
+                "{name} edge {id}: a branch is heavy"
+            );
+            let title = if branch { "tree branch" } else { "chord" };
+            assert!(
+                body.contains(title) && body.contains(&edge.type_name),
+                "{name} edge {id}: {body}"
+            );
+            // The arrow leaves `from` and ends, with its head, at `to`.
+            let p = path_points(body);
+            let ((fx, fy), (tx, ty)) = (centre(&edge.from), centre(&edge.to));
+            let leaves = (p[0] - fx).hypot(p[1] - fy);
+            let arrives = (p[4] - tx).hypot(p[5] - ty);
+            assert!(
+                (leaves - 15.0).abs() < 0.2,
+                "{name} edge {id} starts {leaves} from {}",
+                edge.from
+            );
+            assert!(
+                (arrives - 18.0).abs() < 0.2,
+                "{name} edge {id} ends {arrives} from {}",
+                edge.to
+            );
+        }
+        // A datum is ringed: one more circle than the nodes that are not.
+        let datums: Vec<&str> = g
+            .components()
+            .iter()
+            .map(|c| model.nodes[c.datum].name.as_str())
+            .collect();
+        for (id, body) in &nodes {
+            let circles = body.matches("<circle").count();
+            assert_eq!(
+                circles,
+                if datums.contains(&id.as_str()) { 2 } else { 1 },
+                "{name} node {id}"
+            );
+        }
+    }
+}
+
+#[test]
+fn nodes_stand_apart() {
+    for name in SHIPPED {
+        let g = graph(name);
+        let at = draw::layout(&g, 0.0).positions;
+        for i in 0..at.len() {
+            for j in i + 1..at.len() {
+                let d = (at[i].x - at[j].x).hypot(at[i].y - at[j].y);
+                // Two circles of radius 15 and room for a label between them.
+                assert!(d > 45.0, "{name}: nodes {i} and {j} are {d:.1} apart");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_mode_draws_the_clutch_in_it() {
+    let g = graph("torque_converter");
+    let modes = g.modes();
+    let locked = modes
+        .iter()
+        .find(|m| m.element_mode("22") == Some("locked"))
+        .expect("a locked mode");
+    let free = modes
+        .iter()
+        .find(|m| m.element_mode("22") == Some("free"))
+        .expect("a free mode");
+    let clutch = |svg: &str| {
+        groups(svg, "edge")
+            .into_iter()
+            .find(|(id, _)| id == "22")
+            .map(|(_, body)| body.to_owned())
+            .expect("edge 22")
+    };
+    let (plain, barred, faded) = (
+        clutch(&draw::svg(&g, None)),
+        clutch(&draw::svg(&g, Some(locked))),
+        clutch(&draw::svg(&g, Some(free))),
+    );
+    assert_eq!(
+        barred.matches("<line").count(),
+        2,
+        "two bars across a locked clutch"
+    );
+    assert!(barred.contains("(locked)") && barred.contains("opacity=\"1\""));
+    assert!(
+        faded.contains("(free)") && faded.contains("opacity=\"0.45\"") && !faded.contains("<line")
+    );
+    assert!(!plain.contains("(locked)") && !plain.contains("(free)"));
+}
+
+#[test]
+fn the_dot_text_has_every_edge_with_its_tree_style() {
+    for name in SHIPPED {
+        let g = graph(name);
+        let dot = draw::dot(&g, None);
+        assert!(dot.starts_with("// The linear graph of") && dot.trim_end().ends_with('}'));
+        for (e, edge) in g.model().edges.iter().enumerate() {
+            let line = dot
+                .lines()
+                .find(|l| {
+                    l.contains(&format!(
+                        "\"{}\" -> \"{}\" [label=\"{} {}",
+                        edge.from, edge.to, edge.id, edge.type_name
+                    ))
+                })
+                .unwrap_or_else(|| panic!("{name}: no line for edge {}", edge.id));
+            let style = if g.tree().contains(e) {
+                "style=bold"
+            } else {
+                "style=dashed"
+            };
+            assert!(line.contains(style), "{name}: {line}");
+        }
+    }
+}
+
+/// `models/figures/{model}_graph.svg` is what `graphsim draw` makes now; with
+/// GRAPHSIM_UPDATE_FIGURES=1 the test writes it instead.
+#[test]
+fn the_shipped_drawings_are_current() {
+    let figures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/figures");
+    let update = std::env::var_os("GRAPHSIM_UPDATE_FIGURES").is_some();
+    let mut stale = Vec::new();
+    for name in SHIPPED {
+        let path = figures.join(format!("{name}_graph.svg"));
+        let now = draw::svg(&graph(name), None);
+        if update {
+            std::fs::write(&path, &now).expect("written");
+        } else if std::fs::read_to_string(&path).ok().as_deref() != Some(now.as_str()) {
+            stale.push(path.display().to_string());
+        }
+    }
+    assert!(
+        stale.is_empty(),
+        "stale drawings (GRAPHSIM_UPDATE_FIGURES=1 cargo test -p graphsim-tests --test drawings rewrites them): {stale:?}"
+    );
+}
+
+#[test]
+fn the_same_model_is_drawn_the_same_every_time() {
+    let g = graph("driveline");
+    assert_eq!(draw::svg(&g, None), draw::svg(&g, None));
+}
