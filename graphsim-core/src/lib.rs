@@ -19,6 +19,7 @@ pub mod fmi;
 pub mod format;
 pub mod graph;
 pub mod limits;
+pub mod mathml;
 pub mod matrices;
 pub mod model;
 pub mod sim;

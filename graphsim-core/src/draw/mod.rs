@@ -46,8 +46,8 @@ pub(crate) fn element_mode(graph: &Graph, mode: Option<&Mode>, e: usize) -> Opti
         .flatten()
 }
 
-/// Text for XML and DOT: `&`, `<`, `>` and quotes escaped.
-pub(crate) fn escape(text: &str) -> String {
+/// Text for XML, HTML and DOT: `&`, `<`, `>` and quotes escaped.
+pub fn escape(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for c in text.chars() {
         match c {

@@ -11,6 +11,7 @@ mod input;
 mod linearize;
 mod output;
 mod plots;
+mod report;
 mod sensitivity;
 mod simulate;
 mod sweep;
@@ -96,6 +97,8 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// The steady characteristic: torque ratio, capacity factor and efficiency against speed ratio.
     Characteristic(characteristic::CharacteristicArgs),
+    /// A scenario's run as one self-contained HTML report: summary, graph, equations, plots.
+    Report(report::ReportArgs),
     /// Parameter sensitivities along a scenario: d(state)/d(parameter) over time.
     Sensitivity(sensitivity::SensitivityArgs),
     /// Run a scenario over a grid of parameter values in parallel: one summary row per run.
@@ -125,6 +128,7 @@ fn main() -> ExitCode {
         Command::Generate(args) => generate::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::Characteristic(args) => characteristic::run(&args),
+        Command::Report(args) => report::run(&args),
         Command::Sensitivity(args) => sensitivity::run(&args),
         Command::Sweep(args) => sweep::run(&args),
         Command::Linearize(args) => linearize::run(&args),

@@ -108,6 +108,10 @@ pub struct SimulateArgs {
     /// Run the simulation N times (for timing); the result is written once.
     #[arg(long, default_value_t = 1)]
     pub repeat: u64,
+    /// Also write the run as one self-contained HTML report here (its equations are
+    /// derived for it: symbolica).
+    #[arg(long, value_name = "FILE.html")]
+    pub report: Option<PathBuf>,
 }
 
 /// A scenario ready to run on a model's system.
@@ -159,7 +163,13 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         crate::errln!("error: {message}");
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     }
-    if let Err(refused) = check_out_and_plot(args.out.as_deref(), args.plot.as_deref()) {
+    if let Err(refused) =
+        check_out_and_plot(args.out.as_deref(), args.plot.as_deref()).and_then(|()| {
+            args.report
+                .as_deref()
+                .map_or(Ok(()), crate::report::check_path)
+        })
+    {
         return Ok(refused.report());
     }
     let Prepared {
@@ -218,6 +228,20 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         {
             outln!("wrote {}", written.display());
         }
+    }
+    if let Some(path) = &args.report {
+        let Some(equations) = crate::report::equations_for(&graph, &source) else {
+            return Ok(ExitCode::from(EXIT_BAD_INPUT));
+        };
+        let page = crate::report::run_page(&crate::report::RunReport {
+            graph: &graph,
+            equations: Some(&equations),
+            scenario: &args.scenario,
+            system: system.as_ref(),
+            trajectory: &trajectory,
+        });
+        write_file(path, page.as_bytes())?;
+        outln!("wrote {}", path.display());
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,0 +1,182 @@
+// graphsim's report page: decodes the embedded run and draws it with uPlot.
+//
+// The run is embedded as base64 of zlib-compressed float64 columns (t, each output, the
+// mode index), each value XORed with the one before it in its column and the bytes
+// shuffled (all first bytes, then all second bytes, ...) so that what neighbouring
+// samples share compresses. The browser's own DecompressionStream inflates it: nothing is
+// fetched and no library but uPlot is needed.
+"use strict";
+
+async function graphsimColumns(encoded, columns, rows) {
+  const packed = Uint8Array.from(atob(encoded), (c) => c.charCodeAt(0));
+  const stream = new Blob([packed]).stream().pipeThrough(new DecompressionStream("deflate"));
+  const shuffled = new Uint8Array(await new Response(stream).arrayBuffer());
+  const count = columns * rows;
+  const bytes = new Uint8Array(count * 8);
+  for (let b = 0; b < 8; b++) {
+    const plane = shuffled.subarray(b * count, (b + 1) * count);
+    for (let i = 0; i < count; i++) bytes[i * 8 + b] = plane[i];
+  }
+  // Undo the XOR with the previous value, 64 bits as two 32-bit halves.
+  const words = new Uint32Array(bytes.buffer);
+  for (let c = 0; c < columns; c++) {
+    for (let i = c * rows + 1; i < (c + 1) * rows; i++) {
+      words[2 * i] ^= words[2 * i - 2];
+      words[2 * i + 1] ^= words[2 * i - 1];
+    }
+  }
+  const values = new Float64Array(bytes.buffer);
+  return Array.from({ length: columns }, (_, c) => values.subarray(c * rows, (c + 1) * rows));
+}
+
+// Seven significant digits: what the legend shows at the cursor.
+function graphsimNumber(v) {
+  if (v == null || Number.isNaN(v)) return "—";
+  return Number(v.toPrecision(7)).toString();
+}
+
+const GRAPHSIM_COLOURS = ["#1f5fa8", "#b8420f", "#2a8a3e", "#7a3fa0", "#0f8a8a", "#a0306a",
+  "#6b6b1f", "#3f4fa0", "#c27c0e", "#555555"];
+
+// Vertical lines at the mode switches and the stop, with their element's name.
+function graphsimEventMarks(events) {
+  return {
+    hooks: {
+      draw: [(u) => {
+        const ctx = u.ctx;
+        const { top, height } = u.bbox;
+        ctx.save();
+        ctx.font = `${Math.round(11 * devicePixelRatio)}px sans-serif`;
+        for (const e of events) {
+          const x = u.valToPos(e.t, "x", true);
+          if (x < u.bbox.left || x > u.bbox.left + u.bbox.width) continue;
+          ctx.strokeStyle = e.kind === "stop" ? "#b8420f" : "#7a3fa0";
+          ctx.setLineDash([5 * devicePixelRatio, 4 * devicePixelRatio]);
+          ctx.beginPath();
+          ctx.moveTo(x, top);
+          ctx.lineTo(x, top + height);
+          ctx.stroke();
+          ctx.fillStyle = ctx.strokeStyle;
+          ctx.fillText(e.kind === "stop" ? "stop" : e.element, x + 3 * devicePixelRatio, top + 12 * devicePixelRatio);
+        }
+        ctx.restore();
+      }],
+    },
+  };
+}
+
+// The wheel zooms the time axis about the cursor; a drag with Shift held pans it.
+function graphsimWheelAndPan() {
+  return {
+    hooks: {
+      ready: [(u) => {
+        const over = u.over;
+        over.addEventListener("wheel", (ev) => {
+          ev.preventDefault();
+          const { left, width } = over.getBoundingClientRect();
+          const at = u.posToVal(ev.clientX - left, "x");
+          const factor = ev.deltaY < 0 ? 0.8 : 1.25;
+          const { min, max } = u.scales.x;
+          u.setScale("x", { min: at - (at - min) * factor, max: at + (max - at) * factor });
+        }, { passive: false });
+        over.addEventListener("mousedown", (ev) => {
+          if (!ev.shiftKey) return;
+          ev.stopImmediatePropagation();
+          const start = ev.clientX;
+          const { min, max } = u.scales.x;
+          const perPixel = (max - min) / over.getBoundingClientRect().width;
+          const move = (m) => {
+            const shift = (start - m.clientX) * perPixel;
+            u.setScale("x", { min: min + shift, max: max + shift });
+          };
+          const up = () => {
+            document.removeEventListener("mousemove", move);
+            document.removeEventListener("mouseup", up);
+          };
+          document.addEventListener("mousemove", move);
+          document.addEventListener("mouseup", up);
+        }, true);
+      }],
+    },
+  };
+}
+
+function graphsimRunPlot(meta, columns, holder, leftUnit, rightUnit) {
+  const shown = new Set(meta.shown);
+  const series = [{ label: "t [s]", value: (u, v) => graphsimNumber(v) }];
+  meta.names.forEach((name, i) => {
+    const unit = meta.units[i];
+    series.push({
+      label: unit ? `${name} [${unit}]` : name,
+      scale: `unit:${unit}`,
+      stroke: GRAPHSIM_COLOURS[i % GRAPHSIM_COLOURS.length],
+      width: 1.5,
+      show: shown.has(name),
+      value: (u, v) => graphsimNumber(v),
+    });
+  });
+  const scales = { x: { time: false } };
+  for (const unit of new Set(meta.units)) scales[`unit:${unit}`] = { auto: true };
+  const axes = [
+    { label: "t [s]" },
+    { scale: `unit:${leftUnit}`, label: leftUnit || "(no unit)", size: 70 },
+  ];
+  if (rightUnit !== null && rightUnit !== leftUnit) {
+    axes.push({ scale: `unit:${rightUnit}`, label: rightUnit || "(no unit)", side: 1, size: 70,
+      grid: { show: false } });
+  }
+  const options = {
+    width: Math.max(480, holder.clientWidth - 10),
+    height: 420,
+    series,
+    scales,
+    axes,
+    cursor: { drag: { x: true, y: false } },
+    plugins: [graphsimEventMarks(meta.events), graphsimWheelAndPan()],
+  };
+  const data = [columns[0], ...columns.slice(1, 1 + meta.names.length)];
+  return new uPlot(options, data, holder);
+}
+
+async function graphsimReport() {
+  const metaNode = document.getElementById("run-meta");
+  if (!metaNode) return;
+  const meta = JSON.parse(metaNode.textContent);
+  const encoded = document.getElementById("run-data").textContent.trim();
+  const columns = await graphsimColumns(encoded, meta.columns, meta.rows);
+  const holder = document.getElementById("run-plot");
+  const left = document.getElementById("left-axis");
+  const right = document.getElementById("right-axis");
+  const units = [...new Set(meta.units)];
+  for (const select of [left, right]) {
+    for (const unit of units) {
+      const option = document.createElement("option");
+      option.value = unit;
+      option.textContent = unit || "(no unit)";
+      select.appendChild(option);
+    }
+  }
+  left.value = meta.left_unit;
+  right.value = meta.right_unit;
+  const state = { meta, columns, plot: null };
+  const draw = () => {
+    if (state.plot) {
+      meta.shown = meta.names.filter((_, i) => state.plot.series[i + 1].show);
+      state.plot.destroy();
+    }
+    state.plot = graphsimRunPlot(meta, columns, holder, left.value, right.value);
+  };
+  left.addEventListener("change", draw);
+  right.addEventListener("change", draw);
+  document.getElementById("reset-zoom").addEventListener("click", () => {
+    state.plot.setScale("x", { min: columns[0][0], max: columns[0][meta.rows - 1] });
+  });
+  draw();
+  window.graphsimReport = state;
+  document.body.dataset.ready = "true";
+}
+
+graphsimReport().catch((e) => {
+  console.error(e);
+  document.body.dataset.ready = "failed";
+});

@@ -1,0 +1,174 @@
+"""graphsim's HTML reports in a real browser: Debian's chromium, headless, through its
+chromedriver. Each report is written by this build's `graphsim` (GRAPHSIM_BIN) with the
+run's CSV beside it, opened from a file:// URL, and checked for what a user does with it."""
+
+import csv
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+from selenium import webdriver
+from selenium.webdriver.chrome.options import Options
+from selenium.webdriver.chrome.service import Service
+from selenium.webdriver.common.by import By
+from selenium.webdriver.support.ui import WebDriverWait
+
+GRAPHSIM = os.environ.get("GRAPHSIM_BIN", "graphsim")
+OUT = Path(os.environ.get("GRAPHSIM_BROWSER_OUT", "target/browser-tests")).resolve()
+SHOTS = OUT / "screenshots"
+CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
+CHROMEDRIVER = os.environ.get("CHROMEDRIVER", "/usr/bin/chromedriver")
+
+# Every shipped model with the scenario its report shows.
+REPORTS = [
+    ("torque_converter", "paper-forward"),
+    ("rotational_msd", "step"),
+    ("rlc_network", "switch-on"),
+    ("driveline", "launch"),
+]
+
+
+def write_report(model, scenario):
+    OUT.mkdir(parents=True, exist_ok=True)
+    html, table = OUT / f"{model}-{scenario}.html", OUT / f"{model}-{scenario}.csv"
+    subprocess.run(
+        [GRAPHSIM, "simulate", model, "--scenario", scenario, "--out", table, "--report", html],
+        check=True, capture_output=True, env={**os.environ, "SYMBOLICA_HIDE_BANNER": "1"},
+    )
+    with open(table, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return html, rows
+
+
+@pytest.fixture(scope="module")
+def browser():
+    options = Options()
+    options.binary_location = CHROMIUM
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                 "--window-size=1400,1000"):
+        options.add_argument(flag)
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL", "performance": "ALL"})
+    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
+    yield driver
+    driver.quit()
+
+
+def open_report(browser, html):
+    browser.get_log("performance")  # drop what earlier pages logged
+    browser.get(html.as_uri())
+    WebDriverWait(browser, 20).until(
+        lambda d: d.execute_script("return document.body.dataset.ready") in ("true", "failed")
+    )
+    assert browser.execute_script("return document.body.dataset.ready") == "true"
+
+
+def requests_made(browser, page):
+    """Every URL the page asked for besides itself and inline data."""
+    import json
+
+    urls = []
+    for entry in browser.get_log("performance"):
+        message = json.loads(entry["message"])["message"]
+        if message["method"] == "Network.requestWillBeSent":
+            url = message["params"]["request"]["url"]
+            if url != page and not url.startswith("data:"):
+                urls.append(url)
+    return urls
+
+
+@pytest.mark.parametrize("model,scenario", REPORTS)
+def test_each_report_opens_with_no_error_and_no_request(browser, model, scenario):
+    html, rows = write_report(model, scenario)
+    open_report(browser, html)
+    errors = [e for e in browser.get_log("browser") if e["level"] in ("SEVERE", "ERROR")]
+    assert errors == []
+    assert requests_made(browser, html.as_uri()) == []
+    # The plot holds the run the CSV holds: as many points, the same times.
+    points = browser.execute_script("return window.graphsimReport.plot.data[0].length")
+    assert points == len(rows)
+    last = browser.execute_script("return window.graphsimReport.plot.data[0][arguments[0] - 1]", points)
+    assert last == float(rows[-1]["t"])
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    browser.save_screenshot(str(SHOTS / f"{model}-{scenario}.png"))
+
+
+def test_the_omega_p_plot_zooms_and_reads_the_csv_at_the_cursor(browser):
+    html, rows = write_report("torque_converter", "paper-forward")
+    open_report(browser, html)
+    series = browser.execute_script(
+        "return window.graphsimReport.plot.series.findIndex(s => s.label.startsWith('omega_p '))"
+    )
+    assert series > 0
+    values = browser.execute_script("return Array.from(window.graphsimReport.plot.data[arguments[0]])", series)
+    assert values == [float(r["omega_p"]) for r in rows]
+    # A zoom by the library's API, as a drag would make it, narrows the visible span.
+    before = browser.execute_script("const s = window.graphsimReport.plot.scales.x; return [s.min, s.max]")
+    browser.execute_script("window.graphsimReport.plot.setScale('x', {min: 5, max: 9})")
+    after = browser.execute_script("const s = window.graphsimReport.plot.scales.x; return [s.min, s.max]")
+    assert after == [5, 9] and before != after
+    # A mouse drag across the plot zooms too.
+    over = browser.find_element(By.CSS_SELECTOR, "#run-plot .u-over")
+    webdriver.ActionChains(browser).move_to_element_with_offset(over, -200, 0).click_and_hold() \
+        .move_by_offset(150, 0).release().perform()
+    dragged = browser.execute_script("const s = window.graphsimReport.plot.scales.x; return [s.min, s.max]")
+    assert 5 <= dragged[0] < dragged[1] <= 9 and dragged != after
+    # Hovering: the legend reads the sample under the cursor, as the CSV has it.
+    webdriver.ActionChains(browser).move_to_element_with_offset(over, 40, 0).perform()
+    index = browser.execute_script("return window.graphsimReport.plot.cursor.idx")
+    shown = browser.execute_script(
+        "return document.querySelectorAll('#run-plot .u-legend tr.u-series')[arguments[0]]"
+        ".querySelector('td.u-value').textContent", series)
+    assert index is not None
+    assert float(shown) == float(f"{float(rows[index]['omega_p']):.7g}")
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    browser.save_screenshot(str(SHOTS / "torque_converter-zoomed.png"))
+
+
+def test_the_free_stator_mode_shows_its_mass_matrix(browser):
+    html, _ = write_report("torque_converter", "paper-forward")
+    open_report(browser, html)
+    entries = browser.execute_script(
+        "return Array.from(document.querySelectorAll("
+        "\"details[data-mode='22=free,flow=forward'] mtd[data-source]\")).map(e => e.dataset.source)"
+    )
+    for wanted in ("rho*Sp", "rho*St", "rho*Ss"):
+        assert wanted in entries, entries
+    assert any(e.replace(" ", "") in ("rho*L/A", "L*rho/A", "(L*rho)/A") for e in entries), entries
+    # MathML is rendered as mathematics, not as text: each math element lays out a box.
+    height = browser.execute_script(
+        "return document.querySelector(\"details[data-mode='22=locked,flow=forward'] math\").getBoundingClientRect().height"
+    )
+    assert height > 40
+
+
+def test_the_graph_drawing_is_in_the_report(browser):
+    html, _ = write_report("torque_converter", "paper-forward")
+    open_report(browser, html)
+    edges = browser.execute_script("return document.querySelectorAll('#graph g.edge').length")
+    assert edges == 29
+    drawing = browser.find_element(By.CSS_SELECTOR, "#graph svg")
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    drawing.screenshot(str(SHOTS / "torque_converter-graph.png"))
+
+
+def test_a_run_of_100000_samples_is_small_and_opens_fast(browser):
+    import time
+
+    OUT.mkdir(parents=True, exist_ok=True)
+    html = OUT / "torque_converter-100k.html"
+    # paper-forward stops at t = 17.214 s: a grid step of 17.2e-5 s gives 100,000 samples.
+    subprocess.run(
+        [GRAPHSIM, "report", "torque_converter", "--scenario", "paper-forward",
+         "--output-step", "0.000172", "--out", html],
+        check=True, capture_output=True, env={**os.environ, "SYMBOLICA_HIDE_BANNER": "1"},
+    )
+    size = html.stat().st_size
+    assert size < 10e6, f"{size} bytes"
+    started = time.monotonic()
+    open_report(browser, html)
+    opened = time.monotonic() - started
+    points = browser.execute_script("return window.graphsimReport.plot.data[0].length")
+    assert points >= 100_000
+    assert opened < 2.0, f"{opened:.2f} s to open and draw"
+    print(f"100k-sample report: {size / 1e6:.2f} MB, opened and drawn in {opened:.2f} s")
