@@ -172,3 +172,41 @@ def test_a_run_of_100000_samples_is_small_and_opens_fast(browser):
     assert points >= 100_000
     assert opened < 2.0, f"{opened:.2f} s to open and draw"
     print(f"100k-sample report: {size / 1e6:.2f} MB, opened and drawn in {opened:.2f} s")
+
+
+def run_graphsim(*args):
+    subprocess.run([GRAPHSIM, *map(str, args)], check=True, capture_output=True,
+                   env={**os.environ, "SYMBOLICA_HIDE_BANNER": "1"})
+
+
+def test_the_characteristic_report_plots_the_map_with_its_coupling_point(browser):
+    OUT.mkdir(parents=True, exist_ok=True)
+    html, table = OUT / "torque_converter-characteristic.html", OUT / "torque_converter-characteristic.csv"
+    run_graphsim("characteristic", "torque_converter", "--out", table, "--report", html)
+    with open(table, newline="") as f:
+        rows = list(csv.DictReader(f))
+    open_report(browser, html)
+    assert [e for e in browser.get_log("browser") if e["level"] in ("SEVERE", "ERROR")] == []
+    assert requests_made(browser, html.as_uri()) == []
+    plot = "window.graphsimPlots.characteristic"
+    labels = browser.execute_script(f"return {plot}.plot.series.map(s => s.label)")
+    for wanted in ("torque_ratio [1]", "capacity_factor [rpm/sqrt(N*m)]", "efficiency [1]"):
+        assert wanted in labels
+    ratio = browser.execute_script(f"return Array.from({plot}.plot.data[0])")
+    torque_ratio = browser.execute_script(f"return Array.from({plot}.plot.data[1])")
+    assert ratio == [float(r["speed_ratio"]) for r in rows]
+    assert torque_ratio == [float(r["torque_ratio"]) for r in rows]
+    marks = browser.execute_script(f"return {plot}.meta.marks.map(m => m.x)")
+    assert len(marks) == 1 and 0.7 < marks[0] < 0.8  # the coupling point, 0.7449
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    browser.save_screenshot(str(SHOTS / "torque_converter-characteristic.png"))
+
+
+def test_the_sensitivity_report_opens_with_its_columns(browser):
+    OUT.mkdir(parents=True, exist_ok=True)
+    html = OUT / "torque_converter-sensitivity.html"
+    run_graphsim("sensitivity", "torque_converter", "--scenario", "paper-forward", "--params", "Rp", "--report", html)
+    open_report(browser, html)
+    assert [e for e in browser.get_log("browser") if e["level"] in ("SEVERE", "ERROR")] == []
+    labels = browser.execute_script("return window.graphsimReport.plot.series.map(s => s.label)")
+    assert any(label.startswith("d(omega_t)/d(Rp)") for label in labels), labels

@@ -30,6 +30,10 @@ pub struct CharacteristicArgs {
     /// Use the equations IR through the interpreter even for a built-in model.
     #[arg(long)]
     pub interpreted: bool,
+    /// Also write the map as one self-contained HTML report here (its equations are
+    /// derived for it: symbolica).
+    #[arg(long, value_name = "FILE.html")]
+    pub report: Option<PathBuf>,
 }
 
 /// `FROM:TO:STEPS` as the list of points, or what is wrong with it; `limit` names the
@@ -97,7 +101,13 @@ pub fn run(args: &CharacteristicArgs) -> anyhow::Result<ExitCode> {
         crate::errln!("error: --speed {speed} must be a positive number (rad/s)");
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     }
-    if let Err(refused) = check_out_and_plot(args.out.as_deref(), args.plot.as_deref()) {
+    if let Err(refused) =
+        check_out_and_plot(args.out.as_deref(), args.plot.as_deref()).and_then(|()| {
+            args.report
+                .as_deref()
+                .map_or(Ok(()), crate::report::check_path)
+        })
+    {
         return Ok(refused.report());
     }
     let source = match SystemSource::for_graph(&graph, args.interpreted) {
@@ -128,6 +138,15 @@ pub fn run(args: &CharacteristicArgs) -> anyhow::Result<ExitCode> {
         for written in figures(dir, &graph.model().name, &map)? {
             outln!("wrote {}", written.display());
         }
+    }
+    if let Some(path) = &args.report {
+        let Some(equations) = crate::report::equations_for(&graph, &source) else {
+            return Ok(ExitCode::from(EXIT_BAD_INPUT));
+        };
+        let page =
+            crate::report::characteristic_page(&graph, Some(&equations), system.as_ref(), &map);
+        write_file(path, page.as_bytes())?;
+        outln!("wrote {}", path.display());
     }
     Ok(ExitCode::SUCCESS)
 }

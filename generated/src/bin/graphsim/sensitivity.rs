@@ -32,13 +32,22 @@ pub struct SensitivityArgs {
     /// Run the equations IR through the interpreter even for a built-in model.
     #[arg(long)]
     pub interpreted: bool,
+    /// Also write the run with its sensitivities as one self-contained HTML report here.
+    #[arg(long, value_name = "FILE.html")]
+    pub report: Option<PathBuf>,
 }
 
 pub fn run(args: &SensitivityArgs) -> anyhow::Result<ExitCode> {
     let Some(graph) = load_checked(&args.model) else {
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     };
-    if let Err(refused) = check_out_and_plot(args.out.as_deref(), args.plot.as_deref()) {
+    if let Err(refused) =
+        check_out_and_plot(args.out.as_deref(), args.plot.as_deref()).and_then(|()| {
+            args.report
+                .as_deref()
+                .map_or(Ok(()), crate::report::check_path)
+        })
+    {
         return Ok(refused.report());
     }
     let Prepared {
@@ -93,6 +102,20 @@ pub fn run(args: &SensitivityArgs) -> anyhow::Result<ExitCode> {
         for written in figures(dir, &graph.model().name, &system, &trajectory)? {
             outln!("wrote {}", written.display());
         }
+    }
+    if let Some(path) = &args.report {
+        let Some(equations) = crate::report::equations_for(&graph, &source) else {
+            return Ok(ExitCode::from(EXIT_BAD_INPUT));
+        };
+        let page = crate::report::run_page(&crate::report::RunReport {
+            graph: &graph,
+            equations: Some(&equations),
+            scenario: &args.scenario,
+            system: &system,
+            trajectory: &trajectory,
+        });
+        write_file(path, page.as_bytes())?;
+        outln!("wrote {}", path.display());
     }
     Ok(ExitCode::SUCCESS)
 }

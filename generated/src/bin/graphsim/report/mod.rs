@@ -89,6 +89,141 @@ pub struct RunReport<'a> {
     pub trajectory: &'a Trajectory,
 }
 
+/// A steady characteristic's report: the map's curves with the mode changes marked, its
+/// landmarks, the graph, the equations and the summary.
+pub fn characteristic_page(
+    graph: &Graph,
+    equations: Option<&Equations>,
+    system: &dyn HybridSystem,
+    map: &graphsim_core::sim::CharacteristicMap,
+) -> String {
+    let model = graph.model();
+    let points = &map.points;
+    let column =
+        |f: fn(&graphsim_core::sim::CharacteristicPoint) -> f64| points.iter().map(f).collect();
+    let curve = |name: &str, unit: &str, values: Vec<f64>| Curve {
+        name: name.to_owned(),
+        unit: unit.to_owned(),
+        values,
+    };
+    let mut curves = vec![
+        curve("torque_ratio", "1", column(|p| p.torque_ratio)),
+        curve(
+            "capacity_factor",
+            "rpm/sqrt(N*m)",
+            column(|p| p.capacity_factor),
+        ),
+        curve("efficiency", "1", column(|p| p.efficiency)),
+        curve("input_torque", "N*m", column(|p| p.input_torque)),
+        curve("output_torque", "N*m", column(|p| p.output_torque)),
+    ];
+    for (k, name) in system.output_names().iter().enumerate() {
+        if curves.iter().all(|c| &c.name != name) && name != "speed_ratio" {
+            let unit = crate::plots::unit_of(graph, name).unwrap_or_default();
+            curves.push(curve(
+                name,
+                &unit,
+                points.iter().map(|p| p.steady.outputs[k]).collect(),
+            ));
+        }
+    }
+    let modes = system.modes();
+    let marks = map
+        .transitions
+        .iter()
+        .map(|(ratio, from, to)| Mark {
+            x: *ratio,
+            kind: "switch",
+            label: mode_change(&modes[*from], &modes[*to]),
+        })
+        .collect();
+    let plot = Plot {
+        id: "characteristic",
+        x: curve("speed_ratio", "1", column(|p| p.speed_ratio)),
+        curves,
+        shown: vec![
+            "torque_ratio".into(),
+            "capacity_factor".into(),
+            "efficiency".into(),
+        ],
+        marks,
+        extra: vec![points.iter().map(|p| p.steady.mode as f64).collect()],
+    };
+    let mut body = format!(
+        "<header><h1>{} <span class=\"scenario\">steady characteristic</span></h1><p>At input speed {} rad/s, {} speed ratios.</p><p class=\"made\">{} — made by graphsim {}</p></header>\n",
+        escape(&model.name),
+        map.input_speed,
+        points.len(),
+        escape(&model.description),
+        env!("CARGO_PKG_VERSION")
+    );
+    body.push_str("<nav><a href=\"#characteristic\">Characteristic</a> <a href=\"#graph\">Graph</a> <a href=\"#equations\">Equations</a> <a href=\"#summary\">Summary</a></nav>\n");
+    let _ = write!(
+        body,
+        "<section id=\"characteristic\" data-plot=\"characteristic\"><h2>Torque ratio, capacity factor and efficiency against speed ratio</h2>\n{}{}</section>\n",
+        plot_section(&plot),
+        landmarks_table(map, system)
+    );
+    body.push_str(&graph_section(graph));
+    body.push_str(&equations_section(equations));
+    body.push_str(&summary_section(graph));
+    page(&format!("{} — steady characteristic", model.name), &body)
+}
+
+/// What changes between two modes, element by element: `22 locked → free`.
+fn mode_change(from: &graphsim_core::sim::ModeInfo, to: &graphsim_core::sim::ModeInfo) -> String {
+    let changes: Vec<String> = from
+        .elements
+        .iter()
+        .filter_map(|(element, before)| {
+            let after = &to.elements.iter().find(|(e, _)| e == element)?.1;
+            (after != before).then(|| format!("{element} {before} → {after}"))
+        })
+        .collect();
+    changes.join(", ")
+}
+
+fn landmarks_table(
+    map: &graphsim_core::sim::CharacteristicMap,
+    system: &dyn HybridSystem,
+) -> String {
+    let modes = system.modes();
+    let mut out = String::from(
+        "<table class=\"landmarks\"><caption>Landmarks</caption><tr><th>where</th><th>speed ratio</th><th>torque ratio</th><th>capacity factor [rpm/sqrt(N*m)]</th><th>efficiency</th></tr>\n",
+    );
+    let row = |what: &str, p: &graphsim_core::sim::CharacteristicPoint| {
+        format!(
+            "<tr><td>{}</td><td>{:.6}</td><td>{:.6}</td><td>{:.4}</td><td>{:.6}</td></tr>\n",
+            escape(what),
+            p.speed_ratio,
+            p.torque_ratio,
+            p.capacity_factor,
+            p.efficiency
+        )
+    };
+    if let Some(first) = map.points.first() {
+        out.push_str(&row("the first point (stall at ratio 0)", first));
+    }
+    for (ratio, from, to) in &map.transitions {
+        let _ = writeln!(
+            out,
+            "<tr><td>mode change {} → {} (a converter's coupling point)</td><td>{ratio:.6}</td><td></td><td></td><td></td></tr>",
+            escape(&modes[*from].name),
+            escape(&modes[*to].name)
+        );
+    }
+    if let Some(best) = map
+        .points
+        .iter()
+        .filter(|p| p.efficiency.is_finite())
+        .max_by(|a, b| a.efficiency.total_cmp(&b.efficiency))
+    {
+        out.push_str(&row("peak efficiency", best));
+    }
+    out.push_str("</table>\n");
+    out
+}
+
 /// The whole page.
 pub fn run_page(report: &RunReport<'_>) -> String {
     let model = report.graph.model();
@@ -130,70 +265,131 @@ fn rows(trajectory: &Trajectory) -> &[graphsim_core::sim::Sample] {
     }
 }
 
+/// One curve of a plot.
+pub struct Curve {
+    pub name: String,
+    pub unit: String,
+    pub values: Vec<f64>,
+}
+
+/// A place along a plot's x axis worth marking: a mode switch, the stop, a coupling point.
+pub struct Mark {
+    pub x: f64,
+    pub kind: &'static str,
+    pub label: String,
+}
+
+/// A plot section's content: the x values, the curves, which are shown at first, marks,
+/// and columns carried along for the record (a run's mode index).
+pub struct Plot {
+    pub id: &'static str,
+    pub x: Curve,
+    pub curves: Vec<Curve>,
+    pub shown: Vec<String>,
+    pub marks: Vec<Mark>,
+    pub extra: Vec<Vec<f64>>,
+}
+
+const PLOT_HELP: &str = "Drag across the plot to zoom in on a span, turn the wheel to zoom about the cursor, drag with Shift held to pan, double-click or reset to see it all. Click a series in the legend to show or hide it; the legend reads the values at the cursor.";
+
+/// The plot's section body: controls, the chart's place, its meta and its data.
+fn plot_section(plot: &Plot) -> String {
+    let id = plot.id;
+    // The axes take the units of the shown curves in the order they come.
+    let mut shown_units: Vec<&str> = Vec::new();
+    for c in plot.curves.iter().filter(|c| plot.shown.contains(&c.name)) {
+        if !shown_units.contains(&c.unit.as_str()) {
+            shown_units.push(&c.unit);
+        }
+    }
+    let left = shown_units.first().copied().unwrap_or_default();
+    let right = shown_units.get(1).copied().unwrap_or(left);
+    let marks: Vec<serde_json::Value> = plot
+        .marks
+        .iter()
+        .map(|m| serde_json::json!({"x": m.x, "kind": m.kind, "label": m.label}))
+        .collect();
+    let mut columns: Vec<&[f64]> = vec![&plot.x.values];
+    columns.extend(plot.curves.iter().map(|c| c.values.as_slice()));
+    columns.extend(plot.extra.iter().map(Vec::as_slice));
+    let x_label = if plot.x.unit.is_empty() {
+        plot.x.name.clone()
+    } else {
+        format!("{} [{}]", plot.x.name, plot.x.unit)
+    };
+    let meta = serde_json::json!({
+        "x_label": x_label,
+        "names": plot.curves.iter().map(|c| &c.name).collect::<Vec<_>>(),
+        "units": plot.curves.iter().map(|c| &c.unit).collect::<Vec<_>>(),
+        "shown": plot.shown, "left_unit": left, "right_unit": right, "marks": marks,
+        "columns": columns.len(), "rows": plot.x.values.len(),
+    });
+    // `</` cannot appear inside a script element; JSON escapes it as `<\/`.
+    let meta = serde_json::to_string(&meta)
+        .unwrap_or_default()
+        .replace("</", "<\\/");
+    format!(
+        "<p class=\"help\">{PLOT_HELP} <button id=\"{id}-reset\" type=\"button\">reset</button></p>\n<p class=\"axes\">left axis <select id=\"{id}-left\"></select> right axis <select id=\"{id}-right\"></select></p>\n<div id=\"{id}-plot\"></div>\n<script type=\"application/json\" id=\"{id}-meta\">{meta}</script>\n<script type=\"application/octet-stream\" id=\"{id}-data\">{}</script>\n",
+        encode_columns(&columns)
+    )
+}
+
 fn run_section(report: &RunReport<'_>) -> String {
     let system = report.system;
     let names = system.output_names();
-    let units: Vec<String> = names
-        .iter()
-        .map(|n| crate::plots::unit_of(report.graph, n).unwrap_or_default())
-        .collect();
     let samples = rows(report.trajectory);
-    let mut columns: Vec<Vec<f64>> = vec![samples.iter().map(|s| s.t).collect()];
-    for k in 0..names.len() {
-        columns.push(samples.iter().map(|s| s.outputs[k]).collect());
-    }
-    columns.push(samples.iter().map(|s| s.mode as f64).collect());
+    let curves: Vec<Curve> = names
+        .iter()
+        .enumerate()
+        .map(|(k, name)| Curve {
+            name: name.clone(),
+            unit: crate::plots::unit_of(report.graph, name).unwrap_or_default(),
+            values: samples.iter().map(|s| s.outputs[k]).collect(),
+        })
+        .collect();
     let states: Vec<String> = system.modes()[0]
         .states
         .iter()
         .map(|s| s.name.clone())
         .collect();
-    let shown: Vec<&String> = names.iter().filter(|n| states.contains(n)).collect();
-    // The axes take the units of the shown series in the order they come.
-    let mut shown_units: Vec<&str> = Vec::new();
-    for i in shown
-        .iter()
-        .filter_map(|n| names.iter().position(|x| x == *n))
-    {
-        if !shown_units.contains(&units[i].as_str()) {
-            shown_units.push(&units[i]);
-        }
-    }
-    let unit_of_shown = |k: usize| shown_units.get(k).map(|u| (*u).to_owned());
-    let left = unit_of_shown(0).unwrap_or_default();
-    let right = unit_of_shown(1).unwrap_or_else(|| left.clone());
-    let modes = system.modes();
-    let events: Vec<serde_json::Value> = report
+    let marks = report
         .trajectory
         .events
         .iter()
         .map(|e| match &e.kind {
-            EventKind::Switch { element, from, to } => serde_json::json!({
-                "t": e.t, "kind": "switch", "element": element,
-                "from": modes[*from].name, "to": modes[*to].name,
-            }),
-            _ => serde_json::json!({"t": e.t, "kind": "stop", "element": "", "from": "", "to": ""}),
+            EventKind::Switch { element, .. } => Mark {
+                x: e.t,
+                kind: "switch",
+                label: element.clone(),
+            },
+            _ => Mark {
+                x: e.t,
+                kind: "stop",
+                label: "stop".to_owned(),
+            },
         })
         .collect();
-    let meta = serde_json::json!({
-        "names": names, "units": units, "shown": shown, "left_unit": left, "right_unit": right,
-        "modes": modes.iter().map(|m| m.name.clone()).collect::<Vec<_>>(),
-        "events": events, "columns": columns.len(), "rows": samples.len(),
-    });
-    let mut out = String::from("<section id=\"run\"><h2>Run</h2>\n");
-    out.push_str("<p class=\"help\">Drag across the plot to zoom in on a time span, turn the wheel to zoom about the cursor, drag with Shift held to pan, double-click or <button id=\"reset-zoom\" type=\"button\">reset</button> to see it all. Click a series in the legend to show or hide it; the legend reads the values at the cursor.</p>\n");
-    out.push_str("<p class=\"axes\">left axis <select id=\"left-axis\"></select> right axis <select id=\"right-axis\"></select></p>\n<div id=\"run-plot\"></div>\n");
-    out.push_str(&events_table(report));
-    // `</` cannot appear inside a script element; JSON escapes it as `<\/`.
-    let meta = serde_json::to_string(&meta)
-        .unwrap_or_default()
-        .replace("</", "<\\/");
-    let _ = writeln!(
-        out,
-        "<script type=\"application/json\" id=\"run-meta\">{meta}</script>\n<script type=\"application/octet-stream\" id=\"run-data\">{}</script>\n</section>",
-        encode_columns(&columns)
-    );
-    out
+    let plot = Plot {
+        id: "run",
+        x: Curve {
+            name: "t".to_owned(),
+            unit: "s".to_owned(),
+            values: samples.iter().map(|s| s.t).collect(),
+        },
+        shown: names
+            .iter()
+            .filter(|n| states.contains(n))
+            .cloned()
+            .collect(),
+        curves,
+        marks,
+        extra: vec![samples.iter().map(|s| s.mode as f64).collect()],
+    };
+    format!(
+        "<section id=\"run\" data-plot=\"run\"><h2>Run</h2>\n{}{}</section>\n",
+        plot_section(&plot),
+        events_table(report)
+    )
 }
 
 fn events_table(report: &RunReport<'_>) -> String {
@@ -231,7 +427,7 @@ fn events_table(report: &RunReport<'_>) -> String {
 /// value's in its column (neighbouring samples share their sign, exponent and leading
 /// digits, which then become zeros), little-endian bytes shuffled into planes of like
 /// bytes, zlib-compressed, base64. Lossless: the page shows the run's own numbers.
-pub fn encode_columns(columns: &[Vec<f64>]) -> String {
+pub fn encode_columns(columns: &[&[f64]]) -> String {
     let words: Vec<u64> = columns
         .iter()
         .flat_map(|column| {

@@ -38,8 +38,8 @@ function graphsimNumber(v) {
 const GRAPHSIM_COLOURS = ["#1f5fa8", "#b8420f", "#2a8a3e", "#7a3fa0", "#0f8a8a", "#a0306a",
   "#6b6b1f", "#3f4fa0", "#c27c0e", "#555555"];
 
-// Vertical lines at the mode switches and the stop, with their element's name.
-function graphsimEventMarks(events) {
+// Vertical lines at the marks (mode switches, the stop, a coupling point) with their labels.
+function graphsimMarks(marks) {
   return {
     hooks: {
       draw: [(u) => {
@@ -47,8 +47,8 @@ function graphsimEventMarks(events) {
         const { top, height } = u.bbox;
         ctx.save();
         ctx.font = `${Math.round(11 * devicePixelRatio)}px sans-serif`;
-        for (const e of events) {
-          const x = u.valToPos(e.t, "x", true);
+        for (const e of marks) {
+          const x = u.valToPos(e.x, "x", true);
           if (x < u.bbox.left || x > u.bbox.left + u.bbox.width) continue;
           ctx.strokeStyle = e.kind === "stop" ? "#b8420f" : "#7a3fa0";
           ctx.setLineDash([5 * devicePixelRatio, 4 * devicePixelRatio]);
@@ -57,7 +57,7 @@ function graphsimEventMarks(events) {
           ctx.lineTo(x, top + height);
           ctx.stroke();
           ctx.fillStyle = ctx.strokeStyle;
-          ctx.fillText(e.kind === "stop" ? "stop" : e.element, x + 3 * devicePixelRatio, top + 12 * devicePixelRatio);
+          ctx.fillText(e.label, x + 3 * devicePixelRatio, top + 12 * devicePixelRatio);
         }
         ctx.restore();
       }],
@@ -101,9 +101,9 @@ function graphsimWheelAndPan() {
   };
 }
 
-function graphsimRunPlot(meta, columns, holder, leftUnit, rightUnit) {
+function graphsimPlot(meta, columns, holder, leftUnit, rightUnit) {
   const shown = new Set(meta.shown);
-  const series = [{ label: "t [s]", value: (u, v) => graphsimNumber(v) }];
+  const series = [{ label: meta.x_label, value: (u, v) => graphsimNumber(v) }];
   meta.names.forEach((name, i) => {
     const unit = meta.units[i];
     series.push({
@@ -118,7 +118,7 @@ function graphsimRunPlot(meta, columns, holder, leftUnit, rightUnit) {
   const scales = { x: { time: false } };
   for (const unit of new Set(meta.units)) scales[`unit:${unit}`] = { auto: true };
   const axes = [
-    { label: "t [s]" },
+    { label: meta.x_label },
     { scale: `unit:${leftUnit}`, label: leftUnit || "(no unit)", size: 70 },
   ];
   if (rightUnit !== null && rightUnit !== leftUnit) {
@@ -132,24 +132,22 @@ function graphsimRunPlot(meta, columns, holder, leftUnit, rightUnit) {
     scales,
     axes,
     cursor: { drag: { x: true, y: false } },
-    plugins: [graphsimEventMarks(meta.events), graphsimWheelAndPan()],
+    plugins: [graphsimMarks(meta.marks), graphsimWheelAndPan()],
   };
   const data = [columns[0], ...columns.slice(1, 1 + meta.names.length)];
   return new uPlot(options, data, holder);
 }
 
-async function graphsimReport() {
-  const metaNode = document.getElementById("run-meta");
-  if (!metaNode) return;
-  const meta = JSON.parse(metaNode.textContent);
-  const encoded = document.getElementById("run-data").textContent.trim();
+// One plot section: `id-meta` and `id-data` hold it, `id-plot` shows it.
+async function graphsimPlotSection(id) {
+  const meta = JSON.parse(document.getElementById(`${id}-meta`).textContent);
+  const encoded = document.getElementById(`${id}-data`).textContent.trim();
   const columns = await graphsimColumns(encoded, meta.columns, meta.rows);
-  const holder = document.getElementById("run-plot");
-  const left = document.getElementById("left-axis");
-  const right = document.getElementById("right-axis");
-  const units = [...new Set(meta.units)];
+  const holder = document.getElementById(`${id}-plot`);
+  const left = document.getElementById(`${id}-left`);
+  const right = document.getElementById(`${id}-right`);
   for (const select of [left, right]) {
-    for (const unit of units) {
+    for (const unit of new Set(meta.units)) {
       const option = document.createElement("option");
       option.value = unit;
       option.textContent = unit || "(no unit)";
@@ -164,15 +162,25 @@ async function graphsimReport() {
       meta.shown = meta.names.filter((_, i) => state.plot.series[i + 1].show);
       state.plot.destroy();
     }
-    state.plot = graphsimRunPlot(meta, columns, holder, left.value, right.value);
+    state.plot = graphsimPlot(meta, columns, holder, left.value, right.value);
   };
   left.addEventListener("change", draw);
   right.addEventListener("change", draw);
-  document.getElementById("reset-zoom").addEventListener("click", () => {
+  document.getElementById(`${id}-reset`).addEventListener("click", () => {
     state.plot.setScale("x", { min: columns[0][0], max: columns[0][meta.rows - 1] });
   });
   draw();
-  window.graphsimReport = state;
+  return state;
+}
+
+async function graphsimReport() {
+  window.graphsimPlots = {};
+  for (const section of document.querySelectorAll("section[data-plot]")) {
+    const id = section.dataset.plot;
+    window.graphsimPlots[id] = await graphsimPlotSection(id);
+  }
+  const first = Object.values(window.graphsimPlots)[0];
+  if (first) window.graphsimReport = first;
   document.body.dataset.ready = "true";
 }
 
