@@ -210,3 +210,42 @@ def test_the_sensitivity_report_opens_with_its_columns(browser):
     assert [e for e in browser.get_log("browser") if e["level"] in ("SEVERE", "ERROR")] == []
     labels = browser.execute_script("return window.graphsimReport.plot.series.map(s => s.label)")
     assert any(label.startswith("d(omega_t)/d(Rp)") for label in labels), labels
+
+
+def test_the_sweep_report_sorts_and_scatters_the_summary(browser):
+    OUT.mkdir(parents=True, exist_ok=True)
+    html, table = OUT / "torque_converter-sweep.html", OUT / "torque_converter-sweep.csv"
+    run_graphsim("sweep", "torque_converter", "--scenario", "paper-forward", "--param", "Rp=0.11:0.12:4",
+                 "--param", "Cf=0.1:0.3:3", "--out", table, "--report-html", html)
+    with open(table, newline="") as f:
+        rows = list(csv.reader(f))
+    open_report(browser, html)
+    assert [e for e in browser.get_log("browser") if e["level"] in ("SEVERE", "ERROR")] == []
+    assert requests_made(browser, html.as_uri()) == []
+    # The table holds the CSV, and a click on a heading sorts by that column.
+    cells = browser.execute_script(
+        "return Array.from(document.querySelectorAll('#sweep-table tr')).map(r => Array.from(r.children).map(c => c.textContent))")
+    assert [c.rstrip(" ▲▼") for c in cells[0]] == rows[0]
+    assert cells[1:] == rows[1:]
+    column = rows[0].index("t_final")
+    browser.find_elements(By.CSS_SELECTOR, "#sweep-table th")[column].click()
+    ordered = browser.execute_script(
+        "return Array.from(document.querySelectorAll('#sweep-table tr')).slice(1).map(r => r.children[arguments[0]].textContent)",
+        column)
+    assert [float(v) for v in ordered] == sorted(float(r[column]) for r in rows[1:])
+    # The scatter plots any two numeric columns: here Rp against the final turbine speed.
+    browser.execute_script("""
+        const xs = document.getElementById('sweep-x'), ys = document.getElementById('sweep-y');
+        xs.value = [...xs.options].find(o => o.textContent === 'Rp').value;
+        ys.value = [...ys.options].find(o => o.textContent === 'final_omega_t').value;
+        ys.dispatchEvent(new Event('change'));""")
+    data = browser.execute_script("return window.graphsimSweepState.plot.data.map(a => Array.from(a))")
+    (rp, wt) = (rows[0].index("Rp"), rows[0].index("final_omega_t"))
+    # Runs that share an Rp are a part in 1e12 apart on the x axis, so that all are drawn.
+    found = sorted(zip(data[0], data[1]))
+    wanted = sorted((float(r[rp]), float(r[wt])) for r in rows[1:])
+    assert len(found) == len(wanted)
+    for (x, y), (wx, wy) in zip(found, wanted):
+        assert y == wy and abs(x - wx) <= 1e-10 * abs(wx)
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    browser.save_screenshot(str(SHOTS / "torque_converter-sweep.png"))

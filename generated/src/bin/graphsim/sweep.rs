@@ -44,6 +44,10 @@ pub struct SweepArgs {
     /// Run the equations IR through the interpreter even for a built-in model.
     #[arg(long)]
     pub interpreted: bool,
+    /// Also write the summary as one self-contained HTML report here: a table that sorts
+    /// and a scatter of any two columns. (`--report` names the outputs to summarise.)
+    #[arg(long, value_name = "FILE.html")]
+    pub report_html: Option<PathBuf>,
 }
 
 /// One run's result: the final outputs, its switches, or what went wrong.
@@ -115,6 +119,11 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<ExitCode> {
         &outcomes,
     );
     write_or_print(args.out.as_deref(), &table)?;
+    if let Some(path) = &args.report_html {
+        let page = crate::report::sweep_page(&graph, &args.scenario, &table);
+        crate::output::write_file(path, page.as_bytes())?;
+        crate::errln!("wrote {}", path.display());
+    }
     let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
     let workers: HashSet<usize> = outcomes.iter().filter_map(|o| o.worker).collect();
     let busy: f64 = outcomes.iter().map(|o| o.seconds).sum();
@@ -193,6 +202,9 @@ fn outputs_ok(args: &SweepArgs) -> Result<(), Refused> {
     }
     if let Some(dir) = &args.trajectories {
         check_dir("--trajectories", dir)?;
+    }
+    if let Some(path) = &args.report_html {
+        crate::report::check_path(path)?;
     }
     Ok(())
 }

@@ -15,15 +15,15 @@ const UPLOT_CSS: &str = include_str!("vendor/uplot/uPlot.min.css");
 const PAGE_JS: &str = include_str!("page.js");
 const PAGE_CSS: &str = include_str!("page.css");
 
-/// `--report FILE.html`: an `.html` path that can be written.
+/// A report's path: an `.html` file that can be written.
 pub fn check_path(path: &std::path::Path) -> Result<(), crate::output::Refused> {
     if path.extension().is_none_or(|e| e != "html") {
         return Err(crate::output::Refused::input(format!(
-            "--report {}: a report is an .html file; name it so",
+            "{}: a report is an .html file; name it so",
             path.display()
         )));
     }
-    crate::output::check_file("--report", path)
+    crate::output::check_file("the report", path)
 }
 
 /// The equations for a report: the interpreter's own when the run used it, else derived
@@ -87,6 +87,38 @@ pub struct RunReport<'a> {
     pub scenario: &'a str,
     pub system: &'a dyn HybridSystem,
     pub trajectory: &'a Trajectory,
+}
+
+/// A sweep's report: its summary CSV, embedded whole (compressed), as a table that sorts
+/// and a scatter of any two numeric columns.
+pub fn sweep_page(graph: &Graph, scenario: &str, table: &str) -> String {
+    let model = graph.model();
+    let runs = table.lines().count().saturating_sub(1);
+    let mut body = format!(
+        "<header><h1>{} <span class=\"scenario\">sweep of scenario {}</span></h1><p>{runs} runs.</p><p class=\"made\">{} — made by graphsim {}</p></header>\n",
+        escape(&model.name),
+        escape(scenario),
+        escape(&model.description),
+        env!("CARGO_PKG_VERSION")
+    );
+    let _ = write!(
+        body,
+        "<section id=\"sweep\" data-sweep=\"sweep\"><h2>Runs</h2>\n<p class=\"help\">Click a column's heading to sort by it (again for the other way). The scatter plots any two numeric columns; drag to zoom, double-click to see it all.</p>\n<p class=\"axes\">x <select id=\"sweep-x\"></select> y <select id=\"sweep-y\"></select></p>\n<div id=\"sweep-plot\"></div>\n<div id=\"sweep-table\"></div>\n<script type=\"application/octet-stream\" id=\"sweep-data\">{}</script>\n</section>\n",
+        compressed_text(table)
+    );
+    body.push_str(&graph_section(graph));
+    body.push_str(&summary_section(graph));
+    page(&format!("{} — sweep of {scenario}", model.name), &body)
+}
+
+/// Text as zlib-compressed UTF-8, base64: the page inflates it.
+fn compressed_text(text: &str) -> String {
+    let mut encoder = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::best());
+    let packed = encoder
+        .write_all(text.as_bytes())
+        .and_then(|()| encoder.finish())
+        .unwrap_or_default();
+    base64(&packed)
 }
 
 /// A steady characteristic's report: the map's curves with the mode changes marked, its

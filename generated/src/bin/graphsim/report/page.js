@@ -35,6 +35,11 @@ function graphsimNumber(v) {
   return Number(v.toPrecision(7)).toString();
 }
 
+// Axis ticks with the digits that tell them apart.
+function graphsimTicks(u, ticks) {
+  return ticks.map((v) => Number(v.toPrecision(6)).toString());
+}
+
 const GRAPHSIM_COLOURS = ["#1f5fa8", "#b8420f", "#2a8a3e", "#7a3fa0", "#0f8a8a", "#a0306a",
   "#6b6b1f", "#3f4fa0", "#c27c0e", "#555555"];
 
@@ -118,12 +123,12 @@ function graphsimPlot(meta, columns, holder, leftUnit, rightUnit) {
   const scales = { x: { time: false } };
   for (const unit of new Set(meta.units)) scales[`unit:${unit}`] = { auto: true };
   const axes = [
-    { label: meta.x_label },
-    { scale: `unit:${leftUnit}`, label: leftUnit || "(no unit)", size: 70 },
+    { label: meta.x_label, values: graphsimTicks },
+    { scale: `unit:${leftUnit}`, label: leftUnit || "(no unit)", size: 70, values: graphsimTicks },
   ];
   if (rightUnit !== null && rightUnit !== leftUnit) {
     axes.push({ scale: `unit:${rightUnit}`, label: rightUnit || "(no unit)", side: 1, size: 70,
-      grid: { show: false } });
+      grid: { show: false }, values: graphsimTicks });
   }
   const options = {
     width: Math.max(480, holder.clientWidth - 10),
@@ -173,7 +178,100 @@ async function graphsimPlotSection(id) {
   return state;
 }
 
+async function graphsimInflate(encoded) {
+  const packed = Uint8Array.from(atob(encoded), (c) => c.charCodeAt(0));
+  const stream = new Blob([packed]).stream().pipeThrough(new DecompressionStream("deflate"));
+  return new Uint8Array(await new Response(stream).arrayBuffer());
+}
+
+// CSV as graphsim writes it: commas, fields with commas quoted, no quotes inside.
+function graphsimCsv(text) {
+  return text.trim().split("\n").map((line) => {
+    const fields = [];
+    let field = "", quoted = false;
+    for (const c of line) {
+      if (c === '"') quoted = !quoted;
+      else if (c === "," && !quoted) { fields.push(field); field = ""; }
+      else field += c;
+    }
+    fields.push(field);
+    return fields;
+  });
+}
+
+function graphsimEscape(text) {
+  return text.replace(/&/g, "&amp;").replace(/</g, "&lt;").replace(/>/g, "&gt;");
+}
+
+// The most table rows drawn at once: the scatter shows every run.
+const GRAPHSIM_TABLE_ROWS = 500;
+
+async function graphsimSweep() {
+  const node = document.getElementById("sweep-data");
+  const text = new TextDecoder().decode(await graphsimInflate(node.textContent.trim()));
+  const [header, ...rows] = graphsimCsv(text);
+  const numeric = header.map((_, c) => rows.every((r) => r[c] !== "" && !Number.isNaN(Number(r[c]))));
+  const state = { header, rows, numeric, order: rows.map((_, k) => k), sortedBy: null, plot: null };
+  const table = document.getElementById("sweep-table");
+  const drawTable = () => {
+    const shown = state.order.slice(0, GRAPHSIM_TABLE_ROWS);
+    const head = header.map((h, c) => `<th data-column="${c}">${graphsimEscape(h)}${state.sortedBy === c ? (state.descending ? " ▼" : " ▲") : ""}</th>`).join("");
+    const body = shown.map((k) => `<tr>${rows[k].map((v) => `<td>${graphsimEscape(v)}</td>`).join("")}</tr>`).join("");
+    const more = rows.length > shown.length ? `<caption>the first ${shown.length} of ${rows.length} runs in this order</caption>` : "";
+    table.innerHTML = `<table class="sweep">${more}<tr>${head}</tr>${body}</table>`;
+    for (const th of table.querySelectorAll("th")) {
+      th.addEventListener("click", () => {
+        const c = Number(th.dataset.column);
+        state.descending = state.sortedBy === c ? !state.descending : false;
+        state.sortedBy = c;
+        const key = (k) => (numeric[c] ? Number(rows[k][c]) : rows[k][c]);
+        state.order.sort((a, b) => (key(a) < key(b) ? -1 : key(a) > key(b) ? 1 : 0) * (state.descending ? -1 : 1));
+        drawTable();
+      });
+    }
+  };
+  const xs = document.getElementById("sweep-x"), ys = document.getElementById("sweep-y");
+  header.forEach((h, c) => {
+    if (!numeric[c]) return;
+    for (const select of [xs, ys]) {
+      const option = document.createElement("option");
+      option.value = c;
+      option.textContent = h;
+      select.appendChild(option);
+    }
+  });
+  const choices = header.map((_, c) => c).filter((c) => numeric[c] && header[c] !== "run");
+  xs.value = choices[0] ?? 0;
+  ys.value = choices[choices.length - 1] ?? 0;
+  const drawScatter = () => {
+    const [cx, cy] = [Number(xs.value), Number(ys.value)];
+    const pairs = rows.map((r) => [Number(r[cx]), Number(r[cy])]).sort((a, b) => a[0] - b[0] || a[1] - b[1]);
+    // uPlot reads x as increasing: runs that share an x (other parameters varied) are
+    // moved apart by a part in 1e12, far below what the axis or legend shows.
+    for (let k = 1; k < pairs.length; k++) {
+      if (pairs[k][0] <= pairs[k - 1][0]) {
+        pairs[k][0] = pairs[k - 1][0] + Math.max(Math.abs(pairs[k - 1][0]) * 1e-12, 1e-300);
+      }
+    }
+    if (state.plot) state.plot.destroy();
+    state.plot = new uPlot({
+      width: Math.max(480, table.clientWidth - 10), height: 380,
+      scales: { x: { time: false } },
+      series: [{ label: header[cx], value: (u, v) => graphsimNumber(v) },
+        { label: header[cy], stroke: GRAPHSIM_COLOURS[0], paths: () => null,
+          points: { show: true, size: 6, fill: GRAPHSIM_COLOURS[0] }, value: (u, v) => graphsimNumber(v) }],
+      axes: [{ label: header[cx], values: graphsimTicks }, { label: header[cy], size: 70, values: graphsimTicks }],
+    }, [pairs.map((p) => p[0]), pairs.map((p) => p[1])], document.getElementById("sweep-plot"));
+  };
+  xs.addEventListener("change", drawScatter);
+  ys.addEventListener("change", drawScatter);
+  drawTable();
+  drawScatter();
+  return state;
+}
+
 async function graphsimReport() {
+  if (document.getElementById("sweep-data")) window.graphsimSweepState = await graphsimSweep();
   window.graphsimPlots = {};
   for (const section of document.querySelectorAll("section[data-plot]")) {
     const id = section.dataset.plot;
