@@ -160,3 +160,35 @@ fn the_report_command_and_what_it_refuses() {
     ]);
     assert_eq!(refused.status.code(), Some(2));
 }
+
+#[test]
+fn a_model_file_just_written_gets_its_report() {
+    let dir = scratch("report-file");
+    let model = dir.join("my_disk.toml");
+    let text = std::fs::read_to_string(common::root().join("models/rotational_msd.toml"))
+        .unwrap()
+        .replacen("name = \"rotational_msd\"", "name = \"my_disk\"", 1);
+    std::fs::write(&model, text).unwrap();
+    let (csv, html) = (dir.join("run.csv"), dir.join("run.html"));
+    let out = run(&[
+        "simulate",
+        model.to_str().unwrap(),
+        "--scenario",
+        "step",
+        "--out",
+        csv.to_str().unwrap(),
+        "--report",
+        html.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let page = std::fs::read_to_string(&html).unwrap();
+    assert!(page.contains("<h1>my_disk "));
+    let rows = std::fs::read_to_string(&csv).unwrap().lines().count() - 1;
+    assert_eq!(columns(&page)[0].len(), rows);
+    // The interpreted run's own equations: I θ'' = F − k θ − c θ' in the one mode.
+    assert!(page.contains("data-source=\"I\""), "the inertia in M");
+}

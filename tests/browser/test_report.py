@@ -132,9 +132,8 @@ def test_the_free_stator_mode_shows_its_mass_matrix(browser):
         "return Array.from(document.querySelectorAll("
         "\"details[data-mode='22=free,flow=forward'] mtd[data-source]\")).map(e => e.dataset.source)"
     )
-    for wanted in ("rho*Sp", "rho*St", "rho*Ss"):
+    for wanted in ("rho*Sp", "rho*St", "rho*Ss", "rho*L/A"):
         assert wanted in entries, entries
-    assert any(e.replace(" ", "") in ("rho*L/A", "L*rho/A", "(L*rho)/A") for e in entries), entries
     # MathML is rendered as mathematics, not as text: each math element lays out a box.
     height = browser.execute_script(
         "return document.querySelector(\"details[data-mode='22=locked,flow=forward'] math\").getBoundingClientRect().height"

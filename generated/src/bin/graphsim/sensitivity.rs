@@ -103,19 +103,17 @@ pub fn run(args: &SensitivityArgs) -> anyhow::Result<ExitCode> {
             outln!("wrote {}", written.display());
         }
     }
-    if let Some(path) = &args.report {
-        let Some(equations) = crate::report::equations_for(&graph, &source) else {
-            return Ok(ExitCode::from(EXIT_BAD_INPUT));
-        };
-        let page = crate::report::run_page(&crate::report::RunReport {
-            graph: &graph,
-            equations: Some(&equations),
-            scenario: &args.scenario,
-            system: &system,
-            trajectory: &trajectory,
-        });
-        write_file(path, page.as_bytes())?;
-        outln!("wrote {}", path.display());
+    if let Some(path) = &args.report
+        && !crate::report::write_run_report(
+            path,
+            &graph,
+            &source,
+            &args.scenario,
+            &system,
+            &trajectory,
+        )?
+    {
+        return Ok(ExitCode::from(EXIT_BAD_INPUT));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -47,6 +47,31 @@ pub fn equations_for(
     }
 }
 
+/// Writes a run's report to `path`, its equations derived unless the run had them;
+/// `false` when the derivation failed (and said why).
+pub fn write_run_report(
+    path: &std::path::Path,
+    graph: &crate::input::ModelInput,
+    source: &crate::input::SystemSource,
+    scenario: &str,
+    system: &dyn HybridSystem,
+    trajectory: &Trajectory,
+) -> anyhow::Result<bool> {
+    let Some(equations) = equations_for(graph, source) else {
+        return Ok(false);
+    };
+    let page = run_page(&RunReport {
+        graph,
+        equations: Some(&equations),
+        scenario,
+        system,
+        trajectory,
+    });
+    crate::output::write_file(path, page.as_bytes())?;
+    crate::outln!("wrote {}", path.display());
+    Ok(true)
+}
+
 /// `graphsim report`: a scenario's run as a report.
 #[derive(Debug, clap::Args)]
 pub struct ReportArgs {
@@ -538,6 +563,33 @@ fn equations_section(equations: Option<&Equations>) -> String {
 fn summary_section(graph: &Graph) -> String {
     let model = graph.model();
     let mut out = String::from("<section id=\"summary\"><h2>Summary</h2>\n<ul>\n");
+    let used: Vec<&str> = graph
+        .components()
+        .iter()
+        .map(|c| c.domain.as_str())
+        .collect();
+    for d in graph
+        .domains()
+        .iter()
+        .filter(|d| used.contains(&d.name.as_str()))
+    {
+        let _ = writeln!(
+            out,
+            "<li>domain {}: through {} <code>{}</code> [{}], across {} <code>{}</code> [{}]</li>",
+            escape(&d.name),
+            escape(&d.through.name),
+            escape(&d.through.symbol),
+            escape(&d.through.unit),
+            escape(&d.across.name),
+            escape(&d.across.symbol),
+            escape(&d.across.unit)
+        );
+    }
+    let branches: Vec<String> = (0..model.edges.len())
+        .filter(|&e| graph.tree().contains(e))
+        .map(|e| escape(&model.edges[e].id))
+        .collect();
+    let _ = writeln!(out, "<li>tree branches: {}</li>", branches.join(", "));
     for c in graph.components() {
         let _ = writeln!(
             out,
