@@ -159,6 +159,20 @@ fn the_report_command_and_what_it_refuses() {
         html.to_str().unwrap(),
     ]);
     assert_eq!(refused.status.code(), Some(2));
+    let large = dir.join("large.html");
+    let refused = run(&[
+        "--limit",
+        "report_values=100",
+        "report",
+        "rotational_msd",
+        "--scenario",
+        "step",
+        "--out",
+        large.to_str().unwrap(),
+    ]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("report_values"));
+    assert!(!large.exists());
 }
 
 #[test]

@@ -56,6 +56,9 @@ pub struct Limits {
     /// Edges `graphsim draw` draws: past this a drawing is no picture anyone can read,
     /// only a large file.
     pub drawn_edges: usize,
+    /// Values a report embeds (samples times columns): past this the file is more than a
+    /// browser opens with ease.
+    pub report_values: u64,
     /// Repetitions of one run (`--repeat`).
     pub repeats: u64,
     /// Threads of one sweep (`--jobs`).
@@ -64,7 +67,7 @@ pub struct Limits {
 
 /// Each limit by the name users give it, with its default: one list for the environment,
 /// the command line, the messages and the README.
-const NAMES: [(&str, u64); 20] = [
+const NAMES: [(&str, u64); 21] = [
     ("file_bytes", 64 << 20),
     ("include_files", 256),
     ("edges", 1_000_000),
@@ -83,6 +86,7 @@ const NAMES: [(&str, u64); 20] = [
     ("characteristic_points", 100_000),
     ("family_stages", 100_000),
     ("drawn_edges", 20_000),
+    ("report_values", 20_000_000),
     ("repeats", 1_000_000),
     ("threads", 1024),
 ];
@@ -108,6 +112,7 @@ impl Default for Limits {
             characteristic_points: 0,
             family_stages: 0,
             drawn_edges: 0,
+            report_values: 0,
             repeats: 0,
             threads: 0,
         };
@@ -219,6 +224,7 @@ impl Limits {
             "characteristic_points" => Field::Usize(&mut self.characteristic_points),
             "family_stages" => Field::Usize(&mut self.family_stages),
             "drawn_edges" => Field::Usize(&mut self.drawn_edges),
+            "report_values" => Field::U64(&mut self.report_values),
             "repeats" => Field::U64(&mut self.repeats),
             "threads" => Field::Usize(&mut self.threads),
             _ => return None,

@@ -48,7 +48,7 @@ pub fn equations_for(
 }
 
 /// Writes a run's report to `path`, its equations derived unless the run had them;
-/// `false` when the derivation failed (and said why).
+/// `false` when the run is too large to report or the derivation failed (either said why).
 pub fn write_run_report(
     path: &std::path::Path,
     graph: &crate::input::ModelInput,
@@ -57,6 +57,12 @@ pub fn write_run_report(
     system: &dyn HybridSystem,
     trajectory: &Trajectory,
 ) -> anyhow::Result<bool> {
+    let values = rows(trajectory).len() as u64 * (system.output_names().len() as u64 + 2);
+    let what = "the values the report would embed (samples times columns)";
+    if let Err(over) = graphsim_core::Limits::current().check("report_values", what, values) {
+        crate::errln!("error: {over}; a coarser --output-step makes fewer samples");
+        return Ok(false);
+    }
     let Some(equations) = equations_for(graph, source) else {
         return Ok(false);
     };
