@@ -11,7 +11,11 @@ fn stderr(out: &std::process::Output) -> String {
 }
 
 fn json_of(args: &[&str]) -> Value {
-    let dir = scratch(&format!("linearize-{}", args.len()));
+    // A folder per call: tests run in parallel, and two calls with as many arguments once
+    // shared one, the first to finish deleting the other's output.
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = scratch(&format!("linearize-json-{call}"));
     let file = dir.join("linear.json");
     let mut all = vec!["linearize"];
     all.extend_from_slice(args);
