@@ -301,8 +301,10 @@ impl Checker<'_> {
             let Some(domain) = self.edge_domain(e).filter(|_| kinds[e].is_some()) else {
                 continue;
             };
-            for (k, kind) in VariableKind::ALL.into_iter().enumerate() {
-                let d = domains.get(&domain.name).and_then(|dims| dims[k]);
+            for kind in VariableKind::ALL {
+                let d = domains
+                    .get(&domain.name)
+                    .and_then(|dims| quantity_dimension(dims, Quantity::of(kind)));
                 let name = edge_variable_name(domain, &edge.id, kind);
                 let origin = format!("`{name}` is in `{}`", domain.variable(kind).unit);
                 dimension.insert(name, (known(d), origin));
@@ -315,11 +317,9 @@ impl Checker<'_> {
             let Some(domain) = self.edge_domain(e) else {
                 continue;
             };
-            let k = VariableKind::ALL
-                .iter()
-                .position(|&k| k == v.variable)
-                .unwrap_or(0);
-            let d = domains.get(&domain.name).and_then(|dims| dims[k]);
+            let d = domains
+                .get(&domain.name)
+                .and_then(|dims| quantity_dimension(dims, Quantity::of(v.variable)));
             let origin = format!("`{}` is in `{}`", v.name, domain.variable(v.variable).unit);
             dimension.insert(v.name.clone(), (known(d), origin));
         }
@@ -475,10 +475,7 @@ impl Checker<'_> {
             let Some(dims) = domains.get(&domain.name).copied() else {
                 continue;
             };
-            let of = |q: Quantity| {
-                let d = dims[VariableKind::ALL.iter().position(|&k| k == q.variable)?]?;
-                Some(if q.rate { d.over(Dimension::TIME) } else { d })
-            };
+            let of = |q: Quantity| quantity_dimension(&dims, q);
             let law = kind.law(edge.gives);
             let dimension = match law {
                 Law::Scaled { left, right } => of(left).zip(of(right)).map(|(l, r)| l.over(r)),
@@ -536,10 +533,7 @@ impl Checker<'_> {
                 continue;
             };
             let of = |(port, q): (crate::model::Port, Quantity)| {
-                let domain = ports[port.index()];
-                let dims = domains.get(&domain.name)?;
-                let d = dims[VariableKind::ALL.iter().position(|&k| k == q.variable)?]?;
-                Some(if q.rate { d.over(Dimension::TIME) } else { d })
+                quantity_dimension(domains.get(&ports[port.index()].name)?, q)
             };
             let needs: Vec<Option<Dimension>> = kind
                 .laws()
@@ -662,6 +656,14 @@ impl Checker<'_> {
             );
         }
     }
+}
+
+/// The dimension of a quantity of a domain whose [through, across] dimensions are `dims`
+/// (in [`VariableKind::ALL`]'s order): the variable's, per second for its rate.
+fn quantity_dimension(dims: &[Option<Dimension>; 2], q: Quantity) -> Option<Dimension> {
+    let k = VariableKind::ALL.iter().position(|&k| k == q.variable)?;
+    let d = dims[k]?;
+    Some(if q.rate { d.over(Dimension::TIME) } else { d })
 }
 
 /// The coefficients in an order where each follows those it uses (Kahn's algorithm); a

@@ -15,11 +15,7 @@ pub fn write_figures(
 ) -> anyhow::Result<Vec<PathBuf>> {
     let model = graph.model().name.as_str();
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let rows = if trajectory.grid.is_empty() {
-        &trajectory.samples
-    } else {
-        &trajectory.grid
-    };
+    let rows = trajectory.rows();
     let column = |name: &str| {
         names
             .iter()

@@ -127,11 +127,7 @@ fn figures(
     system: &SensitivitySystem,
     trajectory: &Trajectory,
 ) -> anyhow::Result<Vec<PathBuf>> {
-    let rows = if trajectory.grid.is_empty() {
-        &trajectory.samples
-    } else {
-        &trajectory.grid
-    };
+    let rows = trajectory.rows();
     let names = system.output_names();
     let column = |name: &str| -> Option<Vec<f64>> {
         let i = names.iter().position(|n| n == name)?;

@@ -317,11 +317,7 @@ pub fn summary(
 pub fn csv(system: &dyn HybridSystem, trajectory: &Trajectory) -> String {
     let names = system.output_names();
     let modes = system.modes();
-    let rows = if trajectory.grid.is_empty() {
-        &trajectory.samples
-    } else {
-        &trajectory.grid
-    };
+    let rows = trajectory.rows();
     let mut s = String::new();
     let _ = writeln!(s, "t,{},mode", names.join(","));
     for r in rows {
@@ -344,11 +340,7 @@ pub fn power_balance(system: &dyn HybridSystem, trajectory: &Trajectory) -> Opti
         index("power_in")?,
         index("power_lost")?,
     );
-    let rows = if trajectory.grid.is_empty() {
-        &trajectory.samples
-    } else {
-        &trajectory.grid
-    };
+    let rows = trajectory.rows();
     let net = |r: &graphsim_core::sim::Sample| r.outputs[pin] - r.outputs[plost];
     let gross = |r: &graphsim_core::sim::Sample| r.outputs[pin].abs() + r.outputs[plost].abs();
     let (mut integral, mut flowed, mut worst) = (0.0f64, 0.0f64, 0.0f64);

@@ -57,7 +57,7 @@ pub fn write_run_report(
     system: &dyn HybridSystem,
     trajectory: &Trajectory,
 ) -> anyhow::Result<bool> {
-    let values = rows(trajectory).len() as u64 * (system.output_names().len() as u64 + 2);
+    let values = trajectory.rows().len() as u64 * (system.output_names().len() as u64 + 2);
     let what = "the values the report would embed (samples times columns)";
     if let Err(over) = graphsim_core::Limits::current().check("report_values", what, values) {
         crate::errln!("error: {over}; a coarser --output-step makes fewer samples");
@@ -135,21 +135,11 @@ pub fn sweep_page(graph: &Graph, scenario: &str, table: &str) -> String {
     let _ = write!(
         body,
         "<section id=\"sweep\" data-sweep=\"sweep\"><h2>Runs</h2>\n<p class=\"help\">Click a column's heading to sort by it (again for the other way). The scatter plots any two numeric columns; drag to zoom, double-click to see it all.</p>\n<p class=\"axes\">x <select id=\"sweep-x\"></select> y <select id=\"sweep-y\"></select></p>\n<div id=\"sweep-plot\"></div>\n<div id=\"sweep-table\"></div>\n<script type=\"application/octet-stream\" id=\"sweep-data\">{}</script>\n</section>\n",
-        compressed_text(table)
+        packed(table.as_bytes())
     );
     body.push_str(&graph_section(graph));
     body.push_str(&summary_section(graph));
     page(&format!("{} — sweep of {scenario}", model.name), &body)
-}
-
-/// Text as zlib-compressed UTF-8, base64: the page inflates it.
-fn compressed_text(text: &str) -> String {
-    let mut encoder = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::best());
-    let packed = encoder
-        .write_all(text.as_bytes())
-        .and_then(|()| encoder.finish())
-        .unwrap_or_default();
-    base64(&packed)
 }
 
 /// A steady characteristic's report: the map's curves with the mode changes marked, its
@@ -319,15 +309,6 @@ fn page(title: &str, body: &str) -> String {
     )
 }
 
-/// The rows a run's CSV has: its output grid when it has one, else every sample.
-fn rows(trajectory: &Trajectory) -> &[graphsim_core::sim::Sample] {
-    if trajectory.grid.is_empty() {
-        &trajectory.samples
-    } else {
-        &trajectory.grid
-    }
-}
-
 /// One curve of a plot.
 pub struct Curve {
     pub name: String,
@@ -400,7 +381,7 @@ fn plot_section(plot: &Plot) -> String {
 fn run_section(report: &RunReport<'_>) -> String {
     let system = report.system;
     let names = system.output_names();
-    let samples = rows(report.trajectory);
+    let samples = report.trajectory.rows();
     let curves: Vec<Curve> = names
         .iter()
         .enumerate()
@@ -506,12 +487,17 @@ pub fn encode_columns(columns: &[&[f64]]) -> String {
             shuffled[b * count + i] = *byte;
         }
     }
+    packed(&shuffled)
+}
+
+/// Bytes as the page reads them: zlib-compressed (best), base64.
+fn packed(bytes: &[u8]) -> String {
     let mut encoder = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::best());
-    let packed = encoder
-        .write_all(&shuffled)
+    let compressed = encoder
+        .write_all(bytes)
         .and_then(|()| encoder.finish())
         .unwrap_or_default();
-    base64(&packed)
+    base64(&compressed)
 }
 
 fn base64(bytes: &[u8]) -> String {

@@ -7,10 +7,14 @@
 // fetched and no library but uPlot is needed.
 "use strict";
 
-async function graphsimColumns(encoded, columns, rows) {
+async function graphsimInflate(encoded) {
   const packed = Uint8Array.from(atob(encoded), (c) => c.charCodeAt(0));
   const stream = new Blob([packed]).stream().pipeThrough(new DecompressionStream("deflate"));
-  const shuffled = new Uint8Array(await new Response(stream).arrayBuffer());
+  return new Uint8Array(await new Response(stream).arrayBuffer());
+}
+
+async function graphsimColumns(encoded, columns, rows) {
+  const shuffled = await graphsimInflate(encoded);
   const count = columns * rows;
   const bytes = new Uint8Array(count * 8);
   for (let b = 0; b < 8; b++) {
@@ -176,12 +180,6 @@ async function graphsimPlotSection(id) {
   });
   draw();
   return state;
-}
-
-async function graphsimInflate(encoded) {
-  const packed = Uint8Array.from(atob(encoded), (c) => c.charCodeAt(0));
-  const stream = new Blob([packed]).stream().pipeThrough(new DecompressionStream("deflate"));
-  return new Uint8Array(await new Response(stream).arrayBuffer());
 }
 
 // CSV as graphsim writes it: commas, fields with commas quoted, no quotes inside.
