@@ -6,9 +6,7 @@
 //! `cargo fetch && unshare -n -- cargo bench -p graphsim-generated --bench torque_converter --offline`
 
 use criterion::{BenchmarkId, Criterion};
-use graphsim_core::sim::{
-    HybridSystem, InterpretedSystem, cholesky_factor, cholesky_substitute, plan, simulate,
-};
+use graphsim_core::sim::{HybridSystem, InterpretedSystem, plan, simulate};
 use graphsim_generated::{builtin_model, parse_builtin, torque_converter};
 use std::hint::black_box;
 
@@ -16,90 +14,9 @@ use std::hint::black_box;
 mod support;
 use support::median;
 
-/// The spec's section 3 for a free stator and forward flow, written by hand the way a
-/// careful engineer would: parameter-only values computed once (M, a matrix of the
-/// parameters alone, factored once), then M q̇ = Ψ − G q − ξ solved with the same
-/// fixed-size Cholesky substitution the generated code uses.
-struct HandWritten {
-    rho: f64,
-    inv_a: f64,
-    rp: f64,
-    rt: f64,
-    rs: f64,
-    tan_alpha: [f64; 3],
-    friction: [f64; 3],
-    shock_angle: [f64; 3],
-    half_rho_csh: f64,
-    mass_factor: [[f64; 4]; 4],
-    mass_factored: bool,
-}
-
-impl HandWritten {
-    fn new(p: &torque_converter::Params) -> HandWritten {
-        // M is the parameters' alone: factored once, as the generated code does.
-        let (rho_sp, rho_st, rho_ss) = (p.rho * p.Sp, p.rho * p.St, p.rho * p.Ss);
-        let mut mass_factor = [
-            [p.Ip, 0.0, 0.0, rho_sp],
-            [0.0, p.It, 0.0, rho_st],
-            [0.0, 0.0, p.Is, rho_ss],
-            [rho_sp, rho_st, rho_ss, p.rho * p.L / p.A],
-        ];
-        let mass_factored = cholesky_factor(&mut mass_factor).is_ok();
-        let tan_alpha = [p.alpha_p.tan(), p.alpha_t.tan(), p.alpha_s.tan()];
-        let tan_beta = [p.beta_p.tan(), p.beta_t.tan(), p.beta_s.tan()];
-        HandWritten {
-            rho: p.rho,
-            inv_a: 1.0 / p.A,
-            rp: p.Rp,
-            rt: p.Rt,
-            rs: p.Rs,
-            tan_alpha,
-            // ½ρC_f(1 + tan²α_k): friction drop over v², per element.
-            friction: tan_alpha.map(|t| 0.5 * p.rho * p.Cf * (1.0 + t * t)),
-            // Inlet incidence: pump (from the stator), turbine (from the pump), stator (from the turbine).
-            shock_angle: [
-                tan_alpha[2] - tan_beta[0],
-                tan_alpha[0] - tan_beta[1],
-                tan_alpha[1] - tan_beta[2],
-            ],
-            half_rho_csh: 0.5 * p.rho * p.Csh,
-            mass_factor,
-            mass_factored,
-        }
-    }
-
-    /// q = (ω_p, ω_t, ω_s, Q), u = (τ_p, τ_t).
-    fn rate(&self, q: &[f64; 4], u: &[f64; 2], qdot: &mut [f64; 4]) -> bool {
-        let [wp, wt, ws, flow] = *q;
-        let v = flow * self.inv_a;
-        let (rp2, rt2, rs2) = (self.rp * self.rp, self.rt * self.rt, self.rs * self.rs);
-        let [ta_p, ta_t, ta_s] = self.tan_alpha;
-        let g_p = self.rho * (rp2 * wp + self.rp * v * ta_p - rs2 * ws - self.rs * v * ta_s);
-        let g_t = self.rho * (rt2 * wt + self.rt * v * ta_t - rp2 * wp - self.rp * v * ta_p);
-        let g_s = self.rho * (rs2 * ws + self.rs * v * ta_s - rt2 * wt - self.rt * v * ta_t);
-        let v2 = v * v;
-        let friction = (self.friction[0] + self.friction[1] + self.friction[2]) * v2;
-        let incidence = [
-            self.rs * (ws - wp) + v * self.shock_angle[0],
-            self.rp * (wp - wt) + v * self.shock_angle[1],
-            self.rt * (wt - ws) + v * self.shock_angle[2],
-        ];
-        let shock = self.half_rho_csh * incidence.iter().map(|x| x * x).sum::<f64>();
-        let loss = friction + shock;
-        let mut f = [
-            u[0] - g_p * flow,
-            u[1] - g_t * flow,
-            -g_s * flow,
-            g_p * wp + g_t * wt + g_s * ws - loss,
-        ];
-        if !self.mass_factored {
-            return false;
-        }
-        cholesky_substitute(&self.mass_factor, &mut f);
-        *qdot = f;
-        true
-    }
-}
+#[path = "support/hand_written.rs"]
+mod hand_written;
+use hand_written::HandWritten;
 
 fn interpreted() -> InterpretedSystem {
     let builtin = builtin_model("torque_converter").expect("shipped");
@@ -192,6 +109,159 @@ fn paper_forward(c: &mut Criterion) {
     }
 }
 
+/// A system that passes every call to the one inside and records the right-hand sides
+/// and output evaluations a run asks for, so that exactly those calls can be replayed.
+struct Recorder<S> {
+    inner: S,
+    rates: Vec<Call>,
+    outputs: Vec<Call>,
+}
+
+/// One call's arguments (q̇ for an outputs call).
+struct Call {
+    mode: usize,
+    t: f64,
+    q: Vec<f64>,
+    u: Vec<f64>,
+    qdot: Vec<f64>,
+}
+
+impl<S: HybridSystem> HybridSystem for Recorder<S> {
+    fn modes(&self) -> &[graphsim_core::sim::ModeInfo] {
+        self.inner.modes()
+    }
+    fn parameter_names(&self) -> &[String] {
+        self.inner.parameter_names()
+    }
+    fn parameters(&self) -> &[f64] {
+        self.inner.parameters()
+    }
+    fn set_parameters(&mut self, values: &[f64]) -> Result<(), graphsim_core::sim::SystemError> {
+        self.inner.set_parameters(values)
+    }
+    fn output_names(&self) -> &[String] {
+        self.inner.output_names()
+    }
+    fn input_names(&self) -> &[String] {
+        self.inner.input_names()
+    }
+    fn rate(
+        &mut self,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        u: &[f64],
+        qdot: &mut [f64],
+    ) -> Result<(), graphsim_core::sim::SystemError> {
+        let (q, u) = (q.to_vec(), u.to_vec());
+        self.rates.push(Call {
+            mode,
+            t,
+            q: q.clone(),
+            u: u.clone(),
+            qdot: Vec::new(),
+        });
+        self.inner.rate(mode, t, &q, &u, qdot)
+    }
+    fn outputs(
+        &mut self,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        qdot: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), graphsim_core::sim::SystemError> {
+        self.outputs.push(Call {
+            mode,
+            t,
+            q: q.to_vec(),
+            u: u.to_vec(),
+            qdot: qdot.to_vec(),
+        });
+        self.inner.outputs(mode, t, q, qdot, u, out)
+    }
+}
+
+/// The paper-forward run (generated, RKF45 at rtol 1e-5) beside exactly the right-hand
+/// sides and output evaluations it makes, replayed alone: what the run costs beyond them
+/// is the integrator's own work.
+fn run_against_its_calls(c: &mut Criterion) {
+    let model = parse_builtin(builtin_model("torque_converter").expect("shipped"))
+        .model
+        .expect("reads");
+    let mut system = torque_converter::Simulator::default();
+    let mut plan = plan(&model, "paper-forward", &system).expect("plans");
+    plan.settings.method = graphsim_core::sim::Method::Rkf45;
+    plan.settings.rtol = 1e-5;
+    plan.settings.atol = 1e-8;
+    let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
+    let setup = plan.setup(&inputs);
+    let mut recorder = Recorder {
+        inner: torque_converter::Simulator::default(),
+        rates: Vec::new(),
+        outputs: Vec::new(),
+    };
+    let run = simulate(&mut recorder, &setup).expect("runs");
+    assert_eq!(
+        recorder.rates.len() as u64,
+        run.rate_evaluations,
+        "every rate counted"
+    );
+    println!(
+        "paper-forward, rkf45 rtol 1e-5: {} accepted, {} rejected steps, {} right-hand sides, {} output evaluations",
+        run.accepted_steps,
+        run.rejected_steps,
+        recorder.rates.len(),
+        recorder.outputs.len()
+    );
+    let width = recorder.rates.iter().map(|c| c.q.len()).max().unwrap_or(0);
+    let out_width = system.output_names().len()
+        + system
+            .modes()
+            .iter()
+            .map(|m| m.guards.len())
+            .max()
+            .unwrap_or(0);
+    let mut group = c.benchmark_group("paper_forward_parts");
+    group.bench_function("whole_run", |bench| {
+        bench.iter(|| simulate(&mut system, &setup).expect("runs"))
+    });
+    group.bench_function("its_rates", |bench| {
+        let mut qdot = vec![0.0; width];
+        bench.iter(|| {
+            for call in &recorder.rates {
+                let n = call.q.len();
+                let _ = system.rate(
+                    call.mode,
+                    call.t,
+                    black_box(&call.q),
+                    &call.u,
+                    &mut qdot[..n],
+                );
+            }
+            black_box(&qdot);
+        })
+    });
+    group.bench_function("its_outputs", |bench| {
+        let mut out = vec![0.0; out_width];
+        bench.iter(|| {
+            for call in &recorder.outputs {
+                let _ = system.outputs(
+                    call.mode,
+                    call.t,
+                    black_box(&call.q),
+                    &call.qdot,
+                    &call.u,
+                    &mut out,
+                );
+            }
+            black_box(&out);
+        })
+    });
+    group.finish();
+}
+
 fn derivation(c: &mut Criterion) {
     let builtin = builtin_model("torque_converter").expect("shipped");
     let model = parse_builtin(builtin).model.expect("reads");
@@ -226,6 +296,18 @@ fn report_ratios() {
             );
         }
     }
+    let part = |id| median("paper_forward_parts", id);
+    if let (Some(whole), Some(rates), Some(outputs)) =
+        (part("whole_run"), part("its_rates"), part("its_outputs"))
+    {
+        println!(
+            "  paper_forward_parts: whole run {:.1} µs / its right-hand sides alone {:.1} µs = {:.2} (its outputs alone {:.1} µs)",
+            whole / 1e3,
+            rates / 1e3,
+            whole / rates,
+            outputs / 1e3
+        );
+    }
     if let Some(d) = median("derive_and_generate", "torque_converter") {
         println!("  derive_and_generate: torque_converter {:.1} ms", d / 1e6);
     }
@@ -235,6 +317,7 @@ fn main() {
     let mut c = Criterion::default().configure_from_args();
     right_hand_side(&mut c);
     paper_forward(&mut c);
+    run_against_its_calls(&mut c);
     derivation(&mut c);
     c.final_summary();
     report_ratios();

@@ -3,6 +3,7 @@
 //! exactly to it.
 
 use super::integrator::{Flow, Integrator, failure};
+use super::method::StepEnds;
 use super::{Event, EventKind, Sample, SimError};
 use crate::equations::Direction;
 
@@ -18,28 +19,6 @@ pub(super) fn fires(direction: Direction, before: f64, after: f64) -> bool {
     match direction {
         Direction::Rising => before <= 0.0 && after > 0.0,
         Direction::Falling => before >= 0.0 && after < 0.0,
-    }
-}
-
-/// Cubic Hermite interpolation between (y0, f0) at 0 and (y1, f1) at h, at θ·h.
-// The four vectors are read at the same index, as the formula writes them.
-#[allow(clippy::needless_range_loop)]
-pub(super) fn hermite(
-    y0: &[f64],
-    f0: &[f64],
-    y1: &[f64],
-    f1: &[f64],
-    h: f64,
-    theta: f64,
-    out: &mut [f64],
-) {
-    let (t2, t3) = (theta * theta, theta * theta * theta);
-    let h00 = 2.0 * t3 - 3.0 * t2 + 1.0;
-    let h10 = t3 - 2.0 * t2 + theta;
-    let h01 = -2.0 * t3 + 3.0 * t2;
-    let h11 = t3 - t2;
-    for j in 0..out.len() {
-        out[j] = h00 * y0[j] + h10 * h * f0[j] + h01 * y1[j] + h11 * h * f1[j];
     }
 }
 
@@ -154,15 +133,7 @@ impl Integrator<'_, '_> {
         theta: f64,
         w: Watch,
     ) -> Result<f64, SimError> {
-        hermite(
-            &self.at.y,
-            &self.f0,
-            self.stepper.y_new(),
-            &self.f1,
-            h,
-            theta,
-            &mut self.scratch,
-        );
+        self.dense_state(h, theta);
         let at = t + theta * h;
         self.trajectory.rate_evaluations += 1;
         if let Err(e) = self
@@ -178,6 +149,18 @@ impl Integrator<'_, '_> {
             return Err(failure(&self.modes, e, at, mode, &self.scratch));
         }
         Ok(self.value_of(&self.out, w))
+    }
+
+    /// The state at θ inside the accepted step of size `h`, into `self.scratch`.
+    pub(super) fn dense_state(&mut self, h: f64, theta: f64) {
+        let ends = StepEnds {
+            y0: &self.at.y,
+            f0: &self.f0,
+            y1: self.stepper.y_new(),
+            f1: &self.f1,
+            h,
+        };
+        self.stepper.dense_state(&ends, theta, &mut self.scratch);
     }
 
     /// An event inside the step from t: step exactly to it from the step's start, then

@@ -2,7 +2,6 @@
 //! last one on t_end within rounding, each sampled on the dense output of the step it
 //! falls in.
 
-use super::events::hermite;
 use super::integrator::{Integrator, RunSetup, failure};
 use super::{Sample, SimError};
 
@@ -64,15 +63,7 @@ impl Integrator<'_, '_> {
         }
         let mut grid_out = vec![0.0; self.out.len()];
         while let Some(g) = self.grid.next_until(until) {
-            hermite(
-                &self.at.y,
-                &self.f0,
-                self.stepper.y_new(),
-                &self.f1,
-                h,
-                (g - t) / h,
-                &mut self.scratch,
-            );
+            self.dense_state(h, (g - t) / h);
             let problem = &mut self.problem;
             if let Err(e) = problem
                 .rate(mode, g, &self.scratch, &mut self.scratch_rate)

@@ -3,6 +3,7 @@
 //! ([`super::events`]), switches modes where they fire ([`super::switching`]) and
 //! samples the output grid ([`super::grid`]).
 
+use super::control::{Scale, StepControl, initial_step};
 use super::grid::OutputGrid;
 use super::method::{Problem, Stepper};
 use super::{
@@ -207,6 +208,7 @@ pub(super) struct Integrator<'s, 'a> {
     pub(super) scratch_rate: Vec<f64>,
     pub(super) grid: OutputGrid,
     pub(super) watches: Vec<Watch>,
+    control: StepControl,
     /// The most samples the run may store (the `stored_values` limit over the outputs).
     max_samples: usize,
 }
@@ -265,6 +267,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
                 method: setup.settings.method,
                 source,
             })?;
+        let stepper_exponent = stepper.error_exponent();
         let output_names = system.output_names().to_vec();
         let n_out = output_names.len();
         let guards = modes.iter().map(|m| m.guards.len()).max().unwrap_or(0);
@@ -274,6 +277,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
                 system,
                 inputs: setup.inputs,
                 u: vec![0.0; inputs],
+                u_time: f64::NAN,
                 segment_end: f64::INFINITY,
             },
             setup,
@@ -297,6 +301,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
             scratch_rate: vec![0.0; n],
             grid: OutputGrid::new(setup),
             watches: Vec::new(),
+            control: StepControl::new(stepper_exponent),
             max_samples: usize::try_from(
                 crate::Limits::current().stored_values / (n_out.max(1) as u64),
             )
@@ -322,8 +327,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
             self.push_grid(g, start_outputs.clone());
         }
         self.problem.segment_end = self.next_breakpoint(self.at.t);
-        let span = self.setup.t_end - self.setup.t_start;
-        let mut h = (span * 1e-4).min(1e-2 * (1.0 + self.at.t.abs()));
+        let mut h = self.first_step()?;
         while self.at.t < self.setup.t_end {
             let attempts = self.trajectory.accepted_steps + self.trajectory.rejected_steps;
             if attempts >= self.setup.settings.max_steps {
@@ -361,7 +365,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
             && self.stepper.y_new().iter().all(|v| v.is_finite())
             && self.stepper.error().iter().all(|v| v.is_finite());
         if !finite {
-            *h *= 0.25;
+            *h = self.control.failed(*h);
             self.trajectory.rejected_steps += 1;
             if *h < h_min {
                 return Err(SimError::NonFinite {
@@ -380,14 +384,10 @@ impl<'s, 'a> Integrator<'s, 'a> {
             settings.rtol,
             settings.atol,
         );
-        let factor = if err == 0.0 {
-            5.0
-        } else {
-            (0.9 * err.powf(-self.stepper.error_exponent())).clamp(0.2, 5.0)
-        };
+        let next = self.control.next(*h, err);
         if err > 1.0 {
             self.trajectory.rejected_steps += 1;
-            *h *= factor.min(1.0);
+            *h = next;
             if *h < h_min {
                 return Err(SimError::StepUnderflow {
                     t,
@@ -398,16 +398,52 @@ impl<'s, 'a> Integrator<'s, 'a> {
             }
             return Ok(Flow::Continue);
         }
-        self.accepted(*h, factor).map(|(flow, next)| {
+        self.accepted(*h, next).map(|(flow, next)| {
             *h = next;
             flow
         })
     }
 
+    /// The first step's size, from the problem's scales at the start (one rate
+    /// evaluation of an Euler probe).
+    fn first_step(&mut self) -> Result<f64, SimError> {
+        let settings = &self.setup.settings;
+        let largest = self.setup.t_end - self.setup.t_start;
+        let (t, mode) = (self.at.t, self.at.mode);
+        let f0 = self.stepper.start_rate().to_vec();
+        let scale = Scale::new(&self.at.y, &f0, settings.rtol, settings.atol);
+        let probe = scale.euler_probe(largest).min(self.problem.segment_end - t);
+        let probe_state: Vec<f64> = self
+            .at
+            .y
+            .iter()
+            .zip(&f0)
+            .map(|(y, f)| y + probe * f)
+            .collect();
+        let mut f1 = std::mem::take(&mut self.scratch_rate);
+        let rated = self.rate_at(mode, t + probe, &probe_state, &mut f1);
+        let h = rated.map(|()| {
+            initial_step(
+                &scale,
+                probe,
+                &f0,
+                &f1,
+                1.0 / self.stepper.error_exponent(),
+                largest,
+            )
+        });
+        self.scratch_rate = f1;
+        // A probe that leaves the finite numbers says nothing; the step control finds a size.
+        Ok(h.ok()
+            .filter(|h| h.is_finite() && *h > 0.0)
+            .unwrap_or(probe))
+    }
+
     /// An accepted step of size `h` from the current position: its end evaluated, the
     /// first event inside it found, the grid inside it sampled, then the position moved
-    /// to its end or to the event. Returns what follows and the next step size.
-    fn accepted(&mut self, h: f64, factor: f64) -> Result<(Flow, f64), SimError> {
+    /// to its end or to the event. Returns what follows and the next step size (`next`
+    /// unless an event cut the step short).
+    fn accepted(&mut self, h: f64, next: f64) -> Result<(Flow, f64), SimError> {
         let (t, mode) = (self.at.t, self.at.mode);
         // The rate at the new point (the last stage of an FSAL pair).
         match self.stepper.end_rate() {
@@ -455,7 +491,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
             if at_breakpoint {
                 self.past_breakpoint()?;
             }
-            return Ok((Flow::Continue, h * factor));
+            return Ok((Flow::Continue, next));
         };
         let flow = self.event(t, t_event, watch)?;
         Ok((flow, h))

@@ -10,6 +10,7 @@
 //! [`run`] is the one call an embedding program makes. Nothing here knows about
 //! symbolica.
 
+mod control;
 mod events;
 mod grid;
 mod integrator;

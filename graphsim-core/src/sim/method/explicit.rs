@@ -2,7 +2,7 @@
 // Stage sums read as the tableau writes them, with indices.
 #![allow(clippy::needless_range_loop)]
 
-use super::{Problem, Stepper};
+use super::{Problem, StepEnds, Stepper, hermite};
 use crate::sim::SystemError;
 
 pub(super) struct Tableau {
@@ -14,9 +14,28 @@ pub(super) struct Tableau {
     e: &'static [f64],
     /// The last stage is f at the new point (first same as last).
     fsal: bool,
+    /// Weights of the free dense output's highest term, where the pair has one.
+    dense: Option<&'static [f64]>,
 }
 
-pub(super) const RKF45: Tableau = Tableau {
+/// A pair whose tableau is known when its steps are compiled, so that each stage
+/// combination is unrolled with the tableau's numbers in it and its zeros gone.
+pub(super) trait Pair {
+    const TABLEAU: Tableau;
+}
+
+pub(super) struct Rkf45;
+pub(super) struct Dopri5;
+
+impl Pair for Rkf45 {
+    const TABLEAU: Tableau = RKF45;
+}
+
+impl Pair for Dopri5 {
+    const TABLEAU: Tableau = DOPRI5;
+}
+
+const RKF45: Tableau = Tableau {
     c: &[0.0, 1.0 / 4.0, 3.0 / 8.0, 12.0 / 13.0, 1.0, 1.0 / 2.0],
     a: &[
         &[],
@@ -49,9 +68,10 @@ pub(super) const RKF45: Tableau = Tableau {
         2.0 / 55.0,
     ],
     fsal: false,
+    dense: None,
 };
 
-pub(super) const DOPRI5: Tableau = Tableau {
+const DOPRI5: Tableau = Tableau {
     c: &[0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0],
     a: &[
         &[],
@@ -99,34 +119,92 @@ pub(super) const DOPRI5: Tableau = Tableau {
         -1.0 / 40.0,
     ],
     fsal: true,
+    // Shampine's fourth-order interpolant (Math. Comp. 46, 1986), in the nested form of
+    // Hairer's DOPRI5: no rate evaluation beyond the step's own stages.
+    dense: Some(&[
+        -12715105075.0 / 11282082432.0,
+        0.0,
+        87487479700.0 / 32700410799.0,
+        -10690763975.0 / 1880347072.0,
+        701980252875.0 / 199316789632.0,
+        -1453857185.0 / 822651844.0,
+        69997945.0 / 29380423.0,
+    ]),
 };
 
 /// An explicit pair's step: stages from its tableau, the kept solution and the error
 /// estimate as the tableau's weights.
-pub(super) struct ExplicitRk {
-    tableau: &'static Tableau,
-    /// The stages' rates; `k[0]` is q̇ at the step's start.
-    k: Vec<Vec<f64>>,
+///
+/// Every vector is held padded with zeros to a whole number of [`LANES`], so that each
+/// stage combination is whole blocks of fixed size with no remainder: for the small
+/// models of this field (a handful of states) the combinations otherwise cost more than
+/// the right-hand sides they combine.
+pub(super) struct ExplicitRk<P> {
+    pair: std::marker::PhantomData<P>,
+    n: usize,
+    /// The padded length.
+    width: usize,
+    /// The stages' rates, one after another (stage l at `l·width`); stage 0 is q̇ at
+    /// the step's start.
+    k: Vec<f64>,
+    y0: Vec<f64>,
     stage: Vec<f64>,
     y_new: Vec<f64>,
     error: Vec<f64>,
 }
 
-impl ExplicitRk {
-    pub(super) fn new(tableau: &'static Tableau, n: usize) -> ExplicitRk {
-        ExplicitRk {
-            tableau,
-            k: vec![vec![0.0; n]; tableau.c.len()],
-            stage: vec![0.0; n],
-            y_new: vec![0.0; n],
-            error: vec![0.0; n],
-        }
+/// The block size of the stage combinations (four doubles: one AVX register).
+const LANES: usize = 4;
+
+impl<P: Pair> ExplicitRk<P> {
+    const TABLEAU: Tableau = P::TABLEAU;
+
+    pub(super) fn new(n: usize) -> ExplicitRk<P> {
+        let mut stepper = ExplicitRk {
+            pair: std::marker::PhantomData,
+            n: 0,
+            width: 0,
+            k: Vec::new(),
+            y0: Vec::new(),
+            stage: Vec::new(),
+            y_new: Vec::new(),
+            error: Vec::new(),
+        };
+        stepper.resize(n);
+        stepper
+    }
+
+    fn stage_rate(&self, l: usize) -> &[f64] {
+        &self.k[l * self.width..][..self.n]
     }
 }
 
-impl Stepper for ExplicitRk {
+/// `out = base + h Σ weights[l] · stage l` over padded vectors, block by block: each
+/// block loaded once per stage, summed in registers and stored once.
+#[inline(always)]
+fn combine(out: &mut [f64], base: Option<&[f64]>, weights: &[f64], k: &[f64], h: f64) {
+    let width = out.len();
+    for block in (0..width).step_by(LANES) {
+        let mut acc = [0.0; LANES];
+        if let Some(base) = base {
+            acc.copy_from_slice(&base[block..][..LANES]);
+        }
+        for (l, &w) in weights.iter().enumerate() {
+            if w != 0.0 {
+                let scaled = h * w;
+                let stage = &k[l * width + block..][..LANES];
+                for lane in 0..LANES {
+                    acc[lane] += scaled * stage[lane];
+                }
+            }
+        }
+        out[block..][..LANES].copy_from_slice(&acc);
+    }
+}
+
+impl<P: Pair> Stepper for ExplicitRk<P> {
     fn evaluations(&self) -> u64 {
-        self.tableau.c.len() as u64 - 1
+        Self::TABLEAU.c.len() as u64 - 1
     }
 
     fn error_exponent(&self) -> f64 {
@@ -135,20 +213,29 @@ impl Stepper for ExplicitRk {
     }
 
     fn resize(&mut self, n: usize) {
-        for k in &mut self.k {
-            k.resize(n, 0.0);
+        let width = n.next_multiple_of(LANES);
+        self.n = n;
+        self.width = width;
+        // Zeros throughout: the padding must be (the integrator writes stage 0 next).
+        self.k.clear();
+        self.k.resize(width * Self::TABLEAU.c.len(), 0.0);
+        for v in [
+            &mut self.y0,
+            &mut self.stage,
+            &mut self.y_new,
+            &mut self.error,
+        ] {
+            v.clear();
+            v.resize(width, 0.0);
         }
-        self.stage.resize(n, 0.0);
-        self.y_new.resize(n, 0.0);
-        self.error.resize(n, 0.0);
     }
 
     fn start_rate(&self) -> &[f64] {
-        &self.k[0]
+        self.stage_rate(0)
     }
 
     fn start_rate_mut(&mut self) -> &mut [f64] {
-        &mut self.k[0]
+        &mut self.k[..self.n]
     }
 
     /// Leaves the new state in `y_new`, the error estimate in `error`, and for FSAL
@@ -161,41 +248,150 @@ impl Stepper for ExplicitRk {
         y: &[f64],
         h: f64,
     ) -> Result<(), SystemError> {
-        let n = y.len();
-        let tableau = self.tableau;
+        let (n, width, tableau) = (self.n, self.width, Self::TABLEAU);
+        self.y0[..n].copy_from_slice(y);
         for i in 1..tableau.c.len() {
-            for j in 0..n {
-                let mut acc = 0.0;
-                for (l, a) in tableau.a[i].iter().enumerate() {
-                    acc += a * self.k[l][j];
-                }
-                self.stage[j] = y[j] + h * acc;
-            }
-            problem.rate(mode, t + tableau.c[i] * h, &self.stage, &mut self.k[i])?;
+            combine(&mut self.stage, Some(&self.y0), tableau.a[i], &self.k, h);
+            let rate = &mut self.k[i * width..][..n];
+            problem.rate(mode, t + tableau.c[i] * h, &self.stage[..n], rate)?;
         }
-        for j in 0..n {
-            let (mut acc, mut err) = (0.0, 0.0);
-            for (l, k) in self.k.iter().enumerate() {
-                acc += tableau.b[l] * k[j];
-                err += tableau.e[l] * k[j];
-            }
-            self.y_new[j] = y[j] + h * acc;
-            self.error[j] = h * err;
-        }
+        combine(&mut self.y_new, Some(&self.y0), Self::TABLEAU.b, &self.k, h);
+        combine(&mut self.error, None, Self::TABLEAU.e, &self.k, h);
         Ok(())
     }
 
     fn y_new(&self) -> &[f64] {
-        &self.y_new
+        &self.y_new[..self.n]
     }
 
     fn error(&self) -> &[f64] {
-        &self.error
+        &self.error[..self.n]
+    }
+
+    fn dense_state(&self, step: &StepEnds<'_>, theta: f64, out: &mut [f64]) {
+        let Some(d) = Self::TABLEAU.dense else {
+            return hermite(step, theta, out);
+        };
+        let (h, rest) = (step.h, 1.0 - theta);
+        for j in 0..out.len() {
+            let fourth = h
+                * (0..d.len())
+                    .map(|l| d[l] * self.k[l * self.width + j])
+                    .sum::<f64>();
+            let change = step.y1[j] - step.y0[j];
+            let first = h * step.f0[j] - change;
+            let second = change - h * step.f1[j] - first;
+            out[j] =
+                step.y0[j] + theta * (change + rest * (first + theta * (second + rest * fourth)));
+        }
     }
 
     fn end_rate(&self) -> Option<&[f64]> {
-        self.tableau
+        Self::TABLEAU
             .fsal
-            .then(|| self.k[self.tableau.c.len() - 1].as_slice())
+            .then(|| self.stage_rate(Self::TABLEAU.c.len() - 1))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::{HybridSystem, ModeInfo};
+
+    /// y₁' = y₂, y₂' = −y₁: the exact solution from (1, 0) is (cos t, −sin t).
+    struct Rotation;
+
+    impl HybridSystem for Rotation {
+        fn modes(&self) -> &[ModeInfo] {
+            &[]
+        }
+        fn parameter_names(&self) -> &[String] {
+            &[]
+        }
+        fn parameters(&self) -> &[f64] {
+            &[]
+        }
+        fn set_parameters(&mut self, _values: &[f64]) -> Result<(), SystemError> {
+            Ok(())
+        }
+        fn output_names(&self) -> &[String] {
+            &[]
+        }
+        fn input_names(&self) -> &[String] {
+            &[]
+        }
+        fn rate(
+            &mut self,
+            _mode: usize,
+            _t: f64,
+            q: &[f64],
+            _u: &[f64],
+            qdot: &mut [f64],
+        ) -> Result<(), SystemError> {
+            qdot[0] = q[1];
+            qdot[1] = -q[0];
+            Ok(())
+        }
+        fn outputs(
+            &mut self,
+            _mode: usize,
+            _t: f64,
+            _q: &[f64],
+            _qdot: &[f64],
+            _u: &[f64],
+            _out: &mut [f64],
+        ) -> Result<(), SystemError> {
+            Ok(())
+        }
+    }
+
+    /// The largest error of the dense output inside one step of size `h` from (1, 0).
+    fn dense_error<P: Pair>(h: f64) -> f64 {
+        let mut system = Rotation;
+        let no_inputs = |_t: f64, _u: &mut [f64]| {};
+        let mut problem = Problem {
+            system: &mut system,
+            inputs: &no_inputs,
+            u: Vec::new(),
+            u_time: f64::NAN,
+            segment_end: f64::INFINITY,
+        };
+        let y0 = [1.0, 0.0];
+        let mut stepper = ExplicitRk::<P>::new(2);
+        stepper.start_rate_mut().copy_from_slice(&[0.0, -1.0]);
+        stepper.step(&mut problem, 0, 0.0, &y0, h).expect("steps");
+        let y1 = stepper.y_new().to_vec();
+        let f1 = [y1[1], -y1[0]];
+        let ends = StepEnds {
+            y0: &y0,
+            f0: &[0.0, -1.0],
+            y1: &y1,
+            f1: &f1,
+            h,
+        };
+        let mut out = [0.0; 2];
+        stepper.dense_state(&ends, 0.0, &mut out);
+        assert_eq!(out, y0, "the interpolant starts at the step's start");
+        stepper.dense_state(&ends, 1.0, &mut out);
+        assert!((out[0] - y1[0]).abs() < 1e-15 && (out[1] - y1[1]).abs() < 1e-15);
+        (1..10)
+            .map(|i| {
+                let theta = i as f64 / 10.0;
+                stepper.dense_state(&ends, theta, &mut out);
+                let t = theta * h;
+                (out[0] - t.cos()).abs().max((out[1] + t.sin()).abs())
+            })
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn dopri5_dense_output_is_of_fourth_order_and_hermite_of_third() {
+        // A local error of order p + 1: halving h divides it by 2^(p+1).
+        let dopri5 = dense_error::<Dopri5>(0.2) / dense_error::<Dopri5>(0.1);
+        assert!((28.0..36.0).contains(&dopri5), "Dopri5's ratio {dopri5}");
+        let hermite = dense_error::<Rkf45>(0.2) / dense_error::<Rkf45>(0.1);
+        assert!((14.0..18.0).contains(&hermite), "Hermite's ratio {hermite}");
+        // And at one size the method's own interpolant is the more accurate.
+        assert!(dense_error::<Dopri5>(0.1) < dense_error::<Rkf45>(0.1) / 10.0);
     }
 }

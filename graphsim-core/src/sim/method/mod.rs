@@ -46,8 +46,8 @@ impl Method {
     /// A stepper of this method for systems of `n` states.
     pub(crate) fn stepper(self, n: usize) -> Box<dyn Stepper> {
         match self {
-            Method::Rkf45 => Box::new(explicit::ExplicitRk::new(&explicit::RKF45, n)),
-            Method::Dopri5 => Box::new(explicit::ExplicitRk::new(&explicit::DOPRI5, n)),
+            Method::Rkf45 => Box::new(explicit::ExplicitRk::<explicit::Rkf45>::new(n)),
+            Method::Dopri5 => Box::new(explicit::ExplicitRk::<explicit::Dopri5>::new(n)),
             Method::Ros2 => Box::new(rosenbrock::Ros2::new(n)),
         }
     }
@@ -59,6 +59,8 @@ pub(crate) struct Problem<'s, 'i> {
     pub(crate) inputs: &'i dyn Fn(f64, &mut [f64]),
     /// The inputs at the time last asked for.
     pub(crate) u: Vec<f64>,
+    /// That time (the inputs are functions of time alone, so asking again is free).
+    pub(crate) u_time: f64,
     /// The next breakpoint: inputs asked for at or after it take their value just
     /// before it, so that a step ending on a jump sees none of it.
     pub(crate) segment_end: f64,
@@ -83,7 +85,10 @@ impl Problem<'_, '_> {
         } else {
             t
         };
-        (self.inputs)(from_the_left, &mut self.u);
+        if from_the_left != self.u_time {
+            (self.inputs)(from_the_left, &mut self.u);
+            self.u_time = from_the_left;
+        }
     }
 
     /// The outputs and guards at (t, y) with q̇ given, with the inputs at t.
@@ -124,10 +129,39 @@ pub(crate) trait Stepper {
     fn error(&self) -> &[f64];
     /// q̇ at the step's end where the method has it for free (first same as last).
     fn end_rate(&self) -> Option<&[f64]>;
+    /// The state at t + θh inside the step just taken: the method's own interpolant
+    /// where it has one, else the cubic Hermite one through the step's ends.
+    fn dense_state(&self, step: &StepEnds<'_>, theta: f64, out: &mut [f64]) {
+        hermite(step, theta, out)
+    }
     /// Whether the method can step this system at all (an implicit method needs M and
     /// the Jacobians).
     fn supports(&self, _system: &mut dyn HybridSystem) -> Result<(), SystemError> {
         Ok(())
+    }
+}
+
+/// An accepted step's ends: y and q̇ at its start and its end, and its size.
+pub(crate) struct StepEnds<'a> {
+    pub(crate) y0: &'a [f64],
+    pub(crate) f0: &'a [f64],
+    pub(crate) y1: &'a [f64],
+    pub(crate) f1: &'a [f64],
+    pub(crate) h: f64,
+}
+
+/// Cubic Hermite interpolation between a step's ends, at θ·h.
+// The four vectors are read at the same index, as the formula writes them.
+#[allow(clippy::needless_range_loop)]
+pub(crate) fn hermite(step: &StepEnds<'_>, theta: f64, out: &mut [f64]) {
+    let (t2, t3) = (theta * theta, theta * theta * theta);
+    let h00 = 2.0 * t3 - 3.0 * t2 + 1.0;
+    let h10 = t3 - 2.0 * t2 + theta;
+    let h01 = -2.0 * t3 + 3.0 * t2;
+    let h11 = t3 - t2;
+    let h = step.h;
+    for j in 0..out.len() {
+        out[j] = h00 * step.y0[j] + h10 * h * step.f0[j] + h01 * step.y1[j] + h11 * h * step.f1[j];
     }
 }
 

@@ -1,0 +1,210 @@
+//! graphsim's integrator against the Rust ODE crates on one right-hand side: the
+//! torque converter's free-stator, forward-flow mode written by hand (the spec's
+//! section 3), from the same state, over the same interval, at the same tolerances,
+//! each giving the state at the same output times. Before anything is timed the runs
+//! are checked to agree with each other. After criterion's report it prints the ratios
+//! of the medians of this run.
+//!
+//! `cargo fetch && unshare -n -- cargo bench -p graphsim-generated --features peers --bench peers --offline`
+
+use criterion::Criterion;
+use graphsim_core::VariableKind;
+use graphsim_core::equations::StateVariable;
+use graphsim_core::sim::{
+    HybridSystem, Method, ModeInfo, RunSetup, Settings, SystemError, simulate,
+};
+use graphsim_generated::torque_converter;
+use ode_solvers::{System, Vector4};
+
+#[path = "support/hand_written.rs"]
+mod hand_written;
+use hand_written::HandWritten;
+
+#[path = "../../benches/support.rs"]
+mod support;
+use support::median;
+
+/// The free-stator, forward-flow state of the paper-forward run near its unlock, and the
+/// torques then.
+const Q0: [f64; 4] = [688.5, 512.9, 35.0, 0.0797];
+const U: [f64; 2] = [510.0, -500.0];
+const T_END: f64 = 2.0;
+const OUTPUT_STEP: f64 = 0.01;
+const RTOL: f64 = 1e-6;
+const ATOL: f64 = 1e-9;
+
+/// The hand-written right-hand side as a one-mode graphsim system.
+struct HandSystem {
+    hand: HandWritten,
+    modes: Vec<ModeInfo>,
+    inputs: Vec<String>,
+    /// The states themselves, so that the output grid holds them as the others do.
+    outputs: Vec<String>,
+}
+
+impl HandSystem {
+    fn new() -> HandSystem {
+        let state = |name: &str, kind| StateVariable::new(name, name, kind);
+        let states = vec![
+            state("omega_p", VariableKind::Across),
+            state("omega_t", VariableKind::Across),
+            state("omega_s", VariableKind::Across),
+            state("Q", VariableKind::Through),
+        ];
+        HandSystem {
+            hand: HandWritten::new(torque_converter::Simulator::default().params()),
+            modes: vec![ModeInfo::new(
+                "free-forward",
+                Vec::new(),
+                states,
+                Vec::new(),
+            )],
+            inputs: vec!["T_pump".to_owned(), "T_turbine".to_owned()],
+            outputs: ["omega_p", "omega_t", "omega_s", "Q"]
+                .map(String::from)
+                .to_vec(),
+        }
+    }
+}
+
+impl HybridSystem for HandSystem {
+    fn modes(&self) -> &[ModeInfo] {
+        &self.modes
+    }
+    fn parameter_names(&self) -> &[String] {
+        &[]
+    }
+    fn parameters(&self) -> &[f64] {
+        &[]
+    }
+    fn set_parameters(&mut self, _values: &[f64]) -> Result<(), SystemError> {
+        Ok(())
+    }
+    fn output_names(&self) -> &[String] {
+        &self.outputs
+    }
+    fn input_names(&self) -> &[String] {
+        &self.inputs
+    }
+    fn rate(
+        &mut self,
+        _mode: usize,
+        _t: f64,
+        q: &[f64],
+        u: &[f64],
+        qdot: &mut [f64],
+    ) -> Result<(), SystemError> {
+        let (Ok(q), Ok(u), Ok(qdot)) = (
+            <&[f64; 4]>::try_from(q),
+            <&[f64; 2]>::try_from(u),
+            <&mut [f64; 4]>::try_from(qdot),
+        ) else {
+            return Err(SystemError::SingularMass);
+        };
+        if self.hand.rate(q, u, qdot) {
+            Ok(())
+        } else {
+            Err(SystemError::SingularMass)
+        }
+    }
+    fn outputs(
+        &mut self,
+        _mode: usize,
+        _t: f64,
+        q: &[f64],
+        _qdot: &[f64],
+        _u: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), SystemError> {
+        out[..q.len()].copy_from_slice(q);
+        Ok(())
+    }
+}
+
+/// graphsim's Dopri5: the states at the output times (its grid, from the method's own
+/// dense output).
+fn graphsim_run(system: &mut HandSystem) -> Vec<[f64; 4]> {
+    let constant = |_t: f64, u: &mut [f64]| u.copy_from_slice(&U);
+    let settings = Settings::new(Method::Dopri5, RTOL, ATOL).with_output_step(OUTPUT_STEP);
+    let setup = RunSetup::new(0.0, T_END, 0, Q0.to_vec(), &constant).with_settings(settings);
+    let run = simulate(system, &setup).expect("runs");
+    run.grid
+        .iter()
+        .map(|s| [s.outputs[0], s.outputs[1], s.outputs[2], s.outputs[3]])
+        .collect()
+}
+
+/// ode_solvers' Dopri5 on the same right-hand side (its dense output at the same times).
+struct OdeSolversSystem(HandWritten);
+
+impl System<f64, Vector4<f64>> for OdeSolversSystem {
+    fn system(&self, _t: f64, y: &Vector4<f64>, dy: &mut Vector4<f64>) {
+        let mut out = [0.0; 4];
+        self.0.rate(&[y[0], y[1], y[2], y[3]], &U, &mut out);
+        dy.copy_from_slice(&out);
+    }
+}
+
+fn ode_solvers_run() -> Vec<[f64; 4]> {
+    let system = OdeSolversSystem(HandWritten::new(
+        torque_converter::Simulator::default().params(),
+    ));
+    let mut stepper = ode_solvers::Dopri5::new(
+        system,
+        0.0,
+        T_END,
+        OUTPUT_STEP,
+        Vector4::from_column_slice(&Q0),
+        RTOL,
+        ATOL,
+    );
+    stepper.integrate().expect("integrates");
+    stepper
+        .y_out()
+        .iter()
+        .map(|y| [y[0], y[1], y[2], y[3]])
+        .collect()
+}
+
+fn main() {
+    let mut system = HandSystem::new();
+    let ours = graphsim_run(&mut system);
+    let theirs = ode_solvers_run();
+    assert_eq!(ours.len(), theirs.len(), "the same output times");
+    // Both are Dopri5 at the same tolerances: they agree to a few times the tolerance
+    // at every output time (their step sequences differ, so not to the last bit).
+    let worst = ours
+        .iter()
+        .zip(&theirs)
+        .flat_map(|(a, b)| (0..4).map(move |k| (a[k] - b[k]).abs() / (ATOL + RTOL * b[k].abs())))
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 100.0,
+        "graphsim and ode_solvers differ by {worst} tolerances"
+    );
+    println!(
+        "{} output points each; the largest difference {worst:.2} times the tolerance",
+        ours.len()
+    );
+    let mut c = Criterion::default().configure_from_args();
+    let mut group = c.benchmark_group("free_stator_fixed_interval");
+    group.bench_function("graphsim_dopri5", |bench| {
+        bench.iter(|| graphsim_run(&mut system))
+    });
+    group.bench_function("ode_solvers_dopri5", |bench| bench.iter(ode_solvers_run));
+    group.finish();
+    c.final_summary();
+    println!("\nratios of medians (this run):");
+    let group = "free_stator_fixed_interval";
+    if let (Some(a), Some(b)) = (
+        median(group, "ode_solvers_dopri5"),
+        median(group, "graphsim_dopri5"),
+    ) {
+        println!(
+            "  ode_solvers {:.1} µs / graphsim {:.1} µs = {:.2}",
+            a / 1e3,
+            b / 1e3,
+            a / b
+        );
+    }
+}

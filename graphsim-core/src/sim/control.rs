@@ -1,0 +1,170 @@
+//! Step-size control: the first step's size from the problem's own scales, and a
+//! proportional-integral controller for every step after it.
+
+/// The PI (Gustafsson) controller of Hairer, Nørsett and Wanner (II, IV.2): the next step
+/// from this step's error and the last accepted one's, so that the size settles instead
+/// of overshooting into a rejection after every run of growth.
+#[derive(Debug, Clone)]
+pub(super) struct StepControl {
+    /// Exponent of this step's error, 1/k − 0.75 β = 0.7/k (k the error estimate's
+    /// order + 1).
+    alpha: f64,
+    /// Exponent of the last accepted step's error.
+    beta: f64,
+    /// The last accepted step's error raised to β (a step's error is floored at 1e-4, so
+    /// that one very accurate step does not license a huge next one).
+    previous: f64,
+    /// The step before was rejected: do not grow on the first accepted one after it.
+    after_rejection: bool,
+}
+
+/// Safety factor on the predicted optimum.
+const SAFETY: f64 = 0.9;
+/// The most a step may shrink or grow at once.
+const SHRINK_LIMIT: f64 = 0.2;
+const GROWTH_LIMIT: f64 = 10.0;
+/// β k, the weight of the last error: Gustafsson's 0.4 (with α = 0.7/k). Measured on the
+/// paper-forward run (RKF45, rtol 1e-5): Hairer's DOPRI5 default β = 0.04 rejects 63 of
+/// 472 steps, this 5 of 456, with fewer rate evaluations in all.
+const MEMORY: f64 = 0.4;
+
+impl StepControl {
+    /// A controller for a method whose error estimate has exponent `exponent` = 1/k.
+    pub(super) fn new(exponent: f64) -> StepControl {
+        let beta = MEMORY * exponent;
+        StepControl {
+            alpha: exponent - 0.75 * beta,
+            beta,
+            previous: 1e-4f64.powf(beta),
+            after_rejection: false,
+        }
+    }
+
+    /// The size after a step of size `h` with error `err` (RMS of error over tolerance):
+    /// accepted when `err` ≤ 1.
+    pub(super) fn next(&mut self, h: f64, err: f64) -> f64 {
+        let own = if err > 0.0 { err.powf(self.alpha) } else { 0.0 };
+        if err > 1.0 {
+            self.after_rejection = true;
+            return h / (own / SAFETY).min(1.0 / SHRINK_LIMIT);
+        }
+        let shrink = (own / self.previous / SAFETY).clamp(1.0 / GROWTH_LIMIT, 1.0 / SHRINK_LIMIT);
+        self.previous = err.max(1e-4).powf(self.beta);
+        let grown = h / shrink;
+        if std::mem::take(&mut self.after_rejection) {
+            grown.min(h)
+        } else {
+            grown
+        }
+    }
+
+    /// After a step that failed outright (a value not finite): shrink hard, and do not
+    /// grow on the next accepted step.
+    pub(super) fn failed(&mut self, h: f64) -> f64 {
+        self.after_rejection = true;
+        h * 0.25
+    }
+}
+
+/// The first step's size (Hairer, Nørsett and Wanner I, II.4): a step over which an
+/// explicit Euler step would change y by 1 % of its scale, bounded by one over which f
+/// would change by 1 %, raised to the method's order. `f0` is f(t0, y0), `f1` is f at
+/// (t0 + h0, y0 + h0 f0) for the `h0` [`euler_probe`] gives.
+pub(super) fn initial_step(
+    scale: &Scale,
+    h0: f64,
+    f0: &[f64],
+    f1: &[f64],
+    order: f64,
+    largest: f64,
+) -> f64 {
+    let change = rms(f1.iter().zip(f0).map(|(a, b)| a - b), &scale.of) / h0;
+    let steepest = change.max(scale.rate);
+    let h1 = if steepest <= 1e-15 {
+        (h0 * 1e-3).max(1e-6)
+    } else {
+        (0.01 / steepest).powf(1.0 / order)
+    };
+    (100.0 * h0).min(h1).min(largest)
+}
+
+/// The tolerance's scale of each state at the start, and the sizes of y and f in it.
+pub(super) struct Scale {
+    of: Vec<f64>,
+    state: f64,
+    rate: f64,
+}
+
+impl Scale {
+    pub(super) fn new(y0: &[f64], f0: &[f64], rtol: f64, atol: f64) -> Scale {
+        let of: Vec<f64> = y0.iter().map(|y| atol + rtol * y.abs()).collect();
+        Scale {
+            state: rms(y0.iter().copied(), &of),
+            rate: rms(f0.iter().copied(), &of),
+            of,
+        }
+    }
+
+    /// The probe step of the Euler estimate: 1 % of y over f, or 1e-6 where either is
+    /// too small to say.
+    pub(super) fn euler_probe(&self, largest: f64) -> f64 {
+        let h = if self.state <= 1e-5 || self.rate <= 1e-5 {
+            1e-6
+        } else {
+            0.01 * self.state / self.rate
+        };
+        h.min(largest)
+    }
+}
+
+/// Root mean square of `values` in units of `scale`.
+fn rms(values: impl Iterator<Item = f64>, scale: &[f64]) -> f64 {
+    if scale.is_empty() {
+        return 0.0;
+    }
+    let sum: f64 = values.zip(scale).map(|(v, s)| (v / s).powi(2)).sum();
+    (sum / scale.len() as f64).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_rejected_step_shrinks_and_the_next_accepted_one_does_not_grow() {
+        let mut control = StepControl::new(0.2);
+        let shrunk = control.next(1.0, 32.0);
+        // (32^0.17 / 0.9)^-1, not below the shrink limit.
+        assert!(shrunk < 1.0 && shrunk >= SHRINK_LIMIT, "{shrunk}");
+        assert_eq!(control.next(shrunk, 1e-6), shrunk);
+        assert!(control.next(shrunk, 1e-6) > shrunk);
+    }
+
+    #[test]
+    fn growth_is_bounded_and_an_error_of_one_shrinks_by_the_safety_factor() {
+        let mut control = StepControl::new(0.2);
+        assert_eq!(control.next(1.0, 0.0), GROWTH_LIMIT);
+        let mut steady = StepControl::new(0.2);
+        // With the last error also 1, the PI law reduces to the safety factor.
+        steady.next(1.0, 1.0);
+        let h = steady.next(1.0, 1.0);
+        assert!((h - SAFETY).abs() < 1e-12, "{h}");
+    }
+
+    #[test]
+    fn the_first_step_of_exponential_decay_follows_its_time_constant() {
+        // y' = -y/τ: f changes by |f|/τ per second, so h ≈ (0.01 τ / |y|_scale)^(1/5)·…;
+        // the step must shrink in proportion to τ^(1/5) at most and never exceed the span.
+        for tau in [1e-6, 1e-3, 1.0, 1e3] {
+            let y0 = [1.0];
+            let f0 = [-1.0 / tau];
+            let scale = Scale::new(&y0, &f0, 1e-6, 1e-9);
+            let h0 = scale.euler_probe(10.0);
+            let f1 = [-(1.0 + h0 * f0[0]) / tau];
+            let h = initial_step(&scale, h0, &f0, &f1, 5.0, 10.0);
+            assert!(h > 0.0 && h <= 10.0, "{tau}: {h}");
+            // One step of that size stays inside the solution's own time scale.
+            assert!(h <= 100.0 * h0 && h <= tau, "{tau}: {h} (probe {h0})");
+        }
+    }
+}
