@@ -53,12 +53,11 @@ impl HandSystem {
         ];
         HandSystem {
             hand: HandWritten::new(torque_converter::Simulator::default().params()),
-            modes: vec![ModeInfo::new(
-                "free-forward",
-                Vec::new(),
-                states,
-                Vec::new(),
-            )],
+            // Its outputs are the states: a sample between steps needs no rate.
+            modes: vec![
+                ModeInfo::new("free-forward", Vec::new(), states, Vec::new())
+                    .without_rate_in_outputs(),
+            ],
             inputs: vec!["T_pump".to_owned(), "T_turbine".to_owned()],
             outputs: ["omega_p", "omega_t", "omega_s", "Q"]
                 .map(String::from)
@@ -123,15 +122,18 @@ impl HybridSystem for HandSystem {
 
 /// graphsim's Dopri5: the states at the output times (its grid, from the method's own
 /// dense output).
-fn graphsim_run(system: &mut HandSystem) -> Vec<[f64; 4]> {
+fn graphsim_run(system: &mut HandSystem) -> (Vec<[f64; 4]>, [u64; 3]) {
     let constant = |_t: f64, u: &mut [f64]| u.copy_from_slice(&U);
     let settings = Settings::new(Method::Dopri5, RTOL, ATOL).with_output_step(OUTPUT_STEP);
     let setup = RunSetup::new(0.0, T_END, 0, Q0.to_vec(), &constant).with_settings(settings);
     let run = simulate(system, &setup).expect("runs");
-    run.grid
+    let states = run
+        .grid
         .iter()
         .map(|s| [s.outputs[0], s.outputs[1], s.outputs[2], s.outputs[3]])
-        .collect()
+        .collect();
+    let stats = [run.accepted_steps, run.rejected_steps, run.rate_evaluations];
+    (states, stats)
 }
 
 /// ode_solvers' Dopri5 on the same right-hand side (its dense output at the same times).
@@ -145,7 +147,7 @@ impl System<f64, Vector4<f64>> for OdeSolversSystem {
     }
 }
 
-fn ode_solvers_run() -> Vec<[f64; 4]> {
+fn ode_solvers_run() -> (Vec<[f64; 4]>, [u64; 3]) {
     let system = OdeSolversSystem(HandWritten::new(
         torque_converter::Simulator::default().params(),
     ));
@@ -158,18 +160,27 @@ fn ode_solvers_run() -> Vec<[f64; 4]> {
         RTOL,
         ATOL,
     );
-    stepper.integrate().expect("integrates");
-    stepper
+    let stats = stepper.integrate().expect("integrates");
+    let states = stepper
         .y_out()
         .iter()
         .map(|y| [y[0], y[1], y[2], y[3]])
-        .collect()
+        .collect();
+    let stats = [stats.accepted_steps, stats.rejected_steps, stats.num_eval].map(u64::from);
+    (states, stats)
 }
 
 fn main() {
     let mut system = HandSystem::new();
-    let ours = graphsim_run(&mut system);
-    let theirs = ode_solvers_run();
+    let (ours, our_stats) = graphsim_run(&mut system);
+    let (theirs, their_stats) = ode_solvers_run();
+    for (name, [accepted, rejected, evaluations]) in
+        [("graphsim", our_stats), ("ode_solvers", their_stats)]
+    {
+        println!(
+            "{name}: {accepted} accepted, {rejected} rejected steps, {evaluations} right-hand sides"
+        );
+    }
     assert_eq!(ours.len(), theirs.len(), "the same output times");
     // Both are Dopri5 at the same tolerances: they agree to a few times the tolerance
     // at every output time (their step sequences differ, so not to the last bit).

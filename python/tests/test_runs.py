@@ -35,12 +35,14 @@ def test_interpreted_runs_equal_the_cli(model, scenario, cli, read_csv, tmp_path
     assert model_ir.path == "interpreted"
     cli("simulate", model, "--scenario", scenario, "--interpreted", "--out", tmp_path / "ir.csv")
     assert_same_run(model_ir.simulate(scenario), read_csv(tmp_path / "ir.csv"), 1e-12)
-    # Against the generated code, on a grid, to the documented agreement: 1e-12 at a
-    # tight tolerance; at the scenario's own, 1e-8 (a rounding difference may tip one
-    # step-size decision of a loose run).
+    # Against the generated code, on a grid, to the size of the run's own error: the two
+    # right-hand sides differ in the last bits, which may tip a step-size decision, and
+    # the runs then differ by the integration error (measured: up to 0.8 rtol at rtol
+    # 1e-10, 0.05 rtol at the driveline trace's 1e-6). So 10 rtol at 1e-10, and 1e-6 at
+    # the scenarios' own tolerances (1e-6 to 1e-5).
     t_end = graphsim.load(model).scenarios[scenario].t_end
     step = t_end / 200
-    for tolerance, agreement in ((None, 1e-8), (1e-10, 1e-12)):
+    for tolerance, agreement in ((None, 1e-6), (1e-10, 1e-9)):
         flags = [] if tolerance is None else ["--rtol", tolerance, "--atol", tolerance / 100]
         settings = {} if tolerance is None else {"rtol": tolerance, "atol": tolerance / 100}
         cli("simulate", model, "--scenario", scenario, "--output-step", step, *flags, "--out", tmp_path / "gen.csv")

@@ -65,12 +65,16 @@ impl Integrator<'_, '_> {
         while let Some(g) = self.grid.next_until(until) {
             self.dense_state(h, (g - t) / h);
             let problem = &mut self.problem;
-            if let Err(e) = problem
-                .rate(mode, g, &self.scratch, &mut self.scratch_rate)
-                .and_then(|()| {
-                    problem.outputs(mode, g, &self.scratch, &self.scratch_rate, &mut grid_out)
-                })
-            {
+            let rated = if self.modes[mode].outputs_read_rate {
+                self.trajectory.rate_evaluations += 1;
+                problem.rate(mode, g, &self.scratch, &mut self.scratch_rate)
+            } else {
+                self.scratch_rate.fill(0.0);
+                Ok(())
+            };
+            if let Err(e) = rated.and_then(|()| {
+                problem.outputs(mode, g, &self.scratch, &self.scratch_rate, &mut grid_out)
+            }) {
                 return Err(failure(&self.modes, e, g, mode, &self.scratch));
             }
             self.push_grid(g, grid_out[..self.n_out].to_vec());

@@ -127,6 +127,9 @@ pub struct ModeInfo {
     /// Where the entries of ∂f/∂u, ∂g/∂q, ∂g/∂q̇ and ∂g/∂u are, for a system with
     /// [`InputOutputJacobians`] (empty otherwise).
     pub io: [Pattern; 4],
+    /// Whether the outputs and guards read q̇ (a sample between steps then needs the
+    /// rate there); true unless the system says otherwise.
+    pub outputs_read_rate: bool,
 }
 
 impl ModeInfo {
@@ -146,7 +149,14 @@ impl ModeInfo {
             jacobian: Pattern::new(n, n, Vec::new()),
             mass_jacobian: Pattern::new(n, n, Vec::new()),
             io: std::array::from_fn(|_| Pattern::new(0, 0, Vec::new())),
+            outputs_read_rate: true,
         }
+    }
+
+    /// The same mode, its outputs and guards declared not to read q̇.
+    pub fn without_rate_in_outputs(mut self) -> ModeInfo {
+        self.outputs_read_rate = false;
+        self
     }
 
     /// The same mode with the patterns of its input and output Jacobians, in
