@@ -4,7 +4,12 @@
 use crate::model::{Edge, InputFunction, Model, ModelBuilder, Scenario, Solver, Stop};
 
 /// The families, by the name `graphsim family` takes.
-pub const FAMILIES: &[&str] = &["rc-ladder", "msd-chain", "rotational-chain"];
+pub const FAMILIES: &[&str] = &[
+    "rc-ladder",
+    "stiff-rc-ladder",
+    "msd-chain",
+    "rotational-chain",
+];
 
 /// Why a family cannot be built.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -23,6 +28,7 @@ pub fn family(name: &str, stages: usize) -> Result<Model, FamilyError> {
     }
     match name {
         "rc-ladder" => Ok(rc_ladder(stages)),
+        "stiff-rc-ladder" => Ok(stiff_rc_ladder(stages)),
         "msd-chain" => Ok(chain(stages, &TRANSLATIONAL)),
         "rotational-chain" => Ok(chain(stages, &ROTATIONAL)),
         _ => Err(FamilyError::Unknown(name.to_owned())),
@@ -32,33 +38,64 @@ pub fn family(name: &str, stages: usize) -> Result<Model, FamilyError> {
 /// A voltage source feeding N stages of series resistor and shunt capacitor, the
 /// SciMLBenchmarks / ScalableTestSuite RC ladder. States: the N capacitor voltages.
 pub fn rc_ladder(stages: usize) -> Model {
-    let mut b = ModelBuilder::new(&format!("rc_ladder_{stages}"))
+    let builder = ModelBuilder::new(&format!("rc_ladder_{stages}"))
         .description(&format!(
             "RC ladder of {stages} stages driven by a voltage step"
         ))
         .parameter("R", 1.0, "ohm", "resistance of every stage")
-        .parameter("C", 1e-3, "F", "capacitance of every stage")
+        .parameter("C", 1e-3, "F", "capacitance of every stage");
+    ladder(builder, stages, |_| "C")
+        .scenario(ladder_step(stages, crate::sim::Method::Dopri5))
+        .build()
+}
+
+/// The RC ladder with four stages (the first, and three spread along it) whose
+/// capacitors are a millionth of the others: time constants from about a microsecond to
+/// well beyond the scenario's second, the stiffness of a large physical model with a
+/// few fast parts. Its scenario uses the implicit method.
+pub fn stiff_rc_ladder(stages: usize) -> Model {
+    let fast: Vec<usize> = (0..4).map(|j| 1 + j * stages / 4).collect();
+    let builder = ModelBuilder::new(&format!("stiff_rc_ladder_{stages}"))
+        .description(&format!(
+            "RC ladder of {stages} stages, four of them a million times faster than the rest, driven by a voltage step"
+        ))
+        .parameter("R", 1.0, "ohm", "resistance of every stage")
+        .parameter("C", 1.0, "F", "capacitance of the slow stages")
+        .parameter("C_fast", 1e-6, "F", "capacitance of the fast stages");
+    let capacitor = |k: usize| if fast.contains(&k) { "C_fast" } else { "C" };
+    ladder(builder, stages, capacitor)
+        .scenario(ladder_step(stages, crate::sim::Method::Ros2))
+        .build()
+}
+
+/// The source and the stages of a ladder, stage k's capacitor valued by `capacitor(k)`.
+fn ladder(
+    builder: ModelBuilder,
+    stages: usize,
+    capacitor: impl Fn(usize) -> &'static str,
+) -> ModelBuilder {
+    let mut b = builder
         .input("Vs", "V", "source voltage")
         .node("g", "electrical")
         .datum("g")
         .node("n0", "electrical")
         .edge(Edge::new("Vs", "voltage_source", "n0", "g").value("Vs"));
-    let mut initial = Vec::with_capacity(stages);
     for k in 1..=stages {
         let (before, here) = (format!("n{}", k - 1), format!("n{k}"));
         b = b
             .node(&here, "electrical")
             .edge(Edge::new(&format!("R{k}"), "resistor", &before, &here).value("R"))
-            .edge(Edge::new(&format!("C{k}"), "capacitor", &here, "g").value("C"));
-        initial.push((format!("u_C{k}"), 0.0));
+            .edge(Edge::new(&format!("C{k}"), "capacitor", &here, "g").value(capacitor(k)));
     }
-    b.scenario(step_scenario(
-        "step",
-        "Vs",
-        initial,
-        "the source steps to 1 V at t = 0",
-    ))
-    .build()
+    b
+}
+
+/// A ladder's scenario: the source steps to 1 V at t = 0 from every capacitor empty.
+fn ladder_step(stages: usize, method: crate::sim::Method) -> Scenario {
+    let initial = (1..=stages).map(|k| (format!("u_C{k}"), 0.0)).collect();
+    let mut scenario = step_scenario("step", "Vs", initial, "the source steps to 1 V at t = 0");
+    scenario.solver.method = method;
+    scenario
 }
 
 /// What differs between a translational and a rotational chain.

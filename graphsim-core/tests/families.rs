@@ -16,7 +16,11 @@ fn every_family_checks_with_the_states_its_structure_implies() {
                 .unwrap_or_else(|| panic!("{name} {n}: {:?}", report.diagnostics));
             assert!(report.diagnostics.is_empty(), "{name} {n}");
             let states = graph.states().len();
-            let expected = if *name == "rc-ladder" { n } else { 2 * n };
+            let expected = if name.ends_with("rc-ladder") {
+                n
+            } else {
+                2 * n
+            };
             assert_eq!(states, expected, "{name} {n}");
             // A spanning tree: one branch fewer than the nodes.
             assert_eq!(graph.tree().branches.len(), model.nodes.len() - 1);

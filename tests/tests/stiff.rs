@@ -68,3 +68,42 @@ fn the_implicit_method_steps_over_the_fast_time_constant() {
         "u_C2 = {u_c2}, expected about {expected}"
     );
 }
+
+/// The stiff RC ladder family: four stages a million times faster than the rest. ROS2
+/// steps over the microsecond time constants once they have settled; Dopri5 at a tight
+/// tolerance is held to its stability limit (a step of about 1.6 µs) throughout. Both
+/// agree.
+#[test]
+fn the_stiff_ladder_family_runs_implicitly_and_agrees_with_dopri5() {
+    let model = graphsim_core::families::family("stiff-rc-ladder", 12).expect("a family");
+    let fast = model
+        .edges
+        .iter()
+        .filter(|e| e.value.as_deref() == Some("C_fast"))
+        .count();
+    assert_eq!(fast, 4, "four fast stages");
+    let graph = check(&model).graph.expect("valid");
+    let run = |method: Method, rtol: f64| {
+        let mut system =
+            InterpretedSystem::new(graphsim_symbolic::derive(&graph).expect("derives"))
+                .expect("consistent equations");
+        let inputs = |_t: f64, u: &mut [f64]| u[0] = 1.0;
+        let setup = RunSetup::new(0.0, 0.2, 0, vec![0.0; 12], &inputs)
+            .with_settings(Settings::new(method, rtol, rtol * 1e-3).with_max_steps(10_000_000));
+        let t = simulate(&mut system, &setup).expect("runs");
+        (
+            t.last().outputs.clone(),
+            t.accepted_steps + t.rejected_steps,
+        )
+    };
+    let (implicit, implicit_steps) = run(Method::Ros2, 1e-6);
+    let (explicit, explicit_steps) = run(Method::Dopri5, 1e-10);
+    assert!(
+        implicit_steps * 10 < explicit_steps,
+        "ROS2 {implicit_steps} steps, Dopri5 {explicit_steps}"
+    );
+    for (a, b) in implicit.iter().zip(&explicit) {
+        // ROS2 is of second order: at rtol 1e-6 its error is some 1e-6 of the 1 V step.
+        assert!((a - b).abs() <= 1e-5, "{implicit:?} vs {explicit:?}");
+    }
+}

@@ -36,16 +36,14 @@ pub fn source(
     names::check_names(equations, model)?;
     check_size(equations)?;
     let mut hoisted = Hoisted::default();
-    // Each mode's tape functions are formatted as soon as they are made and their token
-    // streams dropped: a large mode's functions are most of the module, and holding them
-    // all as tokens and then as a syntax tree took gigabytes at 10,000 states.
     let mut functions = String::new();
     let mut modes: Vec<ModeCode> = Vec::with_capacity(equations.modes.len());
     for (k, mode) in equations.modes.iter().enumerate() {
         let mut code = mode_code(k, mode, equations, &mut hoisted);
-        for function in code.functions.drain(..) {
-            functions.push_str(&format_items(function)?);
+        if let Some(e) = code.syntax_error.take() {
+            return Err(e);
         }
+        functions.push_str(&std::mem::take(&mut code.functions));
         modes.push(code);
     }
     let (scenario_functions, scenario_arms) = scenario_inputs(equations);
@@ -72,7 +70,7 @@ pub fn source(
 
 /// Items as formatted source (prettyplease ends each item with its own line break, so
 /// formatted pieces concatenate to the formatting of the whole).
-fn format_items(tokens: TokenStream) -> Result<String, CodegenError> {
+pub(super) fn format_items(tokens: TokenStream) -> Result<String, CodegenError> {
     let file: syn::File = syn::parse2(tokens).map_err(|e| CodegenError::Syntax(e.to_string()))?;
     Ok(prettyplease::unparse(&file))
 }

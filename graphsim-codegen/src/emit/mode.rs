@@ -4,6 +4,7 @@
 use super::function::{Emitted, Signature, mode_tape};
 use super::names::index;
 use super::tape::Hoisted;
+use crate::CodegenError;
 use graphsim_core::VariableKind;
 use graphsim_core::equations::{Direction, Equations, ModeEquations, SparseMatrix};
 use proc_macro2::TokenStream;
@@ -16,8 +17,11 @@ pub(super) const DENSE_STATES: usize = 16;
 /// Everything one mode adds to the simulator module.
 #[derive(Default)]
 pub(super) struct ModeCode {
-    /// Its tape functions.
-    pub(super) functions: Vec<TokenStream>,
+    /// Its tape functions, formatted as each is made (a large mode's tapes are most of
+    /// the module: holding them all as tokens took gigabytes at 10,000 states), or the
+    /// the first that did not parse.
+    pub(super) functions: String,
+    pub(super) syntax_error: Option<CodegenError>,
     /// Its tables: the patterns of M and the Jacobians, the states.
     pub(super) statics: Vec<TokenStream>,
     /// Its arm of `rate`, `outputs`, `mass_and_rhs`, `jacobians`, `parameter_derivatives`.
@@ -232,7 +236,12 @@ const IO_PATTERNS: [&str; 4] = ["RHS_INPUT", "OUTPUT_STATE", "OUTPUT_RATE", "OUT
 impl ModeCode {
     fn add(&mut self, emitted: Emitted) {
         self.scratch_temps = self.scratch_temps.max(emitted.temps);
-        self.functions.push(emitted.tokens);
+        if self.syntax_error.is_none() {
+            match super::format_items(emitted.tokens) {
+                Ok(formatted) => self.functions.push_str(&formatted),
+                Err(e) => self.syntax_error = Some(e),
+            }
+        }
     }
 }
 

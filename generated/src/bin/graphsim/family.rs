@@ -8,7 +8,7 @@ use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
 pub struct FamilyArgs {
-    /// rc-ladder, msd-chain or rotational-chain.
+    /// rc-ladder, stiff-rc-ladder, msd-chain or rotational-chain.
     pub kind: String,
     /// How many stages (RC sections, or bodies).
     #[arg(long)]
