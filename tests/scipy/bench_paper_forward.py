@@ -11,6 +11,7 @@ tolerances (RKF45 in graphsim, RK45 in scipy: both fifth-order pairs with a four
 error estimate) and prints the ratio.
 
     python tests/scipy/bench_paper_forward.py target/release/graphsim
+    python tests/scipy/bench_paper_forward.py --check target/debug/graphsim   # events only
 """
 
 import re
@@ -119,11 +120,11 @@ def run():
     return t_unlock, freed.t_events[0][0], steps
 
 
-def graphsim_run(cli):
+def graphsim_run(cli, repeat):
     with tempfile.TemporaryDirectory() as out:
         printed = subprocess.run(
             [cli, "simulate", "torque_converter", "--scenario", "paper-forward", "--method", "rkf45",
-             "--rtol", str(RTOL), "--atol", str(ATOL), "--repeat", "401", "--out", f"{out}/run.csv"],
+             "--rtol", str(RTOL), "--atol", str(ATOL), "--repeat", str(repeat), "--out", f"{out}/run.csv"],
             check=True, capture_output=True, text=True, env={"SYMBOLICA_HIDE_BANNER": "1"},
         ).stdout
     switch = float(re.search(r"switch t = ([0-9.]+)", printed).group(1))
@@ -134,12 +135,19 @@ def graphsim_run(cli):
 
 
 def main():
-    cli = sys.argv[1] if len(sys.argv) > 1 else "target/release/graphsim"
+    args = sys.argv[1:]
+    check_only = "--check" in args
+    args = [a for a in args if a != "--check"]
+    cli = args[0] if args else "target/release/graphsim"
     t_unlock, t_stop, steps = run()
-    switch, stopped, graphsim_time, graphsim_steps = graphsim_run(cli)
-    # Both integrate the same equations to rtol 1e-5: the events agree to about that.
+    switch, stopped, graphsim_time, graphsim_steps = graphsim_run(cli, 1 if check_only else 401)
+    # Both integrate the same equations to rtol 1e-5 (events located to their own
+    # interpolants): the times agree to about 1e-4 s (measured 3e-4 s and 1e-4 s).
     assert abs(t_unlock - switch) < 1e-3, (t_unlock, switch)
     assert abs(t_stop - stopped) < 1e-3, (t_stop, stopped)
+    if check_only:
+        print(f"scipy RK45: unlock {t_unlock:.4f} s, stop {t_stop:.4f} s; graphsim: {switch:.4f} s, {stopped:.4f} s")
+        return
     times = []
     for _ in range(11):
         start = time.perf_counter()

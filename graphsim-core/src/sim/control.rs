@@ -135,7 +135,7 @@ mod tests {
         let mut control = StepControl::new(0.2);
         let shrunk = control.next(1.0, 32.0);
         // (32^0.17 / 0.9)^-1, not below the shrink limit.
-        assert!(shrunk < 1.0 && shrunk >= SHRINK_LIMIT, "{shrunk}");
+        assert!((SHRINK_LIMIT..1.0).contains(&shrunk), "{shrunk}");
         assert_eq!(control.next(shrunk, 1e-6), shrunk);
         assert!(control.next(shrunk, 1e-6) > shrunk);
     }
