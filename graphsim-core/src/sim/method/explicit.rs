@@ -18,8 +18,10 @@ pub(super) struct Tableau {
     dense: Option<&'static [f64]>,
 }
 
-/// A pair whose tableau is known when its steps are compiled, so that each stage
-/// combination is unrolled with the tableau's numbers in it and its zeros gone.
+/// A pair whose tableau is known when its steps are compiled, so that the final
+/// combinations (the kept solution and the error estimate) have the tableau's weights
+/// in them and its zeros gone; the stages' rows are read in a loop (unrolling them with
+/// a constant index measured a third dearer).
 pub(super) trait Pair {
     const TABLEAU: Tableau;
 }
