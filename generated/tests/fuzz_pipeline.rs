@@ -68,7 +68,7 @@ fn case(seed: u64, scale: Scale) -> (Model, Option<Model>, Vec<&'static str>, Rn
 }
 
 /// A scenario for every state the check found, sometimes asking for too much.
-fn scenario(rng: &mut Rng, m: &Model, inputs: &[String], states: &[String]) -> String {
+fn scenario(rng: &mut Rng, inputs: &[String], states: &[String]) -> String {
     let inputs: Vec<String> = inputs
         .iter()
         .map(|u| {
@@ -95,13 +95,7 @@ fn scenario(rng: &mut Rng, m: &Model, inputs: &[String], states: &[String]) -> S
     } else {
         "rtol = 1e-6, atol = 1e-9"
     };
-    // ROS2 factors a dense n × n matrix every step until the sparse implicit path comes:
-    // on a long chain that is slow, not stuck, so it is kept to small models.
-    let methods: &[&str] = if m.edges.len() <= 60 {
-        &["rkf45", "dopri5", "ros2"]
-    } else {
-        &["rkf45", "dopri5"]
-    };
+    let methods: &[&str] = &["rkf45", "dopri5", "ros2", "ros34pw2"];
     let method = rng.pick(methods);
     format!(
         "\n[scenarios.fuzz]\ninputs = {{ {} }}\ninitial = {{ {} }}\nstop = {{ t_end = {t_end} }}\nsolver = {{ method = \"{method}\", {tolerances}, max_steps = 20000 }}\n",
@@ -195,7 +189,7 @@ fn run_case(seed: u64, scale: Scale, work: &Path, tally: &mut Tally) {
         tally.valid += 1;
         let mut inputs = main.inputs.clone();
         inputs.extend(sub.iter().flat_map(|s| s.inputs.iter().cloned()));
-        text.push_str(&scenario(&mut rng, &main, &inputs, states));
+        text.push_str(&scenario(&mut rng, &inputs, states));
         std::fs::write(dir.join("model.toml"), &text).unwrap();
     }
     for args in commands(&mut rng, &main) {

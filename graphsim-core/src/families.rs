@@ -52,7 +52,8 @@ pub fn rc_ladder(stages: usize) -> Model {
 /// The RC ladder with four stages (the first, and three spread along it) whose
 /// capacitors are a millionth of the others: time constants from about a microsecond to
 /// well beyond the scenario's second, the stiffness of a large physical model with a
-/// few fast parts. Its scenario uses the implicit method.
+/// few fast parts. Its scenario uses the third-order implicit method (at its tolerance of
+/// 1e-6 a twentieth of the steps ROS2 takes, BENCHMARKS.md).
 pub fn stiff_rc_ladder(stages: usize) -> Model {
     let fast: Vec<usize> = (0..4).map(|j| 1 + j * stages / 4).collect();
     let builder = ModelBuilder::new(&format!("stiff_rc_ladder_{stages}"))
@@ -64,7 +65,7 @@ pub fn stiff_rc_ladder(stages: usize) -> Model {
         .parameter("C_fast", 1e-6, "F", "capacitance of the fast stages");
     let capacitor = |k: usize| if fast.contains(&k) { "C_fast" } else { "C" };
     ladder(builder, stages, capacitor)
-        .scenario(ladder_step(stages, crate::sim::Method::Ros2))
+        .scenario(ladder_step(stages, crate::sim::Method::Ros34pw2))
         .build()
 }
 

@@ -34,8 +34,8 @@ pub struct Limits {
     /// Bytes of one equation while a mode is solved (substitution in an algebraic loop
     /// can multiply it at every step).
     pub equation_bytes: usize,
-    /// States of a mode that a dense factorization takes at every evaluation (ROS2,
-    /// sensitivities, a mass matrix the sparse solve cannot pivot): the work grows as
+    /// States of a mode that a dense factorization takes at every evaluation
+    /// (sensitivities, linear models, a mass matrix the sparse solve cannot pivot): the work grows as
     /// the cube, so past this a run would take hours.
     pub dense_states: usize,
     /// Tape instructions of a generated simulator, all modes together: generating code

@@ -139,6 +139,8 @@ class Stats(NamedTuple):
     accepted_steps: int
     rejected_steps: int
     rate_evaluations: int
+    #: Jacobian evaluations, each with a sparse factorization (implicit methods only).
+    factorizations: int
 
 
 def _unknown(kind: str, name: str, known: Sequence[str]) -> UnknownNameError:
@@ -436,7 +438,7 @@ class Model:
     ) -> Run:
         """Runs a scenario (the model's first when ``scenario`` is None) with some of its
         parameters (SI units), inputs, initial states, end time or solver settings
-        changed for this run. ``method`` is ``"rkf45"``, ``"dopri5"`` or ``"ros2"``.
+        changed for this run. ``method`` is ``"rkf45"``, ``"dopri5"``, ``"ros2"`` or ``"ros34pw2"``.
 
         An input is a number, a function of ``t`` (called with the GIL taken, so a
         pure-numpy or table input runs faster), or a ``(times, values)`` table: linear

@@ -211,6 +211,7 @@ pub fn run_dict<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> 
     stats.set_item("accepted_steps", parts.stats.accepted_steps)?;
     stats.set_item("rejected_steps", parts.stats.rejected_steps)?;
     stats.set_item("rate_evaluations", parts.stats.rate_evaluations)?;
+    stats.set_item("factorizations", parts.stats.factorizations)?;
     out.set_item("stats", stats)?;
     Ok(out)
 }

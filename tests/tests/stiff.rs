@@ -96,8 +96,8 @@ fn the_stiff_ladder_family_runs_implicitly_and_agrees_with_dopri5() {
             t.accepted_steps + t.rejected_steps,
         )
     };
-    let (implicit, implicit_steps) = run(Method::Ros2, 1e-6);
     let (explicit, explicit_steps) = run(Method::Dopri5, 1e-10);
+    let (implicit, implicit_steps) = run(Method::Ros2, 1e-6);
     assert!(
         implicit_steps * 10 < explicit_steps,
         "ROS2 {implicit_steps} steps, Dopri5 {explicit_steps}"
@@ -105,5 +105,15 @@ fn the_stiff_ladder_family_runs_implicitly_and_agrees_with_dopri5() {
     for (a, b) in implicit.iter().zip(&explicit) {
         // ROS2 is of second order: at rtol 1e-6 its error is some 1e-6 of the 1 V step.
         assert!((a - b).abs() <= 1e-5, "{implicit:?} vs {explicit:?}");
+    }
+    // The third-order method reaches 1e-6 of the step at a tighter tolerance in fewer
+    // steps than ROS2 needs at the looser one.
+    let (third, third_steps) = run(Method::Ros34pw2, 1e-7);
+    assert!(
+        third_steps < implicit_steps,
+        "ROS34PW2 {third_steps} steps, ROS2 {implicit_steps}"
+    );
+    for (a, b) in third.iter().zip(&explicit) {
+        assert!((a - b).abs() <= 1e-6, "{third:?} vs {explicit:?}");
     }
 }

@@ -58,7 +58,7 @@ fn element_modes(modes: &[crate::sim::ModeInfo]) -> Vec<(String, Vec<String>)> {
 }
 
 /// The methods a co-simulation step may use, in the order the FMU numbers them (from 1).
-pub const METHODS: [Method; 3] = [Method::Rkf45, Method::Dopri5, Method::Ros2];
+pub const METHODS: [Method; 4] = Method::ALL;
 
 /// The FMU's variables for one system.
 #[derive(Debug, Clone, PartialEq)]

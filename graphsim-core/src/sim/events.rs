@@ -182,6 +182,7 @@ impl Integrator<'_, '_> {
                 });
             }
             self.trajectory.rate_evaluations += self.stepper.evaluations();
+            self.trajectory.factorizations += self.stepper.factorizations();
             self.at.y.copy_from_slice(self.stepper.y_new());
         }
         self.at.t = t_event;

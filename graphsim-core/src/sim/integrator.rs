@@ -253,12 +253,6 @@ impl<'s, 'a> Integrator<'s, 'a> {
             return Err(SimError::Tolerance { rtol, atol });
         }
         check_sizes(setup, system.output_names().len())?;
-        if setup.settings.method == super::Method::Ros2 {
-            super::system::check_dense(
-                &modes,
-                "the states ros2 factors densely at every step (in the largest mode)",
-            )?;
-        }
         let n = setup.state.len();
         let stepper = setup.settings.method.stepper(n);
         stepper
@@ -361,6 +355,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
             });
         }
         self.trajectory.rate_evaluations += self.stepper.evaluations();
+        self.trajectory.factorizations += self.stepper.factorizations();
         let finite = stepped.is_ok()
             && self.stepper.y_new().iter().all(|v| v.is_finite())
             && self.stepper.error().iter().all(|v| v.is_finite());

@@ -360,6 +360,8 @@ pub struct RunStats {
     pub accepted_steps: u64,
     pub rejected_steps: u64,
     pub rate_evaluations: u64,
+    /// Jacobian evaluations, each with a factorization (implicit methods only).
+    pub factorizations: u64,
 }
 
 /// A finished run: time and every output by name, the mode at each sample, the events.
@@ -415,6 +417,7 @@ impl Run {
                 accepted_steps: trajectory.accepted_steps,
                 rejected_steps: trajectory.rejected_steps,
                 rate_evaluations: trajectory.rate_evaluations,
+                factorizations: trajectory.factorizations,
             },
             output_names,
             mode_names,

@@ -43,6 +43,8 @@ pub struct Trajectory {
     pub accepted_steps: u64,
     pub rejected_steps: u64,
     pub rate_evaluations: u64,
+    /// Jacobian evaluations, each with a factorization of W (implicit methods only).
+    pub factorizations: u64,
 }
 
 impl Trajectory {

@@ -305,10 +305,14 @@ pub fn summary(
     );
     let _ = writeln!(
         s,
-        "  {} steps accepted, {} rejected, {} rate evaluations; {:.3} ms per run",
+        "  {} steps accepted, {} rejected, {} rate evaluations{}; {:.3} ms per run",
         trajectory.accepted_steps,
         trajectory.rejected_steps,
         trajectory.rate_evaluations,
+        match trajectory.factorizations {
+            0 => String::new(),
+            k => format!(", {k} Jacobians and factorizations"),
+        },
         seconds * 1e3
     );
     s

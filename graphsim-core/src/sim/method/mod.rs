@@ -4,6 +4,7 @@
 
 mod explicit;
 mod rosenbrock;
+mod step_matrix;
 
 use super::{HybridSystem, SystemError};
 use serde::{Deserialize, Serialize};
@@ -23,10 +24,20 @@ pub enum Method {
     /// ROS2, a linearly implicit Rosenbrock-W method (order 2, L-stable, embedded order 1)
     /// through the system's Jacobians and mass matrix: for stiff models.
     Ros2,
+    /// ROS34PW2, a Rosenbrock-W method of order 3 (embedded order 2, L-stable, stiffly
+    /// accurate, four stages): for stiff models at tighter tolerances.
+    Ros34pw2,
 }
 
 impl Method {
-    pub const ALL: [Method; 3] = [Method::Rkf45, Method::Dopri5, Method::Ros2];
+    /// Every method; a new one goes at the end, since an FMU numbers its methods in this
+    /// order.
+    pub const ALL: [Method; 4] = [
+        Method::Rkf45,
+        Method::Dopri5,
+        Method::Ros2,
+        Method::Ros34pw2,
+    ];
 
     /// The method's name in model files and on the command line.
     pub fn name(self) -> &'static str {
@@ -34,6 +45,7 @@ impl Method {
             Method::Rkf45 => "rkf45",
             Method::Dopri5 => "dopri5",
             Method::Ros2 => "ros2",
+            Method::Ros34pw2 => "ros34pw2",
         }
     }
 
@@ -48,7 +60,8 @@ impl Method {
         match self {
             Method::Rkf45 => Box::new(explicit::ExplicitRk::<explicit::Rkf45>::new(n)),
             Method::Dopri5 => Box::new(explicit::ExplicitRk::<explicit::Dopri5>::new(n)),
-            Method::Ros2 => Box::new(rosenbrock::Ros2::new(n)),
+            Method::Ros2 => Box::new(rosenbrock::Rosenbrock::new(&rosenbrock::ROS2, n)),
+            Method::Ros34pw2 => Box::new(rosenbrock::Rosenbrock::new(&rosenbrock::ROS34PW2, n)),
         }
     }
 }
@@ -79,7 +92,8 @@ impl Problem<'_, '_> {
         self.system.rate(mode, t, y, &self.u, out)
     }
 
-    fn evaluate_inputs(&mut self, t: f64) {
+    /// Sets `u` to the inputs at t (from the left at the segment's end), and remembers t.
+    pub(crate) fn evaluate_inputs(&mut self, t: f64) {
         let from_the_left = if t >= self.segment_end {
             self.segment_end.next_down()
         } else {
@@ -109,6 +123,11 @@ impl Problem<'_, '_> {
 pub(crate) trait Stepper {
     /// Rate evaluations a step makes besides the one at its start.
     fn evaluations(&self) -> u64;
+    /// Jacobian evaluations and factorizations of W a step makes (one each, for the
+    /// implicit methods).
+    fn factorizations(&self) -> u64 {
+        0
+    }
     /// The step-size controller's exponent, 1/(order of the error estimate + 1).
     fn error_exponent(&self) -> f64;
     /// Sizes the buffers for `n` states (a mode switch changes the count).

@@ -1,62 +1,217 @@
-//! ROS2 (Verwer, Spee, Blom and Hundsdorfer 1999), a linearly implicit Rosenbrock-W
-//! method of order 2, L-stable, for stiff models, through the system's mass matrix and
-//! Jacobians.
+//! Linearly implicit Rosenbrock-W methods for stiff models, through the system's mass
+//! matrix and Jacobians: ROS2 (Verwer, Spee, Blom and Hundsdorfer 1999; order 2,
+//! L-stable) and ROS34PW2 (Rang and Angermann 2005; order 3 with an embedded order 2,
+//! L-stable, stiffly accurate). Both are W-methods: their order holds with any
+//! approximation of the Jacobian, so ∂f/∂t (the inputs' rates) is left out and the
+//! Jacobian of M q̇ is taken with q̇ at the step's start.
+//!
+//! A method is given as the literature writes it, (α, Γ, b, b̂) with Γ lower triangular
+//! and one γ on its diagonal; each step runs it in the transformed variables
+//! uᵢ = Σⱼ γᵢⱼ kⱼ of Hairer and Wanner (IV.7), which need no product with the Jacobian:
+//!
+//! W uᵢ = hγ M₀ q̇(t + αᵢh, y + Σⱼ aᵢⱼ uⱼ) + M₀ Σⱼ γ cᵢⱼ uⱼ,  W = M₀ − γh J,
+//! y₁ = y + Σ mᵢ uᵢ,  error Σ (mᵢ − m̂ᵢ) uᵢ,
+//!
+//! with A = αΓ⁻¹, C = diag(1/γ) − Γ⁻¹, m = bΓ⁻¹ and J = ∂f/∂q − ∂(M q̇)/∂q. The stages
+//! read q̇ from the system (M solved at each stage) and multiply by M at the step's start,
+//! which keeps the method's order when M depends on the state.
 
+use super::step_matrix::{StepMatrix, mass_times};
 use super::{Problem, Stepper};
 use crate::sim::{HybridSystem, Pattern, SystemError};
-use nalgebra::{DMatrix, DVector};
 
-/// ROS2's step for M q' = f: W = M − γ h J with J = ∂f/∂q − ∂(M q̇)/∂q,
-/// W k1 = f(y), W k2 = f(y + h k1) − 2 M k1, y' = y + h (3 k1 + k2)/2, error
-/// h (k1 + k2)/2, γ = 1 + 1/√2.
-pub(super) struct Ros2 {
+/// The most stages a method here has.
+const MOST_STAGES: usize = 4;
+
+/// A Rosenbrock-W method in the literature's form, for methods of up to four stages
+/// (unused rows and columns zero).
+pub(super) struct Coefficients {
+    pub(super) stages: usize,
+    pub(super) alpha: [[f64; MOST_STAGES]; MOST_STAGES],
+    /// Γ below its diagonal; the diagonal is `gamma`.
+    pub(super) gamma_below: [[f64; MOST_STAGES]; MOST_STAGES],
+    pub(super) gamma: f64,
+    pub(super) b: [f64; MOST_STAGES],
+    pub(super) b_embedded: [f64; MOST_STAGES],
+    /// The order of the embedded solution, whose difference from y₁ is the error.
+    pub(super) embedded_order: u32,
+}
+
+const SQRT_HALF: f64 = std::f64::consts::FRAC_1_SQRT_2;
+const ROS2_GAMMA: f64 = 1.0 + SQRT_HALF;
+
+/// ROS2: W k₁ = f(y), W k₂ = f(y + h k₁) − 2 M k₁, y₁ = y + h (3k₁ + k₂)/2 in Verwer's
+/// notation; its embedded solution is the linearly implicit Euler step.
+pub(super) const ROS2: Coefficients = Coefficients {
+    stages: 2,
+    alpha: [[0.0; 4], [1.0, 0.0, 0.0, 0.0], [0.0; 4], [0.0; 4]],
+    gamma_below: [
+        [0.0; 4],
+        [-2.0 * ROS2_GAMMA, 0.0, 0.0, 0.0],
+        [0.0; 4],
+        [0.0; 4],
+    ],
+    gamma: ROS2_GAMMA,
+    b: [0.5, 0.5, 0.0, 0.0],
+    b_embedded: [1.0, 0.0, 0.0, 0.0],
+    embedded_order: 1,
+};
+
+/// ROS34PW2 (Rang and Angermann, BIT 45, 2005, table 3): four stages, the last one's
+/// weights those of the solution (stiffly accurate).
+// The digits as published, so that the table can be checked against the paper.
+#[allow(clippy::excessive_precision)]
+pub(super) const ROS34PW2: Coefficients = Coefficients {
+    stages: 4,
+    alpha: [
+        [0.0; 4],
+        [8.7173304301691801e-01, 0.0, 0.0, 0.0],
+        [8.4457060015369423e-01, -1.1299064236484185e-01, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0],
+    ],
+    gamma_below: [
+        [0.0; 4],
+        [-8.7173304301691801e-01, 0.0, 0.0, 0.0],
+        [-9.0338057013044082e-01, 5.4180672388095326e-02, 0.0, 0.0],
+        [
+            2.4212380706095346e-01,
+            -1.2232505839045147e+00,
+            5.4526025533510214e-01,
+            0.0,
+        ],
+    ],
+    gamma: 4.3586652150845900e-01,
+    b: [
+        2.4212380706095346e-01,
+        -1.2232505839045147e+00,
+        1.5452602553351020e+00,
+        4.3586652150845900e-01,
+    ],
+    b_embedded: [
+        3.7810903145819369e-01,
+        -9.6042292212423178e-02,
+        5.0000000000000000e-01,
+        2.1793326075422950e-01,
+    ],
+    embedded_order: 2,
+};
+
+/// A method's coefficients in the transformed variables.
+struct Transformed {
+    stages: usize,
+    gamma: f64,
+    a: [[f64; MOST_STAGES]; MOST_STAGES],
+    /// γ C, the weights of M₀ uⱼ in stage i's right-hand side.
+    gamma_c: [[f64; MOST_STAGES]; MOST_STAGES],
+    /// αᵢ = Σⱼ αᵢⱼ, where stage i samples time.
+    times: [f64; MOST_STAGES],
+    m: [f64; MOST_STAGES],
+    /// m − m̂.
+    error: [f64; MOST_STAGES],
+    exponent: f64,
+}
+
+impl Coefficients {
+    // Matrices indexed by row and column, as the formulas write them.
+    #[allow(clippy::needless_range_loop)]
+    fn transformed(&self) -> Transformed {
+        let s = self.stages;
+        // Γ⁻¹ by forward substitution, column by column.
+        let mut inverse = [[0.0; MOST_STAGES]; MOST_STAGES];
+        for j in 0..s {
+            inverse[j][j] = 1.0 / self.gamma;
+            for i in j + 1..s {
+                let sum: f64 = (j..i).map(|k| self.gamma_below[i][k] * inverse[k][j]).sum();
+                inverse[i][j] = -sum / self.gamma;
+            }
+        }
+        let times_inverse = |row: &[f64; MOST_STAGES], j: usize| -> f64 {
+            (0..s).map(|k| row[k] * inverse[k][j]).sum()
+        };
+        let mut out = Transformed {
+            stages: s,
+            gamma: self.gamma,
+            a: [[0.0; MOST_STAGES]; MOST_STAGES],
+            gamma_c: [[0.0; MOST_STAGES]; MOST_STAGES],
+            times: [0.0; MOST_STAGES],
+            m: [0.0; MOST_STAGES],
+            error: [0.0; MOST_STAGES],
+            exponent: 1.0 / f64::from(self.embedded_order + 1),
+        };
+        for i in 0..s {
+            out.times[i] = self.alpha[i].iter().sum();
+            for j in 0..i {
+                out.a[i][j] = times_inverse(&self.alpha[i], j);
+                out.gamma_c[i][j] = -self.gamma * inverse[i][j];
+            }
+            out.m[i] = times_inverse(&self.b, i);
+            out.error[i] = out.m[i] - times_inverse(&self.b_embedded, i);
+        }
+        out
+    }
+}
+
+/// A Rosenbrock-W method's step for M q̇ = f, W sparse ([`StepMatrix`]) so that the
+/// work of a step grows with the model's entries, not with the cube of its states.
+pub(super) struct Rosenbrock {
+    method: Transformed,
     /// q̇ at the step's start (the Jacobian of M q̇ is taken there).
     start: Vec<f64>,
+    /// The transformed stage values uᵢ.
+    u: Vec<Vec<f64>>,
     stage: Vec<f64>,
+    rate: Vec<f64>,
+    product: Vec<f64>,
     y_new: Vec<f64>,
     error: Vec<f64>,
-    /// The mode whose patterns are below.
+    /// The mode whose patterns and W are below.
     patterns_of: Option<usize>,
     patterns: [Pattern; 3],
-    /// M's and the Jacobians' entry values, and f.
+    w: Option<StepMatrix>,
+    /// M's and the Jacobians' entry values at the step's start, and f there.
     m: Vec<f64>,
     df: Vec<f64>,
     dmv: Vec<f64>,
     f: Vec<f64>,
-    /// M, ∂f/∂q and ∂(M v)/∂q dense: the dense solve stays until a sparse one replaces it.
-    mass: DMatrix<f64>,
-    jacobian: DMatrix<f64>,
-    mass_jacobian: DMatrix<f64>,
 }
 
-const GAMMA: f64 = 1.0 + std::f64::consts::FRAC_1_SQRT_2;
-
-impl Ros2 {
-    pub(super) fn new(n: usize) -> Ros2 {
+impl Rosenbrock {
+    pub(super) fn new(coefficients: &Coefficients, n: usize) -> Rosenbrock {
         let empty = || Pattern::new(0, 0, Vec::new());
-        Ros2 {
+        let method = coefficients.transformed();
+        Rosenbrock {
+            u: vec![vec![0.0; n]; method.stages],
+            method,
             start: vec![0.0; n],
             stage: vec![0.0; n],
+            rate: vec![0.0; n],
+            product: vec![0.0; n],
             y_new: vec![0.0; n],
             error: vec![0.0; n],
             patterns_of: None,
             patterns: [empty(), empty(), empty()],
+            w: None,
             m: Vec::new(),
             df: Vec::new(),
             dmv: Vec::new(),
             f: vec![0.0; n],
-            mass: DMatrix::zeros(n, n),
-            jacobian: DMatrix::zeros(n, n),
-            mass_jacobian: DMatrix::zeros(n, n),
         }
     }
 
-    /// The mode's patterns, taken once per mode entered.
-    fn patterns_for(&mut self, system: &dyn HybridSystem, mode: usize) {
+    /// The mode's patterns and W's analysis, made once per mode entered.
+    fn patterns_for(
+        &mut self,
+        system: &dyn HybridSystem,
+        mode: usize,
+        n: usize,
+    ) -> Result<(), SystemError> {
         if self.patterns_of == Some(mode) {
-            return;
+            return Ok(());
         }
-        let info = &system.modes()[mode];
+        let info = system
+            .modes()
+            .get(mode)
+            .ok_or(SystemError::NoSuchMode(mode))?;
         self.patterns = [
             info.mass.clone(),
             info.jacobian.clone(),
@@ -65,60 +220,70 @@ impl Ros2 {
         self.m.resize(self.patterns[0].len(), 0.0);
         self.df.resize(self.patterns[1].len(), 0.0);
         self.dmv.resize(self.patterns[2].len(), 0.0);
+        let [mass, jacobian, mass_jacobian] = &self.patterns;
+        self.w = Some(StepMatrix::new(n, [mass, jacobian, mass_jacobian])?);
         self.patterns_of = Some(mode);
+        Ok(())
     }
 
-    /// M and f at (t, y) into `self.m` and `self.f`.
-    fn mass_and_rhs(
+    /// M, f and the Jacobians at the step's start, and W factored.
+    fn linearize(
         &mut self,
         problem: &mut Problem<'_, '_>,
         mode: usize,
         t: f64,
         y: &[f64],
+        h: f64,
     ) -> Result<(), SystemError> {
-        (problem.inputs)(t, &mut problem.u);
+        problem.evaluate_inputs(t);
         let implicit = problem
             .system
             .implicit()
             .ok_or(SystemError::Unsupported("the mass matrix and Jacobians"))?;
-        implicit.mass_and_rhs(mode, t, y, &problem.u, &mut self.m, &mut self.f)
+        implicit.mass_and_rhs(mode, t, y, &problem.u, &mut self.m, &mut self.f)?;
+        implicit.jacobians(
+            mode,
+            t,
+            y,
+            &self.start,
+            &problem.u,
+            &mut self.df,
+            &mut self.dmv,
+        )?;
+        let w = self.w.as_mut().ok_or(SystemError::SingularMass)?;
+        w.factor([&self.m, &self.df, &self.dmv], self.method.gamma * h)
     }
 }
 
-/// Spreads a pattern's values over a dense matrix.
-fn scatter(pattern: &Pattern, values: &[f64], dense: &mut DMatrix<f64>) {
-    dense.fill(0.0);
-    for (&(r, c), v) in pattern.entries.iter().zip(values) {
-        dense[(r, c)] = *v;
-    }
-}
-
-impl Stepper for Ros2 {
+impl Stepper for Rosenbrock {
     fn evaluations(&self) -> u64 {
-        // Counted as one, as the two-stage stand-in it replaced counted it.
+        // f with M at the start (the integrator's rate there does not carry M), and q̇
+        // at every later stage.
+        self.method.stages as u64
+    }
+
+    fn factorizations(&self) -> u64 {
         1
     }
 
     fn error_exponent(&self) -> f64 {
-        0.5
+        self.method.exponent
     }
 
     fn resize(&mut self, n: usize) {
-        for v in [
+        for v in self.u.iter_mut().chain([
             &mut self.start,
             &mut self.stage,
+            &mut self.rate,
+            &mut self.product,
             &mut self.y_new,
             &mut self.error,
             &mut self.f,
-        ] {
+        ]) {
             v.resize(n, 0.0);
         }
-        if self.mass.nrows() != n {
-            self.mass = DMatrix::zeros(n, n);
-            self.jacobian = DMatrix::zeros(n, n);
-            self.mass_jacobian = DMatrix::zeros(n, n);
-        }
         self.patterns_of = None;
+        self.w = None;
     }
 
     fn start_rate(&self) -> &[f64] {
@@ -129,6 +294,8 @@ impl Stepper for Ros2 {
         &mut self.start
     }
 
+    // The stage vectors are read at the same index, as the formulas write them.
+    #[allow(clippy::needless_range_loop)]
     fn step(
         &mut self,
         problem: &mut Problem<'_, '_>,
@@ -143,44 +310,51 @@ impl Stepper for Ros2 {
             // 0 × 0 factorization is no factorization at all.
             return Ok(());
         }
-        self.patterns_for(problem.system, mode);
-        self.mass_and_rhs(problem, mode, t, y)?;
-        let implicit = problem
-            .system
-            .implicit()
-            .ok_or(SystemError::Unsupported("the mass matrix and Jacobians"))?;
-        implicit.jacobians(
-            mode,
-            t,
-            y,
-            &self.start,
-            &problem.u,
-            &mut self.df,
-            &mut self.dmv,
-        )?;
-        scatter(&self.patterns[0], &self.m, &mut self.mass);
-        scatter(&self.patterns[1], &self.df, &mut self.jacobian);
-        scatter(&self.patterns[2], &self.dmv, &mut self.mass_jacobian);
-        let j = &self.jacobian - &self.mass_jacobian;
-        let lu = (&self.mass - &j * (GAMMA * h)).full_piv_lu();
-        if !lu.is_invertible() {
-            return Err(SystemError::SingularMass);
+        self.patterns_for(problem.system, mode, n)?;
+        self.linearize(problem, mode, t, y, h)?;
+        let (stages, gamma_h) = (self.method.stages, self.method.gamma * h);
+        for i in 0..stages {
+            // hγ M₀ q̇ at the stage; at the first stage that is hγ f at the start.
+            if i == 0 {
+                self.product.copy_from_slice(&self.f);
+            } else {
+                for k in 0..n {
+                    self.stage[k] = y[k]
+                        + (0..i)
+                            .map(|j| self.method.a[i][j] * self.u[j][k])
+                            .sum::<f64>();
+                }
+                let time = t + self.method.times[i] * h;
+                problem.rate(mode, time, &self.stage, &mut self.rate)?;
+                mass_times(&self.patterns[0], &self.m, &self.rate, &mut self.product);
+            }
+            for k in 0..n {
+                self.rate[k] = gamma_h * self.product[k];
+            }
+            // Plus M₀ Σⱼ γcᵢⱼ uⱼ.
+            if i > 0 {
+                for k in 0..n {
+                    self.stage[k] = (0..i)
+                        .map(|j| self.method.gamma_c[i][j] * self.u[j][k])
+                        .sum::<f64>();
+                }
+                mass_times(&self.patterns[0], &self.m, &self.stage, &mut self.product);
+                for k in 0..n {
+                    self.rate[k] += self.product[k];
+                }
+            }
+            let w = self.w.as_mut().ok_or(SystemError::SingularMass)?;
+            w.solve(&mut self.rate)?;
+            self.u[i].copy_from_slice(&self.rate);
         }
-        let k1 = lu
-            .solve(&DVector::from_column_slice(&self.f))
-            .ok_or(SystemError::SingularMass)?;
-        for i in 0..n {
-            self.stage[i] = y[i] + h * k1[i];
-        }
-        let stage = std::mem::take(&mut self.stage);
-        let second = self.mass_and_rhs(problem, mode, t + h, &stage);
-        self.stage = stage;
-        second?;
-        let rhs2 = DVector::from_column_slice(&self.f) - &self.mass * &k1 * 2.0;
-        let k2 = lu.solve(&rhs2).ok_or(SystemError::SingularMass)?;
-        for i in 0..n {
-            self.y_new[i] = y[i] + h * (1.5 * k1[i] + 0.5 * k2[i]);
-            self.error[i] = 0.5 * h * (k1[i] + k2[i]);
+        for k in 0..n {
+            let (mut change, mut error) = (0.0, 0.0);
+            for i in 0..stages {
+                change += self.method.m[i] * self.u[i][k];
+                error += self.method.error[i] * self.u[i][k];
+            }
+            self.y_new[k] = y[k] + change;
+            self.error[k] = error;
         }
         Ok(())
     }
@@ -202,5 +376,211 @@ impl Stepper for Ros2 {
             .implicit()
             .map(|_| ())
             .ok_or(SystemError::Unsupported("the mass matrix and Jacobians"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domain::VariableKind;
+    use crate::equations::StateVariable;
+    use crate::sim::{ImplicitSystem, ModeInfo};
+
+    /// The rotation q = (cos t, −sin t) written as M(q) q̇ = f(q) with a mass matrix that
+    /// moves with the state, M = diag(1 + q₀², 2): the stages must see M where they are.
+    struct HeavyRotation {
+        modes: Vec<ModeInfo>,
+    }
+
+    impl HeavyRotation {
+        fn new() -> HeavyRotation {
+            let states = ["a", "b"]
+                .map(|n| StateVariable::new(n, n, VariableKind::Across))
+                .to_vec();
+            let mode = ModeInfo::new("only", Vec::new(), states, Vec::new()).with_patterns(
+                vec![(0, 0), (1, 1)],
+                vec![(0, 0), (0, 1), (1, 0)],
+                vec![(0, 0)],
+            );
+            HeavyRotation { modes: vec![mode] }
+        }
+    }
+
+    impl HybridSystem for HeavyRotation {
+        fn modes(&self) -> &[ModeInfo] {
+            &self.modes
+        }
+        fn parameter_names(&self) -> &[String] {
+            &[]
+        }
+        fn parameters(&self) -> &[f64] {
+            &[]
+        }
+        fn set_parameters(&mut self, _values: &[f64]) -> Result<(), SystemError> {
+            Ok(())
+        }
+        fn output_names(&self) -> &[String] {
+            &[]
+        }
+        fn input_names(&self) -> &[String] {
+            &[]
+        }
+        fn rate(
+            &mut self,
+            _mode: usize,
+            _t: f64,
+            q: &[f64],
+            _u: &[f64],
+            qdot: &mut [f64],
+        ) -> Result<(), SystemError> {
+            qdot[0] = q[1];
+            qdot[1] = -q[0];
+            Ok(())
+        }
+        fn outputs(
+            &mut self,
+            _mode: usize,
+            _t: f64,
+            _q: &[f64],
+            _qdot: &[f64],
+            _u: &[f64],
+            _out: &mut [f64],
+        ) -> Result<(), SystemError> {
+            Ok(())
+        }
+        fn implicit(&mut self) -> Option<&mut dyn ImplicitSystem> {
+            Some(self)
+        }
+    }
+
+    impl ImplicitSystem for HeavyRotation {
+        fn mass_and_rhs(
+            &mut self,
+            _mode: usize,
+            _t: f64,
+            q: &[f64],
+            _u: &[f64],
+            m: &mut [f64],
+            f: &mut [f64],
+        ) -> Result<(), SystemError> {
+            m.copy_from_slice(&[1.0 + q[0] * q[0], 2.0]);
+            f.copy_from_slice(&[m[0] * q[1], -2.0 * q[0]]);
+            Ok(())
+        }
+        fn jacobians(
+            &mut self,
+            _mode: usize,
+            _t: f64,
+            q: &[f64],
+            qdot: &[f64],
+            _u: &[f64],
+            df: &mut [f64],
+            dmv: &mut [f64],
+        ) -> Result<(), SystemError> {
+            df.copy_from_slice(&[2.0 * q[0] * q[1], 1.0 + q[0] * q[0], -2.0]);
+            dmv[0] = 2.0 * q[0] * qdot[0];
+            Ok(())
+        }
+    }
+
+    /// The error at t = 1 after steps of size h from (1, 0).
+    fn global_error(coefficients: &Coefficients, h: f64) -> f64 {
+        let mut system = HeavyRotation::new();
+        let no_inputs = |_t: f64, _u: &mut [f64]| {};
+        let mut problem = Problem {
+            system: &mut system,
+            inputs: &no_inputs,
+            u: Vec::new(),
+            u_time: f64::NAN,
+            segment_end: f64::INFINITY,
+        };
+        let mut stepper = Rosenbrock::new(coefficients, 2);
+        let mut y = vec![1.0, 0.0];
+        let steps = (1.0 / h).round() as usize;
+        for k in 0..steps {
+            stepper.start_rate_mut().copy_from_slice(&[y[1], -y[0]]);
+            stepper
+                .step(&mut problem, 0, k as f64 * h, &y, h)
+                .expect("steps");
+            y.copy_from_slice(stepper.y_new());
+        }
+        (y[0] - 1f64.cos()).hypot(y[1] + 1f64.sin())
+    }
+
+    /// Halving the step divides the global error by 2^p: ROS2 of order 2 and ROS34PW2 of
+    /// order 3, with a mass matrix that depends on the state.
+    #[test]
+    fn each_method_converges_at_its_order() {
+        for (coefficients, order) in [(&ROS2, 2.0), (&ROS34PW2, 3.0)] {
+            let ratio = global_error(coefficients, 0.02) / global_error(coefficients, 0.01);
+            let observed = ratio.log2();
+            assert!(
+                (observed - order).abs() < 0.15,
+                "order {order}: observed {observed} (ratio {ratio})"
+            );
+        }
+    }
+
+    /// The embedded solution is one order lower: on one step its error estimate
+    /// shrinks as h^(p̂ + 1).
+    #[test]
+    fn the_error_estimate_is_of_the_embedded_order() {
+        for coefficients in [&ROS2, &ROS34PW2] {
+            let estimate = |h: f64| {
+                let mut system = HeavyRotation::new();
+                let no_inputs = |_t: f64, _u: &mut [f64]| {};
+                let mut problem = Problem {
+                    system: &mut system,
+                    inputs: &no_inputs,
+                    u: Vec::new(),
+                    u_time: f64::NAN,
+                    segment_end: f64::INFINITY,
+                };
+                let mut stepper = Rosenbrock::new(coefficients, 2);
+                stepper.start_rate_mut().copy_from_slice(&[0.0, -1.0]);
+                stepper
+                    .step(&mut problem, 0, 0.0, &[1.0, 0.0], h)
+                    .expect("steps");
+                stepper.error()[0].hypot(stepper.error()[1])
+            };
+            let observed = (estimate(0.02) / estimate(0.01)).log2();
+            let expected = f64::from(coefficients.embedded_order + 1);
+            assert!(
+                (observed - expected).abs() < 0.2,
+                "embedded order {}: observed {observed}",
+                coefficients.embedded_order
+            );
+        }
+    }
+
+    /// The method's stability function R(z): one step of y' = λy from y = 1, z = hλ,
+    /// M = 1: (1 − γz) uᵢ = γz (1 + Σ aᵢⱼ uⱼ) + Σ γcᵢⱼ uⱼ.
+    fn stability(method: &Transformed, z: f64) -> f64 {
+        let mut u = [0.0; MOST_STAGES];
+        for i in 0..method.stages {
+            let stage = 1.0 + (0..i).map(|j| method.a[i][j] * u[j]).sum::<f64>();
+            let coupling: f64 = (0..i).map(|j| method.gamma_c[i][j] * u[j]).sum();
+            u[i] = (method.gamma * z * stage + coupling) / (1.0 - method.gamma * z);
+        }
+        1.0 + (0..method.stages).map(|i| method.m[i] * u[i]).sum::<f64>()
+    }
+
+    /// L-stable: R(z) → 0 as z → −∞; and consistent: R(z) ≈ e^z for small z, to the
+    /// method's order.
+    #[test]
+    fn a_very_stiff_decay_is_damped_in_one_step() {
+        for (coefficients, order) in [(&ROS2, 2), (&ROS34PW2, 3)] {
+            let method = coefficients.transformed();
+            let far = stability(&method, -1e8);
+            assert!(far.abs() < 1e-6, "R(−1e8) = {far}");
+            // R(z) − e^z shrinks as z^(p + 1).
+            let defect = |z: f64| (stability(&method, z) - z.exp()).abs();
+            let observed = (defect(-2e-2) / defect(-1e-2)).log2();
+            let expected = f64::from(order + 1);
+            assert!(
+                (observed - expected).abs() < 0.1,
+                "order {order}: observed {observed}"
+            );
+        }
     }
 }
