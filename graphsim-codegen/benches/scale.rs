@@ -3,7 +3,8 @@
 //! for: tree selection, the cutset and circuit matrices, validation as a whole (`check`),
 //! symbolic derivation, code generation, model file to Rust source (`pipeline`: check,
 //! derivation and generation), rustc's release build of the generated source, one
-//! right-hand side call, and the family's step scenario simulated.
+//! right-hand side call (generated, and interpreted from the IR as a model file runs without
+//! rustc), and the family's step scenario simulated.
 //!
 //! Criterion times every stage up to N = 1000 (ten samples at least); at N = 10,000 the
 //! symbolic stages take seconds, so they are timed once, in the same run. The compiled
@@ -13,7 +14,8 @@
 //!
 //! `cargo fetch && unshare -n -- cargo bench -p graphsim-codegen --bench scale --offline`
 //! (with `GRAPHSIM_SCALE_QUICK=1`, criterion's part alone; with
-//! `GRAPHSIM_SCALE_LARGEST=1000`, sizes up to 1000 only).
+//! `GRAPHSIM_SCALE_LARGEST=1000`, sizes up to 1000 only; with
+//! `GRAPHSIM_SCALE_FAMILIES=stiff-rc-ladder`, the listed families only, comma-separated).
 
 use criterion::{BenchmarkId, Criterion};
 use graphsim_core::families::{FAMILIES, family};
@@ -39,11 +41,34 @@ fn sizes() -> Vec<usize> {
         .unwrap_or(usize::MAX);
     ALL_SIZES.into_iter().filter(|&n| n <= largest).collect()
 }
+/// The families of this run: all, or those `GRAPHSIM_SCALE_FAMILIES` lists.
+fn families() -> Vec<&'static str> {
+    let wanted = std::env::var("GRAPHSIM_SCALE_FAMILIES").ok();
+    FAMILIES
+        .iter()
+        .copied()
+        .filter(|name| {
+            wanted
+                .as_deref()
+                .is_none_or(|list| list.split(',').any(|w| w.trim() == *name))
+        })
+        .collect()
+}
+
 /// The largest size criterion samples the symbolic stages at.
 const SAMPLED: usize = 1000;
 /// The symbolic and compiled stages, in the order of the report.
-const STAGES: [&str; 9] = [
-    "tree", "matrices", "check", "derive", "generate", "pipeline", "compile", "rhs", "simulate",
+const STAGES: [&str; 10] = [
+    "tree",
+    "matrices",
+    "check",
+    "derive",
+    "generate",
+    "pipeline",
+    "compile",
+    "rhs",
+    "interpreted rhs",
+    "simulate",
 ];
 
 /// The edges and endpoints tree selection and the matrix builder take, from a checked graph.
@@ -97,7 +122,7 @@ fn graph_of(name: &str, n: usize) -> graphsim_core::Graph {
 }
 
 fn structure(c: &mut Criterion) {
-    for name in FAMILIES {
+    for name in families() {
         let mut tree = c.benchmark_group(format!("tree_{name}"));
         tree.sample_size(10);
         let graphs: Vec<(usize, graphsim_core::Graph, Structure)> = sizes()
@@ -151,7 +176,7 @@ fn source_of(model: &graphsim_core::Model) -> String {
 
 fn symbolic(c: &mut Criterion) {
     let sampled: Vec<usize> = sizes().into_iter().filter(|&n| n <= SAMPLED).collect();
-    for name in FAMILIES {
+    for name in families() {
         let mut derive = c.benchmark_group(format!("derive_{name}"));
         derive.sample_size(10);
         let mut derived = Vec::new();
@@ -210,7 +235,7 @@ fn timed<R>(f: impl FnOnce() -> R) -> (R, f64) {
 
 /// The symbolic stages at the sizes criterion does not sample: one timed run each.
 fn symbolic_once(figures: &mut Figures) {
-    for name in FAMILIES {
+    for name in families() {
         for n in sizes().into_iter().filter(|&n| n > SAMPLED) {
             let model = family(name, n).expect("a family");
             let (graph, _) = timed(|| graphsim_core::check(&model).graph.expect("valid"));
@@ -225,6 +250,46 @@ fn symbolic_once(figures: &mut Figures) {
             eprintln!(
                 "{name} N={n}: derive {derive:.2} s, generate {generate:.2} s, pipeline {pipeline:.2} s (one run each)"
             );
+        }
+    }
+}
+
+/// The time of one call of `f`: the median of 11 batches of at least 10 ms, as the
+/// probe crate times the generated right-hand side.
+fn per_call(mut f: impl FnMut()) -> f64 {
+    let mut batch = 1u32;
+    loop {
+        let (_, seconds) = timed(|| (0..batch).for_each(|_| f()));
+        if seconds > 0.01 {
+            break;
+        }
+        batch *= 2;
+    }
+    let mut times: Vec<f64> = (0..11)
+        .map(|_| timed(|| (0..batch).for_each(|_| f())).1 / f64::from(batch))
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[times.len() / 2]
+}
+
+/// The interpreted right-hand side (`rate` in mode 0 of the IR, the model file's path
+/// without rustc) at the probe's state and inputs.
+fn interpreted(figures: &mut Figures) {
+    use graphsim_core::sim::{HybridSystem, InterpretedSystem};
+    for name in families() {
+        for n in sizes() {
+            let graph = graph_of(name, n);
+            let equations = graphsim_symbolic::derive(&graph).expect("derives");
+            let mut system = InterpretedSystem::new(equations).expect("consistent");
+            let states = system.modes()[0].states.len();
+            let q: Vec<f64> = (0..states).map(|i| 0.5 + 0.25 * (i as f64).sin()).collect();
+            let u = vec![1.0; system.input_names().len()];
+            let mut rate = vec![0.0; states];
+            let seconds = per_call(|| {
+                let _ = system.rate(0, 0.0, black_box(&q), &u, &mut rate);
+                black_box(&rate);
+            });
+            record(figures, "interpreted rhs", name, n, seconds);
         }
     }
 }
@@ -274,14 +339,14 @@ fn main() {
     let model = model::model().expect("the model reads back");
     let plan = plan(model, "step", &sim).expect("a plan");
     let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
-    let mut steps = 0;
+    let (mut steps, mut factorizations) = (0, 0);
     let simulation = median((0..5).map(|_| {
         let start = Instant::now();
         let run = simulate(&mut sim, &plan.setup(&inputs)).expect("it runs");
-        steps = run.accepted_steps;
+        (steps, factorizations) = (run.accepted_steps, run.factorizations);
         start.elapsed().as_secs_f64()
     }).collect());
-    println!("rhs {rhs:e} simulate {simulation:e} steps {steps}");
+    println!("rhs {rhs:e} simulate {simulation:e} steps {steps} factorizations {factorizations}");
 }
 "#;
 
@@ -330,7 +395,7 @@ fn compiled(figures: &mut Figures) {
         &source_of(&family("rc-ladder", 1).expect("a family")),
     );
     cargo_build(&warm);
-    for name in FAMILIES {
+    for name in families() {
         for n in sizes() {
             let crate_name = format!("{name}-{n}");
             let dir = probe_root().join(&crate_name);
@@ -363,10 +428,11 @@ fn compiled(figures: &mut Figures) {
             record(figures, "rhs", name, n, value("rhs"));
             record(figures, "simulate", name, n, value("simulate"));
             eprintln!(
-                "{crate_name}: compile {compile:.1} s, rhs {:.3} us, simulate {:.4} s ({} steps)",
+                "{crate_name}: compile {compile:.1} s, rhs {:.3} us, simulate {:.4} s ({} steps, {} factorizations)",
                 value("rhs") * 1e6,
                 value("simulate"),
-                value("steps")
+                value("steps"),
+                value("factorizations")
             );
         }
     }
@@ -386,7 +452,7 @@ fn report(mut figures: Figures) {
     for stage in [
         "tree", "matrices", "check", "derive", "generate", "pipeline",
     ] {
-        for name in FAMILIES {
+        for name in families() {
             for n in sizes() {
                 if let Some(ns) = median(&format!("{stage}_{name}"), &n.to_string()) {
                     record(&mut figures, stage, name, n, ns * 1e-9);
@@ -398,7 +464,7 @@ fn report(mut figures: Figures) {
     println!("| stage | family | N = 10 | 100 | 1000 | 10,000 | exponent |");
     println!("|---|---|---|---|---|---|---|");
     for stage in STAGES {
-        for name in FAMILIES {
+        for name in families() {
             let Some(times) = figures.get(&(stage.to_string(), name.to_string())) else {
                 continue;
             };
@@ -413,6 +479,23 @@ fn report(mut figures: Figures) {
             println!("| {stage} | {name} | {} | {exponent} |", cells.join(" | "));
         }
     }
+    println!("\ninterpreted / generated right-hand side, per N (markdown):\n");
+    println!("| family | N = 10 | 100 | 1000 | 10,000 |");
+    println!("|---|---|---|---|---|");
+    for name in families() {
+        let key = |stage: &str| figures.get(&(stage.to_owned(), name.to_owned()));
+        let (Some(interpreted), Some(generated)) = (key("interpreted rhs"), key("rhs")) else {
+            continue;
+        };
+        let cells: Vec<String> = ALL_SIZES
+            .iter()
+            .map(|n| match (interpreted.get(n), generated.get(n)) {
+                (Some(i), Some(g)) => format!("{:.1}", i / g),
+                _ => "—".to_owned(),
+            })
+            .collect();
+        println!("| {name} | {} |", cells.join(" | "));
+    }
 }
 
 fn main() {
@@ -425,6 +508,7 @@ fn main() {
     if std::env::var_os("GRAPHSIM_SCALE_QUICK").is_none() {
         symbolic_once(&mut figures);
         compiled(&mut figures);
+        interpreted(&mut figures);
     }
     report(figures);
 }

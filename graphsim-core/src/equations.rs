@@ -213,16 +213,26 @@ impl Layout {
         p: &[f64],
         out: &mut Vec<f64>,
     ) {
-        out.clear();
-        out.push(t);
-        out.extend_from_slice(q);
+        out.resize(self.len(), 0.0);
+        self.fill(t, q, qdot, u, p, out);
+    }
+
+    /// Writes an input vector into `out` (of [`Layout::len`] values; q, q̇, u and p of
+    /// the layout's sizes, q̇ empty for zeros).
+    pub fn fill(&self, t: f64, q: &[f64], qdot: &[f64], u: &[f64], p: &[f64], out: &mut [f64]) {
+        let (time, rest) = out.split_at_mut(1);
+        time[0] = t;
+        let (states, rest) = rest.split_at_mut(self.states);
+        states.copy_from_slice(q);
+        let (rates, rest) = rest.split_at_mut(self.states);
         if qdot.is_empty() {
-            out.extend(std::iter::repeat_n(0.0, self.states));
+            rates.fill(0.0);
         } else {
-            out.extend_from_slice(qdot);
+            rates.copy_from_slice(qdot);
         }
-        out.extend_from_slice(u);
-        out.extend_from_slice(p);
+        let (inputs, parameters) = rest.split_at_mut(self.inputs);
+        inputs.copy_from_slice(u);
+        parameters.copy_from_slice(p);
     }
 }
 

@@ -1,10 +1,50 @@
 //! The interpreted path: any model's equations IR, run through its tapes.
 
+use super::registers::RegisterTape;
 use super::{
     GuardInfo, HybridSystem, ImplicitSystem, InputOutputJacobians, ModeInfo,
     ParameterSensitivities, Pattern, SparseLu, SystemError, TimeFunction, expect_len,
 };
 use crate::equations::{Equations, InconsistentEquations, ModeEquations, Tape, solve_mass};
+
+/// The tapes of a mode, by what they compute.
+#[derive(Debug, Clone, Copy)]
+enum Which {
+    Dynamics,
+    Outputs,
+    Jacobian,
+    Sensitivity,
+    InputOutput,
+}
+
+impl Which {
+    const ALL: [Which; 5] = [
+        Which::Dynamics,
+        Which::Outputs,
+        Which::Jacobian,
+        Which::Sensitivity,
+        Which::InputOutput,
+    ];
+
+    fn of(self, mode: &ModeEquations) -> Option<&Tape> {
+        match self {
+            Which::Dynamics => Some(&mode.tapes.dynamics),
+            Which::Outputs => Some(&mode.tapes.outputs),
+            Which::Jacobian => Some(&mode.tapes.jacobian),
+            Which::Sensitivity => Some(&mode.tapes.sensitivity),
+            Which::InputOutput => mode.io_jacobians.as_ref().map(|io| &io.tape),
+        }
+    }
+}
+
+/// A tape in the interpreter's form with its register file.
+#[derive(Debug, Clone)]
+struct Program {
+    tape: RegisterTape,
+    registers: Vec<f64>,
+    /// Whether the registers hold what depends on the parameters in use.
+    prepared: bool,
+}
 
 /// Runs the equations IR directly, without generated code: for models just written.
 #[derive(Debug, Clone)]
@@ -19,8 +59,11 @@ pub struct InterpretedSystem {
     sensitivity_parameters: Vec<Vec<usize>>,
     /// Per mode, M's factorization over its pattern.
     factors: Vec<SparseLu>,
-    input: Vec<f64>,
-    temps: Vec<f64>,
+    /// Per mode, whether `factors` holds its M for the parameters in use: kept between
+    /// calls where M depends on the parameters alone, as the generated code keeps it.
+    mass_factored: Vec<bool>,
+    /// Per mode, its tapes in [`Which::ALL`] order, in the interpreter's form.
+    programs: Vec<Vec<Option<Program>>>,
     out: Vec<f64>,
 }
 
@@ -71,11 +114,40 @@ impl InterpretedSystem {
             .iter()
             .map(|m| equations.sensitivity_parameters(m))
             .collect();
-        let factors = modes
+        let factors: Vec<SparseLu> = modes
             .iter()
             .map(|m| SparseLu::new(m.states.len(), &m.mass.entries))
             .collect();
+        let programs = equations
+            .modes
+            .iter()
+            .map(|mode| {
+                Which::ALL
+                    .iter()
+                    .map(|which| {
+                        let Some(tape) = which.of(mode) else {
+                            return Ok(None);
+                        };
+                        let parameters = mode.layout.parameter(0)..mode.layout.len();
+                        let tape = RegisterTape::new(tape, parameters).map_err(|_| {
+                            InconsistentEquations(format!(
+                                "mode {}: a tape of more than 2³² slots",
+                                mode.name
+                            ))
+                        })?;
+                        let registers = tape.registers();
+                        Ok(Some(Program {
+                            tape,
+                            registers,
+                            prepared: false,
+                        }))
+                    })
+                    .collect::<Result<Vec<_>, InconsistentEquations>>()
+            })
+            .collect::<Result<Vec<_>, InconsistentEquations>>()?;
         Ok(InterpretedSystem {
+            mass_factored: vec![false; factors.len()],
+            programs,
             factors,
             equations,
             parameters,
@@ -84,10 +156,16 @@ impl InterpretedSystem {
             input_names,
             parameter_names,
             sensitivity_parameters,
-            input: Vec::new(),
-            temps: Vec::new(),
             out: Vec::new(),
         })
+    }
+
+    /// Forgets what was computed for the parameters before.
+    fn parameters_changed(&mut self) {
+        self.mass_factored.fill(false);
+        for program in self.programs.iter_mut().flatten().flatten() {
+            program.prepared = false;
+        }
     }
 
     pub fn equations(&self) -> &Equations {
@@ -102,14 +180,14 @@ impl InterpretedSystem {
             .position(|p| p == name)
             .ok_or_else(|| UnknownParameter(name.to_owned()))?;
         self.parameters[i] = value;
+        self.parameters_changed();
         Ok(())
     }
 
-    /// Runs one of a mode's tapes into `self.out`. The tape is borrowed from the
-    /// equations while the scratch buffers, other fields, are written.
+    /// Runs one of a mode's tapes into `self.out`.
     fn run(
         &mut self,
-        which: fn(&ModeEquations) -> Option<&Tape>,
+        which: Which,
         mode: usize,
         t: f64,
         q: &[f64],
@@ -121,20 +199,30 @@ impl InterpretedSystem {
             .modes
             .get(mode)
             .ok_or(SystemError::NoSuchMode(mode))?;
-        expect_len("the state", q.len(), equations.layout.states)?;
-        expect_len("the inputs", u.len(), equations.layout.inputs)?;
+        let layout = equations.layout;
+        expect_len("the state", q.len(), layout.states)?;
+        expect_len("the inputs", u.len(), layout.inputs)?;
+        expect_len("the parameters", self.parameters.len(), layout.parameters)?;
         if !qdot.is_empty() {
-            expect_len("the state's rate", qdot.len(), equations.layout.states)?;
+            expect_len("the state's rate", qdot.len(), layout.states)?;
         }
-        let tape = which(equations).ok_or(SystemError::Unsupported(
-            "input and output Jacobians (derive with them: Options::with_io_jacobians)",
-        ))?;
-        equations
-            .layout
-            .assemble(t, q, qdot, u, &self.parameters, &mut self.input);
-        self.temps.resize(tape.temps, 0.0);
-        self.out.resize(tape.outputs, 0.0);
-        tape.evaluate(&self.input, &mut self.temps, &mut self.out);
+        let program =
+            self.programs[mode][which as usize]
+                .as_mut()
+                .ok_or(SystemError::Unsupported(
+                    "input and output Jacobians (derive with them: Options::with_io_jacobians)",
+                ))?;
+        let inputs = program.tape.inputs(&mut program.registers);
+        expect_len("the tape's inputs", inputs.len(), layout.len())?;
+        layout.fill(t, q, qdot, u, &self.parameters, inputs);
+        if !program.prepared {
+            program.tape.prepare(&mut program.registers);
+            program.prepared = true;
+        }
+        program.tape.evaluate(&mut program.registers);
+        let outputs = program.tape.outputs(&program.registers);
+        self.out.clear();
+        self.out.extend_from_slice(outputs);
         Ok(())
     }
 }
@@ -168,6 +256,7 @@ impl HybridSystem for InterpretedSystem {
     fn set_parameters(&mut self, values: &[f64]) -> Result<(), SystemError> {
         expect_len("the parameters", values.len(), self.parameters.len())?;
         self.parameters.copy_from_slice(values);
+        self.parameters_changed();
         Ok(())
     }
 
@@ -179,13 +268,19 @@ impl HybridSystem for InterpretedSystem {
         u: &[f64],
         qdot: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(|m| Some(&m.tapes.dynamics), mode, t, q, &[], u)?;
+        self.run(Which::Dynamics, mode, t, q, &[], u)?;
         let n = q.len();
         expect_len("the state's rate", qdot.len(), n)?;
         let entries = self.modes[mode].mass.len();
         let (m, f) = self.out.split_at(entries);
         qdot.copy_from_slice(&f[..n]);
-        if self.factors[mode].solve(m, qdot).is_ok() {
+        let factors = &mut self.factors[mode];
+        let fresh = !self.mass_factored[mode];
+        let factored = !fresh || factors.factor(m).is_ok();
+        if fresh && factored {
+            self.mass_factored[mode] = self.equations.modes[mode].constant_mass;
+        }
+        if factored && factors.substitute(qdot).is_ok() {
             return Ok(());
         }
         // Without pivoting the sparse solve can miss a matrix that only needs rows
@@ -210,7 +305,7 @@ impl HybridSystem for InterpretedSystem {
         u: &[f64],
         out: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(|m| Some(&m.tapes.outputs), mode, t, q, qdot, u)?;
+        self.run(Which::Outputs, mode, t, q, qdot, u)?;
         let written = self.out.len();
         if out.len() < written {
             return Err(SystemError::Length {
@@ -275,14 +370,7 @@ impl InputOutputJacobians for InterpretedSystem {
         u: &[f64],
         out: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(
-            |m| m.io_jacobians.as_ref().map(|io| &io.tape),
-            mode,
-            t,
-            q,
-            qdot,
-            u,
-        )?;
+        self.run(Which::InputOutput, mode, t, q, qdot, u)?;
         let entries: usize = self.modes[mode].io.iter().map(Pattern::len).sum();
         expect_len(
             "the input and output Jacobians' entries",
@@ -304,7 +392,7 @@ impl ImplicitSystem for InterpretedSystem {
         m: &mut [f64],
         f: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(|m| Some(&m.tapes.dynamics), mode, t, q, &[], u)?;
+        self.run(Which::Dynamics, mode, t, q, &[], u)?;
         let entries = self.modes[mode].mass.len();
         expect_len("M's entries", m.len(), entries)?;
         expect_len("f", f.len(), q.len())?;
@@ -323,7 +411,7 @@ impl ImplicitSystem for InterpretedSystem {
         df: &mut [f64],
         dmv: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(|m| Some(&m.tapes.jacobian), mode, t, q, qdot, u)?;
+        self.run(Which::Jacobian, mode, t, q, qdot, u)?;
         let info = &self.modes[mode];
         expect_len("df/dq's entries", df.len(), info.jacobian.len())?;
         expect_len("d(Mv)/dq's entries", dmv.len(), info.mass_jacobian.len())?;
@@ -344,7 +432,7 @@ impl ParameterSensitivities for InterpretedSystem {
         u: &[f64],
         out: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(|m| Some(&m.tapes.sensitivity), mode, t, q, qdot, u)?;
+        self.run(Which::Sensitivity, mode, t, q, qdot, u)?;
         let n = q.len();
         expect_len("the forcing", out.len(), n * self.parameters.len())?;
         out.fill(0.0);

@@ -18,6 +18,7 @@ mod interpreted;
 mod linear;
 mod method;
 mod plan;
+mod registers;
 mod run;
 mod sensitivity;
 mod solve;
