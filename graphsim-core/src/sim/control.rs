@@ -78,7 +78,12 @@ pub(super) fn initial_step(
     order: f64,
     largest: f64,
 ) -> f64 {
-    let change = rms(f1.iter().zip(f0).map(|(a, b)| a - b), &scale.of) / h0;
+    let change = rms(f1
+        .iter()
+        .zip(f0)
+        .map(|(a, b)| a - b)
+        .zip(scale.of.iter().copied()))
+        / h0;
     let steepest = change.max(scale.rate);
     let h1 = if steepest <= 1e-15 {
         (h0 * 1e-3).max(1e-6)
@@ -99,8 +104,8 @@ impl Scale {
     pub(super) fn new(y0: &[f64], f0: &[f64], rtol: f64, atol: f64) -> Scale {
         let of: Vec<f64> = y0.iter().map(|y| atol + rtol * y.abs()).collect();
         Scale {
-            state: rms(y0.iter().copied(), &of),
-            rate: rms(f0.iter().copied(), &of),
+            state: rms(y0.iter().copied().zip(of.iter().copied())),
+            rate: rms(f0.iter().copied().zip(of.iter().copied())),
             of,
         }
     }
@@ -117,13 +122,15 @@ impl Scale {
     }
 }
 
-/// Root mean square of `values` in units of `scale`.
-fn rms(values: impl Iterator<Item = f64>, scale: &[f64]) -> f64 {
-    if scale.is_empty() {
+/// Root mean square of values each in units of its scale, given as (value, scale)
+/// pairs; 0 for none.
+pub(super) fn rms(pairs: impl ExactSizeIterator<Item = (f64, f64)>) -> f64 {
+    let count = pairs.len();
+    if count == 0 {
         return 0.0;
     }
-    let sum: f64 = values.zip(scale).map(|(v, s)| (v / s).powi(2)).sum();
-    (sum / scale.len() as f64).sqrt()
+    let sum: f64 = pairs.map(|(v, s)| (v / s).powi(2)).sum();
+    (sum / count as f64).sqrt()
 }
 
 #[cfg(test)]

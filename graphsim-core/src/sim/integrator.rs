@@ -321,7 +321,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
             self.push_grid(g, start_outputs.clone());
         }
         self.problem.segment_end = self.next_breakpoint(self.at.t);
-        let mut h = self.first_step()?;
+        let mut h = self.first_step();
         while self.at.t < self.setup.t_end {
             let attempts = self.trajectory.accepted_steps + self.trajectory.rejected_steps;
             if attempts >= self.setup.settings.max_steps {
@@ -401,7 +401,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
 
     /// The first step's size, from the problem's scales at the start (one rate
     /// evaluation of an Euler probe).
-    fn first_step(&mut self) -> Result<f64, SimError> {
+    fn first_step(&mut self) -> f64 {
         let settings = &self.setup.settings;
         let largest = self.setup.t_end - self.setup.t_start;
         let (t, mode) = (self.at.t, self.at.mode);
@@ -429,9 +429,9 @@ impl<'s, 'a> Integrator<'s, 'a> {
         });
         self.scratch_rate = f1;
         // A probe that leaves the finite numbers says nothing; the step control finds a size.
-        Ok(h.ok()
+        h.ok()
             .filter(|h| h.is_finite() && *h > 0.0)
-            .unwrap_or(probe))
+            .unwrap_or(probe)
     }
 
     /// An accepted step of size `h` from the current position: its end evaluated, the
@@ -617,18 +617,11 @@ pub(super) fn failure(
     }
 }
 
+/// The step's error in units of the tolerances at the larger of its two ends.
 fn error_norm(y: &[f64], y_new: &[f64], error: &[f64], rtol: f64, atol: f64) -> f64 {
-    if y.is_empty() {
-        return 0.0;
-    }
-    let sum: f64 = y
+    let scales = y
         .iter()
         .zip(y_new)
-        .zip(error)
-        .map(|((a, b), e)| {
-            let scale = atol + rtol * a.abs().max(b.abs());
-            (e / scale).powi(2)
-        })
-        .sum();
-    (sum / y.len() as f64).sqrt()
+        .map(|(a, b)| atol + rtol * a.abs().max(b.abs()));
+    super::control::rms(error.iter().copied().zip(scales))
 }
