@@ -483,8 +483,8 @@ mod tests {
         }
     }
 
-    /// The error at t = 1 after steps of size h from (1, 0).
-    fn global_error(coefficients: &Coefficients, h: f64) -> f64 {
+    /// A stepper after `count` steps of size h from (1, 0) at t = 0.
+    fn stepped(coefficients: &Coefficients, h: f64, count: usize) -> Rosenbrock {
         let mut system = HeavyRotation::new();
         let no_inputs = |_t: f64, _u: &mut [f64]| {};
         let mut problem = Problem {
@@ -496,14 +496,20 @@ mod tests {
         };
         let mut stepper = Rosenbrock::new(coefficients, 2);
         let mut y = vec![1.0, 0.0];
-        let steps = (1.0 / h).round() as usize;
-        for k in 0..steps {
+        for k in 0..count {
             stepper.start_rate_mut().copy_from_slice(&[y[1], -y[0]]);
             stepper
                 .step(&mut problem, 0, k as f64 * h, &y, h)
                 .expect("steps");
             y.copy_from_slice(stepper.y_new());
         }
+        stepper
+    }
+
+    /// The error at t = 1 after steps of size h from (1, 0).
+    fn global_error(coefficients: &Coefficients, h: f64) -> f64 {
+        let stepper = stepped(coefficients, h, (1.0 / h).round() as usize);
+        let y = stepper.y_new();
         (y[0] - 1f64.cos()).hypot(y[1] + 1f64.sin())
     }
 
@@ -527,20 +533,7 @@ mod tests {
     fn the_error_estimate_is_of_the_embedded_order() {
         for coefficients in [&ROS2, &ROS34PW2] {
             let estimate = |h: f64| {
-                let mut system = HeavyRotation::new();
-                let no_inputs = |_t: f64, _u: &mut [f64]| {};
-                let mut problem = Problem {
-                    system: &mut system,
-                    inputs: &no_inputs,
-                    u: Vec::new(),
-                    u_time: f64::NAN,
-                    segment_end: f64::INFINITY,
-                };
-                let mut stepper = Rosenbrock::new(coefficients, 2);
-                stepper.start_rate_mut().copy_from_slice(&[0.0, -1.0]);
-                stepper
-                    .step(&mut problem, 0, 0.0, &[1.0, 0.0], h)
-                    .expect("steps");
+                let stepper = stepped(coefficients, h, 1);
                 stepper.error()[0].hypot(stepper.error()[1])
             };
             let observed = (estimate(0.02) / estimate(0.01)).log2();
