@@ -93,6 +93,14 @@ impl Pattern {
         }
     }
 
+    /// `out = A x` for the matrix A of these entry values.
+    pub fn times(&self, values: &[f64], x: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        for (&(r, c), &v) in self.entries.iter().zip(values) {
+            out[r] += v * x[c];
+        }
+    }
+
     /// The matrix dense, row-major.
     pub fn dense(&self, values: &[f64]) -> Vec<f64> {
         let mut dense = vec![0.0; self.rows * self.columns];

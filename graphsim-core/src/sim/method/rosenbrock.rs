@@ -16,7 +16,7 @@
 //! read q̇ from the system (M solved at each stage) and multiply by M at the step's start,
 //! which keeps the method's order when M depends on the state.
 
-use super::step_matrix::{StepMatrix, mass_times};
+use super::step_matrix::StepMatrix;
 use super::{Problem, Stepper};
 use crate::sim::{HybridSystem, Pattern, SystemError};
 
@@ -326,7 +326,7 @@ impl Stepper for Rosenbrock {
                 }
                 let time = t + self.method.times[i] * h;
                 problem.rate(mode, time, &self.stage, &mut self.rate)?;
-                mass_times(&self.patterns[0], &self.m, &self.rate, &mut self.product);
+                self.patterns[0].times(&self.m, &self.rate, &mut self.product);
             }
             for k in 0..n {
                 self.rate[k] = gamma_h * self.product[k];
@@ -338,7 +338,7 @@ impl Stepper for Rosenbrock {
                         .map(|j| self.method.gamma_c[i][j] * self.u[j][k])
                         .sum::<f64>();
                 }
-                mass_times(&self.patterns[0], &self.m, &self.stage, &mut self.product);
+                self.patterns[0].times(&self.m, &self.stage, &mut self.product);
                 for k in 0..n {
                     self.rate[k] += self.product[k];
                 }

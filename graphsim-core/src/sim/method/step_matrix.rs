@@ -175,14 +175,6 @@ impl StepMatrix {
     }
 }
 
-/// `out = M x` from M's entry values in its pattern.
-pub(super) fn mass_times(mass: &Pattern, values: &[f64], x: &[f64], out: &mut [f64]) {
-    out.fill(0.0);
-    for (&(r, c), &v) in mass.entries.iter().zip(values) {
-        out[r] += v * x[c];
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::StepMatrix;
