@@ -8,7 +8,7 @@
 //! sized once, and the solves allocate nothing. The pivot-free [`crate::sim::sparse`]
 //! solver is enough for M alone (positive definite) but not for W at large steps.
 
-use crate::sim::{Pattern, SystemError};
+use crate::sim::{Pattern, SystemError, expect_len};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::lu::{NumericLu, SymbolicLu, factorize_symbolic_lu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
@@ -108,26 +108,23 @@ impl StepMatrix {
     /// integrator answers with a smaller step (W tends to M as h does).
     pub(super) fn factor(
         &mut self,
-        [mass, jacobian, mass_jacobian]: [&[f64]; 3],
+        matrices: [&[f64]; 3],
         gamma_h: f64,
     ) -> Result<(), SystemError> {
         self.factored = false;
-        let given = [mass, jacobian, mass_jacobian];
-        for (values, places) in given.iter().zip(&self.places) {
-            if values.len() != places.len() {
-                return Err(SystemError::Length {
-                    what: "the implicit method's matrix entries",
-                    expected: places.len(),
-                    got: values.len(),
-                });
-            }
+        for (values, places) in matrices.iter().zip(&self.places) {
+            expect_len(
+                "the implicit method's matrix entries",
+                values.len(),
+                places.len(),
+            )?;
             if values.iter().any(|v| !v.is_finite()) {
                 return Err(SystemError::SingularMass);
             }
         }
         self.values.fill(0.0);
         let weights = [1.0, -gamma_h, gamma_h];
-        for ((values, places), weight) in given.iter().zip(&self.places).zip(weights) {
+        for ((values, places), weight) in matrices.iter().zip(&self.places).zip(weights) {
             for (&place, &v) in places.iter().zip(values.iter()) {
                 self.values[place] += weight * v;
             }
