@@ -5,7 +5,7 @@ use super::{
     GuardInfo, HybridSystem, ImplicitSystem, InputOutputJacobians, ModeInfo,
     ParameterSensitivities, Pattern, SparseLu, SystemError, TimeFunction, expect_len,
 };
-use crate::equations::{Equations, InconsistentEquations, ModeEquations, Tape, solve_mass};
+use crate::equations::{Equations, InconsistentEquations, Layout, ModeEquations, Tape, solve_mass};
 
 /// The tapes of a mode, by what they compute.
 #[derive(Debug, Clone, Copy)]
@@ -50,7 +50,6 @@ struct Program {
 #[derive(Debug, Clone)]
 pub struct InterpretedSystem {
     equations: Equations,
-    parameters: Vec<f64>,
     modes: Vec<ModeInfo>,
     output_names: Vec<String>,
     input_names: Vec<String>,
@@ -62,9 +61,64 @@ pub struct InterpretedSystem {
     /// Per mode, whether `factors` holds its M for the parameters in use: kept between
     /// calls where M depends on the parameters alone, as the generated code keeps it.
     mass_factored: Vec<bool>,
-    /// Per mode, its tapes in [`Which::ALL`] order, in the interpreter's form.
-    programs: Vec<Vec<Option<Program>>>,
-    out: Vec<f64>,
+    programs: Programs,
+}
+
+/// The tapes of every mode in the interpreter's form and the parameters they read: apart
+/// from the rest of the system, so that a tape's outputs can be read in its registers
+/// while the caller works on the system's other parts.
+#[derive(Debug, Clone)]
+struct Programs {
+    parameters: Vec<f64>,
+    layouts: Vec<Layout>,
+    /// Per mode, its tapes in [`Which::ALL`] order.
+    by_mode: Vec<Vec<Option<Program>>>,
+}
+
+impl Programs {
+    /// Runs one of a mode's tapes; its outputs, where the run left them.
+    fn run(
+        &mut self,
+        which: Which,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        qdot: &[f64],
+        u: &[f64],
+    ) -> Result<&[f64], SystemError> {
+        let layout = *self
+            .layouts
+            .get(mode)
+            .ok_or(SystemError::NoSuchMode(mode))?;
+        expect_len("the state", q.len(), layout.states)?;
+        expect_len("the inputs", u.len(), layout.inputs)?;
+        expect_len("the parameters", self.parameters.len(), layout.parameters)?;
+        if !qdot.is_empty() {
+            expect_len("the state's rate", qdot.len(), layout.states)?;
+        }
+        let program =
+            self.by_mode[mode][which as usize]
+                .as_mut()
+                .ok_or(SystemError::Unsupported(
+                    "input and output Jacobians (derive with them: Options::with_io_jacobians)",
+                ))?;
+        let inputs = program.tape.inputs(&mut program.registers);
+        expect_len("the tape's inputs", inputs.len(), layout.len())?;
+        layout.fill(t, q, qdot, u, &self.parameters, inputs);
+        if !program.prepared {
+            program.tape.prepare(&mut program.registers);
+            program.prepared = true;
+        }
+        program.tape.evaluate(&mut program.registers);
+        Ok(program.tape.outputs(&program.registers))
+    }
+
+    /// Forgets what was computed for the parameters before.
+    fn parameters_changed(&mut self) {
+        for program in self.by_mode.iter_mut().flatten().flatten() {
+            program.prepared = false;
+        }
+    }
 }
 
 /// What the runtime needs of one mode of the IR.
@@ -118,7 +172,7 @@ impl InterpretedSystem {
             .iter()
             .map(|m| SparseLu::new(m.states.len(), &m.mass.entries))
             .collect();
-        let programs = equations
+        let by_mode = equations
             .modes
             .iter()
             .map(|mode| {
@@ -129,13 +183,13 @@ impl InterpretedSystem {
                             return Ok(None);
                         };
                         let parameters = mode.layout.parameter(0)..mode.layout.len();
-                        let tape = RegisterTape::new(tape, parameters).map_err(|_| {
-                            InconsistentEquations(format!(
-                                "mode {}: a tape of more than 2³² slots",
-                                mode.name
-                            ))
-                        })?;
-                        let registers = tape.registers();
+                        let (tape, registers) =
+                            RegisterTape::new(tape, parameters).map_err(|_| {
+                                InconsistentEquations(format!(
+                                    "mode {}: a tape of more than 2³² slots",
+                                    mode.name
+                                ))
+                            })?;
                         Ok(Some(Program {
                             tape,
                             registers,
@@ -145,27 +199,28 @@ impl InterpretedSystem {
                     .collect::<Result<Vec<_>, InconsistentEquations>>()
             })
             .collect::<Result<Vec<_>, InconsistentEquations>>()?;
+        let programs = Programs {
+            parameters,
+            layouts: equations.modes.iter().map(|m| m.layout).collect(),
+            by_mode,
+        };
         Ok(InterpretedSystem {
             mass_factored: vec![false; factors.len()],
             programs,
             factors,
             equations,
-            parameters,
             modes,
             output_names,
             input_names,
             parameter_names,
             sensitivity_parameters,
-            out: Vec::new(),
         })
     }
 
     /// Forgets what was computed for the parameters before.
     fn parameters_changed(&mut self) {
         self.mass_factored.fill(false);
-        for program in self.programs.iter_mut().flatten().flatten() {
-            program.prepared = false;
-        }
+        self.programs.parameters_changed();
     }
 
     pub fn equations(&self) -> &Equations {
@@ -179,50 +234,8 @@ impl InterpretedSystem {
             .iter()
             .position(|p| p == name)
             .ok_or_else(|| UnknownParameter(name.to_owned()))?;
-        self.parameters[i] = value;
+        self.programs.parameters[i] = value;
         self.parameters_changed();
-        Ok(())
-    }
-
-    /// Runs one of a mode's tapes into `self.out`.
-    fn run(
-        &mut self,
-        which: Which,
-        mode: usize,
-        t: f64,
-        q: &[f64],
-        qdot: &[f64],
-        u: &[f64],
-    ) -> Result<(), SystemError> {
-        let equations = self
-            .equations
-            .modes
-            .get(mode)
-            .ok_or(SystemError::NoSuchMode(mode))?;
-        let layout = equations.layout;
-        expect_len("the state", q.len(), layout.states)?;
-        expect_len("the inputs", u.len(), layout.inputs)?;
-        expect_len("the parameters", self.parameters.len(), layout.parameters)?;
-        if !qdot.is_empty() {
-            expect_len("the state's rate", qdot.len(), layout.states)?;
-        }
-        let program =
-            self.programs[mode][which as usize]
-                .as_mut()
-                .ok_or(SystemError::Unsupported(
-                    "input and output Jacobians (derive with them: Options::with_io_jacobians)",
-                ))?;
-        let inputs = program.tape.inputs(&mut program.registers);
-        expect_len("the tape's inputs", inputs.len(), layout.len())?;
-        layout.fill(t, q, qdot, u, &self.parameters, inputs);
-        if !program.prepared {
-            program.tape.prepare(&mut program.registers);
-            program.prepared = true;
-        }
-        program.tape.evaluate(&mut program.registers);
-        let outputs = program.tape.outputs(&program.registers);
-        self.out.clear();
-        self.out.extend_from_slice(outputs);
         Ok(())
     }
 }
@@ -250,12 +263,16 @@ impl HybridSystem for InterpretedSystem {
     }
 
     fn parameters(&self) -> &[f64] {
-        &self.parameters
+        &self.programs.parameters
     }
 
     fn set_parameters(&mut self, values: &[f64]) -> Result<(), SystemError> {
-        expect_len("the parameters", values.len(), self.parameters.len())?;
-        self.parameters.copy_from_slice(values);
+        expect_len(
+            "the parameters",
+            values.len(),
+            self.programs.parameters.len(),
+        )?;
+        self.programs.parameters.copy_from_slice(values);
         self.parameters_changed();
         Ok(())
     }
@@ -268,11 +285,11 @@ impl HybridSystem for InterpretedSystem {
         u: &[f64],
         qdot: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(Which::Dynamics, mode, t, q, &[], u)?;
+        let values = self.programs.run(Which::Dynamics, mode, t, q, &[], u)?;
         let n = q.len();
         expect_len("the state's rate", qdot.len(), n)?;
         let entries = self.modes[mode].mass.len();
-        let (m, f) = self.out.split_at(entries);
+        let (m, f) = values.split_at(entries);
         qdot.copy_from_slice(&f[..n]);
         let factors = &mut self.factors[mode];
         let fresh = !self.mass_factored[mode];
@@ -305,8 +322,8 @@ impl HybridSystem for InterpretedSystem {
         u: &[f64],
         out: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(Which::Outputs, mode, t, q, qdot, u)?;
-        let written = self.out.len();
+        let values = self.programs.run(Which::Outputs, mode, t, q, qdot, u)?;
+        let written = values.len();
         if out.len() < written {
             return Err(SystemError::Length {
                 what: "the outputs",
@@ -314,7 +331,7 @@ impl HybridSystem for InterpretedSystem {
                 got: out.len(),
             });
         }
-        out[..written].copy_from_slice(&self.out);
+        out[..written].copy_from_slice(values);
         Ok(())
     }
 
@@ -326,7 +343,7 @@ impl HybridSystem for InterpretedSystem {
             .iter()
             .find(|s| s.scenario == scenario && s.input == input)?;
         let tape = entry.tape.clone();
-        let parameters = self.parameters.clone();
+        let parameters = self.programs.parameters.clone();
         let scratch = std::cell::RefCell::new((
             vec![0.0; 1 + parameters.len()],
             vec![0.0; tape.temps],
@@ -370,14 +387,14 @@ impl InputOutputJacobians for InterpretedSystem {
         u: &[f64],
         out: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(Which::InputOutput, mode, t, q, qdot, u)?;
+        let values = self.programs.run(Which::InputOutput, mode, t, q, qdot, u)?;
         let entries: usize = self.modes[mode].io.iter().map(Pattern::len).sum();
         expect_len(
             "the input and output Jacobians' entries",
             out.len(),
             entries,
         )?;
-        out.copy_from_slice(&self.out[..entries]);
+        out.copy_from_slice(&values[..entries]);
         Ok(())
     }
 }
@@ -392,12 +409,12 @@ impl ImplicitSystem for InterpretedSystem {
         m: &mut [f64],
         f: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(Which::Dynamics, mode, t, q, &[], u)?;
+        let values = self.programs.run(Which::Dynamics, mode, t, q, &[], u)?;
         let entries = self.modes[mode].mass.len();
         expect_len("M's entries", m.len(), entries)?;
         expect_len("f", f.len(), q.len())?;
-        m.copy_from_slice(&self.out[..entries]);
-        f.copy_from_slice(&self.out[entries..entries + q.len()]);
+        m.copy_from_slice(&values[..entries]);
+        f.copy_from_slice(&values[entries..entries + q.len()]);
         Ok(())
     }
 
@@ -411,13 +428,13 @@ impl ImplicitSystem for InterpretedSystem {
         df: &mut [f64],
         dmv: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(Which::Jacobian, mode, t, q, qdot, u)?;
+        let values = self.programs.run(Which::Jacobian, mode, t, q, qdot, u)?;
         let info = &self.modes[mode];
         expect_len("df/dq's entries", df.len(), info.jacobian.len())?;
         expect_len("d(Mv)/dq's entries", dmv.len(), info.mass_jacobian.len())?;
         let split = df.len();
-        df.copy_from_slice(&self.out[..split]);
-        dmv.copy_from_slice(&self.out[split..split + dmv.len()]);
+        df.copy_from_slice(&values[..split]);
+        dmv.copy_from_slice(&values[split..split + dmv.len()]);
         Ok(())
     }
 }
@@ -432,12 +449,12 @@ impl ParameterSensitivities for InterpretedSystem {
         u: &[f64],
         out: &mut [f64],
     ) -> Result<(), SystemError> {
-        self.run(Which::Sensitivity, mode, t, q, qdot, u)?;
         let n = q.len();
-        expect_len("the forcing", out.len(), n * self.parameters.len())?;
+        expect_len("the forcing", out.len(), n * self.programs.parameters.len())?;
+        let values = self.programs.run(Which::Sensitivity, mode, t, q, qdot, u)?;
         out.fill(0.0);
         for (slot, &p) in self.sensitivity_parameters[mode].iter().enumerate() {
-            let (df, dmv) = (&self.out[2 * n * slot..], &self.out[2 * n * slot + n..]);
+            let (df, dmv) = (&values[2 * n * slot..], &values[2 * n * slot + n..]);
             for j in 0..n {
                 out[p * n + j] = df[j] - dmv[j];
             }

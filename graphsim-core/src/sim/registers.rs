@@ -68,9 +68,6 @@ pub(crate) struct RegisterTape {
     steps: Vec<Step>,
     /// The operands of sums and products of more than two.
     operands: Vec<u32>,
-    /// A register file with the constants in place: what [`RegisterTape::registers`]
-    /// copies.
-    initial: Vec<f64>,
     inputs: usize,
     outputs_start: usize,
     outputs: usize,
@@ -81,12 +78,13 @@ pub(crate) struct RegisterTape {
 pub(crate) struct TooManyRegisters;
 
 impl RegisterTape {
-    /// The tape in register form; its inputs `fixed` (the parameters) stay the same
-    /// from one call to the next until [`RegisterTape::prepare`] is run again.
+    /// The tape in register form, and a register file for it with the constants in
+    /// place; its inputs `fixed` (the parameters) stay the same from one call to the
+    /// next until [`RegisterTape::prepare`] is run again.
     pub(crate) fn new(
         tape: &Tape,
         fixed: std::ops::Range<usize>,
-    ) -> Result<RegisterTape, TooManyRegisters> {
+    ) -> Result<(RegisterTape, Vec<f64>), TooManyRegisters> {
         let constants_start = tape.inputs;
         let temps_start = constants_start + tape.constants.len();
         let outputs_start = temps_start + tape.temps;
@@ -148,22 +146,17 @@ impl RegisterTape {
                 });
             }
         }
-        let mut initial = vec![0.0; is_fixed.len()];
-        initial[constants_start..temps_start].copy_from_slice(&tape.constants);
-        Ok(RegisterTape {
+        let mut registers = vec![0.0; is_fixed.len()];
+        registers[constants_start..temps_start].copy_from_slice(&tape.constants);
+        let tape = RegisterTape {
             prepared,
             steps,
             operands,
-            initial,
             inputs: tape.inputs,
             outputs_start,
             outputs: tape.outputs,
-        })
-    }
-
-    /// A register file for this tape, its constants in place.
-    pub(crate) fn registers(&self) -> Vec<f64> {
-        self.initial.clone()
+        };
+        Ok((tape, registers))
     }
 
     /// The tape's inputs in a register file.
@@ -182,7 +175,7 @@ impl RegisterTape {
         self.run(&self.prepared, registers);
     }
 
-    /// Runs the tape over a register file from [`RegisterTape::registers`] whose inputs
+    /// Runs the tape over its register file (from [`RegisterTape::new`]) whose inputs
     /// are set and that is prepared for the parameters among them.
     pub(crate) fn evaluate(&self, registers: &mut [f64]) {
         self.run(&self.steps, registers);
@@ -312,8 +305,7 @@ mod tests {
             ],
         };
         for fixed in [0..0, 2..3, 0..3] {
-            let registers = RegisterTape::new(&tape, fixed.clone()).expect("small");
-            let mut file = registers.registers();
+            let (registers, mut file) = RegisterTape::new(&tape, fixed.clone()).expect("small");
             for inputs in [[0.3, 1.7, -0.2], [-1.0, 0.5, 4.0], [2.0, 0.0, 1e-3]] {
                 let expected = tape.evaluate_alloc(&inputs);
                 registers.inputs(&mut file).copy_from_slice(&inputs);
