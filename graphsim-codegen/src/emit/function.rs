@@ -1,7 +1,9 @@
 //! One tape as a function, split into parts where it is long.
 
+use super::format_items;
 use super::names::{argument, index};
 use super::tape::{Hoisted, Inputs, Uses, body};
+use crate::CodegenError;
 use graphsim_core::equations::Tape;
 use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
@@ -48,7 +50,8 @@ impl Signature {
 /// long one is split into parts that pass them on through `tmp`, sized by
 /// [`Emitted::temps`].
 pub(super) struct Emitted {
-    pub(super) tokens: TokenStream,
+    /// The function's formatted source, or the emitter's syntax error.
+    pub(super) text: Result<String, CodegenError>,
     /// How many scratch values a caller's `tmp` must hold (0 for a short tape).
     pub(super) temps: usize,
 }
@@ -79,36 +82,46 @@ fn tape_function(sig: &Signature, statements: Vec<TokenStream>, uses: &Uses) -> 
                 #(#statements)*
             }
         };
-        return Emitted { tokens, temps: 0 };
+        return Emitted {
+            text: format_items(tokens),
+            temps: 0,
+        };
     }
     let count = index(temps.max(1));
     let (outputs, output_names) = (sig.output_parameters(false), sig.output_arguments());
-    let mut parts = Vec::new();
-    let mut calls = Vec::new();
-    for (k, chunk) in statements.chunks(STATEMENTS_PER_FUNCTION).enumerate() {
-        let part = format_ident!("{}_part{}", name, k);
-        parts.push(quote! {
-            #[allow(clippy::too_many_arguments, unused_variables)]
-            #[inline(never)]
-            fn #part(t: f64, q: &[f64; #n], qdot: &[f64; #n], u: &[f64; #nu], p: &[f64; #np], pre: &[f64; PRE], #outputs, tmp: &mut [f64; #count]) {
-                #(#chunk)*
-            }
-        });
-        calls.push(quote!(#part(t, q, qdot, u, p, pre, #output_names, tmp);));
-    }
-    let tokens = quote! {
+    let part_names: Vec<_> = (0..statements.len().div_ceil(STATEMENTS_PER_FUNCTION))
+        .map(|k| format_ident!("{}_part{}", name, k))
+        .collect();
+    let mut text = format_items(quote! {
         #[doc = #doc]
         #[allow(clippy::too_many_arguments, unused_variables)]
         fn #name(t: f64, q: &[f64; #n], qdot: &[f64; #n], u: &[f64; #nu], p: &[f64; #np], pre: &[f64; PRE], #outputs, tmp: &mut [f64]) {
             let Some(Ok(tmp)) = tmp.get_mut(..#count).map(<&mut [f64; #count]>::try_from) else {
                 return;
             };
-            #(#calls)*
+            #(#part_names(t, q, qdot, u, p, pre, #output_names, tmp);)*
         }
-        #(#parts)*
-    };
+    });
+    // Each part is formatted, and its statements dropped, as soon as it is made: the
+    // syntax tree of a whole long tape at once is most of code generation's peak memory
+    // at 10,000 stages.
+    let mut statements = statements.into_iter();
+    for part in &part_names {
+        let chunk = statements.by_ref().take(STATEMENTS_PER_FUNCTION);
+        let tokens = quote! {
+            #[allow(clippy::too_many_arguments, unused_variables)]
+            #[inline(never)]
+            fn #part(t: f64, q: &[f64; #n], qdot: &[f64; #n], u: &[f64; #nu], p: &[f64; #np], pre: &[f64; PRE], #outputs, tmp: &mut [f64; #count]) {
+                #(#chunk)*
+            }
+        };
+        text = text.and_then(|mut text| {
+            text.push_str(&format_items(tokens)?);
+            Ok(text)
+        });
+    }
     Emitted {
-        tokens,
+        text,
         temps: temps.max(1),
     }
 }

@@ -237,7 +237,7 @@ impl ModeCode {
     fn add(&mut self, emitted: Emitted) {
         self.scratch_temps = self.scratch_temps.max(emitted.temps);
         if self.syntax_error.is_none() {
-            match super::format_items(emitted.tokens) {
+            match emitted.text {
                 Ok(formatted) => self.functions.push_str(&formatted),
                 Err(e) => self.syntax_error = Some(e),
             }
