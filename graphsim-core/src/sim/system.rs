@@ -42,6 +42,8 @@ pub enum SystemError {
 }
 
 /// Checks a slice's length against what the system needs.
+// Inline: generated and interpreted systems check their arguments on every call.
+#[inline]
 pub fn expect_len(what: &'static str, got: usize, expected: usize) -> Result<(), SystemError> {
     if got == expected {
         Ok(())
@@ -422,6 +424,10 @@ pub fn prefix_mut<'a, const N: usize>(
 
 /// A rate that came out finite, or a singular mass matrix (a zero pivot divides to
 /// infinity).
+// Inline: generated code in another crate calls this at the end of every rate
+// evaluation, where a call costs as much as the check (about 36 instructions a call
+// for the torque converter's four states, callgrind).
+#[inline]
 pub fn finite_rate(rate: &[f64]) -> Result<(), SystemError> {
     if rate.iter().all(|x| x.is_finite()) {
         Ok(())
