@@ -247,6 +247,17 @@ pub struct Equations {
     pub modes: Vec<ModeEquations>,
     /// Scenario inputs given as expressions of time, each as a tape over `[t, p]`.
     pub scenario_inputs: Vec<ScenarioInput>,
+    /// Whether the parameter sensitivities were derived. When not (a derivation for a
+    /// run that needs none, which is faster for a large model), every mode's
+    /// `sensitivities` and sensitivity tape are empty, and a system on these equations
+    /// offers no sensitivity analysis rather than one of zeros.
+    #[serde(default = "derived")]
+    pub sensitivities_derived: bool,
+}
+
+/// Equations saved before [`Equations::sensitivities_derived`] existed had them all.
+fn derived() -> bool {
+    true
 }
 
 /// One scenario input written as an expression (`{ expr = "..." }`).
@@ -651,6 +662,11 @@ impl Equations {
         let names: Vec<&str> = mode.outputs.iter().map(|o| o.name.as_str()).collect();
         if names != outputs {
             return Err("its outputs are not those of the first mode".to_owned());
+        }
+        if !self.sensitivities_derived
+            && (!mode.sensitivities.is_empty() || mode.tapes.sensitivity.outputs > 0)
+        {
+            return Err("sensitivities, in equations that say they were not derived".to_owned());
         }
         if let Some(s) = mode
             .sensitivities

@@ -734,3 +734,37 @@ fn io_jacobians_match_finite_differences() {
         );
     }
 }
+
+/// A derivation without sensitivities (what `graphsim simulate` asks for) has the same
+/// equations in every other respect, and its interpreted system refuses a sensitivity
+/// analysis instead of running one of zeros.
+#[test]
+fn a_derivation_without_sensitivities_differs_only_in_them() {
+    let graph = graph("torque_converter");
+    let full = graphsim_symbolic::derive(&graph).unwrap();
+    let options = graphsim_symbolic::Options::default().without_sensitivities();
+    let lean = graphsim_symbolic::derive_with(&graph, options).unwrap();
+    assert!(full.sensitivities_derived && !lean.sensitivities_derived);
+    assert!(full.modes.iter().all(|m| !m.sensitivities.is_empty()));
+    for (f, l) in full.modes.iter().zip(&lean.modes) {
+        assert!(l.sensitivities.is_empty(), "{}", l.name);
+        assert_eq!(l.tapes.sensitivity.outputs, 0, "{}", l.name);
+        let mut without = f.clone();
+        without.sensitivities.clear();
+        without.tapes.sensitivity = l.tapes.sensitivity.clone();
+        assert_eq!(
+            &without, l,
+            "{}: all but the sensitivities the same",
+            l.name
+        );
+    }
+    lean.check_consistency().unwrap();
+    let mut system = graphsim_core::sim::InterpretedSystem::new(lean).unwrap();
+    assert!(graphsim_core::sim::HybridSystem::sensitivities(&mut system).is_none());
+    let mut system = graphsim_core::sim::InterpretedSystem::new(full.clone()).unwrap();
+    assert!(graphsim_core::sim::HybridSystem::sensitivities(&mut system).is_some());
+    // Equations that say they have none but list some do not fit together.
+    let mut contradictory = full;
+    contradictory.sensitivities_derived = false;
+    assert!(contradictory.check_consistency().is_err());
+}

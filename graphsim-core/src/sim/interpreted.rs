@@ -364,7 +364,11 @@ impl HybridSystem for InterpretedSystem {
     }
 
     fn sensitivities(&mut self) -> Option<&mut dyn ParameterSensitivities> {
-        Some(self)
+        if self.equations.sensitivities_derived {
+            Some(self)
+        } else {
+            None
+        }
     }
 
     fn io_jacobians(&mut self) -> Option<&mut dyn InputOutputJacobians> {

@@ -38,6 +38,25 @@ impl Deriver<'_> {
             mass_times_rate[*i] += m * var(self.symbols.derivative[d.states[*j]]);
         }
         let mass_jacobian = sparse_derivatives(&mass_times_rate, &state_symbols, &state_position);
+        let by_parameter = if self.options.without_sensitivities {
+            BTreeMap::new()
+        } else {
+            self.parameter_derivatives(d, &mass_times_rate)
+        };
+        Derivatives {
+            jacobian,
+            mass_jacobian,
+            by_parameter,
+            io: self.options.io_jacobians.then(|| self.io_derivatives(d)),
+        }
+    }
+
+    /// For each parameter the equations read, ∂f/∂p, ∂(M v)/∂p and ∂M/∂p.
+    fn parameter_derivatives(
+        &self,
+        d: &ModeDerivation<'_>,
+        mass_times_rate: &[Atom],
+    ) -> BTreeMap<usize, ParameterDerivatives> {
         let parameter_position = self.parameter_positions();
         let mut by_parameter: BTreeMap<usize, ParameterDerivatives> = BTreeMap::new();
         let mut by_row =
@@ -50,7 +69,7 @@ impl Deriver<'_> {
                 }
             };
         by_row(&d.rhs, |p| &mut p.rhs);
-        by_row(&mass_times_rate, |p| &mut p.mass_times_rate);
+        by_row(mass_times_rate, |p| &mut p.mass_times_rate);
         for (i, j, m) in &d.mass {
             for k in positions_in(m, &parameter_position) {
                 let derivative = m.derivative(self.symbols.parameters[k]);
@@ -63,12 +82,7 @@ impl Deriver<'_> {
                 }
             }
         }
-        Derivatives {
-            jacobian,
-            mass_jacobian,
-            by_parameter,
-            io: self.options.io_jacobians.then(|| self.io_derivatives(d)),
-        }
+        by_parameter
     }
 
     /// ∂f/∂u, then the outputs' derivatives by q, q̇ and u.

@@ -37,7 +37,7 @@ use std::collections::HashMap;
 use symbolica::atom::{Atom, AtomCore, Symbol};
 use symbols::{Symbols, error, special_functions};
 
-/// What the derivation adds to the outputs.
+/// What the derivation adds to the outputs, and what it may leave out.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 #[non_exhaustive]
 pub struct Options {
@@ -47,6 +47,9 @@ pub struct Options {
     ///
     /// [`IoJacobians`]: graphsim_core::equations::IoJacobians
     pub io_jacobians: bool,
+    /// No parameter sensitivities (∂f/∂p, ∂(M v)/∂p): for a run that needs none. At
+    /// 10,000 stages they are about a sixth of the derivation's time.
+    pub without_sensitivities: bool,
 }
 
 impl Options {
@@ -59,6 +62,14 @@ impl Options {
     /// The derivatives through the inputs and of the outputs too.
     pub fn with_io_jacobians(mut self) -> Options {
         self.io_jacobians = true;
+        self
+    }
+
+    /// The parameter sensitivities left out ([`Equations::sensitivities_derived`]).
+    ///
+    /// [`Equations::sensitivities_derived`]: graphsim_core::equations::Equations::sensitivities_derived
+    pub fn without_sensitivities(mut self) -> Options {
+        self.without_sensitivities = true;
         self
     }
 }
@@ -146,6 +157,7 @@ pub fn derive(graph: &Graph, options: Options) -> Result<Equations, Vec<Diagnost
     }
     let model = graph.model();
     Ok(Equations {
+        sensitivities_derived: !options.without_sensitivities,
         scenario_inputs,
         model: model.name.clone(),
         parameters: model
