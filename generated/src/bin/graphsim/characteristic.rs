@@ -110,7 +110,7 @@ pub fn run(args: &CharacteristicArgs) -> anyhow::Result<ExitCode> {
     {
         return Ok(refused.report());
     }
-    let source = match SystemSource::for_graph(&graph, args.interpreted) {
+    let source = match SystemSource::for_graph(&graph, args.interpreted, crate::input::run_only()) {
         Ok(s) => s,
         Err(code) => return Ok(code),
     };

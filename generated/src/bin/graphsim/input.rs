@@ -76,6 +76,12 @@ fn shipped_files(model: &graphsim_core::Model) -> Vec<std::path::PathBuf> {
     files
 }
 
+/// What a command that only runs a model derives: no parameter sensitivities, which
+/// take about a sixth of the derivation at 10,000 stages.
+pub fn run_only() -> graphsim_symbolic::Options {
+    graphsim_symbolic::Options::default().without_sensitivities()
+}
+
 /// Where a command gets its simulator: generated code for a built-in model, else the
 /// equations IR through the interpreter. Shared by threads, each making its own system.
 pub enum SystemSource {
@@ -84,17 +90,19 @@ pub enum SystemSource {
 }
 
 impl SystemSource {
-    /// Derives the equations (symbolica) only for a model that has no generated code,
-    /// or when `interpreted` asks for the IR; a failed derivation is reported.
+    /// Derives the equations (symbolica, with `options`) only for a model that has no
+    /// generated code, or when `interpreted` asks for the IR; a failed derivation is
+    /// reported.
     pub fn for_graph(
         model: &ModelInput,
         interpreted: bool,
+        options: graphsim_symbolic::Options,
     ) -> Result<SystemSource, std::process::ExitCode> {
         let graph = &model.graph;
         if !interpreted && let Some(builtin) = graphsim_generated::builtin_for(graph.model()) {
             return Ok(SystemSource::Generated(builtin));
         }
-        SystemSource::interpreted_with(model, graphsim_symbolic::Options::default())
+        SystemSource::interpreted_with(model, options)
     }
 
     /// The equations IR derived with `options` (symbolica), through the interpreter.

@@ -54,7 +54,13 @@ pub fn run(args: &SensitivityArgs) -> anyhow::Result<ExitCode> {
         source,
         system,
         mut plan,
-    } = match prepare(&graph, &args.scenario, args.interpreted, &args.solver) {
+    } = match prepare(
+        &graph,
+        &args.scenario,
+        args.interpreted,
+        &args.solver,
+        graphsim_symbolic::Options::default(),
+    ) {
         Ok(p) => p,
         Err(code) => return Ok(code),
     };

@@ -121,15 +121,17 @@ pub struct Prepared {
     pub plan: Plan,
 }
 
-/// The system for a checked model and the plan of one of its scenarios, with the
-/// solver flags applied; problems are reported and become the exit code.
+/// The system for a checked model (its equations, where derived, with `options`) and
+/// the plan of one of its scenarios, with the solver flags applied; problems are
+/// reported and become the exit code.
 pub fn prepare(
     graph: &ModelInput,
     scenario: &str,
     interpreted: bool,
     solver: &SolverArgs,
+    options: graphsim_symbolic::Options,
 ) -> Result<Prepared, ExitCode> {
-    let source = SystemSource::for_graph(graph, interpreted)?;
+    let source = SystemSource::for_graph(graph, interpreted, options)?;
     let system = source.make();
     let bad = |message: String| {
         crate::errln!("error: {message}");
@@ -176,7 +178,13 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         source,
         mut system,
         plan,
-    } = match prepare(&graph, &args.scenario, args.interpreted, &args.solver) {
+    } = match prepare(
+        &graph,
+        &args.scenario,
+        args.interpreted,
+        &args.solver,
+        crate::input::run_only(),
+    ) {
         Ok(p) => p,
         Err(code) => return Ok(code),
     };

@@ -153,7 +153,7 @@ fn prepare(args: &SweepArgs, graph: &ModelInput) -> Result<Sweep, ExitCode> {
     };
     let limits = graphsim_core::Limits::current();
     outputs_ok(args).map_err(Refused::report)?;
-    let source = SystemSource::for_graph(graph, args.interpreted)?;
+    let source = SystemSource::for_graph(graph, args.interpreted, crate::input::run_only())?;
     let probe = source.make();
     plan(graph.model(), &args.scenario, probe.as_ref())
         .map_err(|e| e.to_string())
