@@ -55,3 +55,13 @@ pub use system::{
     expect_len, finite_rate, prefix_mut,
 };
 pub use trajectory::{Event, EventKind, Sample, SimError, Trajectory};
+
+/// Asserts that a solve gave `want`, entry by entry, to `tolerance` (the linear solvers'
+/// tests, against a dense LU).
+#[cfg(test)]
+pub(crate) fn assert_solution(got: &[f64], want: &[f64], tolerance: f64) {
+    assert_eq!(got.len(), want.len());
+    for (i, (x, y)) in got.iter().zip(want).enumerate() {
+        assert!((x - y).abs() < tolerance, "x[{i}] = {x} vs {y}");
+    }
+}

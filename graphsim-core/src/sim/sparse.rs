@@ -223,14 +223,7 @@ mod tests {
         for _ in 0..2 {
             let mut x = f.clone();
             assert!(lu.solve(&values, &mut x).is_ok());
-            for i in 0..n {
-                assert!(
-                    (x[i] - expected[i]).abs() < 1e-13,
-                    "x[{i}] = {} vs {}",
-                    x[i],
-                    expected[i]
-                );
-            }
+            crate::sim::assert_solution(&x, expected.as_slice(), 1e-13);
         }
     }
 

@@ -297,71 +297,15 @@ impl<P: Pair> Stepper for ExplicitRk<P> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::rotation::on_rotation;
     use super::*;
-    use crate::sim::{HybridSystem, ModeInfo};
-
-    /// y₁' = y₂, y₂' = −y₁: the exact solution from (1, 0) is (cos t, −sin t).
-    struct Rotation;
-
-    impl HybridSystem for Rotation {
-        fn modes(&self) -> &[ModeInfo] {
-            &[]
-        }
-        fn parameter_names(&self) -> &[String] {
-            &[]
-        }
-        fn parameters(&self) -> &[f64] {
-            &[]
-        }
-        fn set_parameters(&mut self, _values: &[f64]) -> Result<(), SystemError> {
-            Ok(())
-        }
-        fn output_names(&self) -> &[String] {
-            &[]
-        }
-        fn input_names(&self) -> &[String] {
-            &[]
-        }
-        fn rate(
-            &mut self,
-            _mode: usize,
-            _t: f64,
-            q: &[f64],
-            _u: &[f64],
-            qdot: &mut [f64],
-        ) -> Result<(), SystemError> {
-            qdot[0] = q[1];
-            qdot[1] = -q[0];
-            Ok(())
-        }
-        fn outputs(
-            &mut self,
-            _mode: usize,
-            _t: f64,
-            _q: &[f64],
-            _qdot: &[f64],
-            _u: &[f64],
-            _out: &mut [f64],
-        ) -> Result<(), SystemError> {
-            Ok(())
-        }
-    }
 
     /// The largest error of the dense output inside one step of size `h` from (1, 0).
     fn dense_error<P: Pair>(h: f64) -> f64 {
-        let mut system = Rotation;
-        let no_inputs = |_t: f64, _u: &mut [f64]| {};
-        let mut problem = Problem {
-            system: &mut system,
-            inputs: &no_inputs,
-            u: Vec::new(),
-            u_time: f64::NAN,
-            segment_end: f64::INFINITY,
-        };
         let y0 = [1.0, 0.0];
         let mut stepper = ExplicitRk::<P>::new(2);
         stepper.start_rate_mut().copy_from_slice(&[0.0, -1.0]);
-        stepper.step(&mut problem, 0, 0.0, &y0, h).expect("steps");
+        on_rotation(|problem| stepper.step(problem, 0, 0.0, &y0, h)).expect("steps");
         let y1 = stepper.y_new().to_vec();
         let f1 = [y1[1], -y1[0]];
         let ends = StepEnds {

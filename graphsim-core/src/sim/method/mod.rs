@@ -4,6 +4,8 @@
 
 mod explicit;
 mod rosenbrock;
+#[cfg(test)]
+mod rotation;
 mod step_matrix;
 
 use super::{HybridSystem, SystemError};

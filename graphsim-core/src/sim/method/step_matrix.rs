@@ -212,14 +212,7 @@ mod tests {
             w.factor([&m_values, &j_values, &[]], gamma_h).unwrap();
             let mut x = b.clone();
             w.solve(&mut x).unwrap();
-            for i in 0..n {
-                assert!(
-                    (x[i] - expected[i]).abs() < 1e-13,
-                    "x[{i}] = {} vs {}",
-                    x[i],
-                    expected[i]
-                );
-            }
+            crate::sim::assert_solution(&x, expected.as_slice(), 1e-13);
         }
     }
 
