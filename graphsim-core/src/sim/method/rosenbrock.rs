@@ -220,8 +220,7 @@ impl Rosenbrock {
         self.m.resize(self.patterns[0].len(), 0.0);
         self.df.resize(self.patterns[1].len(), 0.0);
         self.dmv.resize(self.patterns[2].len(), 0.0);
-        let [mass, jacobian, mass_jacobian] = &self.patterns;
-        self.w = Some(StepMatrix::new(n, [mass, jacobian, mass_jacobian])?);
+        self.w = Some(StepMatrix::new(n, self.patterns.each_ref())?);
         self.patterns_of = Some(mode);
         Ok(())
     }
@@ -252,6 +251,14 @@ impl Rosenbrock {
         )?;
         let w = self.w.as_mut().ok_or(SystemError::SingularMass)?;
         w.factor([&self.m, &self.df, &self.dmv], self.method.gamma * h)
+    }
+}
+
+/// `out` = `base` + Σⱼ `weights`ⱼ uⱼ, entry by entry (the sum taken first, in stage order).
+fn combination(out: &mut [f64], base: Option<&[f64]>, weights: &[f64], u: &[Vec<f64>]) {
+    for (k, value) in out.iter_mut().enumerate() {
+        let sum: f64 = weights.iter().zip(u).map(|(w, uj)| w * uj[k]).sum();
+        *value = base.map_or(sum, |base| base[k] + sum);
     }
 }
 
@@ -318,12 +325,7 @@ impl Stepper for Rosenbrock {
             if i == 0 {
                 self.product.copy_from_slice(&self.f);
             } else {
-                for k in 0..n {
-                    self.stage[k] = y[k]
-                        + (0..i)
-                            .map(|j| self.method.a[i][j] * self.u[j][k])
-                            .sum::<f64>();
-                }
+                combination(&mut self.stage, Some(y), &self.method.a[i][..i], &self.u);
                 let time = t + self.method.times[i] * h;
                 problem.rate(mode, time, &self.stage, &mut self.rate)?;
                 self.patterns[0].times(&self.m, &self.rate, &mut self.product);
@@ -333,11 +335,7 @@ impl Stepper for Rosenbrock {
             }
             // Plus M₀ Σⱼ γcᵢⱼ uⱼ.
             if i > 0 {
-                for k in 0..n {
-                    self.stage[k] = (0..i)
-                        .map(|j| self.method.gamma_c[i][j] * self.u[j][k])
-                        .sum::<f64>();
-                }
+                combination(&mut self.stage, None, &self.method.gamma_c[i][..i], &self.u);
                 self.patterns[0].times(&self.m, &self.stage, &mut self.product);
                 for k in 0..n {
                     self.rate[k] += self.product[k];
@@ -347,15 +345,8 @@ impl Stepper for Rosenbrock {
             w.solve(&mut self.rate)?;
             self.u[i].copy_from_slice(&self.rate);
         }
-        for k in 0..n {
-            let (mut change, mut error) = (0.0, 0.0);
-            for i in 0..stages {
-                change += self.method.m[i] * self.u[i][k];
-                error += self.method.error[i] * self.u[i][k];
-            }
-            self.y_new[k] = y[k] + change;
-            self.error[k] = error;
-        }
+        combination(&mut self.y_new, Some(y), &self.method.m[..stages], &self.u);
+        combination(&mut self.error, None, &self.method.error[..stages], &self.u);
         Ok(())
     }
 
