@@ -1,12 +1,13 @@
 //! The torque converter, side by side in one run: the generated right-hand side against
-//! the spec's equations written by hand and against the interpreted IR; the whole
-//! paper-forward simulation, generated against interpreted; derivation plus code
-//! generation. After criterion's own report it prints the ratios of the medians.
+//! the spec's equations written by hand and against the IR run by the interpreter and as
+//! machine code compiled at run time; the whole paper-forward simulation, generated
+//! against both; derivation plus code generation, and the run-time compilation of the
+//! tapes. After criterion's own report it prints the ratios of the medians.
 //!
 //! `cargo fetch && unshare -n -- cargo bench -p graphsim-generated --bench torque_converter --offline`
 
 use criterion::{BenchmarkId, Criterion};
-use graphsim_core::sim::{HybridSystem, InterpretedSystem, plan, simulate};
+use graphsim_core::sim::{Execution, HybridSystem, InterpretedSystem, plan, simulate};
 use graphsim_generated::{builtin_model, parse_builtin, torque_converter};
 use std::hint::black_box;
 
@@ -18,12 +19,25 @@ use support::median;
 mod hand_written;
 use hand_written::HandWritten;
 
-fn interpreted() -> InterpretedSystem {
+fn equations() -> graphsim_core::equations::Equations {
     let builtin = builtin_model("torque_converter").expect("shipped");
     let model = parse_builtin(builtin).model.expect("reads");
     let graph = graphsim_core::check(&model).graph.expect("checks");
-    InterpretedSystem::new(graphsim_symbolic::derive(&graph).expect("derives"))
+    graphsim_symbolic::derive(&graph).expect("derives")
+}
+
+/// The IR run by the register interpreter alone.
+fn interpreted() -> InterpretedSystem {
+    InterpretedSystem::new(equations())
         .expect("consistent equations")
+        .with_execution(Execution::Interpreted)
+}
+
+/// The IR compiled to machine code, every tape compiled before anything is timed.
+fn compiled() -> InterpretedSystem {
+    let system = InterpretedSystem::new(equations()).expect("consistent equations");
+    system.compile().expect("compiles on this machine");
+    system
 }
 
 const Q: [f64; 4] = [688.5, 512.9, 35.0, 0.0797];
@@ -33,6 +47,7 @@ fn right_hand_side(c: &mut Criterion) {
     let mut generated = torque_converter::Simulator::default();
     let hand = HandWritten::new(generated.params());
     let mut interpreted = interpreted();
+    let mut compiled = compiled();
     let mode = generated
         .find_mode(&[
             ("22".to_owned(), "free".to_owned()),
@@ -40,10 +55,12 @@ fn right_hand_side(c: &mut Criterion) {
         ])
         .expect("the free-stator forward mode");
     // The three compute the same q̇ before any of them is timed.
-    let (mut a, mut b, mut d) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+    let (mut a, mut b, mut d, mut e) = ([0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4]);
     assert!(generated.rate(mode, 0.0, &Q, &U, &mut a).is_ok());
     assert!(hand.rate(&Q, &U, &mut b));
     assert!(interpreted.rate(mode, 0.0, &Q, &U, &mut d).is_ok());
+    assert!(compiled.rate(mode, 0.0, &Q, &U, &mut e).is_ok());
+    assert_eq!(d.map(f64::to_bits), e.map(f64::to_bits), "the same bits");
     for k in 0..4 {
         assert!(
             (a[k] - b[k]).abs() <= 1e-9 * a[k].abs().max(1.0),
@@ -69,13 +86,18 @@ fn right_hand_side(c: &mut Criterion) {
             black_box(out)
         })
     });
-    group.bench_function("interpreted", |bench| {
-        let mut out = [0.0; 4];
-        bench.iter(|| {
-            let _ = interpreted.rate(mode, 0.0, black_box(&Q), black_box(&U), &mut out);
-            black_box(out)
-        })
-    });
+    for (name, system) in [
+        ("interpreted", &mut interpreted),
+        ("compiled", &mut compiled),
+    ] {
+        group.bench_function(name, |bench| {
+            let mut out = [0.0; 4];
+            bench.iter(|| {
+                let _ = system.rate(mode, 0.0, black_box(&Q), black_box(&U), &mut out);
+                black_box(out)
+            })
+        });
+    }
     group.finish();
 }
 
@@ -83,16 +105,17 @@ fn paper_forward(c: &mut Criterion) {
     let model = parse_builtin(builtin_model("torque_converter").expect("shipped"))
         .model
         .expect("reads");
-    let interpreted = interpreted();
+    let (interpreted, compiled) = (interpreted(), compiled());
     for rtol in [1e-5, 1e-8] {
         let mut group = c.benchmark_group(format!("paper_forward_rtol_{rtol:e}"));
         group.sample_size(20);
-        let systems: [(&str, Box<dyn HybridSystem>); 2] = [
+        let systems: [(&str, Box<dyn HybridSystem>); 3] = [
             (
                 "generated",
                 Box::new(torque_converter::Simulator::default()),
             ),
             ("interpreted", Box::new(interpreted.clone())),
+            ("compiled", Box::new(compiled.clone())),
         ];
         for (name, mut system) in systems {
             let mut plan = plan(&model, "paper-forward", system.as_ref()).expect("plans");
@@ -275,6 +298,16 @@ fn derivation(c: &mut Criterion) {
                 .expect("generates")
         })
     });
+    // Compiling every tape of all four modes (dynamics, outputs, Jacobians, parameter
+    // sensitivities), what a model file pays at most before it runs compiled.
+    let equations = graphsim_symbolic::derive(&graph).expect("derives");
+    group.bench_function("compile_tapes", |bench| {
+        bench.iter(|| {
+            let system = InterpretedSystem::new(equations.clone()).expect("consistent");
+            system.compile().expect("compiles");
+            system
+        })
+    });
     group.finish();
 }
 
@@ -283,8 +316,12 @@ fn report_ratios() {
     let pairs = [
         ("rate", "generated", "hand_written"),
         ("rate", "interpreted", "generated"),
+        ("rate", "compiled", "generated"),
+        ("rate", "interpreted", "compiled"),
         ("paper_forward_rtol_1e-5", "interpreted", "generated"),
+        ("paper_forward_rtol_1e-5", "compiled", "generated"),
         ("paper_forward_rtol_1e-8", "interpreted", "generated"),
+        ("paper_forward_rtol_1e-8", "compiled", "generated"),
     ];
     for (group, slow, fast) in pairs {
         if let (Some(a), Some(b)) = (median(group, slow), median(group, fast)) {
@@ -308,8 +345,16 @@ fn report_ratios() {
             outputs / 1e3
         );
     }
-    if let Some(d) = median("derive_and_generate", "torque_converter") {
-        println!("  derive_and_generate: torque_converter {:.1} ms", d / 1e6);
+    if let (Some(d), Some(c)) = (
+        median("derive_and_generate", "torque_converter"),
+        median("derive_and_generate", "compile_tapes"),
+    ) {
+        println!(
+            "  derive_and_generate: torque_converter {:.1} ms; compiling its tapes {:.2} ms = {:.3} of it",
+            d / 1e6,
+            c / 1e6,
+            c / d
+        );
     }
 }
 

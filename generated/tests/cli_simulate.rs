@@ -153,6 +153,61 @@ fn the_interpreted_path_and_the_method_flags_work() {
     );
 }
 
+/// `GRAPHSIM_EXECUTION` picks how the interpreted path runs its tapes: the register
+/// interpreter or machine code (compiled once a tape has run 5000 times, which these
+/// three runs at a tight tolerance pass); the CSVs are the same bytes. Any other value is
+/// refused before the derivation.
+#[test]
+fn the_execution_variable_picks_the_interpreter_or_compiled_code() {
+    let dir = scratch("execution");
+    let simulate = |execution: &str| {
+        let csv = dir.join(format!("{execution}.csv"));
+        let out = common::graphsim()
+            .env("GRAPHSIM_EXECUTION", execution)
+            .args([
+                "simulate",
+                "rotational_msd",
+                "--scenario",
+                "step",
+                "--interpreted",
+            ])
+            .args([
+                "--rtol", "1e-12", "--atol", "1e-14", "--repeat", "3", "--out",
+            ])
+            .arg(&csv)
+            .output()
+            .expect("graphsim runs");
+        (out, csv)
+    };
+    let (interpreted, a) = simulate("interpreted");
+    let (compiled, b) = simulate("compiled");
+    for out in [&interpreted, &compiled] {
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let summary = String::from_utf8_lossy(&compiled.stdout);
+    let evaluations: u64 = summary
+        .split(" rate evaluations")
+        .next()
+        .and_then(|s| s.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no count of rate evaluations in {summary}"));
+    assert!(evaluations * 3 > 5000, "{evaluations} per run");
+    assert_eq!(std::fs::read(a).unwrap(), std::fs::read(b).unwrap());
+    let (refused, _) = simulate("jit");
+    assert_eq!(refused.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        stderr.contains(
+            "GRAPHSIM_EXECUTION is \"jit\": it may be `compiled` (the default) or `interpreted`"
+        ),
+        "{stderr}"
+    );
+}
+
 #[test]
 fn bad_flags_and_scenarios_are_clear_errors() {
     for (args, wanted) in [

@@ -58,7 +58,7 @@ fn families() -> Vec<&'static str> {
 /// The largest size criterion samples the symbolic stages at.
 const SAMPLED: usize = 1000;
 /// The symbolic and compiled stages, in the order of the report.
-const STAGES: [&str; 10] = [
+const STAGES: [&str; 12] = [
     "tree",
     "matrices",
     "check",
@@ -68,6 +68,8 @@ const STAGES: [&str; 10] = [
     "compile",
     "rhs",
     "interpreted rhs",
+    "tape compile",
+    "compiled rhs",
     "simulate",
 ];
 
@@ -272,24 +274,43 @@ fn per_call(mut f: impl FnMut()) -> f64 {
     times[times.len() / 2]
 }
 
-/// The interpreted right-hand side (`rate` in mode 0 of the IR, the model file's path
-/// without rustc) at the probe's state and inputs.
+/// The model file's path without rustc, at the probe's state and inputs: the right-hand
+/// side (`rate` in mode 0 of the IR) by the register interpreter and as machine code
+/// compiled at run time, and that compilation (every tape of the model, once).
 fn interpreted(figures: &mut Figures) {
-    use graphsim_core::sim::{HybridSystem, InterpretedSystem};
+    use graphsim_core::sim::{Execution, HybridSystem, InterpretedSystem};
     for name in families() {
         for n in sizes() {
             let graph = graph_of(name, n);
             let equations = graphsim_symbolic::derive(&graph).expect("derives");
-            let mut system = InterpretedSystem::new(equations).expect("consistent");
+            let system = InterpretedSystem::new(equations).expect("consistent");
+            let started = Instant::now();
+            system.compile().expect("compiles on this machine");
+            record(
+                figures,
+                "tape compile",
+                name,
+                n,
+                started.elapsed().as_secs_f64(),
+            );
             let states = system.modes()[0].states.len();
             let q: Vec<f64> = (0..states).map(|i| 0.5 + 0.25 * (i as f64).sin()).collect();
             let u = vec![1.0; system.input_names().len()];
-            let mut rate = vec![0.0; states];
-            let seconds = per_call(|| {
-                let _ = system.rate(0, 0.0, black_box(&q), &u, &mut rate);
-                black_box(&rate);
-            });
-            record(figures, "interpreted rhs", name, n, seconds);
+            let runs = [
+                (
+                    "interpreted rhs",
+                    system.clone().with_execution(Execution::Interpreted),
+                ),
+                ("compiled rhs", system),
+            ];
+            for (stage, mut system) in runs {
+                let mut rate = vec![0.0; states];
+                let seconds = per_call(|| {
+                    let _ = system.rate(0, 0.0, black_box(&q), &u, &mut rate);
+                    black_box(&rate);
+                });
+                record(figures, stage, name, n, seconds);
+            }
         }
     }
 }
@@ -479,22 +500,24 @@ fn report(mut figures: Figures) {
             println!("| {stage} | {name} | {} | {exponent} |", cells.join(" | "));
         }
     }
-    println!("\ninterpreted / generated right-hand side, per N (markdown):\n");
-    println!("| family | N = 10 | 100 | 1000 | 10,000 |");
-    println!("|---|---|---|---|---|");
-    for name in families() {
-        let key = |stage: &str| figures.get(&(stage.to_owned(), name.to_owned()));
-        let (Some(interpreted), Some(generated)) = (key("interpreted rhs"), key("rhs")) else {
-            continue;
-        };
-        let cells: Vec<String> = ALL_SIZES
-            .iter()
-            .map(|n| match (interpreted.get(n), generated.get(n)) {
-                (Some(i), Some(g)) => format!("{:.1}", i / g),
-                _ => "—".to_owned(),
-            })
-            .collect();
-        println!("| {name} | {} |", cells.join(" | "));
+    println!("\nright-hand side against the generated one, per N (markdown):\n");
+    println!("| path | family | N = 10 | 100 | 1000 | 10,000 |");
+    println!("|---|---|---|---|---|---|");
+    for path in ["interpreted rhs", "compiled rhs"] {
+        for name in families() {
+            let key = |stage: &str| figures.get(&(stage.to_owned(), name.to_owned()));
+            let (Some(slower), Some(generated)) = (key(path), key("rhs")) else {
+                continue;
+            };
+            let cells: Vec<String> = ALL_SIZES
+                .iter()
+                .map(|n| match (slower.get(n), generated.get(n)) {
+                    (Some(i), Some(g)) => format!("{:.1}", i / g),
+                    _ => "—".to_owned(),
+                })
+                .collect();
+            println!("| {path} / rhs | {name} | {} |", cells.join(" | "));
+        }
     }
 }
 

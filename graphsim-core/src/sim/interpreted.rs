@@ -1,6 +1,8 @@
 //! The interpreted path: any model's equations IR, run through its tapes.
 
 use super::registers::RegisterTape;
+#[cfg(feature = "jit")]
+use super::registers::compiled::{CompileError, CompiledTape};
 use super::{
     GuardInfo, HybridSystem, ImplicitSystem, InputOutputJacobians, ModeInfo,
     ParameterSensitivities, Pattern, SparseLu, SystemError, TimeFunction, expect_len,
@@ -37,6 +39,22 @@ impl Which {
     }
 }
 
+/// How an [`InterpretedSystem`] runs its tapes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Execution {
+    /// Compiled to machine code (Cranelift; graphsim-core's `jit` feature, which the
+    /// `graphsim` tool and the Python package turn on), with the same results to the bit
+    /// as the interpreter. A tape is compiled on a thread of its own once it has run
+    /// 5000 times (by this system and its clones together), the interpreter running it
+    /// until the code is ready; [`InterpretedSystem::compile`] compiles them all at once
+    /// instead. Without the feature, or on a processor Cranelift does not know, the
+    /// interpreter runs throughout.
+    #[default]
+    Compiled,
+    /// The register interpreter alone: the reference the compiled code is checked against.
+    Interpreted,
+}
+
 /// A tape in the interpreter's form with its register file.
 #[derive(Debug, Clone)]
 struct Program {
@@ -44,6 +62,101 @@ struct Program {
     registers: Vec<f64>,
     /// Whether the registers hold what depends on the parameters in use.
     prepared: bool,
+    /// The tape as machine code, compiled on a thread of its own once the tape has run
+    /// often enough, and shared by the system's clones (their register files are laid
+    /// out alike).
+    #[cfg(feature = "jit")]
+    machine_code: std::sync::Arc<MachineCode>,
+}
+
+/// A tape's machine code, once compiled, and how many times the tape has run before.
+#[cfg(feature = "jit")]
+#[derive(Debug, Default)]
+struct MachineCode {
+    code: std::sync::OnceLock<Result<CompiledTape, CompileError>>,
+    calls: std::sync::atomic::AtomicU64,
+}
+
+/// The interpreted runs of a tape after which it is compiled. Compiling a tape takes
+/// about as long as interpreting it 5,000 (the 1000-stage ladder) to 20,000 times (the
+/// torque converter; `compile_tapes` and `rate` in BENCHMARKS.md): compiling once a
+/// tape has spent about that long interpreted bounds the cost of a wrong guess at the
+/// run's length to the compilation itself, and a run shorter than that (a stiff run of
+/// a few hundred steps) never pays it.
+#[cfg(feature = "jit")]
+const CALLS_BEFORE_COMPILING: u64 = 5000;
+
+#[cfg(feature = "jit")]
+impl MachineCode {
+    /// The code, compiled here unless another thread has it or is making it (then this
+    /// waits for it).
+    fn wait(&self, tape: &RegisterTape, registers: usize) -> Result<&CompiledTape, &CompileError> {
+        self.code
+            .get_or_init(|| CompiledTape::new(tape, registers))
+            .as_ref()
+    }
+
+    /// Counts an interpreted run of `tape`; at the [`CALLS_BEFORE_COMPILING`]th, compiles
+    /// it on a thread of its own. The interpreter runs the calls until the code is there,
+    /// so no call waits for it, and the run switches to the code (the same bits) as soon
+    /// as it is ready.
+    fn count(self: &std::sync::Arc<Self>, tape: &RegisterTape, registers: usize) {
+        use std::sync::atomic::Ordering;
+        if self.calls.fetch_add(1, Ordering::Relaxed) + 1 != CALLS_BEFORE_COMPILING {
+            return;
+        }
+        let (code, tape_copy) = (std::sync::Arc::clone(self), tape.clone());
+        let spawned = std::thread::Builder::new()
+            .name("graphsim-jit".to_owned())
+            .spawn(move || {
+                let _ = code.wait(&tape_copy, registers);
+            });
+        if spawned.is_err() {
+            // No thread to be had: compile here, this once.
+            let _ = self.wait(tape, registers);
+        }
+    }
+}
+
+impl Program {
+    fn new(tape: RegisterTape, registers: Vec<f64>) -> Program {
+        Program {
+            tape,
+            registers,
+            prepared: false,
+            #[cfg(feature = "jit")]
+            machine_code: Default::default(),
+        }
+    }
+
+    /// The tape compiled (now, unless it already is), or why it could not be.
+    #[cfg(feature = "jit")]
+    fn machine_code(&self) -> Result<&CompiledTape, &CompileError> {
+        self.machine_code.wait(&self.tape, self.registers.len())
+    }
+
+    /// Runs the tape over its registers, whose inputs are set.
+    fn evaluate(&mut self, execution: Execution) {
+        if !self.prepared {
+            self.tape.prepare(&mut self.registers);
+            self.prepared = true;
+        }
+        #[cfg(feature = "jit")]
+        if execution == Execution::Compiled {
+            match self.machine_code.code.get() {
+                Some(Ok(code)) => {
+                    if code.evaluate(&mut self.registers).is_ok() {
+                        return;
+                    }
+                }
+                Some(Err(_)) => {}
+                None => self.machine_code.count(&self.tape, self.registers.len()),
+            }
+        }
+        #[cfg(not(feature = "jit"))]
+        let _ = execution;
+        self.tape.evaluate(&mut self.registers);
+    }
 }
 
 /// Runs the equations IR directly, without generated code: for models just written.
@@ -71,6 +184,7 @@ pub struct InterpretedSystem {
 struct Programs {
     parameters: Vec<f64>,
     layouts: Vec<Layout>,
+    execution: Execution,
     /// Per mode, its tapes in [`Which::ALL`] order.
     by_mode: Vec<Vec<Option<Program>>>,
 }
@@ -105,11 +219,7 @@ impl Programs {
         let inputs = program.tape.inputs(&mut program.registers);
         expect_len("the tape's inputs", inputs.len(), layout.len())?;
         layout.fill(t, q, qdot, u, &self.parameters, inputs);
-        if !program.prepared {
-            program.tape.prepare(&mut program.registers);
-            program.prepared = true;
-        }
-        program.tape.evaluate(&mut program.registers);
+        program.evaluate(self.execution);
         Ok(program.tape.outputs(&program.registers))
     }
 
@@ -190,11 +300,7 @@ impl InterpretedSystem {
                                     mode.name
                                 ))
                             })?;
-                        Ok(Some(Program {
-                            tape,
-                            registers,
-                            prepared: false,
-                        }))
+                        Ok(Some(Program::new(tape, registers)))
                     })
                     .collect::<Result<Vec<_>, InconsistentEquations>>()
             })
@@ -202,6 +308,7 @@ impl InterpretedSystem {
         let programs = Programs {
             parameters,
             layouts: equations.modes.iter().map(|m| m.layout).collect(),
+            execution: Execution::default(),
             by_mode,
         };
         Ok(InterpretedSystem {
@@ -221,6 +328,27 @@ impl InterpretedSystem {
     fn parameters_changed(&mut self) {
         self.mass_factored.fill(false);
         self.programs.parameters_changed();
+    }
+
+    /// Runs the tapes as `execution` says from now on.
+    pub fn with_execution(mut self, execution: Execution) -> InterpretedSystem {
+        self.programs.execution = execution;
+        self
+    }
+
+    pub fn execution(&self) -> Execution {
+        self.programs.execution
+    }
+
+    /// Compiles every tape of every mode now rather than in the background once it has run
+    /// often (to measure the compilation, or to pay it before a long or timed loop),
+    /// waiting for any compilation under way; the first failure, if any.
+    #[cfg(feature = "jit")]
+    pub fn compile(&self) -> Result<(), CompileError> {
+        for program in self.programs.by_mode.iter().flatten().flatten() {
+            program.machine_code().map_err(Clone::clone)?;
+        }
+        Ok(())
     }
 
     pub fn equations(&self) -> &Equations {

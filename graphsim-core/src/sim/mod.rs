@@ -30,12 +30,14 @@ mod system;
 mod trajectory;
 
 pub use integrator::{RunSetup, Settings, StopRule, TableSpan, simulate};
-pub use interpreted::{InterpretedSystem, UnknownParameter};
+pub use interpreted::{Execution, InterpretedSystem, UnknownParameter};
 pub use linear::{
     Eigenvalue, IoBlocks, Jacobians, LinearError, LinearModel, jacobians, linearize, named_outputs,
 };
 pub use method::Method;
 pub use plan::{InputPlan, Plan, PlanError, find_scenario, plan};
+#[cfg(feature = "jit")]
+pub use registers::compiled::CompileError;
 pub use run::{
     InputOverride, NameKind, Overrides, Run, RunError, RunEvent, RunParts, RunStats, Simulation,
     embedded_model,

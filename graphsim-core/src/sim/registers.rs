@@ -14,6 +14,9 @@
 
 use crate::equations::{Function, Op, Slot, Tape, powi};
 
+#[cfg(feature = "jit")]
+pub mod compiled;
+
 /// One operation, its operands as register indices.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Step {
@@ -275,14 +278,14 @@ mod tests {
     use super::RegisterTape;
     use crate::equations::{Function, Instruction, Op, Slot, Tape};
 
+    /// The register program against the tape's own evaluation, bit for bit, with each
+    /// choice of fixed inputs.
     /// Every kind of operation, outputs used as scratch before their final value, a
-    /// temporary of the parameters alone overwritten and read again, against the tape's
-    /// own evaluation, bit for bit, with each choice of fixed inputs.
-    #[test]
-    fn gives_the_tapes_own_bits() {
+    /// temporary of the parameters alone overwritten and read again.
+    fn every_kind_of_operation() -> Tape {
         use Slot::{Constant as C, Input as I, Output as O, Temp as T};
         let instruction = |target, op| Instruction { target, op };
-        let tape = Tape {
+        Tape {
             inputs: 3,
             outputs: 3,
             temps: 3,
@@ -303,7 +306,12 @@ mod tests {
                 instruction(T(0), Op::Powi(T(0), -3)),
                 instruction(O(0), Op::Mul(vec![O(0), T(0)])),
             ],
-        };
+        }
+    }
+
+    #[test]
+    fn gives_the_tapes_own_bits() {
+        let tape = every_kind_of_operation();
         for fixed in [0..0, 2..3, 0..3] {
             let (registers, mut file) = RegisterTape::new(&tape, fixed.clone()).expect("small");
             for inputs in [[0.3, 1.7, -0.2], [-1.0, 0.5, 4.0], [2.0, 0.0, 1e-3]] {
@@ -333,6 +341,104 @@ mod tests {
                     "the first two, T(0) = T(2) + C(0) and its power"
                 ),
                 _ => assert_eq!(hoisted, tape.instructions.len()),
+            }
+        }
+    }
+
+    /// A long tape of every operation (every function, whole powers of both signs,
+    /// sums and products of up to five), each reading values written anywhere before
+    /// it, so that values cross the boundaries between the compiled functions.
+    #[cfg(feature = "jit")]
+    fn long_tape(instructions: usize) -> Tape {
+        use Slot::{Constant as C, Input as I, Output as O, Temp as T};
+        let functions = super::compiled::FUNCTIONS;
+        let (temps, outputs) = (40, 7);
+        let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut below = move |bound: usize| {
+            seed = seed
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (seed >> 33) as usize % bound
+        };
+        // Kept in [0.5, 2.5] after every operation (cos, then 1.5 added), so none
+        // overflows or leaves its domain; the inputs too.
+        let squashed = |target: Slot| {
+            [
+                Instruction {
+                    target,
+                    op: Op::Call(crate::equations::Function::Cos, target),
+                },
+                Instruction {
+                    target,
+                    op: Op::Add(vec![target, C(2)]),
+                },
+            ]
+        };
+        let mut code = Vec::new();
+        for i in 0..3 {
+            code.push(Instruction {
+                target: T(i),
+                op: Op::Copy(I(i)),
+            });
+            code.extend(squashed(T(i)));
+        }
+        let mut written = vec![T(0), T(1), T(2), C(0), C(1)];
+        for k in 0..instructions {
+            let mut picks = |count: usize| -> Vec<Slot> {
+                (0..count).map(|_| written[below(written.len())]).collect()
+            };
+            let op = match k % 7 {
+                0 | 1 => Op::Add(picks(2 + k % 4)),
+                2 | 3 => Op::Mul(picks(2 + k % 4)),
+                4 => Op::Call(functions[k / 7 % functions.len()], picks(1)[0]),
+                5 => Op::Powi(picks(1)[0], (k / 7 % 7) as i64 - 3),
+                _ => Op::Powf(picks(1)[0], C(1)),
+            };
+            let target = if k % 5 == 0 {
+                O(below(outputs))
+            } else {
+                T(below(temps))
+            };
+            code.push(Instruction { target, op });
+            code.extend(squashed(target));
+            written.push(target);
+        }
+        Tape {
+            inputs: 3,
+            outputs,
+            temps,
+            constants: vec![0.25, 0.75, 1.5],
+            instructions: code,
+        }
+    }
+
+    /// The compiled code against the register interpreter, bit for bit: the small tape
+    /// of every kind of operation, and a long one over many compiled functions, with each
+    /// choice of fixed inputs; a register file of another length is refused.
+    #[cfg(feature = "jit")]
+    #[test]
+    fn compiled_code_gives_the_interpreters_bits() {
+        use super::compiled::CompiledTape;
+        for tape in [every_kind_of_operation(), long_tape(3000)] {
+            for fixed in [0..0, 2..3, 0..3] {
+                let (program, mut interpreted) =
+                    RegisterTape::new(&tape, fixed.clone()).expect("small");
+                let code = CompiledTape::new(&program, interpreted.len()).expect("compiles");
+                let mut compiled = interpreted.clone();
+                for inputs in [[0.3, 1.7, -0.2], [-1.0, 0.5, 4.0], [2.0, 0.0, 1e-3]] {
+                    for file in [&mut interpreted, &mut compiled] {
+                        program.inputs(file).copy_from_slice(&inputs);
+                        program.prepare(file);
+                    }
+                    program.evaluate(&mut interpreted);
+                    code.evaluate(&mut compiled).expect("its own register file");
+                    let (want, got) = (program.outputs(&interpreted), program.outputs(&compiled));
+                    assert!(want.iter().all(|x| x.is_finite()), "{want:?}");
+                    let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(got), bits(want), "{fixed:?} {inputs:?}");
+                }
+                let mut short = vec![0.0; compiled.len() - 1];
+                assert!(code.evaluate(&mut short).is_err());
             }
         }
     }

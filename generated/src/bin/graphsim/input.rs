@@ -82,6 +82,26 @@ pub fn run_only() -> graphsim_symbolic::Options {
     graphsim_symbolic::Options::default().without_sensitivities()
 }
 
+/// How the interpreted path runs its tapes: `GRAPHSIM_EXECUTION=interpreted` keeps the
+/// register interpreter (the reference) instead of machine code compiled at run time.
+fn execution_from_environment()
+-> Result<graphsim_core::sim::Execution, Vec<graphsim_core::Diagnostic>> {
+    use graphsim_core::sim::Execution;
+    let Some(value) = std::env::var_os("GRAPHSIM_EXECUTION") else {
+        return Ok(Execution::Compiled);
+    };
+    match value.to_str() {
+        Some("compiled") => Ok(Execution::Compiled),
+        Some("interpreted") => Ok(Execution::Interpreted),
+        _ => Err(vec![graphsim_core::Diagnostic::error(
+            "environment",
+            format!(
+                "GRAPHSIM_EXECUTION is {value:?}: it may be `compiled` (the default) or `interpreted`"
+            ),
+        )]),
+    }
+}
+
 /// Where a command gets its simulator: generated code for a built-in model, else the
 /// equations IR through the interpreter. Shared by threads, each making its own system.
 pub enum SystemSource {
@@ -110,11 +130,14 @@ impl SystemSource {
         model: &ModelInput,
         options: graphsim_symbolic::Options,
     ) -> Result<SystemSource, std::process::ExitCode> {
+        // Before the derivation, which may take minutes.
+        let execution = execution_from_environment().map_err(|d| model.refuse(&d))?;
         crate::symbolica_notice();
         let derived = graphsim_symbolic::derive_with(&model.graph, options);
         graphsim_symbolic::release();
         let system = derived.map_err(|e| e.diagnostics()).and_then(|equations| {
             graphsim_core::sim::InterpretedSystem::new(equations)
+                .map(|system| system.with_execution(execution))
                 .map_err(|e| vec![graphsim_core::Diagnostic::error("internal", e.to_string())])
         });
         match system {
