@@ -11,13 +11,16 @@ pub(super) struct StepControl {
     alpha: f64,
     /// Exponent of the last accepted step's error.
     beta: f64,
-    /// The last accepted step's error raised to β (a step's error is floored at 1e-4, so
-    /// that one very accurate step does not license a huge next one).
+    /// β times the logarithm of the last accepted step's error (floored at 1e-4, so that
+    /// one very accurate step does not license a huge next one): the law's two powers
+    /// as one `exp` of a difference of logarithms, one `ln` and one `exp` a step.
     previous: f64,
     /// The step before was rejected: do not grow on the first accepted one after it.
     after_rejection: bool,
 }
 
+/// The smallest error the law takes from an accepted step.
+const ERROR_FLOOR: f64 = 1e-4;
 /// Safety factor on the predicted optimum.
 const SAFETY: f64 = 0.9;
 /// The most a step may shrink or grow at once.
@@ -35,7 +38,7 @@ impl StepControl {
         StepControl {
             alpha: exponent - 0.75 * beta,
             beta,
-            previous: 1e-4f64.powf(beta),
+            previous: beta * ERROR_FLOOR.ln(),
             after_rejection: false,
         }
     }
@@ -43,13 +46,16 @@ impl StepControl {
     /// The size after a step of size `h` with error `err` (RMS of error over tolerance):
     /// accepted when `err` ≤ 1.
     pub(super) fn next(&mut self, h: f64, err: f64) -> f64 {
-        let own = if err > 0.0 { err.powf(self.alpha) } else { 0.0 };
+        // ln 0 = −∞, whose exp is 0: an exact step grows by the limit.
+        let log_err = err.ln();
         if err > 1.0 {
             self.after_rejection = true;
+            let own = (self.alpha * log_err).exp();
             return h / (own / SAFETY).min(1.0 / SHRINK_LIMIT);
         }
-        let shrink = (own / self.previous / SAFETY).clamp(1.0 / GROWTH_LIMIT, 1.0 / SHRINK_LIMIT);
-        self.previous = err.max(1e-4).powf(self.beta);
+        let ratio = (self.alpha * log_err - self.previous).exp();
+        let shrink = (ratio / SAFETY).clamp(1.0 / GROWTH_LIMIT, 1.0 / SHRINK_LIMIT);
+        self.previous = self.beta * log_err.max(ERROR_FLOOR.ln());
         let grown = h / shrink;
         if std::mem::take(&mut self.after_rejection) {
             grown.min(h)

@@ -61,8 +61,10 @@ impl Integrator<'_, '_> {
         if !self.grid.is_on() {
             return Ok(());
         }
-        let mut grid_out = vec![0.0; self.out.len()];
+        // Most steps hold no grid point: nothing is allocated for them.
+        let mut grid_out = Vec::new();
         while let Some(g) = self.grid.next_until(until) {
+            grid_out.resize(self.out.len(), 0.0);
             self.dense_state(h, (g - t) / h);
             let problem = &mut self.problem;
             let rated = if self.modes[mode].outputs_read_rate {
