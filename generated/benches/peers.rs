@@ -121,10 +121,12 @@ impl HybridSystem for HandSystem {
 }
 
 /// graphsim's Dopri5: the states at the output times (its grid, from the method's own
-/// dense output).
+/// dense output), and nothing at the steps between, as `ode_solvers` keeps.
 fn graphsim_run(system: &mut HandSystem) -> (Vec<[f64; 4]>, [u64; 3]) {
     let constant = |_t: f64, u: &mut [f64]| u.copy_from_slice(&U);
-    let settings = Settings::new(Method::Dopri5, RTOL, ATOL).with_output_step(OUTPUT_STEP);
+    let settings = Settings::new(Method::Dopri5, RTOL, ATOL)
+        .with_output_step(OUTPUT_STEP)
+        .without_step_samples();
     let setup = RunSetup::new(0.0, T_END, 0, Q0.to_vec(), &constant).with_settings(settings);
     let run = simulate(system, &setup).expect("runs");
     let states = run

@@ -114,6 +114,11 @@ pub struct Settings {
     pub max_steps: u64,
     /// Also sample the outputs on this fixed grid (dense output between steps).
     pub output_step: Option<f64>,
+    /// Store the outputs at every accepted step (the default). Without, the trajectory's
+    /// samples are the start, both sides of every event and the end, and a step in a mode
+    /// without guards or a stop rule to watch evaluates no outputs at all: for a run
+    /// whose output grid is all that is wanted.
+    pub step_samples: bool,
 }
 
 impl Default for Settings {
@@ -126,6 +131,7 @@ impl Default for Settings {
             atol: solver.atol,
             max_steps: solver.max_steps,
             output_step: solver.output_step,
+            step_samples: true,
         }
     }
 }
@@ -147,6 +153,12 @@ impl Settings {
 
     pub fn with_output_step(mut self, step: f64) -> Settings {
         self.output_step = Some(step);
+        self
+    }
+
+    /// No sample at every accepted step ([`Settings::step_samples`]).
+    pub fn without_step_samples(mut self) -> Settings {
+        self.step_samples = false;
         self
     }
 }
@@ -336,7 +348,26 @@ impl<'s, 'a> Integrator<'s, 'a> {
                 break;
             }
         }
+        if !self.setup.settings.step_samples {
+            self.push_end_sample()?;
+        }
         Ok(self.trajectory)
+    }
+
+    /// The sample where the run ended, unless an event already stored it.
+    fn push_end_sample(&mut self) -> Result<(), SimError> {
+        let (mode, t) = (self.at.mode, self.at.t);
+        if self.trajectory.last().t == t {
+            return Ok(());
+        }
+        let (y, rate) = (self.at.y.clone(), self.stepper.start_rate().to_vec());
+        self.watch(mode, t, &y, &rate)?;
+        self.trajectory.samples.push(Sample {
+            t,
+            mode,
+            outputs: self.out[..self.n_out].to_vec(),
+        });
+        Ok(())
     }
 
     /// One step attempt of size `h` (adapted in place): rejected, or accepted up to the
@@ -452,19 +483,29 @@ impl<'s, 'a> Integrator<'s, 'a> {
             }
         }
         self.f0.copy_from_slice(self.stepper.start_rate());
-        let y_new = self.stepper.y_new();
-        if let Err(e) = self
-            .problem
-            .outputs(mode, t + h, y_new, &self.f1, &mut self.out)
-        {
-            return Err(failure(&self.modes, e, t + h, mode, y_new));
+        // A mode without guards is never left, so with nothing watched and no sample
+        // stored here, no one reads the outputs at the step's end.
+        let sampled = self.setup.settings.step_samples;
+        let watched = !self.modes[mode].guards.is_empty() || self.setup.stop.is_some();
+        if sampled || watched {
+            let y_new = self.stepper.y_new();
+            if let Err(e) = self
+                .problem
+                .outputs(mode, t + h, y_new, &self.f1, &mut self.out)
+            {
+                return Err(failure(&self.modes, e, t + h, mode, y_new));
+            }
+            self.after.copy_from_slice(&self.out);
         }
-        self.after.copy_from_slice(&self.out);
-        let first = self.first_crossing(t, h, mode)?;
+        let first = if watched {
+            self.first_crossing(t, h, mode)?
+        } else {
+            None
+        };
         let step_end = first.map_or(t + h, |(te, _)| te);
         self.sample_grid_in_step(t, h, mode, step_end)?;
         let Some((t_event, watch)) = first else {
-            if self.trajectory.samples.len() >= self.max_samples {
+            if sampled && self.trajectory.samples.len() >= self.max_samples {
                 return Err(self.too_many_samples());
             }
             let at_breakpoint = t + h >= self.problem.segment_end;
@@ -477,11 +518,13 @@ impl<'s, 'a> Integrator<'s, 'a> {
             self.stepper.start_rate_mut().copy_from_slice(&self.f1);
             std::mem::swap(&mut self.before, &mut self.after);
             self.trajectory.accepted_steps += 1;
-            self.trajectory.samples.push(Sample {
-                t: self.at.t,
-                mode,
-                outputs: self.before[..self.n_out].to_vec(),
-            });
+            if sampled {
+                self.trajectory.samples.push(Sample {
+                    t: self.at.t,
+                    mode,
+                    outputs: self.before[..self.n_out].to_vec(),
+                });
+            }
             self.at.switches.advanced();
             if at_breakpoint {
                 self.past_breakpoint()?;

@@ -217,6 +217,7 @@ pub fn plan(model: &Model, name: &str, system: &dyn HybridSystem) -> Result<Plan
             atol: scenario.solver.atol,
             max_steps: scenario.solver.max_steps,
             output_step: scenario.solver.output_step,
+            step_samples: true,
         },
     })
 }
