@@ -61,10 +61,9 @@ impl Integrator<'_, '_> {
         if !self.grid.is_on() {
             return Ok(());
         }
-        // Most steps hold no grid point: nothing is allocated for them.
-        let mut grid_out = Vec::new();
+        let mut grid_out = std::mem::take(&mut self.grid_out);
+        grid_out.resize(self.out.len(), 0.0);
         while let Some(g) = self.grid.next_until(until) {
-            grid_out.resize(self.out.len(), 0.0);
             self.dense_state(h, (g - t) / h);
             let problem = &mut self.problem;
             let rated = if self.modes[mode].outputs_read_rate {
@@ -77,10 +76,12 @@ impl Integrator<'_, '_> {
             if let Err(e) = rated.and_then(|()| {
                 problem.outputs(mode, g, &self.scratch, &self.scratch_rate, &mut grid_out)
             }) {
+                self.grid_out = grid_out;
                 return Err(failure(&self.modes, e, g, mode, &self.scratch));
             }
             self.push_grid(g, grid_out[..self.n_out].to_vec());
         }
+        self.grid_out = grid_out;
         Ok(())
     }
 }

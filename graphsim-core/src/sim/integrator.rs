@@ -219,6 +219,8 @@ pub(super) struct Integrator<'s, 'a> {
     pub(super) scratch: Vec<f64>,
     pub(super) scratch_rate: Vec<f64>,
     pub(super) grid: OutputGrid,
+    /// The outputs and guards at a grid point.
+    pub(super) grid_out: Vec<f64>,
     pub(super) watches: Vec<Watch>,
     control: StepControl,
     /// The most samples the run may store (the `stored_values` limit over the outputs).
@@ -264,9 +266,10 @@ impl<'s, 'a> Integrator<'s, 'a> {
         if rtol.is_nan() || atol.is_nan() || rtol <= 0.0 || atol <= 0.0 {
             return Err(SimError::Tolerance { rtol, atol });
         }
-        check_sizes(setup, system.output_names().len())?;
+        let grid_points = check_sizes(setup, system.output_names().len())?;
         let n = setup.state.len();
-        let stepper = setup.settings.method.stepper(n);
+        let widest = modes.iter().map(|m| m.states.len()).max().unwrap_or(n);
+        let stepper = setup.settings.method.stepper(n, widest);
         stepper
             .supports(system)
             .map_err(|source| SimError::Unsupported {
@@ -297,7 +300,11 @@ impl<'s, 'a> Integrator<'s, 'a> {
                 y: setup.state.clone(),
                 switches: Default::default(),
             },
-            trajectory: Trajectory::default(),
+            trajectory: Trajectory {
+                // Within the limits just checked; a stop rule may end the run sooner.
+                grid: Vec::with_capacity(usize::try_from(grid_points).unwrap_or(0)),
+                ..Trajectory::default()
+            },
             out: vec![0.0; n_out + guards],
             before: Vec::new(),
             after: Vec::new(),
@@ -306,6 +313,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
             scratch: vec![0.0; n],
             scratch_rate: vec![0.0; n],
             grid: OutputGrid::new(setup),
+            grid_out: vec![0.0; n_out + guards],
             watches: Vec::new(),
             control: StepControl::new(stepper_exponent),
             max_samples: usize::try_from(
@@ -613,8 +621,8 @@ impl<'s, 'a> Integrator<'s, 'a> {
 }
 
 /// The sizes a run is asked for, against the limits, before it starts: the steps, the
-/// output grid's points and the values they store.
-fn check_sizes(setup: &RunSetup<'_>, outputs: usize) -> Result<(), SimError> {
+/// output grid's points and the values they store. The grid's points (0 without one).
+fn check_sizes(setup: &RunSetup<'_>, outputs: usize) -> Result<u64, SimError> {
     let limits = crate::Limits::current();
     limits.check(
         "steps",
@@ -637,8 +645,9 @@ fn check_sizes(setup: &RunSetup<'_>, outputs: usize) -> Result<(), SimError> {
             "the values the output grid stores (points times outputs)",
             points.saturating_mul(outputs as u64),
         )?;
+        return Ok(points);
     }
-    Ok(())
+    Ok(0)
 }
 
 /// A system failure as the run's error, with where it stood.

@@ -141,10 +141,14 @@ const DOPRI5: Tableau = Tableau {
 /// stage combination is whole blocks of fixed size with no remainder: for the small
 /// models of this field (a handful of states) the combinations otherwise cost more than
 /// the right-hand sides they combine.
-pub(super) struct ExplicitRk<P> {
+///
+/// `WIDTH` is the padded length fixed at compile time for small models (0: as the state
+/// needs, at run time): with it every combination's length and index is a constant, so
+/// its loops unroll and its bounds checks go.
+pub(super) struct ExplicitRk<P, const WIDTH: usize = 0> {
     pair: std::marker::PhantomData<P>,
     n: usize,
-    /// The padded length.
+    /// The padded length when `WIDTH` is 0.
     width: usize,
     /// The stages' rates, one after another (stage l at `l·width`); stage 0 is q̇ at
     /// the step's start.
@@ -153,15 +157,28 @@ pub(super) struct ExplicitRk<P> {
     stage: Vec<f64>,
     y_new: Vec<f64>,
     error: Vec<f64>,
+    /// Σ dₗ kₗ of a pair with a free interpolant, once per step: the one part of the
+    /// interpolant that reads the stages, so a step sampled at many points sums them once.
+    dense_sum: Vec<f64>,
 }
 
 /// The block size of the stage combinations (four doubles: one AVX register).
 const LANES: usize = 4;
 
-impl<P: Pair> ExplicitRk<P> {
+/// An explicit stepper for `n` states, of a fixed width where every mode fits in one
+/// (`widest` is the most states of any mode the run may enter).
+pub(super) fn explicit<P: Pair + 'static>(n: usize, widest: usize) -> Box<dyn Stepper> {
+    match widest.max(n).next_multiple_of(LANES) {
+        0 | LANES => Box::new(ExplicitRk::<P, LANES>::new(n)),
+        8 => Box::new(ExplicitRk::<P, 8>::new(n)),
+        _ => Box::new(ExplicitRk::<P>::new(n)),
+    }
+}
+
+impl<P: Pair, const WIDTH: usize> ExplicitRk<P, WIDTH> {
     const TABLEAU: Tableau = P::TABLEAU;
 
-    pub(super) fn new(n: usize) -> ExplicitRk<P> {
+    pub(super) fn new(n: usize) -> ExplicitRk<P, WIDTH> {
         let mut stepper = ExplicitRk {
             pair: std::marker::PhantomData,
             n: 0,
@@ -171,13 +188,20 @@ impl<P: Pair> ExplicitRk<P> {
             stage: Vec::new(),
             y_new: Vec::new(),
             error: Vec::new(),
+            dense_sum: Vec::new(),
         };
         stepper.resize(n);
         stepper
     }
 
     fn stage_rate(&self, l: usize) -> &[f64] {
-        &self.k[l * self.width..][..self.n]
+        &self.k[l * self.width()..][..self.n]
+    }
+
+    /// The padded length: a constant where `WIDTH` fixes it.
+    #[inline(always)]
+    fn width(&self) -> usize {
+        if WIDTH == 0 { self.width } else { WIDTH }
     }
 }
 
@@ -204,7 +228,7 @@ fn combine(out: &mut [f64], base: Option<&[f64]>, weights: &[f64], k: &[f64], h:
     }
 }
 
-impl<P: Pair> Stepper for ExplicitRk<P> {
+impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
     fn evaluations(&self) -> u64 {
         Self::TABLEAU.c.len() as u64 - 1
     }
@@ -215,7 +239,12 @@ impl<P: Pair> Stepper for ExplicitRk<P> {
     }
 
     fn resize(&mut self, n: usize) {
-        let width = n.next_multiple_of(LANES);
+        // A fixed width holds every mode of the run (`explicit` chose it so).
+        let width = n.next_multiple_of(LANES).max(WIDTH);
+        debug_assert!(
+            WIDTH == 0 || width == WIDTH,
+            "{n} states in a width of {WIDTH}"
+        );
         self.n = n;
         self.width = width;
         // Zeros throughout: the padding must be (the integrator writes stage 0 next).
@@ -226,6 +255,7 @@ impl<P: Pair> Stepper for ExplicitRk<P> {
             &mut self.stage,
             &mut self.y_new,
             &mut self.error,
+            &mut self.dense_sum,
         ] {
             v.clear();
             v.resize(width, 0.0);
@@ -250,15 +280,27 @@ impl<P: Pair> Stepper for ExplicitRk<P> {
         y: &[f64],
         h: f64,
     ) -> Result<(), SystemError> {
-        let (n, width, tableau) = (self.n, self.width, Self::TABLEAU);
+        let (n, width, tableau) = (self.n, self.width(), Self::TABLEAU);
+        let stages = tableau.c.len();
         self.y0[..n].copy_from_slice(y);
-        for i in 1..tableau.c.len() {
-            combine(&mut self.stage, Some(&self.y0), tableau.a[i], &self.k, h);
+        let y0 = &self.y0[..width];
+        for i in 1..stages {
+            combine(
+                &mut self.stage[..width],
+                Some(y0),
+                tableau.a[i],
+                &self.k[..stages * width],
+                h,
+            );
             let rate = &mut self.k[i * width..][..n];
             problem.rate(mode, t + tableau.c[i] * h, &self.stage[..n], rate)?;
         }
-        combine(&mut self.y_new, Some(&self.y0), Self::TABLEAU.b, &self.k, h);
-        combine(&mut self.error, None, Self::TABLEAU.e, &self.k, h);
+        let k = &self.k[..stages * width];
+        combine(&mut self.y_new[..width], Some(y0), tableau.b, k, h);
+        combine(&mut self.error[..width], None, tableau.e, k, h);
+        if let Some(d) = tableau.dense {
+            combine(&mut self.dense_sum[..width], None, d, k, 1.0);
+        }
         Ok(())
     }
 
@@ -275,16 +317,15 @@ impl<P: Pair> Stepper for ExplicitRk<P> {
             return hermite(step, theta, out);
         };
         let (h, rest) = (step.h, 1.0 - theta);
-        for j in 0..out.len() {
-            let fourth = h
-                * (0..d.len())
-                    .map(|l| d[l] * self.k[l * self.width + j])
-                    .sum::<f64>();
-            let change = step.y1[j] - step.y0[j];
-            let first = h * step.f0[j] - change;
-            let second = change - h * step.f1[j] - first;
-            out[j] =
-                step.y0[j] + theta * (change + rest * (first + theta * (second + rest * fourth)));
+        debug_assert_eq!(d.len(), Self::TABLEAU.c.len());
+        let ends = step.y0.iter().zip(step.y1).zip(step.f0.iter().zip(step.f1));
+        for ((out, sum), ((&y0, &y1), (&f0, &f1))) in out.iter_mut().zip(&self.dense_sum).zip(ends)
+        {
+            let fourth = h * sum;
+            let change = y1 - y0;
+            let first = h * f0 - change;
+            let second = change - h * f1 - first;
+            *out = y0 + theta * (change + rest * (first + theta * (second + rest * fourth)));
         }
     }
 
@@ -339,5 +380,44 @@ mod tests {
         assert!((14.0..18.0).contains(&hermite), "Hermite's ratio {hermite}");
         // And at one size the method's own interpolant is the more accurate.
         assert!(dense_error::<Dopri5>(0.1) < dense_error::<Rkf45>(0.1) / 10.0);
+    }
+
+    /// A step and its interpolant at a few points, bit by bit.
+    fn step_bits<P: Pair, const WIDTH: usize>(h: f64) -> Vec<u64> {
+        let y0 = [1.0, 0.0];
+        let mut stepper = ExplicitRk::<P, WIDTH>::new(2);
+        stepper.start_rate_mut().copy_from_slice(&[0.0, -1.0]);
+        on_rotation(|problem| stepper.step(problem, 0, 0.0, &y0, h)).expect("steps");
+        let y1 = stepper.y_new().to_vec();
+        let f1 = [y1[1], -y1[0]];
+        let ends = StepEnds {
+            y0: &y0,
+            f0: &[0.0, -1.0],
+            y1: &y1,
+            f1: &f1,
+            h,
+        };
+        let mut values: Vec<f64> = [stepper.y_new(), stepper.error()].concat();
+        for theta in [0.25, 0.5, 0.9] {
+            let mut out = [0.0; 2];
+            stepper.dense_state(&ends, theta, &mut out);
+            values.extend(out);
+        }
+        values.iter().map(|v| v.to_bits()).collect()
+    }
+
+    /// The small models' fixed widths do the arithmetic of the run-time width, to the bit.
+    #[test]
+    fn a_fixed_width_gives_the_run_time_widths_bits() {
+        for h in [0.3, 0.01] {
+            let (dynamic, four, eight) = (
+                step_bits::<Dopri5, 0>(h),
+                step_bits::<Dopri5, 4>(h),
+                step_bits::<Dopri5, 8>(h),
+            );
+            assert_eq!(four, dynamic);
+            assert_eq!(eight, dynamic);
+            assert_eq!(step_bits::<Rkf45, 4>(h), step_bits::<Rkf45, 0>(h));
+        }
     }
 }

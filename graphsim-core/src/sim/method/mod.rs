@@ -58,10 +58,11 @@ impl Method {
 
 impl Method {
     /// A stepper of this method for systems of `n` states.
-    pub(crate) fn stepper(self, n: usize) -> Box<dyn Stepper> {
+    /// A stepper for `n` states in a run whose modes have at most `widest`.
+    pub(crate) fn stepper(self, n: usize, widest: usize) -> Box<dyn Stepper> {
         match self {
-            Method::Rkf45 => Box::new(explicit::ExplicitRk::<explicit::Rkf45>::new(n)),
-            Method::Dopri5 => Box::new(explicit::ExplicitRk::<explicit::Dopri5>::new(n)),
+            Method::Rkf45 => explicit::explicit::<explicit::Rkf45>(n, widest),
+            Method::Dopri5 => explicit::explicit::<explicit::Dopri5>(n, widest),
             Method::Ros2 => Box::new(rosenbrock::Rosenbrock::new(&rosenbrock::ROS2, n)),
             Method::Ros34pw2 => Box::new(rosenbrock::Rosenbrock::new(&rosenbrock::ROS34PW2, n)),
         }
