@@ -341,10 +341,13 @@ mod tests {
     use super::super::rotation::on_rotation;
     use super::*;
 
-    /// The largest error of the dense output inside one step of size `h` from (1, 0).
-    fn dense_error<P: Pair>(h: f64) -> f64 {
+    /// `then` of one step of size `h` of the rotation from (1, 0), with the step's ends.
+    fn one_step<P: Pair, const WIDTH: usize, R>(
+        h: f64,
+        then: impl FnOnce(&ExplicitRk<P, WIDTH>, &StepEnds<'_>) -> R,
+    ) -> R {
         let y0 = [1.0, 0.0];
-        let mut stepper = ExplicitRk::<P>::new(2);
+        let mut stepper = ExplicitRk::<P, WIDTH>::new(2);
         stepper.start_rate_mut().copy_from_slice(&[0.0, -1.0]);
         on_rotation(|problem| stepper.step(problem, 0, 0.0, &y0, h)).expect("steps");
         let y1 = stepper.y_new().to_vec();
@@ -356,19 +359,26 @@ mod tests {
             f1: &f1,
             h,
         };
-        let mut out = [0.0; 2];
-        stepper.dense_state(&ends, 0.0, &mut out);
-        assert_eq!(out, y0, "the interpolant starts at the step's start");
-        stepper.dense_state(&ends, 1.0, &mut out);
-        assert!((out[0] - y1[0]).abs() < 1e-15 && (out[1] - y1[1]).abs() < 1e-15);
-        (1..10)
-            .map(|i| {
-                let theta = i as f64 / 10.0;
-                stepper.dense_state(&ends, theta, &mut out);
-                let t = theta * h;
-                (out[0] - t.cos()).abs().max((out[1] + t.sin()).abs())
-            })
-            .fold(0.0, f64::max)
+        then(&stepper, &ends)
+    }
+
+    /// The largest error of the dense output inside one step of size `h` from (1, 0).
+    fn dense_error<P: Pair>(h: f64) -> f64 {
+        one_step::<P, 0, _>(h, |stepper, ends| {
+            let mut out = [0.0; 2];
+            stepper.dense_state(ends, 0.0, &mut out);
+            assert_eq!(out, ends.y0, "the interpolant starts at the step's start");
+            stepper.dense_state(ends, 1.0, &mut out);
+            assert!((out[0] - ends.y1[0]).abs() < 1e-15 && (out[1] - ends.y1[1]).abs() < 1e-15);
+            (1..10)
+                .map(|i| {
+                    let theta = i as f64 / 10.0;
+                    stepper.dense_state(ends, theta, &mut out);
+                    let t = theta * h;
+                    (out[0] - t.cos()).abs().max((out[1] + t.sin()).abs())
+                })
+                .fold(0.0, f64::max)
+        })
     }
 
     #[test]
@@ -384,26 +394,15 @@ mod tests {
 
     /// A step and its interpolant at a few points, bit by bit.
     fn step_bits<P: Pair, const WIDTH: usize>(h: f64) -> Vec<u64> {
-        let y0 = [1.0, 0.0];
-        let mut stepper = ExplicitRk::<P, WIDTH>::new(2);
-        stepper.start_rate_mut().copy_from_slice(&[0.0, -1.0]);
-        on_rotation(|problem| stepper.step(problem, 0, 0.0, &y0, h)).expect("steps");
-        let y1 = stepper.y_new().to_vec();
-        let f1 = [y1[1], -y1[0]];
-        let ends = StepEnds {
-            y0: &y0,
-            f0: &[0.0, -1.0],
-            y1: &y1,
-            f1: &f1,
-            h,
-        };
-        let mut values: Vec<f64> = [stepper.y_new(), stepper.error()].concat();
-        for theta in [0.25, 0.5, 0.9] {
-            let mut out = [0.0; 2];
-            stepper.dense_state(&ends, theta, &mut out);
-            values.extend(out);
-        }
-        values.iter().map(|v| v.to_bits()).collect()
+        one_step::<P, WIDTH, _>(h, |stepper, ends| {
+            let mut values: Vec<f64> = [stepper.y_new(), stepper.error()].concat();
+            for theta in [0.25, 0.5, 0.9] {
+                let mut out = [0.0; 2];
+                stepper.dense_state(ends, theta, &mut out);
+                values.extend(out);
+            }
+            values.iter().map(|v| v.to_bits()).collect()
+        })
     }
 
     /// The small models' fixed widths do the arithmetic of the run-time width, to the bit.
