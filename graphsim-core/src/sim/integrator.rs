@@ -266,7 +266,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
         if rtol.is_nan() || atol.is_nan() || rtol <= 0.0 || atol <= 0.0 {
             return Err(SimError::Tolerance { rtol, atol });
         }
-        let grid_points = check_sizes(setup, system.output_names().len())?;
+        check_sizes(setup, system.output_names().len())?;
         let n = setup.state.len();
         let widest = modes.iter().map(|m| m.states.len()).max().unwrap_or(n);
         let stepper = setup.settings.method.stepper(n, widest);
@@ -300,11 +300,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
                 y: setup.state.clone(),
                 switches: Default::default(),
             },
-            trajectory: Trajectory {
-                // Within the limits just checked; a stop rule may end the run sooner.
-                grid: Vec::with_capacity(usize::try_from(grid_points).unwrap_or(0)),
-                ..Trajectory::default()
-            },
+            trajectory: Trajectory::default(),
             out: vec![0.0; n_out + guards],
             before: Vec::new(),
             after: Vec::new(),
@@ -621,8 +617,8 @@ impl<'s, 'a> Integrator<'s, 'a> {
 }
 
 /// The sizes a run is asked for, against the limits, before it starts: the steps, the
-/// output grid's points and the values they store. The grid's points (0 without one).
-fn check_sizes(setup: &RunSetup<'_>, outputs: usize) -> Result<u64, SimError> {
+/// output grid's points and the values they store.
+fn check_sizes(setup: &RunSetup<'_>, outputs: usize) -> Result<(), SimError> {
     let limits = crate::Limits::current();
     limits.check(
         "steps",
@@ -645,9 +641,8 @@ fn check_sizes(setup: &RunSetup<'_>, outputs: usize) -> Result<u64, SimError> {
             "the values the output grid stores (points times outputs)",
             points.saturating_mul(outputs as u64),
         )?;
-        return Ok(points);
     }
-    Ok(0)
+    Ok(())
 }
 
 /// A system failure as the run's error, with where it stood.
