@@ -1,7 +1,7 @@
 //! The torque converter's steady characteristic, from the dynamic model's steady states
 //! (generated code), against the spec's stall reference and physical facts.
 
-mod common;
+use crate::common;
 
 use common::{model, output};
 

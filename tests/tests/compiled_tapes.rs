@@ -4,7 +4,7 @@
 //! at states spread over each mode and again after the parameters change, and a whole
 //! simulation with its events.
 
-mod common;
+use crate::common;
 use common::model;
 use graphsim_core::check;
 use graphsim_core::sim::{

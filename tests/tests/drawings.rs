@@ -2,7 +2,7 @@
 //! the model has it, arrows from `from` to `to`, nodes apart, and `models/figures/` holding
 //! every shipped model's drawing as `graphsim draw` makes it now.
 
-mod common;
+use crate::common;
 
 use common::model;
 use graphsim_core::{Graph, check, draw};

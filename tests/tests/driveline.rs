@@ -1,7 +1,7 @@
 //! The driveline: the torque converter's graph included whole into a vehicle model,
 //! derived, generated and run.
 
-mod common;
+use crate::common;
 
 use common::{model, output};
 

@@ -1,6 +1,6 @@
 //! The embedding API: a scenario in one call, generated and interpreted, with overrides.
 
-mod common;
+use crate::common;
 
 use common::model;
 use graphsim_core::sim::{Overrides, RunError};

@@ -2,7 +2,7 @@
 //! central differences of the generated torque converter, and against the nonlinear
 //! model's response to a small step.
 
-mod common;
+use crate::common;
 
 use common::model;
 use graphsim_core::sim::{

@@ -2,7 +2,7 @@
 //! figures of the spec (section 5), against the interpreted path, and against the
 //! power balance d/dt(½ qᵀMq) = τ_p ω_p + τ_t ω_t + τ_s ω_s − P_L Q.
 
-mod common;
+use crate::common;
 
 use common::{model, output};
 

@@ -2,7 +2,7 @@
 //! carried across mode switches by the jump conditions, against central finite
 //! differences of whole runs with the parameter moved up and down.
 
-mod common;
+use crate::common;
 
 use common::model;
 

@@ -2,7 +2,7 @@
 //! same steps and gives the same grid, events and end to the bit as one that stores a
 //! sample at every step; its samples are the start, the events' sides and the end.
 
-mod common;
+use crate::common;
 use common::model;
 use graphsim_core::check;
 use graphsim_core::sim::{InterpretedSystem, Trajectory, plan, simulate};

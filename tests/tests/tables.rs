@@ -2,7 +2,7 @@
 //! step table's jumps are sample times and its response is the closed form's, a run
 //! beyond a table that does not hold is refused, and the driveline runs its throttle trace.
 
-mod common;
+use crate::common;
 
 use common::model;
 use graphsim_core::sim::{Overrides, Simulation};
