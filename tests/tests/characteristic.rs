@@ -160,7 +160,7 @@ fn steady_points_are_steady_under_simulation() {
             .map(|s| s.name.clone())
             .zip(&p.steady.state)
         {
-            let end = output(&system, &last.outputs, &name);
+            let end = output(&system, last.outputs, &name);
             assert!(
                 (end - start).abs() <= 1e-7 * start.abs().max(1.0),
                 "{name} drifted from {start} to {end} at speed ratio {}",

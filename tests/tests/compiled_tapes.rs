@@ -137,7 +137,7 @@ fn a_whole_paper_forward_run_is_the_same_compiled() {
         .chain(a.grid.iter().zip(&b.grid))
     {
         assert_eq!((x.t.to_bits(), x.mode), (y.t.to_bits(), y.mode));
-        assert_eq!(bits(&x.outputs), bits(&y.outputs), "t = {}", x.t);
+        assert_eq!(bits(x.outputs), bits(y.outputs), "t = {}", x.t);
     }
     for (x, y) in a.events.iter().zip(&b.events) {
         assert_eq!(x.t.to_bits(), y.t.to_bits());
@@ -171,6 +171,6 @@ fn a_run_that_compiles_its_tapes_on_the_way_is_the_interpreters() {
     assert_eq!(a.samples.len(), b.samples.len());
     for (x, y) in a.samples.iter().zip(&b.samples) {
         assert_eq!((x.t.to_bits(), x.mode), (y.t.to_bits(), y.mode));
-        assert_eq!(bits(&x.outputs), bits(&y.outputs), "t = {}", x.t);
+        assert_eq!(bits(x.outputs), bits(y.outputs), "t = {}", x.t);
     }
 }

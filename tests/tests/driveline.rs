@@ -102,12 +102,12 @@ fn the_launch_runs_through_the_coupling_point_to_eighty_kilometres_an_hour() {
     assert!(stop.t > 2.0 && stop.t < 20.0, "0-80 km/h in {} s", stop.t);
     let p = generated.params();
     for s in &run.grid {
-        let v = output(&generated, &s.outputs, "v_car");
-        let omega_t = output(&generated, &s.outputs, "omega_t");
+        let v = output(&generated, s.outputs, "v_car");
+        let omega_t = output(&generated, s.outputs, "omega_t");
         // The wheel rolls: v = r_w ω_t / (i_g i_fd), exactly as the transformers say.
         assert!((v - p.r_w * omega_t / (p.i_g * p.i_fd)).abs() <= 1e-12 * v.abs().max(1.0));
         // The engine stays where it still makes torque.
-        assert!(output(&generated, &s.outputs, "T_engine") >= 0.0);
+        assert!(output(&generated, s.outputs, "T_engine") >= 0.0);
     }
     // The same equations through the interpreter.
     let graph = check(&model("driveline")).graph.unwrap();
@@ -116,7 +116,7 @@ fn the_launch_runs_through_the_coupling_point_to_eighty_kilometres_an_hour() {
     let again = launch(&mut interpreted);
     let (a, b) = (run.last(), again.last());
     assert!((a.t - b.t).abs() < 1e-9);
-    for (x, y) in a.outputs.iter().zip(&b.outputs) {
+    for (x, y) in a.outputs.iter().zip(b.outputs) {
         assert!(
             (x - y).abs() <= 1e-9 * x.abs().max(1.0) || (x.is_nan() && y.is_nan()),
             "{x} vs {y}"

@@ -67,7 +67,7 @@ proptest! {
             .with_settings(Settings::new(Method::Dopri5, 1e-10, 1e-13).with_max_steps(2_000_000));
         let trajectory = simulate(&mut system, &setup).expect("runs");
         let k = system.output_names().iter().position(|n| n == "stored_energy").expect("reported");
-        let e0 = trajectory.samples[0].outputs[k];
+        let e0 = trajectory.samples.first().expect("a start sample").outputs[k];
         prop_assert!(e0 > 0.0);
         // The reported energy is the elements' own: ½ C u² for capacitors, ½ L i² for inductors.
         let names = system.output_names().to_vec();
@@ -78,9 +78,9 @@ proptest! {
                 .enumerate()
                 .map(|(k, &(_, _, capacitor, value))| {
                     if capacitor {
-                        0.5 * value * 1e-3 * at(&s.outputs, &format!("u_e{k}")).powi(2)
+                        0.5 * value * 1e-3 * at(s.outputs, &format!("u_e{k}")).powi(2)
                     } else {
-                        0.5 * value * 1e-2 * at(&s.outputs, &format!("i_e{k}")).powi(2)
+                        0.5 * value * 1e-2 * at(s.outputs, &format!("i_e{k}")).powi(2)
                     }
                 })
                 .sum();

@@ -100,7 +100,7 @@ fn generated_and_interpreted_runs_agree() {
             );
         }
         let (x, y) = (a.last(), b.last());
-        for (k, (p, q)) in x.outputs.iter().zip(&y.outputs).enumerate() {
+        for (k, (p, q)) in x.outputs.iter().zip(y.outputs).enumerate() {
             assert!(
                 (p - q).abs() <= 1e-9 * p.abs().max(1.0),
                 "{scenario}: output {} is {p} generated, {q} interpreted",
@@ -133,8 +133,8 @@ fn engine_braking_reverses_the_flow_early_and_keeps_the_clutch_law() {
             .iter()
             .any(|(e, m)| e == "22" && m == "locked");
         let (tau_s, omega_s) = (
-            output(&system, &s.outputs, "tau_s"),
-            output(&system, &s.outputs, "omega_s"),
+            output(&system, s.outputs, "tau_s"),
+            output(&system, s.outputs, "omega_s"),
         );
         if locked {
             assert!(
@@ -185,13 +185,13 @@ fn assert_power_balance(scenario: &str) {
     let grid = &t.grid;
     assert!(grid.len() > 1000);
     let (mut integral, mut scale) = (0.0, 0.0);
-    for w in grid.windows(2) {
-        let dt = w[1].t - w[0].t;
-        let (a, b) = (power(&w[0].outputs), power(&w[1].outputs));
+    for (w0, w1) in grid.iter().zip(grid.iter().skip(1)) {
+        let dt = w1.t - w0.t;
+        let (a, b) = (power(w0.outputs), power(w1.outputs));
         integral += 0.5 * (a + b) * dt;
         scale += 0.5 * (a.abs() + b.abs()) * dt;
     }
-    let change = energy(&grid.last().unwrap().outputs) - energy(&grid[0].outputs);
+    let change = energy(grid.last().unwrap().outputs) - energy(grid.first().unwrap().outputs);
     assert!(
         (change - integral).abs() <= 1e-4 * scale,
         "{scenario}: ΔE = {change}, ∫P dt = {integral} (scale {scale})"

@@ -84,14 +84,17 @@ fn check(
         for state in ["omega_p", "omega_t", "omega_s", "Q"] {
             let q = column(&plain, state);
             let s = column(&with_sensitivities, &sensitivity_name(state, parameter));
-            let fd = |k: usize| (up.grid[k].outputs[q] - down.grid[k].outputs[q]) / (2.0 * h);
+            let fd = |k: usize| {
+                (up.grid.get(k).unwrap().outputs[q] - down.grid.get(k).unwrap().outputs[q])
+                    / (2.0 * h)
+            };
             let scale = (0..common).map(|k| fd(k).abs()).fold(0.0f64, f64::max);
             for k in 1..common {
-                let t = derived.grid[k].t;
+                let t = derived.grid.get(k).unwrap().t;
                 if switches.iter().any(|&ts| (t - ts).abs() < clearance) {
                     continue;
                 }
-                let value = derived.grid[k].outputs[s];
+                let value = derived.grid.get(k).unwrap().outputs[s];
                 let tolerance = relative * fd(k).abs() + floor * scale;
 
                 assert!(

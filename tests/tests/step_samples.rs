@@ -34,7 +34,7 @@ fn assert_same_run(every: &Trajectory, lean: &Trajectory) {
     assert_eq!(every.grid.len(), lean.grid.len());
     for (a, b) in every.grid.iter().zip(&lean.grid) {
         assert_eq!((a.t.to_bits(), a.mode), (b.t.to_bits(), b.mode));
-        assert_eq!(bits(&a.outputs), bits(&b.outputs), "t = {}", a.t);
+        assert_eq!(bits(a.outputs), bits(b.outputs), "t = {}", a.t);
     }
     assert_eq!(every.events.len(), lean.events.len());
     for (a, b) in every.events.iter().zip(&lean.events) {
@@ -43,10 +43,10 @@ fn assert_same_run(every: &Trajectory, lean: &Trajectory) {
     }
     let (a, b) = (every.last(), lean.last());
     assert_eq!((a.t.to_bits(), a.mode), (b.t.to_bits(), b.mode));
-    assert_eq!(bits(&a.outputs), bits(&b.outputs));
+    assert_eq!(bits(a.outputs), bits(b.outputs));
     assert_eq!(
-        bits(&every.samples[0].outputs),
-        bits(&lean.samples[0].outputs)
+        bits(every.samples.first().unwrap().outputs),
+        bits(lean.samples.first().unwrap().outputs)
     );
 }
 

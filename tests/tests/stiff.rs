@@ -39,7 +39,7 @@ fn run(method: Method, rtol: f64) -> (Vec<f64>, u64) {
         .with_settings(Settings::new(method, rtol, 1e-9).with_max_steps(10_000_000));
     let t = simulate(&mut system, &setup).unwrap();
     // Slow capacitor first.
-    let mut outputs = t.last().outputs.clone();
+    let mut outputs = t.last().outputs.to_vec();
     outputs.swap(0, slow);
     (outputs, t.accepted_steps + t.rejected_steps)
 }
@@ -92,7 +92,7 @@ fn the_stiff_ladder_family_runs_implicitly_and_agrees_with_dopri5() {
             .with_settings(Settings::new(method, rtol, rtol * 1e-3).with_max_steps(10_000_000));
         let t = simulate(&mut system, &setup).expect("runs");
         (
-            t.last().outputs.clone(),
+            t.last().outputs.to_vec(),
             t.accepted_steps + t.rejected_steps,
         )
     };

@@ -26,9 +26,13 @@ const SAFETY: f64 = 0.9;
 /// The most a step may shrink or grow at once.
 const SHRINK_LIMIT: f64 = 0.2;
 const GROWTH_LIMIT: f64 = 10.0;
-/// β k, the weight of the last error: Gustafsson's 0.4 (with α = 0.7/k). Measured on the
-/// paper-forward run (RKF45, rtol 1e-5): Hairer's DOPRI5 default β = 0.04 rejects 63 of
-/// 472 steps, this 5 of 456, with fewer rate evaluations in all.
+/// β k, the weight of the last error: Gustafsson's 0.4. Measured on the paper-forward run
+/// (rate evaluations / rejected steps) for 0.2 (Hairer's DOPRI5 default, β = 0.04), 0.3 and
+/// 0.4: RKF45 at rtol 1e-5 2818 / 63, 2811 / 49, 2775 / 5; at 1e-7 4014 / 22, 4179 / 12,
+/// 4672 / 5; Dopri5 at 1e-7 3822, 4003, 4468. Less memory saves evaluations at tight
+/// tolerances, but its longer steps put the events' location on a coarser interpolant: at 0.3
+/// the scenario's own run stops 3.8e-4 past its threshold of 80 rad/s, more than the 1e-4 the
+/// Python package's test allows, which 0.4 meets.
 const MEMORY: f64 = 0.4;
 
 impl StepControl {

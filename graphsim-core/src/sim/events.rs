@@ -4,7 +4,7 @@
 
 use super::integrator::{Flow, Integrator, failure};
 use super::method::StepEnds;
-use super::{Event, EventKind, Sample, SimError};
+use super::{Event, EventKind, SimError};
 use crate::equations::Direction;
 
 /// The signed quantity whose crossing of zero a guard or the stop rule watches.
@@ -194,11 +194,7 @@ impl Integrator<'_, '_> {
         let f0 = self.f0.clone();
         self.watch(mode, t_event, &y_now, &f0)?;
         let at_event = self.out[..self.n_out].to_vec();
-        self.trajectory.samples.push(Sample {
-            t: t_event,
-            mode,
-            outputs: at_event.clone(),
-        });
+        self.trajectory.samples.push(t_event, mode, &at_event);
         match watch {
             Watch::Stop => {
                 self.trajectory.events.push(Event {

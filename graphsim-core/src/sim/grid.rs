@@ -2,8 +2,8 @@
 //! last one on t_end within rounding, each sampled on the dense output of the step it
 //! falls in.
 
+use super::SimError;
 use super::integrator::{Integrator, RunSetup, failure};
-use super::{Sample, SimError};
 
 /// Where the grid stands: the next point to sample.
 pub(super) struct OutputGrid {
@@ -44,9 +44,9 @@ impl OutputGrid {
 }
 
 impl Integrator<'_, '_> {
-    pub(super) fn push_grid(&mut self, t: f64, outputs: Vec<f64>) {
+    pub(super) fn push_grid(&mut self, t: f64, outputs: &[f64]) {
         let mode = self.trajectory.samples.last().map_or(0, |s| s.mode);
-        self.trajectory.grid.push(Sample { t, mode, outputs });
+        self.trajectory.grid.push(t, mode, outputs);
     }
 
     /// Grid points inside the accepted step (t, t + h) up to `until`, from its dense
@@ -79,7 +79,7 @@ impl Integrator<'_, '_> {
                 self.grid_out = grid_out;
                 return Err(failure(&self.modes, e, g, mode, &self.scratch));
             }
-            self.push_grid(g, grid_out[..self.n_out].to_vec());
+            self.push_grid(g, &grid_out[..self.n_out]);
         }
         self.grid_out = grid_out;
         Ok(())

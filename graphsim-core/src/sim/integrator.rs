@@ -6,9 +6,7 @@
 use super::control::{Scale, StepControl, initial_step};
 use super::grid::OutputGrid;
 use super::method::{Problem, Stepper};
-use super::{
-    HybridSystem, Method, ModeInfo, Sample, SimError, SystemError, Trajectory, events::Watch,
-};
+use super::{HybridSystem, Method, ModeInfo, SimError, SystemError, Trajectory, events::Watch};
 use std::fmt;
 
 /// Stop early when an output crosses a threshold.
@@ -334,7 +332,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
         }
         let start_outputs = self.before[..self.n_out].to_vec();
         while let Some(g) = self.grid.next_until(self.at.t) {
-            self.push_grid(g, start_outputs.clone());
+            self.push_grid(g, &start_outputs);
         }
         self.problem.segment_end = self.next_breakpoint(self.at.t);
         let mut h = self.first_step();
@@ -366,11 +364,9 @@ impl<'s, 'a> Integrator<'s, 'a> {
         }
         let (y, rate) = (self.at.y.clone(), self.stepper.start_rate().to_vec());
         self.watch(mode, t, &y, &rate)?;
-        self.trajectory.samples.push(Sample {
-            t,
-            mode,
-            outputs: self.out[..self.n_out].to_vec(),
-        });
+        self.trajectory
+            .samples
+            .push(t, mode, &self.out[..self.n_out]);
         Ok(())
     }
 
@@ -523,11 +519,9 @@ impl<'s, 'a> Integrator<'s, 'a> {
             std::mem::swap(&mut self.before, &mut self.after);
             self.trajectory.accepted_steps += 1;
             if sampled {
-                self.trajectory.samples.push(Sample {
-                    t: self.at.t,
-                    mode,
-                    outputs: self.before[..self.n_out].to_vec(),
-                });
+                self.trajectory
+                    .samples
+                    .push(self.at.t, mode, &self.before[..self.n_out]);
             }
             self.at.switches.advanced();
             if at_breakpoint {

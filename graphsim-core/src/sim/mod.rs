@@ -56,7 +56,7 @@ pub use system::{
     ParameterSensitivities, Pattern, SwitchPoint, SystemError, TimeFunction, array, array_mut,
     expect_len, finite_rate, prefix_mut,
 };
-pub use trajectory::{Event, EventKind, Sample, SimError, Trajectory};
+pub use trajectory::{Event, EventKind, Sample, SampleIter, Samples, SimError, Trajectory};
 
 /// Asserts that a solve gave `want`, entry by entry, to `tolerance` (the linear solvers'
 /// tests, against a dense LU).

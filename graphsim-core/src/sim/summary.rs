@@ -31,7 +31,7 @@ impl RunSummary {
         RunSummary {
             t_final: last.t,
             final_mode: system.modes()[last.mode].name.clone(),
-            outputs: last.outputs.clone(),
+            outputs: last.outputs.to_vec(),
             switches,
             steps: trajectory.accepted_steps,
         }

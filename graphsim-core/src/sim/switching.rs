@@ -3,7 +3,7 @@
 //! let time advance (chattering).
 
 use super::integrator::Integrator;
-use super::{Event, EventKind, HybridSystem, ModeInfo, Sample, SimError, SwitchPoint};
+use super::{Event, EventKind, HybridSystem, ModeInfo, SimError, SwitchPoint};
 use crate::equations::Direction;
 
 impl Integrator<'_, '_> {
@@ -45,11 +45,9 @@ impl Integrator<'_, '_> {
             let here = self.out[..self.n_out].to_vec();
             self.switch(g, false, &here)?;
         }
-        self.trajectory.samples.push(Sample {
-            t: self.at.t,
-            mode: self.at.mode,
-            outputs: self.out[..self.n_out].to_vec(),
-        });
+        self.trajectory
+            .samples
+            .push(self.at.t, self.at.mode, &self.out[..self.n_out]);
         Ok(self.out.clone())
     }
 

@@ -2,13 +2,116 @@
 
 use super::SystemError;
 
-/// The outputs at one instant.
-#[derive(Debug, Clone, PartialEq)]
+/// The outputs at one instant: a view into a run's [`Samples`].
+#[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
-pub struct Sample {
+pub struct Sample<'a> {
     pub t: f64,
     pub mode: usize,
-    pub outputs: Vec<f64>,
+    pub outputs: &'a [f64],
+}
+
+/// A run's samples, stored flat: every sample's outputs in one vector, not one
+/// allocation per sample (which cost a fifth of a short run with a dense grid).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Samples {
+    /// Outputs per sample, fixed by the first sample stored.
+    width: usize,
+    times: Vec<f64>,
+    modes: Vec<usize>,
+    values: Vec<f64>,
+}
+
+impl Samples {
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.times.is_empty()
+    }
+
+    #[inline]
+    pub fn get(&self, index: usize) -> Option<Sample<'_>> {
+        (index < self.len()).then(|| self.at(index))
+    }
+
+    /// Sample `index`, which must be stored.
+    #[inline]
+    fn at(&self, index: usize) -> Sample<'_> {
+        Sample {
+            t: self.times[index],
+            mode: self.modes[index],
+            outputs: &self.values[index * self.width..][..self.width],
+        }
+    }
+
+    pub fn first(&self) -> Option<Sample<'_>> {
+        self.get(0)
+    }
+
+    pub fn last(&self) -> Option<Sample<'_>> {
+        self.get(self.len().checked_sub(1)?)
+    }
+
+    pub fn iter(&self) -> SampleIter<'_> {
+        SampleIter {
+            samples: self,
+            range: 0..self.len(),
+        }
+    }
+
+    /// The samples' times, in order.
+    pub fn times(&self) -> &[f64] {
+        &self.times
+    }
+
+    pub(super) fn push(&mut self, t: f64, mode: usize, outputs: &[f64]) {
+        if self.is_empty() {
+            self.width = outputs.len();
+        }
+        debug_assert_eq!(outputs.len(), self.width, "samples of one width");
+        self.times.push(t);
+        self.modes.push(mode);
+        self.values.extend_from_slice(outputs);
+    }
+}
+
+/// The samples of a [`Samples`] in order.
+#[derive(Debug, Clone)]
+pub struct SampleIter<'a> {
+    samples: &'a Samples,
+    range: std::ops::Range<usize>,
+}
+
+impl<'a> Iterator for SampleIter<'a> {
+    type Item = Sample<'a>;
+
+    #[inline]
+    fn next(&mut self) -> Option<Sample<'a>> {
+        self.range.next().map(|i| self.samples.at(i))
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        self.range.size_hint()
+    }
+}
+
+impl DoubleEndedIterator for SampleIter<'_> {
+    fn next_back(&mut self) -> Option<Self::Item> {
+        self.range.next_back().map(|i| self.samples.at(i))
+    }
+}
+
+impl ExactSizeIterator for SampleIter<'_> {}
+
+impl<'a> IntoIterator for &'a Samples {
+    type Item = Sample<'a>;
+    type IntoIter = SampleIter<'a>;
+
+    fn into_iter(self) -> SampleIter<'a> {
+        self.iter()
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -36,9 +139,9 @@ pub struct Event {
 #[non_exhaustive]
 pub struct Trajectory {
     /// At the start, every accepted step, and both sides of every event.
-    pub samples: Vec<Sample>,
+    pub samples: Samples,
     /// On the fixed output grid, when one was asked for.
-    pub grid: Vec<Sample>,
+    pub grid: Samples,
     pub events: Vec<Event>,
     pub accepted_steps: u64,
     pub rejected_steps: u64,
@@ -48,7 +151,7 @@ pub struct Trajectory {
 }
 
 impl Trajectory {
-    pub fn last(&self) -> &Sample {
+    pub fn last(&self) -> Sample<'_> {
         self.samples
             .last()
             .expect("a trajectory starts with a sample")
@@ -56,7 +159,7 @@ impl Trajectory {
 
     /// The samples a report or a file shows: the grid when there is one, else every
     /// sample.
-    pub fn rows(&self) -> &[Sample] {
+    pub fn rows(&self) -> &Samples {
         if self.grid.is_empty() {
             &self.samples
         } else {
@@ -159,4 +262,46 @@ pub enum SimError {
         #[source]
         source: SystemError,
     },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flat_samples_give_back_each_sample_as_stored() {
+        let mut samples = Samples::default();
+        assert!(samples.first().is_none() && samples.last().is_none());
+        let stored: Vec<(f64, usize, [f64; 3])> = (0..5)
+            .map(|i| {
+                (
+                    0.1 * i as f64,
+                    i % 2,
+                    [i as f64, -(i as f64), 1.0 / (1.0 + i as f64)],
+                )
+            })
+            .collect();
+        for (t, mode, outputs) in &stored {
+            samples.push(*t, *mode, outputs);
+        }
+        assert_eq!(samples.len(), stored.len());
+        let forward: Vec<_> = samples.iter().collect();
+        let backward: Vec<_> = samples.iter().rev().collect();
+        for (k, (t, mode, outputs)) in stored.iter().enumerate() {
+            let expected = Sample {
+                t: *t,
+                mode: *mode,
+                outputs,
+            };
+            assert_eq!(samples.get(k), Some(expected));
+            assert_eq!(forward[k], expected);
+            assert_eq!(backward[stored.len() - 1 - k], expected);
+        }
+        assert_eq!(samples.get(stored.len()), None);
+        assert_eq!(samples.iter().len(), stored.len());
+        assert_eq!(
+            samples.times(),
+            stored.iter().map(|s| s.0).collect::<Vec<_>>()
+        );
+    }
 }

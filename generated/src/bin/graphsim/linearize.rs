@@ -219,7 +219,7 @@ fn point_of_run(
     let state = state_by_name(
         &system.modes()[last.mode],
         system.output_names(),
-        &last.outputs,
+        last.outputs,
     )
     .map_err(|e| bad(e.to_string()))?;
     let mut u = vec![0.0; system.input_names().len()];

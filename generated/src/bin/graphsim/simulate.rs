@@ -4,7 +4,7 @@ use crate::input::{ModelInput, SystemSource, load_checked};
 use crate::output::{check_out_and_plot, write_file};
 use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL, number, out, outln, six_places};
 use graphsim_core::sim::{
-    EventKind, HybridSystem, Method, Plan, SimError, Trajectory, plan, simulate,
+    EventKind, HybridSystem, Method, Plan, Sample, SimError, Trajectory, plan, simulate,
 };
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -271,13 +271,13 @@ pub fn summary(
             .join(", ")
     };
     let _ = writeln!(s, "scenario {scenario} ({path} code)");
-    let first = &trajectory.samples[0];
+    let first = trajectory.samples.first().expect("a run stores its start");
     let _ = writeln!(
         s,
         "  start  t = {} in mode {}: {}",
         six_places(first.t),
         modes[first.mode].name,
-        show(&first.outputs)
+        show(first.outputs)
     );
     for e in &trajectory.events {
         match &e.kind {
@@ -309,7 +309,7 @@ pub fn summary(
         "  final  t = {} in mode {}: {}",
         six_places(last.t),
         modes[last.mode].name,
-        show(&last.outputs)
+        show(last.outputs)
     );
     let _ = writeln!(
         s,
@@ -334,7 +334,7 @@ pub fn csv(system: &dyn HybridSystem, trajectory: &Trajectory) -> String {
     let _ = writeln!(s, "t,{},mode", names.join(","));
     for r in rows {
         let _ = write!(s, "{:?}", r.t);
-        for v in &r.outputs {
+        for v in r.outputs {
             let _ = write!(s, ",{v:?}");
         }
         let _ = writeln!(s, ",\"{}\"", modes[r.mode].name);
@@ -353,14 +353,15 @@ pub fn power_balance(system: &dyn HybridSystem, trajectory: &Trajectory) -> Opti
         index("power_lost")?,
     );
     let rows = trajectory.rows();
-    let net = |r: &graphsim_core::sim::Sample| r.outputs[pin] - r.outputs[plost];
-    let gross = |r: &graphsim_core::sim::Sample| r.outputs[pin].abs() + r.outputs[plost].abs();
+    let net = |r: Sample<'_>| r.outputs[pin] - r.outputs[plost];
+    let gross = |r: Sample<'_>| r.outputs[pin].abs() + r.outputs[plost].abs();
+    let start = rows.first()?.outputs[e];
     let (mut integral, mut flowed, mut worst) = (0.0f64, 0.0f64, 0.0f64);
-    for w in rows.windows(2) {
-        let dt = w[1].t - w[0].t;
-        integral += 0.5 * (net(&w[0]) + net(&w[1])) * dt;
-        flowed += 0.5 * (gross(&w[0]) + gross(&w[1])) * dt;
-        let residual = w[1].outputs[e] - rows[0].outputs[e] - integral;
+    for (a, b) in rows.iter().zip(rows.iter().skip(1)) {
+        let dt = b.t - a.t;
+        integral += 0.5 * (net(a) + net(b)) * dt;
+        flowed += 0.5 * (gross(a) + gross(b)) * dt;
+        let residual = b.outputs[e] - start - integral;
         worst = worst.max(residual.abs());
     }
     Some(if flowed > 0.0 { worst / flowed } else { worst })

@@ -38,7 +38,7 @@ impl Instance {
                 .unwrap_or(trajectory.last()),
             None => trajectory.last(),
         };
-        let (mode, end_t, outputs) = (end.mode, end.t, end.outputs.clone());
+        let (mode, end_t, outputs) = (end.mode, end.t, end.outputs);
         for (j, k) in self.layout.state_outputs.iter().enumerate() {
             if let Some(k) = k {
                 self.x[j] = outputs[*k];
