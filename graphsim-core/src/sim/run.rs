@@ -409,7 +409,7 @@ impl Run {
             .collect();
         Run {
             scenario: scenario.to_owned(),
-            time: rows.iter().map(|r| r.t).collect(),
+            time: rows.times().to_vec(),
             modes: rows.iter().map(|r| r.mode).collect(),
             columns,
             events,

@@ -57,8 +57,7 @@ impl Method {
 }
 
 impl Method {
-    /// A stepper of this method for systems of `n` states.
-    /// A stepper for `n` states in a run whose modes have at most `widest`.
+    /// A stepper of this method for `n` states, in a run whose modes have at most `widest`.
     pub(crate) fn stepper(self, n: usize, widest: usize) -> Box<dyn Stepper> {
         match self {
             Method::Rkf45 => explicit::explicit::<explicit::Rkf45>(n, widest),
