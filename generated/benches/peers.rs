@@ -11,7 +11,7 @@ use criterion::Criterion;
 use graphsim_core::VariableKind;
 use graphsim_core::equations::StateVariable;
 use graphsim_core::sim::{
-    HybridSystem, Method, ModeInfo, RunSetup, Settings, SystemError, simulate,
+    HybridSystem, InputSlopes, Method, ModeInfo, RunSetup, Settings, SystemError, simulate,
 };
 use graphsim_generated::torque_converter;
 use ode_solvers::{System, Vector4};
@@ -121,13 +121,17 @@ impl HybridSystem for HandSystem {
 }
 
 /// graphsim's Dopri5: the states at the output times (its grid, from the method's own
-/// dense output), and nothing at the steps between, as `ode_solvers` keeps.
+/// dense output), and nothing at the steps between, as `ode_solvers` keeps. The torques
+/// are constant, and graphsim is told so, as a scenario's constants tell it.
 fn graphsim_run(system: &mut HandSystem) -> (Vec<[f64; 4]>, [u64; 3]) {
     let constant = |_t: f64, u: &mut [f64]| u.copy_from_slice(&U);
+    let held = InputSlopes::held(U.len());
     let settings = Settings::new(Method::Dopri5, RTOL, ATOL)
         .with_output_step(OUTPUT_STEP)
         .without_step_samples();
-    let setup = RunSetup::new(0.0, T_END, 0, Q0.to_vec(), &constant).with_settings(settings);
+    let setup = RunSetup::new(0.0, T_END, 0, Q0.to_vec(), &constant)
+        .with_settings(settings)
+        .with_input_slopes(&held);
     let run = simulate(system, &setup).expect("runs");
     let states = run
         .grid

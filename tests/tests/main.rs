@@ -1,6 +1,6 @@
 //! The workspace's end-to-end tests, one module per subject, in one test binary: each
 //! binary links the whole workspace with symbolica at opt-level 0 (about 125 MB), so one
-//! instead of fourteen saves CI over a gigabyte of disk and a dozen links.
+//! instead of fifteen saves CI over a gigabyte of disk and a dozen links.
 
 mod characteristic;
 mod common;
@@ -8,6 +8,7 @@ mod compiled_tapes;
 mod drawings;
 mod driveline;
 mod embedding;
+mod input_slopes;
 mod linearize;
 mod lossless_energy;
 mod paper_reproduction;

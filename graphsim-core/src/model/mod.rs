@@ -420,6 +420,17 @@ impl InputTable {
         // table of a ramp's corners gives the ramp's values to the last bit.
         values[last] + (values[after] - values[last]) * (t - t0) / (t1 - t0)
     }
+
+    /// The slope of the piece beginning at `t`: 0 where the table holds a value.
+    pub fn slope_at(&self, t: f64) -> f64 {
+        let (times, values) = (&self.times, &self.values);
+        let after = times.partition_point(|&x| x <= t);
+        if after == 0 || after == times.len() || self.interpolation == Interpolation::Previous {
+            return 0.0;
+        }
+        let last = after - 1;
+        (values[after] - values[last]) / (times[after] - times[last])
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]

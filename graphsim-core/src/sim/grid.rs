@@ -38,6 +38,18 @@ impl OutputGrid {
         Some(g.min(until))
     }
 
+    /// The points the whole grid has (none without one).
+    pub(super) fn points(&self) -> u64 {
+        self.step.map_or(0, |step| {
+            let points = ((self.t_end - self.t_start) / step).floor() + 1.0;
+            if points.is_finite() && points < u64::MAX as f64 {
+                points as u64
+            } else {
+                u64::MAX
+            }
+        })
+    }
+
     pub(super) fn is_on(&self) -> bool {
         self.step.is_some()
     }

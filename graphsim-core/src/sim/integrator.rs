@@ -6,7 +6,9 @@
 use super::control::{Scale, StepControl, initial_step};
 use super::grid::OutputGrid;
 use super::method::{Problem, Stepper};
-use super::{HybridSystem, Method, ModeInfo, SimError, SystemError, Trajectory, events::Watch};
+use super::{
+    HybridSystem, InputSlopes, Method, ModeInfo, SimError, SystemError, Trajectory, events::Watch,
+};
 use std::fmt;
 
 /// Stop early when an output crosses a threshold.
@@ -48,6 +50,10 @@ pub struct RunSetup<'a> {
     pub state: Vec<f64>,
     /// The inputs at time t, in the system's input order.
     pub inputs: &'a dyn Fn(f64, &mut [f64]),
+    /// Where given, every input is affine in time between breakpoints with these slopes:
+    /// the run evaluates `inputs` once per segment and follows the slopes inside it,
+    /// instead of evaluating every input's function at every stage.
+    pub input_slopes: Option<&'a InputSlopes>,
     pub stop: Option<StopRule>,
     pub settings: Settings,
     /// Times inside the run where an input jumps or changes slope, in increasing order:
@@ -82,6 +88,7 @@ impl<'a> RunSetup<'a> {
             mode,
             state,
             inputs,
+            input_slopes: None,
             stop: None,
             settings: Settings::default(),
             breakpoints: Vec::new(),
@@ -169,6 +176,12 @@ impl<'a> RunSetup<'a> {
 
     pub fn with_stop(mut self, stop: StopRule) -> RunSetup<'a> {
         self.stop = Some(stop);
+        self
+    }
+
+    /// The inputs' slopes, for inputs affine between breakpoints ([`RunSetup::input_slopes`]).
+    pub fn with_input_slopes(mut self, slopes: &'a InputSlopes) -> RunSetup<'a> {
+        self.input_slopes = Some(slopes);
         self
     }
 }
@@ -264,7 +277,8 @@ impl<'s, 'a> Integrator<'s, 'a> {
         if rtol.is_nan() || atol.is_nan() || rtol <= 0.0 || atol <= 0.0 {
             return Err(SimError::Tolerance { rtol, atol });
         }
-        check_sizes(setup, system.output_names().len())?;
+        let grid = OutputGrid::new(setup);
+        check_sizes(setup, &grid, system.output_names().len())?;
         let n = setup.state.len();
         let widest = modes.iter().map(|m| m.states.len()).max().unwrap_or(n);
         let stepper = setup.settings.method.stepper(n, widest);
@@ -278,15 +292,8 @@ impl<'s, 'a> Integrator<'s, 'a> {
         let output_names = system.output_names().to_vec();
         let n_out = output_names.len();
         let guards = modes.iter().map(|m| m.guards.len()).max().unwrap_or(0);
-        let inputs = system.input_names().len();
         Ok(Integrator {
-            problem: Problem {
-                system,
-                inputs: setup.inputs,
-                u: vec![0.0; inputs],
-                u_time: f64::NAN,
-                segment_end: f64::INFINITY,
-            },
+            problem: Problem::new(system, setup.inputs, setup.input_slopes),
             setup,
             modes,
             output_names,
@@ -298,7 +305,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
                 y: setup.state.clone(),
                 switches: Default::default(),
             },
-            trajectory: Trajectory::default(),
+            trajectory: Trajectory::with_grid(grid.points(), n_out),
             out: vec![0.0; n_out + guards],
             before: Vec::new(),
             after: Vec::new(),
@@ -306,7 +313,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
             f1: vec![0.0; n],
             scratch: vec![0.0; n],
             scratch_rate: vec![0.0; n],
-            grid: OutputGrid::new(setup),
+            grid,
             grid_out: vec![0.0; n_out + guards],
             watches: Vec::new(),
             control: StepControl::new(stepper_exponent),
@@ -318,6 +325,8 @@ impl<'s, 'a> Integrator<'s, 'a> {
     }
 
     fn run(mut self) -> Result<Trajectory, SimError> {
+        let t = self.at.t;
+        self.problem.start_segment(t, self.next_breakpoint(t));
         self.before = self.enter_mode(None)?;
         self.after = self.before.clone();
         if self
@@ -334,7 +343,6 @@ impl<'s, 'a> Integrator<'s, 'a> {
         while let Some(g) = self.grid.next_until(self.at.t) {
             self.push_grid(g, &start_outputs);
         }
-        self.problem.segment_end = self.next_breakpoint(self.at.t);
         let mut h = self.first_step();
         while self.at.t < self.setup.t_end {
             let attempts = self.trajectory.accepted_steps + self.trajectory.rejected_steps;
@@ -546,7 +554,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
     /// from the rate with the inputs' values after it.
     fn past_breakpoint(&mut self) -> Result<(), SimError> {
         let (mode, t) = (self.at.mode, self.at.t);
-        self.problem.segment_end = self.next_breakpoint(t);
+        self.problem.start_segment(t, self.next_breakpoint(t));
         let (y, mut f0) = (self.at.y.clone(), std::mem::take(&mut self.f0));
         let rated = self.rate_at(mode, t, &y, &mut f0);
         self.stepper.start_rate_mut().copy_from_slice(&f0);
@@ -612,7 +620,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
 
 /// The sizes a run is asked for, against the limits, before it starts: the steps, the
 /// output grid's points and the values they store.
-fn check_sizes(setup: &RunSetup<'_>, outputs: usize) -> Result<(), SimError> {
+fn check_sizes(setup: &RunSetup<'_>, grid: &OutputGrid, outputs: usize) -> Result<(), SimError> {
     let limits = crate::Limits::current();
     limits.check(
         "steps",
@@ -623,12 +631,7 @@ fn check_sizes(setup: &RunSetup<'_>, outputs: usize) -> Result<(), SimError> {
         if !(step.is_finite() && step > 0.0) {
             return Err(SimError::BadOutputStep(step));
         }
-        let points = ((setup.t_end - setup.t_start) / step).floor() + 1.0;
-        let points = if points.is_finite() && points < u64::MAX as f64 {
-            points as u64
-        } else {
-            u64::MAX
-        };
+        let points = grid.points();
         limits.check("grid_points", "the output grid's number of points", points)?;
         limits.check(
             "stored_values",

@@ -35,7 +35,7 @@ pub use linear::{
     Eigenvalue, IoBlocks, Jacobians, LinearError, LinearModel, jacobians, linearize, named_outputs,
 };
 pub use method::Method;
-pub use plan::{InputPlan, Plan, PlanError, find_scenario, plan};
+pub use plan::{InputPlan, InputSlopes, Plan, PlanError, find_scenario, plan};
 #[cfg(feature = "jit")]
 pub use registers::compiled::CompileError;
 pub use run::{

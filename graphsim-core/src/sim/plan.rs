@@ -5,12 +5,63 @@ use super::{HybridSystem, RunSetup, Settings, StopRule, TableSpan, TimeFunction}
 use crate::expr;
 use crate::model::{InputFunction, Model, Scenario};
 
-/// The inputs of a scenario, evaluated at any time, with where each jumps or bends and
-/// the span of each table that does not hold its end values.
+/// The inputs of a scenario, evaluated at any time, with where each jumps or bends, the
+/// slope of each that is affine between its breakpoints, and the span of each table that
+/// does not hold its end values.
 pub struct InputPlan {
     functions: Vec<TimeFunction>,
     breakpoints: Vec<Vec<f64>>,
+    slopes: InputSlopes,
     spans: Vec<Option<TableSpan>>,
+}
+
+/// The slopes of inputs that are affine in time between their breakpoints (constants,
+/// steps, ramps, tables read linearly or held): each slope that of the piece beginning at
+/// t. A run given them evaluates the inputs once per segment instead of at every stage.
+pub struct InputSlopes {
+    /// None for an input that is not affine between breakpoints (an expression).
+    functions: Vec<Option<TimeFunction>>,
+}
+
+impl InputSlopes {
+    pub fn new(functions: Vec<Option<TimeFunction>>) -> InputSlopes {
+        InputSlopes { functions }
+    }
+
+    /// `inputs` inputs that hold their values between breakpoints.
+    pub fn held(inputs: usize) -> InputSlopes {
+        InputSlopes::new((0..inputs).map(|_| Some(flat())).collect())
+    }
+
+    /// Whether every input is affine between breakpoints.
+    pub fn all_affine(&self) -> bool {
+        self.functions.iter().all(Option::is_some)
+    }
+
+    /// The slopes at `t` (of an input that is not affine: NaN, which no run reads, since
+    /// it is given slopes only when all are).
+    pub fn evaluate(&self, t: f64, out: &mut [f64]) {
+        for (o, f) in out.iter_mut().zip(&self.functions) {
+            *o = f.as_ref().map_or(f64::NAN, |f| f(t));
+        }
+    }
+}
+
+impl std::fmt::Debug for InputSlopes {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "InputSlopes({} inputs)", self.functions.len())
+    }
+}
+
+/// The slope of a function that holds its value.
+pub(super) fn flat() -> TimeFunction {
+    Box::new(|_| 0.0)
+}
+
+/// A table's slope, of the piece beginning at each time.
+pub(super) fn table_slope(table: &crate::model::InputTable) -> TimeFunction {
+    let table = table.clone();
+    Box::new(move |t| table.slope_at(t))
 }
 
 impl std::fmt::Debug for InputPlan {
@@ -26,6 +77,7 @@ impl InputPlan {
         InputPlan {
             functions,
             breakpoints: vec![Vec::new(); n],
+            slopes: InputSlopes::new((0..n).map(|_| None).collect()),
             spans: vec![None; n],
         }
     }
@@ -36,10 +88,18 @@ impl InputPlan {
         }
     }
 
-    /// Replaces input `k`'s function, with the times it jumps or bends.
-    pub fn replace(&mut self, k: usize, function: TimeFunction, breakpoints: Vec<f64>) {
+    /// Replaces input `k`'s function, with the times it jumps or bends and its slope where
+    /// it is affine between them.
+    pub fn replace(
+        &mut self,
+        k: usize,
+        function: TimeFunction,
+        breakpoints: Vec<f64>,
+        slope: Option<TimeFunction>,
+    ) {
         self.functions[k] = function;
         self.breakpoints[k] = breakpoints;
+        self.slopes.functions[k] = slope;
         self.spans[k] = None;
     }
 
@@ -90,6 +150,30 @@ fn time_function(
     })
 }
 
+/// A scenario input's slope, where it is affine between its breakpoints.
+fn slope_function(function: &InputFunction) -> Option<TimeFunction> {
+    Some(match function {
+        InputFunction::Constant(_) | InputFunction::Step { .. } => flat(),
+        &InputFunction::Ramp {
+            from,
+            to,
+            start,
+            duration,
+        } => {
+            let slope = (to - from) / duration;
+            Box::new(move |t| {
+                if t >= start && t < start + duration {
+                    slope
+                } else {
+                    0.0
+                }
+            })
+        }
+        InputFunction::Table(table) => table_slope(table),
+        InputFunction::Expression(_) => return None,
+    })
+}
+
 /// A scenario ready to run, apart from the settings a caller may override.
 #[derive(Debug)]
 #[non_exhaustive]
@@ -105,14 +189,17 @@ pub struct Plan {
 }
 
 impl Plan {
-    /// The run setup, borrowing the input functions.
-    pub fn setup<'a>(&self, inputs: &'a dyn Fn(f64, &mut [f64])) -> RunSetup<'a> {
+    /// The run setup, borrowing the input functions (and the plan's slopes of them, when
+    /// every input is affine between breakpoints).
+    pub fn setup<'a>(&'a self, inputs: &'a dyn Fn(f64, &mut [f64])) -> RunSetup<'a> {
+        let slopes = &self.inputs.slopes;
         RunSetup {
             t_start: self.t_start,
             t_end: self.t_end,
             mode: self.mode,
             state: self.state.clone(),
             inputs,
+            input_slopes: slopes.all_affine().then_some(slopes),
             stop: self.stop.clone(),
             settings: self.settings,
             breakpoints: self.inputs.breakpoints_within(self.t_start, self.t_end),
@@ -276,7 +363,8 @@ fn initial_state(
 }
 
 fn input_plan(scenario: &Scenario, system: &dyn HybridSystem) -> Result<InputPlan, PlanError> {
-    let (mut functions, mut breakpoints, mut spans) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut functions, mut breakpoints, mut slopes, mut spans) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for input in system.input_names() {
         let Some((_, function)) = scenario.inputs.iter().find(|(n, _)| n == input) else {
             return Err(PlanError::MissingInput {
@@ -291,6 +379,7 @@ fn input_plan(scenario: &Scenario, system: &dyn HybridSystem) -> Result<InputPla
         })?;
         functions.push(f);
         breakpoints.push(function.breakpoints());
+        slopes.push(slope_function(function));
         spans.push(match function {
             InputFunction::Table(table) if !table.hold => {
                 let (first, last) = table.span();
@@ -306,6 +395,7 @@ fn input_plan(scenario: &Scenario, system: &dyn HybridSystem) -> Result<InputPla
     Ok(InputPlan {
         functions,
         breakpoints,
+        slopes: InputSlopes::new(slopes),
         spans,
     })
 }
@@ -330,4 +420,64 @@ pub(crate) fn stop_rule(when: &str, system: &dyn HybridSystem) -> Option<StopRul
         _ => return None,
     };
     Some(StopRule::new(index, threshold, rising, when))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{slope_function, time_function};
+    use crate::model::{InputFunction, InputTable, Interpolation};
+
+    /// Each affine kind of input, followed from the start of each piece between its
+    /// breakpoints along its slope there, gives its own values throughout the piece.
+    #[test]
+    fn affine_inputs_are_their_value_at_a_piece_start_plus_the_slope_times_the_time_since() {
+        let table = |interpolation| {
+            InputFunction::Table(InputTable::new(
+                vec![0.5, 1.0, 2.5, 3.0],
+                vec![4.0, -2.0, 7.0, 7.5],
+                interpolation,
+                true,
+            ))
+        };
+        let kinds = [
+            InputFunction::Constant(3.0),
+            InputFunction::Step {
+                before: 1.0,
+                after: -4.0,
+                at: 1.2,
+            },
+            InputFunction::Ramp {
+                from: 200.0,
+                to: 510.0,
+                start: 0.7,
+                duration: 1.9,
+            },
+            table(Interpolation::Linear),
+            table(Interpolation::Previous),
+        ];
+        for function in &kinds {
+            let value = time_function(function, None).expect("not an expression");
+            let slope = slope_function(function).expect("affine");
+            let mut starts = function.breakpoints();
+            starts.insert(0, -1.0);
+            let ends = starts[1..].iter().copied().chain([4.0]);
+            for (start, end) in starts.clone().into_iter().zip(ends) {
+                let (at_start, rate) = (value(start), slope(start));
+                for k in 0..10 {
+                    let t = start + (end - start) * k as f64 / 10.0;
+                    let followed = at_start + (t - start) * rate;
+                    assert!(
+                        (followed - value(t)).abs() <= 1e-12 * value(t).abs().max(1.0),
+                        "{function:?} at {t}: {followed} along the slope, {} its value",
+                        value(t)
+                    );
+                }
+            }
+        }
+        let expression = InputFunction::Expression("sin(t)".to_owned());
+        assert!(
+            slope_function(&expression).is_none(),
+            "an expression is not affine"
+        );
+    }
 }

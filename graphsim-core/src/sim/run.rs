@@ -84,7 +84,7 @@ impl<S: HybridSystem> Simulation<S> {
         for (name, input) in &overrides.inputs {
             let k = find(system.input_names(), name, NameKind::Input)?;
             plan.inputs
-                .replace(k, input.function(), input.breakpoints());
+                .replace(k, input.function(), input.breakpoints(), input.slope());
         }
         let states: Vec<String> = system.modes()[plan.mode]
             .states
@@ -224,6 +224,16 @@ impl InputOverride {
                 let table = table.clone();
                 Box::new(move |t| table.value_at(t))
             }
+        }
+    }
+
+    /// The slope where the input is affine between its breakpoints (a function of the
+    /// caller's is not known to be).
+    fn slope(&self) -> Option<TimeFunction> {
+        match self {
+            InputOverride::Constant(_) => Some(super::plan::flat()),
+            InputOverride::Function(_) => None,
+            InputOverride::Table(table) => Some(super::plan::table_slope(table)),
         }
     }
 

@@ -66,6 +66,13 @@ impl Samples {
         &self.times
     }
 
+    /// Room for `samples` of `width` outputs before the vectors grow.
+    pub(super) fn reserve(&mut self, samples: usize, width: usize) {
+        self.times.reserve(samples);
+        self.modes.reserve(samples);
+        self.values.reserve(samples.saturating_mul(width));
+    }
+
     pub(super) fn push(&mut self, t: f64, mode: usize, outputs: &[f64]) {
         if self.is_empty() {
             self.width = outputs.len();
@@ -150,7 +157,20 @@ pub struct Trajectory {
     pub factorizations: u64,
 }
 
+/// The most grid samples a run makes room for before it starts: a run that stops early
+/// (its stop rule) must not hold the whole grid's memory for nothing.
+const RESERVED_GRID_SAMPLES: u64 = 1 << 16;
+
 impl Trajectory {
+    /// An empty trajectory with room for a grid of `points` samples of `width` outputs,
+    /// so that sampling it does not grow the vectors step by step.
+    pub(super) fn with_grid(points: u64, width: usize) -> Trajectory {
+        let mut trajectory = Trajectory::default();
+        let points = points.min(RESERVED_GRID_SAMPLES) as usize;
+        trajectory.grid.reserve(points, width);
+        trajectory
+    }
+
     pub fn last(&self) -> Sample<'_> {
         self.samples
             .last()

@@ -8,7 +8,7 @@ mod rosenbrock;
 mod rotation;
 mod step_matrix;
 
-use super::{HybridSystem, SystemError};
+use super::{HybridSystem, InputSlopes, SystemError};
 use serde::{Deserialize, Serialize};
 
 /// An adaptive integration method. The enum is the one list of methods: the model
@@ -71,14 +71,41 @@ impl Method {
 /// What a method steps: a system with its inputs as functions of time.
 pub(crate) struct Problem<'s, 'i> {
     pub(crate) system: &'s mut dyn HybridSystem,
-    pub(crate) inputs: &'i dyn Fn(f64, &mut [f64]),
+    inputs: &'i dyn Fn(f64, &mut [f64]),
+    /// Where given, the inputs are affine between breakpoints with these slopes.
+    slopes: Option<&'i InputSlopes>,
     /// The inputs at the time last asked for.
     pub(crate) u: Vec<f64>,
     /// That time (the inputs are functions of time alone, so asking again is free).
-    pub(crate) u_time: f64,
+    u_time: f64,
+    /// The inputs and their slopes where the segment begins, when they are affine.
+    u_start: Vec<f64>,
+    du: Vec<f64>,
+    segment_start: f64,
     /// The next breakpoint: inputs asked for at or after it take their value just
     /// before it, so that a step ending on a jump sees none of it.
     pub(crate) segment_end: f64,
+}
+
+impl<'s, 'i> Problem<'s, 'i> {
+    pub(crate) fn new(
+        system: &'s mut dyn HybridSystem,
+        inputs: &'i dyn Fn(f64, &mut [f64]),
+        slopes: Option<&'i InputSlopes>,
+    ) -> Problem<'s, 'i> {
+        let n = system.input_names().len();
+        Problem {
+            system,
+            inputs,
+            slopes,
+            u: vec![0.0; n],
+            u_time: f64::NAN,
+            u_start: vec![0.0; n],
+            du: vec![0.0; n],
+            segment_start: f64::NAN,
+            segment_end: f64::INFINITY,
+        }
+    }
 }
 
 impl Problem<'_, '_> {
@@ -94,6 +121,18 @@ impl Problem<'_, '_> {
         self.system.rate(mode, t, y, &self.u, out)
     }
 
+    /// A segment between breakpoints begins at `t` and ends at `end`. Affine inputs are
+    /// evaluated here once, with their slopes, for the whole segment.
+    pub(crate) fn start_segment(&mut self, t: f64, end: f64) {
+        self.segment_end = end;
+        self.u_time = f64::NAN;
+        if let Some(slopes) = self.slopes {
+            self.segment_start = t;
+            (self.inputs)(t, &mut self.u_start);
+            slopes.evaluate(t, &mut self.du);
+        }
+    }
+
     /// Sets `u` to the inputs at t (from the left at the segment's end), and remembers t.
     pub(crate) fn evaluate_inputs(&mut self, t: f64) {
         let from_the_left = if t >= self.segment_end {
@@ -101,9 +140,17 @@ impl Problem<'_, '_> {
         } else {
             t
         };
-        if from_the_left != self.u_time {
+        if from_the_left == self.u_time {
+            return;
+        }
+        self.u_time = from_the_left;
+        if self.slopes.is_some() {
+            let dt = from_the_left - self.segment_start;
+            for ((u, start), slope) in self.u.iter_mut().zip(&self.u_start).zip(&self.du) {
+                *u = start + dt * slope;
+            }
+        } else {
             (self.inputs)(from_the_left, &mut self.u);
-            self.u_time = from_the_left;
         }
     }
 

@@ -108,12 +108,6 @@ impl ImplicitSystem for Rotation {
 pub(super) fn on_rotation<R>(f: impl FnOnce(&mut Problem<'_, '_>) -> R) -> R {
     let mut system = Rotation::new();
     let no_inputs = |_t: f64, _u: &mut [f64]| {};
-    let mut problem = Problem {
-        system: &mut system,
-        inputs: &no_inputs,
-        u: Vec::new(),
-        u_time: f64::NAN,
-        segment_end: f64::INFINITY,
-    };
+    let mut problem = Problem::new(&mut system, &no_inputs, None);
     f(&mut problem)
 }
