@@ -39,7 +39,7 @@ impl Integrator<'_, '_> {
 
     fn direction_of(&self, watch: Watch, mode: usize) -> Direction {
         match watch {
-            Watch::Guard(g) => self.modes[mode].guards[g].direction,
+            Watch::Guard(g) => self.modes()[mode].guards[g].direction,
             Watch::Stop => {
                 if self.setup.stop.as_ref().expect("set").rising {
                     Direction::Rising
@@ -59,7 +59,7 @@ impl Integrator<'_, '_> {
     ) -> Result<Option<(f64, Watch)>, SimError> {
         let mut watches = std::mem::take(&mut self.watches);
         watches.clear();
-        watches.extend((0..self.modes[mode].guards.len()).map(Watch::Guard));
+        watches.extend((0..self.modes()[mode].guards.len()).map(Watch::Guard));
         if self.setup.stop.is_some() {
             watches.push(Watch::Stop);
         }
@@ -140,13 +140,13 @@ impl Integrator<'_, '_> {
             .problem
             .rate(mode, at, &self.scratch, &mut self.scratch_rate)
         {
-            return Err(failure(&self.modes, e, at, mode, &self.scratch));
+            return Err(failure(self.modes(), e, at, mode, &self.scratch));
         }
         if let Err(e) =
             self.problem
                 .outputs(mode, at, &self.scratch, &self.scratch_rate, &mut self.out)
         {
-            return Err(failure(&self.modes, e, at, mode, &self.scratch));
+            return Err(failure(self.modes(), e, at, mode, &self.scratch));
         }
         Ok(self.value_of(&self.out, w))
     }
@@ -205,7 +205,7 @@ impl Integrator<'_, '_> {
                 Ok(Flow::Stopped)
             }
             Watch::Guard(g) => {
-                let element = self.modes[mode].guards[g].element.clone();
+                let element = self.modes()[mode].guards[g].element.clone();
                 self.switch(g, true, &at_event)?;
                 self.before = self.enter_mode(Some(element))?;
                 Ok(Flow::Continue)

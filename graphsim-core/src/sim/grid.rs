@@ -75,10 +75,11 @@ impl Integrator<'_, '_> {
         }
         let mut grid_out = std::mem::take(&mut self.grid_out);
         grid_out.resize(self.out.len(), 0.0);
+        let outputs_read_rate = self.modes()[mode].outputs_read_rate;
         while let Some(g) = self.grid.next_until(until) {
             self.dense_state(h, (g - t) / h);
             let problem = &mut self.problem;
-            let rated = if self.modes[mode].outputs_read_rate {
+            let rated = if outputs_read_rate {
                 self.trajectory.rate_evaluations += 1;
                 problem.rate(mode, g, &self.scratch, &mut self.scratch_rate)
             } else {
@@ -89,7 +90,7 @@ impl Integrator<'_, '_> {
                 problem.outputs(mode, g, &self.scratch, &self.scratch_rate, &mut grid_out)
             }) {
                 self.grid_out = grid_out;
-                return Err(failure(&self.modes, e, g, mode, &self.scratch));
+                return Err(failure(self.modes(), e, g, mode, &self.scratch));
             }
             self.push_grid(g, &grid_out[..self.n_out]);
         }

@@ -213,8 +213,6 @@ pub(super) enum Flow {
 pub(super) struct Integrator<'s, 'a> {
     pub(super) problem: Problem<'s, 'a>,
     pub(super) setup: &'s RunSetup<'a>,
-    pub(super) modes: Vec<ModeInfo>,
-    pub(super) output_names: Vec<String>,
     pub(super) n_out: usize,
     pub(super) stepper: Box<dyn Stepper>,
     pub(super) at: Position,
@@ -243,7 +241,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
         system: &'s mut dyn HybridSystem,
         setup: &'s RunSetup<'a>,
     ) -> Result<Integrator<'s, 'a>, SimError> {
-        let modes = system.modes().to_vec();
+        let modes = system.modes();
         let Some(first) = modes.get(setup.mode) else {
             return Err(SimError::NoSuchMode(setup.mode));
         };
@@ -281,6 +279,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
         check_sizes(setup, &grid, system.output_names().len())?;
         let n = setup.state.len();
         let widest = modes.iter().map(|m| m.states.len()).max().unwrap_or(n);
+        let guards = modes.iter().map(|m| m.guards.len()).max().unwrap_or(0);
         let stepper = setup.settings.method.stepper(n, widest);
         stepper
             .supports(system)
@@ -289,14 +288,10 @@ impl<'s, 'a> Integrator<'s, 'a> {
                 source,
             })?;
         let stepper_exponent = stepper.error_exponent();
-        let output_names = system.output_names().to_vec();
-        let n_out = output_names.len();
-        let guards = modes.iter().map(|m| m.guards.len()).max().unwrap_or(0);
+        let n_out = system.output_names().len();
         Ok(Integrator {
             problem: Problem::new(system, setup.inputs, setup.input_slopes),
             setup,
-            modes,
-            output_names,
             n_out,
             stepper,
             at: Position {
@@ -486,7 +481,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
                 self.trajectory.rate_evaluations += 1;
                 let y_new = self.stepper.y_new();
                 if let Err(e) = self.problem.rate(mode, t + h, y_new, &mut self.f1) {
-                    return Err(failure(&self.modes, e, t + h, mode, y_new));
+                    return Err(failure(self.modes(), e, t + h, mode, y_new));
                 }
             }
         }
@@ -494,14 +489,14 @@ impl<'s, 'a> Integrator<'s, 'a> {
         // A mode without guards is never left, so with nothing watched and no sample
         // stored here, no one reads the outputs at the step's end.
         let sampled = self.setup.settings.step_samples;
-        let watched = !self.modes[mode].guards.is_empty() || self.setup.stop.is_some();
+        let watched = !self.modes()[mode].guards.is_empty() || self.setup.stop.is_some();
         if sampled || watched {
             let y_new = self.stepper.y_new();
             if let Err(e) = self
                 .problem
                 .outputs(mode, t + h, y_new, &self.f1, &mut self.out)
             {
-                return Err(failure(&self.modes, e, t + h, mode, y_new));
+                return Err(failure(self.modes(), e, t + h, mode, y_new));
             }
             self.after.copy_from_slice(&self.out);
         }
@@ -573,7 +568,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
         self.trajectory.rate_evaluations += 1;
         self.problem
             .rate(mode, t, y, out)
-            .map_err(|e| failure(&self.modes, e, t, mode, y))
+            .map_err(|e| failure(self.modes(), e, t, mode, y))
     }
 
     /// The outputs and guards at a point (q̇ given), into `self.out`.
@@ -587,7 +582,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
         let mut out = std::mem::take(&mut self.out);
         let result = self.problem.outputs(mode, t, y, qdot, &mut out);
         self.out = out;
-        result.map_err(|e| failure(&self.modes, e, t, mode, y))
+        result.map_err(|e| failure(self.modes(), e, t, mode, y))
     }
 
     fn too_many_samples(&self) -> SimError {
@@ -605,8 +600,13 @@ impl<'s, 'a> Integrator<'s, 'a> {
         SimError::OverLimit(over)
     }
 
+    /// The system's modes, read through it (a run does not copy their names).
+    pub(super) fn modes(&self) -> &[ModeInfo] {
+        self.problem.system.modes()
+    }
+
     pub(super) fn mode_name(&self, mode: usize) -> String {
-        self.modes[mode].name.clone()
+        self.modes()[mode].name.clone()
     }
 
     pub(super) fn push_stop(&mut self, outputs: Vec<f64>) {

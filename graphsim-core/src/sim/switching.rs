@@ -30,12 +30,12 @@ impl Integrator<'_, '_> {
                 .problem
                 .rate(mode, t, &y_now, self.stepper.start_rate_mut())
             {
-                return Err(super::integrator::failure(&self.modes, e, t, mode, &y_now));
+                return Err(super::integrator::failure(self.modes(), e, t, mode, &y_now));
             }
             let qdot = self.stepper.start_rate().to_vec();
             self.watch(mode, t, &y_now, &qdot)?;
             let Some(g) = inconsistent_guard(
-                &self.modes[mode],
+                &self.modes()[mode],
                 &self.out,
                 self.n_out,
                 exempt.take().as_deref(),
@@ -60,24 +60,28 @@ impl Integrator<'_, '_> {
         crossing: bool,
         outputs: &[f64],
     ) -> Result<(), SimError> {
-        let to = switch_target(&*self.problem.system, &self.modes, self.at.mode, g)?;
+        let to = switch_target(&*self.problem.system, self.modes(), self.at.mode, g)?;
         self.trajectory.events.push(Event {
             t: self.at.t,
             kind: EventKind::Switch {
-                element: self.modes[self.at.mode].guards[g].element.clone(),
+                element: self.modes()[self.at.mode].guards[g].element.clone(),
                 from: self.at.mode,
                 to,
             },
             outputs: outputs.to_vec(),
         });
-        let mut mapped = state_by_name(&self.modes[to], &self.output_names, outputs)?;
+        let mut mapped = state_by_name(
+            &self.modes()[to],
+            self.problem.system.output_names(),
+            outputs,
+        )?;
         self.at
             .switches
             .count(self.at.t)
             .map_err(|switches| SimError::Chattering {
                 t: self.at.t,
                 switches,
-                mode: self.modes[to].name.clone(),
+                mode: self.modes()[to].name.clone(),
                 state: mapped.clone(),
             })?;
         let point = SwitchPoint {

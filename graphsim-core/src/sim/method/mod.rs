@@ -82,6 +82,8 @@ pub(crate) struct Problem<'s, 'i> {
     u_start: Vec<f64>,
     du: Vec<f64>,
     segment_start: f64,
+    /// Every slope is zero: `u` holds the segment's inputs, set where it begins.
+    held: bool,
     /// The next breakpoint: inputs asked for at or after it take their value just
     /// before it, so that a step ending on a jump sees none of it.
     pub(crate) segment_end: f64,
@@ -103,6 +105,7 @@ impl<'s, 'i> Problem<'s, 'i> {
             u_start: vec![0.0; n],
             du: vec![0.0; n],
             segment_start: f64::NAN,
+            held: false,
             segment_end: f64::INFINITY,
         }
     }
@@ -110,6 +113,7 @@ impl<'s, 'i> Problem<'s, 'i> {
 
 impl Problem<'_, '_> {
     /// q̇ at (t, y), with the inputs at t.
+    #[inline]
     pub(crate) fn rate(
         &mut self,
         mode: usize,
@@ -130,11 +134,19 @@ impl Problem<'_, '_> {
             self.segment_start = t;
             (self.inputs)(t, &mut self.u_start);
             slopes.evaluate(t, &mut self.du);
+            self.held = self.du.iter().all(|&slope| slope == 0.0);
+            if self.held {
+                self.u.copy_from_slice(&self.u_start);
+            }
         }
     }
 
     /// Sets `u` to the inputs at t (from the left at the segment's end), and remembers t.
+    #[inline]
     pub(crate) fn evaluate_inputs(&mut self, t: f64) {
+        if self.held {
+            return;
+        }
         let from_the_left = if t >= self.segment_end {
             self.segment_end.next_down()
         } else {
