@@ -406,31 +406,49 @@ impl InputTable {
 
     /// The value at `t`; outside the samples, the first or last value.
     pub fn value_at(&self, t: f64) -> f64 {
-        let (times, values) = (&self.times, &self.values);
-        let after = times.partition_point(|&x| x <= t);
-        if after == 0 {
-            return values.first().copied().unwrap_or(f64::NAN);
+        match self.piece_at(t) {
+            Piece::Held(value) => value,
+            Piece::Line(last, after) => {
+                let (times, values) = (&self.times, &self.values);
+                let (t0, t1) = (times[last], times[after]);
+                // The order of a ramp's own formula, from + (to − from)(t − start)/duration,
+                // so a table of a ramp's corners gives the ramp's values to the last bit.
+                values[last] + (values[after] - values[last]) * (t - t0) / (t1 - t0)
+            }
         }
-        let last = after - 1;
-        if after == times.len() || self.interpolation == Interpolation::Previous {
-            return values[last];
-        }
-        let (t0, t1) = (times[last], times[after]);
-        // The order of a ramp's own formula, from + (to − from)(t − start)/duration, so a
-        // table of a ramp's corners gives the ramp's values to the last bit.
-        values[last] + (values[after] - values[last]) * (t - t0) / (t1 - t0)
     }
 
     /// The slope of the piece beginning at `t`: 0 where the table holds a value.
     pub fn slope_at(&self, t: f64) -> f64 {
+        match self.piece_at(t) {
+            Piece::Held(_) => 0.0,
+            Piece::Line(last, after) => {
+                let (times, values) = (&self.times, &self.values);
+                (values[after] - values[last]) / (times[after] - times[last])
+            }
+        }
+    }
+
+    /// The piece of the table that `t` lies on (from the right at a sample's time).
+    fn piece_at(&self, t: f64) -> Piece {
         let (times, values) = (&self.times, &self.values);
         let after = times.partition_point(|&x| x <= t);
-        if after == 0 || after == times.len() || self.interpolation == Interpolation::Previous {
-            return 0.0;
+        if after == 0 {
+            return Piece::Held(values.first().copied().unwrap_or(f64::NAN));
         }
         let last = after - 1;
-        (values[after] - values[last]) / (times[after] - times[last])
+        if after == times.len() || self.interpolation == Interpolation::Previous {
+            return Piece::Held(values[last]);
+        }
+        Piece::Line(last, after)
     }
+}
+
+/// Where a time lies on a table: on a value it holds (before its first sample, after its
+/// last, or anywhere when read as steps), or on the line between two samples.
+enum Piece {
+    Held(f64),
+    Line(usize, usize),
 }
 
 #[derive(Debug, Clone, PartialEq)]
