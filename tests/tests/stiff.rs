@@ -91,10 +91,16 @@ fn the_stiff_ladder_family_runs_implicitly_and_agrees_with_dopri5() {
         let setup = RunSetup::new(0.0, 0.2, 0, vec![0.0; 12], &inputs)
             .with_settings(Settings::new(method, rtol, rtol * 1e-3).with_max_steps(10_000_000));
         let t = simulate(&mut system, &setup).expect("runs");
-        (
-            t.last().outputs.to_vec(),
-            t.accepted_steps + t.rejected_steps,
-        )
+        let steps = t.accepted_steps + t.rejected_steps;
+        if matches!(method, Method::Ros2 | Method::Ros34pw2) {
+            // Runs of steps of one size share a factorization of W.
+            assert!(
+                0 < t.factorizations && t.factorizations * 2 < steps,
+                "{method}: {} factorizations in {steps} steps",
+                t.factorizations
+            );
+        }
+        (t.last().outputs.to_vec(), steps)
     };
     let (explicit, explicit_steps) = run(Method::Dopri5, 1e-10);
     let (implicit, implicit_steps) = run(Method::Ros2, 1e-6);

@@ -26,19 +26,20 @@ const SAFETY: f64 = 0.9;
 /// The most a step may shrink or grow at once.
 const SHRINK_LIMIT: f64 = 0.2;
 const GROWTH_LIMIT: f64 = 10.0;
-/// β k, the weight of the last error: Gustafsson's 0.4. Measured on the paper-forward run
-/// (rate evaluations / rejected steps) for 0.2 (Hairer's DOPRI5 default, β = 0.04), 0.3 and
-/// 0.4: RKF45 at rtol 1e-5 2818 / 63, 2811 / 49, 2775 / 5; at 1e-7 4014 / 22, 4179 / 12,
-/// 4672 / 5; Dopri5 at 1e-7 3822, 4003, 4468. Less memory saves evaluations at tight
-/// tolerances, but its longer steps put the events' location on a coarser interpolant: at 0.3
-/// the scenario's own run stops 3.8e-4 past its threshold of 80 rad/s, more than the 1e-4 the
-/// Python package's test allows, which 0.4 meets.
-const MEMORY: f64 = 0.4;
+/// β k, the weight of the last error: Gustafsson's 0.4, for the methods without their own.
+/// Measured on the paper-forward run (rate evaluations / rejected steps) for 0.2 (Hairer's
+/// DOPRI5 default, β = 0.04), 0.3 and 0.4: RKF45 at rtol 1e-5 2818 / 63, 2811 / 49,
+/// 2775 / 5; at 1e-7 4014 / 22, 4179 / 12, 4672 / 5. Less memory saves evaluations at tight
+/// tolerances, but RKF45's longer steps put the events' location on its coarser (Hermite)
+/// interpolant: at 0.3 the scenario's own run stops 3.8e-4 past its threshold of 80 rad/s,
+/// more than the 1e-4 the Python package's test allows, which 0.4 meets.
+pub(super) const GUSTAFSSON_MEMORY: f64 = 0.4;
 
 impl StepControl {
-    /// A controller for a method whose error estimate has exponent `exponent` = 1/k.
-    pub(super) fn new(exponent: f64) -> StepControl {
-        let beta = MEMORY * exponent;
+    /// A controller for a method whose error estimate has exponent `exponent` = 1/k,
+    /// weighing the last accepted error by `memory` = β k.
+    pub(super) fn new(exponent: f64, memory: f64) -> StepControl {
+        let beta = memory * exponent;
         StepControl {
             alpha: exponent - 0.75 * beta,
             beta,
@@ -149,7 +150,7 @@ mod tests {
 
     #[test]
     fn a_rejected_step_shrinks_and_the_next_accepted_one_does_not_grow() {
-        let mut control = StepControl::new(0.2);
+        let mut control = StepControl::new(0.2, GUSTAFSSON_MEMORY);
         let shrunk = control.next(1.0, 32.0);
         // (32^0.17 / 0.9)^-1, not below the shrink limit.
         assert!((SHRINK_LIMIT..1.0).contains(&shrunk), "{shrunk}");
@@ -159,9 +160,9 @@ mod tests {
 
     #[test]
     fn growth_is_bounded_and_an_error_of_one_shrinks_by_the_safety_factor() {
-        let mut control = StepControl::new(0.2);
+        let mut control = StepControl::new(0.2, GUSTAFSSON_MEMORY);
         assert_eq!(control.next(1.0, 0.0), GROWTH_LIMIT);
-        let mut steady = StepControl::new(0.2);
+        let mut steady = StepControl::new(0.2, GUSTAFSSON_MEMORY);
         // With the last error also 1, the PI law reduces to the safety factor.
         steady.next(1.0, 1.0);
         let h = steady.next(1.0, 1.0);

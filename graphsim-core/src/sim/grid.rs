@@ -76,6 +76,9 @@ impl Integrator<'_, '_> {
         let mut grid_out = std::mem::take(&mut self.grid_out);
         grid_out.resize(self.out.len(), 0.0);
         let outputs_read_rate = self.modes()[mode].outputs_read_rate;
+        if !outputs_read_rate {
+            self.scratch_rate.fill(0.0);
+        }
         while let Some(g) = self.grid.next_until(until) {
             self.dense_state(h, (g - t) / h);
             let problem = &mut self.problem;
@@ -83,7 +86,6 @@ impl Integrator<'_, '_> {
                 self.trajectory.rate_evaluations += 1;
                 problem.rate(mode, g, &self.scratch, &mut self.scratch_rate)
             } else {
-                self.scratch_rate.fill(0.0);
                 Ok(())
             };
             if let Err(e) = rated.and_then(|()| {

@@ -287,7 +287,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
                 method: setup.settings.method,
                 source,
             })?;
-        let stepper_exponent = stepper.error_exponent();
+        let control = StepControl::new(stepper.error_exponent(), stepper.control_memory());
         let n_out = system.output_names().len();
         Ok(Integrator {
             problem: Problem::new(system, setup.inputs, setup.input_slopes),
@@ -311,7 +311,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
             grid,
             grid_out: vec![0.0; n_out + guards],
             watches: Vec::new(),
-            control: StepControl::new(stepper_exponent),
+            control,
             max_samples: usize::try_from(
                 crate::Limits::current().stored_values / (n_out.max(1) as u64),
             )
@@ -427,6 +427,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
             }
             return Ok(Flow::Continue);
         }
+        let next = self.stepper.next_size(*h, next);
         self.accepted(*h, next).map(|(flow, next)| {
             *h = next;
             flow

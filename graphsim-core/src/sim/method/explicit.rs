@@ -4,6 +4,7 @@
 
 use super::{Problem, StepEnds, Stepper, hermite};
 use crate::sim::SystemError;
+use crate::sim::control::GUSTAFSSON_MEMORY;
 
 pub(super) struct Tableau {
     c: &'static [f64],
@@ -16,6 +17,8 @@ pub(super) struct Tableau {
     fsal: bool,
     /// Weights of the free dense output's highest term, where the pair has one.
     dense: Option<&'static [f64]>,
+    /// The step-size law's weight of the last error (β k).
+    control_memory: f64,
 }
 
 /// A pair whose tableau is known when its steps are compiled, so that the final
@@ -71,6 +74,7 @@ const RKF45: Tableau = Tableau {
     ],
     fsal: false,
     dense: None,
+    control_memory: GUSTAFSSON_MEMORY,
 };
 
 const DOPRI5: Tableau = Tableau {
@@ -132,6 +136,11 @@ const DOPRI5: Tableau = Tableau {
         -1453857185.0 / 822651844.0,
         69997945.0 / 29380423.0,
     ]),
+    // Hairer's own β = 0.04 for DOPRI5. Its events are located on its fourth-order
+    // interpolant, which keeps them as close with the longer steps of less memory. Against
+    // Gustafsson's 0.4 (BENCHMARKS.md): 14 % fewer evaluations on the paper-forward run at
+    // rtol 1e-7, and the peer run's 60 steps where ode_solvers takes 60 (71 before).
+    control_memory: 0.2,
 };
 
 /// An explicit pair's step: stages from its tableau, the kept solution and the error
@@ -236,6 +245,10 @@ impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
     fn error_exponent(&self) -> f64 {
         // Both pairs estimate their error at order 4.
         0.2
+    }
+
+    fn control_memory(&self) -> f64 {
+        Self::TABLEAU.control_memory
     }
 
     fn resize(&mut self, n: usize) {

@@ -182,15 +182,24 @@ impl Problem<'_, '_> {
 
 /// One adaptive method: a step with its error estimate, its buffers sized once per mode.
 pub(crate) trait Stepper {
-    /// Rate evaluations a step makes besides the one at its start.
+    /// Rate evaluations the last step made besides the one at its start.
     fn evaluations(&self) -> u64;
-    /// Jacobian evaluations and factorizations of W a step makes (one each, for the
-    /// implicit methods).
+    /// Jacobian evaluations and factorizations of W the last step made (one each, or
+    /// none, for the implicit methods).
     fn factorizations(&self) -> u64 {
         0
     }
     /// The step-size controller's exponent, 1/(order of the error estimate + 1).
     fn error_exponent(&self) -> f64;
+    /// The weight of the last accepted step's error in the step-size law (β k).
+    fn control_memory(&self) -> f64 {
+        super::control::GUSTAFSSON_MEMORY
+    }
+    /// The size of the step after an accepted one of size `h`, for which the control
+    /// proposes `proposed`: a method whose next step is cheaper at the same size may hold it.
+    fn next_size(&self, _h: f64, proposed: f64) -> f64 {
+        proposed
+    }
     /// Sizes the buffers for `n` states (a mode switch changes the count).
     fn resize(&mut self, n: usize);
     /// q̇ at the start of the next step, which the integrator provides.

@@ -15,6 +15,19 @@
 //! with A = αΓ⁻¹, C = diag(1/γ) − Γ⁻¹, m = bΓ⁻¹ and J = ∂f/∂q − ∂(M q̇)/∂q. The stages
 //! read q̇ from the system (M solved at each stage) and multiply by M at the step's start,
 //! which keeps the method's order when M depends on the state.
+//!
+//! **W kept across steps.** Multiplied by M₀⁻¹, a step is the W-method on q̇ = g(q) with
+//! the matrix M₀⁻¹J in place of g's Jacobian, and a W-method keeps its order whatever that
+//! matrix is. So M₀, J and W's factorization may come from an earlier point, as long as the
+//! stages multiply by the same M₀ that W holds and W's γh is this step's: a step that
+//! continues the last one at the same size reuses all three, evaluating neither M nor the
+//! Jacobians and factoring nothing. Any other step (the first in a mode, a retry after a
+//! rejection, one after an event or a breakpoint, or one of a new size) linearizes afresh,
+//! so a rejection always gets a current Jacobian. The step keeps its exact γh, and with it
+//! the method's L-stability: reusing W at another size would make it a W-method with the
+//! Jacobian scaled, which damps less at infinity (ROS34PW2 is not even A-stable once the
+//! step is 1.63 times W's). The stepper's `next_size` holds the size where the control
+//! would grow it only a little, so that runs of steps share one W.
 
 use super::step_matrix::StepMatrix;
 use super::{Problem, Stepper};
@@ -22,6 +35,12 @@ use crate::sim::{HybridSystem, Pattern, SystemError};
 
 /// The most stages a method here has.
 const MOST_STAGES: usize = 4;
+
+/// The most the control may grow a step for the size to be held instead, so that the
+/// next step reuses W. Holding costs steps (the size grows more slowly) and saves
+/// factorizations; on the stiff ladder (BENCHMARKS.md) 1.1 did the least work of 1 (never
+/// held), 1.1, 1.2 (RADAU5's bound) and 1.5. Shrinking is never held back.
+const HELD_GROWTH: f64 = 1.1;
 
 /// A Rosenbrock-W method in the literature's form, for methods of up to four stages
 /// (unused rows and columns zero).
@@ -168,11 +187,15 @@ pub(super) struct Rosenbrock {
     patterns_of: Option<usize>,
     patterns: [Pattern; 3],
     w: Option<StepMatrix>,
-    /// M's and the Jacobians' entry values at the step's start, and f there.
+    /// M's and the Jacobians' entry values where W was last linearized, and f there.
     m: Vec<f64>,
     df: Vec<f64>,
     dmv: Vec<f64>,
     f: Vec<f64>,
+    /// Where the last step ends and its size: a step from there of that size reuses W.
+    reusable: Option<(f64, f64)>,
+    /// The last step linearized afresh (evaluated M and the Jacobians, factored W).
+    linearized: bool,
 }
 
 impl Rosenbrock {
@@ -195,6 +218,8 @@ impl Rosenbrock {
             df: Vec::new(),
             dmv: Vec::new(),
             f: vec![0.0; n],
+            reusable: None,
+            linearized: false,
         }
     }
 
@@ -222,6 +247,7 @@ impl Rosenbrock {
         self.dmv.resize(self.patterns[2].len(), 0.0);
         self.w = Some(StepMatrix::new(n, self.patterns.each_ref())?);
         self.patterns_of = Some(mode);
+        self.reusable = None;
         Ok(())
     }
 
@@ -264,13 +290,22 @@ fn combination(out: &mut [f64], base: Option<&[f64]>, weights: &[f64], u: &[Vec<
 
 impl Stepper for Rosenbrock {
     fn evaluations(&self) -> u64 {
-        // f with M at the start (the integrator's rate there does not carry M), and q̇
-        // at every later stage.
-        self.method.stages as u64
+        // f with M at the start where the step linearizes (the integrator's rate there
+        // does not carry M), and q̇ at every later stage.
+        let later = self.method.stages as u64 - 1;
+        later + u64::from(self.linearized)
     }
 
     fn factorizations(&self) -> u64 {
-        1
+        u64::from(self.linearized)
+    }
+
+    fn next_size(&self, h: f64, proposed: f64) -> f64 {
+        if (h..=HELD_GROWTH * h).contains(&proposed) {
+            h
+        } else {
+            proposed
+        }
     }
 
     fn error_exponent(&self) -> f64 {
@@ -291,6 +326,7 @@ impl Stepper for Rosenbrock {
         }
         self.patterns_of = None;
         self.w = None;
+        self.reusable = None;
     }
 
     fn start_rate(&self) -> &[f64] {
@@ -318,12 +354,19 @@ impl Stepper for Rosenbrock {
             return Ok(());
         }
         self.patterns_for(problem.system, mode, n)?;
-        self.linearize(problem, mode, t, y, h)?;
+        let continues = std::mem::take(&mut self.reusable) == Some((t, h));
+        self.linearized = !continues;
+        if self.linearized {
+            self.linearize(problem, mode, t, y, h)?;
+        }
         let (stages, gamma_h) = (self.method.stages, self.method.gamma * h);
         for i in 0..stages {
-            // hγ M₀ q̇ at the stage; at the first stage that is hγ f at the start.
-            if i == 0 {
+            // hγ M₀ q̇ at the stage; at the first stage that is hγ f at the start, or
+            // with a kept W, hγ M₀ times the integrator's q̇ there.
+            if i == 0 && self.linearized {
                 self.product.copy_from_slice(&self.f);
+            } else if i == 0 {
+                self.patterns[0].times(&self.m, &self.start, &mut self.product);
             } else {
                 combination(&mut self.stage, Some(y), &self.method.a[i][..i], &self.u);
                 let time = t + self.method.times[i] * h;
@@ -347,6 +390,7 @@ impl Stepper for Rosenbrock {
         }
         combination(&mut self.y_new, Some(y), &self.method.m[..stages], &self.u);
         combination(&mut self.error, None, &self.method.error[..stages], &self.u);
+        self.reusable = Some((t + h, h));
         Ok(())
     }
 
@@ -375,41 +419,62 @@ mod tests {
     use super::super::rotation::on_rotation;
     use super::*;
 
-    /// A stepper after `count` steps of size h from (1, 0) at t = 0.
-    fn stepped(coefficients: &Coefficients, h: f64, count: usize) -> Rosenbrock {
+    /// A stepper after `count` steps of size h from (1, 0) at t = 0, each continuing the
+    /// last, so that every step after the first keeps the first one's W; or `afresh`,
+    /// each linearizing again.
+    fn stepped(coefficients: &Coefficients, h: f64, count: usize, afresh: bool) -> Rosenbrock {
         on_rotation(|problem| {
             let mut stepper = Rosenbrock::new(coefficients, 2);
-            let mut y = vec![1.0, 0.0];
+            let (mut t, mut y) = (0.0, vec![1.0, 0.0]);
             for k in 0..count {
+                if afresh {
+                    stepper.reusable = None;
+                }
                 stepper.start_rate_mut().copy_from_slice(&[y[1], -y[0]]);
-                stepper
-                    .step(problem, 0, k as f64 * h, &y, h)
-                    .expect("steps");
+                stepper.step(problem, 0, t, &y, h).expect("steps");
+                assert_eq!(stepper.factorizations(), u64::from(afresh || k == 0));
                 y.copy_from_slice(stepper.y_new());
+                t += h;
             }
             stepper
         })
     }
 
     /// The error at t = 1 after steps of size h from (1, 0).
-    fn global_error(coefficients: &Coefficients, h: f64) -> f64 {
-        let stepper = stepped(coefficients, h, (1.0 / h).round() as usize);
+    fn global_error(coefficients: &Coefficients, h: f64, afresh: bool) -> f64 {
+        let stepper = stepped(coefficients, h, (1.0 / h).round() as usize, afresh);
         let y = stepper.y_new();
         (y[0] - 1f64.cos()).hypot(y[1] + 1f64.sin())
     }
 
     /// Halving the step divides the global error by 2^p: ROS2 of order 2 and ROS34PW2 of
-    /// order 3, with a mass matrix that depends on the state.
+    /// order 3, with a mass matrix that depends on the state. They keep their order with
+    /// the M, Jacobian and W of t = 0 kept for the whole second (the W-method's property
+    /// the reuse of W rests on), while M moves from 2 to 1.3.
     #[test]
     fn each_method_converges_at_its_order() {
         for (coefficients, order) in [(&ROS2, 2.0), (&ROS34PW2, 3.0)] {
-            let ratio = global_error(coefficients, 0.02) / global_error(coefficients, 0.01);
-            let observed = ratio.log2();
-            assert!(
-                (observed - order).abs() < 0.15,
-                "order {order}: observed {observed} (ratio {ratio})"
-            );
+            for afresh in [true, false] {
+                let ratio = global_error(coefficients, 0.02, afresh)
+                    / global_error(coefficients, 0.01, afresh);
+                let observed = ratio.log2();
+                assert!(
+                    (observed - order).abs() < 0.15,
+                    "order {order}, afresh {afresh}: observed {observed} (ratio {ratio})"
+                );
+            }
         }
+    }
+
+    /// A small growth is held so that the next step keeps W; a larger one, and every
+    /// shrink, is taken as the control proposes.
+    #[test]
+    fn only_a_small_growth_is_held() {
+        let stepper = Rosenbrock::new(&ROS34PW2, 2);
+        assert_eq!(stepper.next_size(1.0, 1.05), 1.0);
+        assert_eq!(stepper.next_size(1.0, HELD_GROWTH), 1.0);
+        assert_eq!(stepper.next_size(1.0, 1.5), 1.5);
+        assert_eq!(stepper.next_size(1.0, 0.99), 0.99);
     }
 
     /// The embedded solution is one order lower: on one step its error estimate
@@ -418,7 +483,7 @@ mod tests {
     fn the_error_estimate_is_of_the_embedded_order() {
         for coefficients in [&ROS2, &ROS34PW2] {
             let estimate = |h: f64| {
-                let stepper = stepped(coefficients, h, 1);
+                let stepper = stepped(coefficients, h, 1, true);
                 stepper.error()[0].hypot(stepper.error()[1])
             };
             let observed = (estimate(0.02) / estimate(0.01)).log2();
@@ -432,13 +497,14 @@ mod tests {
     }
 
     /// The method's stability function R(z): one step of y' = λy from y = 1, z = hλ,
-    /// M = 1: (1 − γz) uᵢ = γz (1 + Σ aᵢⱼ uⱼ) + Σ γcᵢⱼ uⱼ.
-    fn stability(method: &Transformed, z: f64) -> f64 {
+    /// M = 1, with W factored for a step `ratio` times this one's:
+    /// (1 − γ·ratio·z) uᵢ = γz (1 + Σ aᵢⱼ uⱼ) + Σ γcᵢⱼ uⱼ.
+    fn stability(method: &Transformed, z: f64, ratio: f64) -> f64 {
         let mut u = [0.0; MOST_STAGES];
         for i in 0..method.stages {
             let stage = 1.0 + (0..i).map(|j| method.a[i][j] * u[j]).sum::<f64>();
             let coupling: f64 = (0..i).map(|j| method.gamma_c[i][j] * u[j]).sum();
-            u[i] = (method.gamma * z * stage + coupling) / (1.0 - method.gamma * z);
+            u[i] = (method.gamma * z * stage + coupling) / (1.0 - method.gamma * ratio * z);
         }
         1.0 + (0..method.stages).map(|i| method.m[i] * u[i]).sum::<f64>()
     }
@@ -449,10 +515,10 @@ mod tests {
     fn a_very_stiff_decay_is_damped_in_one_step() {
         for (coefficients, order) in [(&ROS2, 2), (&ROS34PW2, 3)] {
             let method = coefficients.transformed();
-            let far = stability(&method, -1e8);
+            let far = stability(&method, -1e8, 1.0);
             assert!(far.abs() < 1e-6, "R(−1e8) = {far}");
             // R(z) − e^z shrinks as z^(p + 1).
-            let defect = |z: f64| (stability(&method, z) - z.exp()).abs();
+            let defect = |z: f64| (stability(&method, z, 1.0) - z.exp()).abs();
             let observed = (defect(-2e-2) / defect(-1e-2)).log2();
             let expected = f64::from(order + 1);
             assert!(
@@ -460,5 +526,21 @@ mod tests {
                 "order {order}: observed {observed}"
             );
         }
+    }
+
+    /// Why a kept W needs the step's size held exactly: factored for another size it no
+    /// longer damps the stiffest decay to nothing, and for ROS34PW2 a step 1.7 times W's
+    /// grows it instead (the bound is 1/0.614).
+    #[test]
+    fn a_factorization_for_another_size_damps_less() {
+        for coefficients in [&ROS2, &ROS34PW2] {
+            let method = coefficients.transformed();
+            for ratio in [0.8, 1.25] {
+                let far = stability(&method, -1e12, ratio).abs();
+                assert!((0.15..1.0).contains(&far), "ratio {ratio}: |R(∞)| = {far}");
+            }
+        }
+        let grown = stability(&ROS34PW2.transformed(), -1e12, 1.0 / 1.7).abs();
+        assert!(grown > 1.0, "|R(∞)| = {grown}");
     }
 }
