@@ -1,13 +1,15 @@
 //! graphsim's integrator against the Rust ODE crates on one right-hand side: the
 //! torque converter's free-stator, forward-flow mode written by hand (the spec's
 //! section 3), from the same state, over the same interval, at the same tolerances,
-//! each giving the state at the same output times. Before anything is timed the runs
+//! each giving the state at the same output times: `ode_solvers`' Dopri5 and `diffsol`'s
+//! explicit method (Tsitouras 5(4), its only one). Before anything is timed the runs
 //! are checked to agree with each other. After criterion's report it prints the ratios
 //! of the medians of this run.
 //!
 //! `cargo fetch && unshare -n -- cargo bench -p graphsim-generated --features peers --bench peers --offline`
 
 use criterion::Criterion;
+use diffsol::{NalgebraMat, OdeBuilder, OdeEquations, OdeSolverMethod, Op};
 use graphsim_core::VariableKind;
 use graphsim_core::equations::StateVariable;
 use graphsim_core::sim::{
@@ -176,52 +178,109 @@ fn ode_solvers_run() -> (Vec<[f64; 4]>, [u64; 3]) {
     (states, stats)
 }
 
+/// The output times graphsim and ode_solvers make of the output step, as the list
+/// diffsol takes: 0, 0.01, …, 2.
+fn output_times() -> Vec<f64> {
+    let count = (T_END / OUTPUT_STEP).round() as usize;
+    (0..=count).map(|k| k as f64 * OUTPUT_STEP).collect()
+}
+
+/// diffsol's Tsit45 on the same right-hand side, its dense output at the same times
+/// (the problem built inside the run, as the others build theirs).
+fn diffsol_run(hand: &HandWritten, times: &[f64]) -> (Vec<[f64; 4]>, [u64; 3]) {
+    let problem = OdeBuilder::<NalgebraMat<f64>>::new()
+        .rtol(RTOL)
+        .atol([ATOL])
+        .rhs(|q: &[f64], _p: &[f64], _t: f64, qdot: &mut [f64]| {
+            let (Ok(q), Ok(qdot)) = (<&[f64; 4]>::try_from(q), <&mut [f64; 4]>::try_from(qdot))
+            else {
+                panic!("diffsol passes four states");
+            };
+            hand.rate(q, &U, qdot);
+        })
+        .init(
+            |_p: &[f64], _t: f64, q: &mut [f64]| q.copy_from_slice(&Q0),
+            4,
+        )
+        .build()
+        .expect("builds");
+    let mut solver = problem.tsit45().expect("a solver");
+    let (ys, _) = solver.solve_dense(times).expect("integrates");
+    let states = (0..times.len())
+        .map(|j| [ys[(0, j)], ys[(1, j)], ys[(2, j)], ys[(3, j)]])
+        .collect();
+    let statistics = solver.get_statistics();
+    let stats = [
+        statistics.number_of_steps,
+        statistics.number_of_error_test_failures,
+        problem.eqn.rhs().statistics().number_of_calls,
+    ]
+    .map(|count| count as u64);
+    (states, stats)
+}
+
+/// The largest difference between two runs at any output time, in tolerances.
+fn difference(ours: &[[f64; 4]], theirs: &[[f64; 4]]) -> f64 {
+    assert_eq!(ours.len(), theirs.len(), "the same output times");
+    ours.iter()
+        .zip(theirs)
+        .flat_map(|(a, b)| (0..4).map(move |k| (a[k] - b[k]).abs() / (ATOL + RTOL * b[k].abs())))
+        .fold(0.0, f64::max)
+}
+
 fn main() {
     let mut system = HandSystem::new();
+    let hand = HandWritten::new(torque_converter::Simulator::default().params());
+    let times = output_times();
     let (ours, our_stats) = graphsim_run(&mut system);
     let (theirs, their_stats) = ode_solvers_run();
-    for (name, [accepted, rejected, evaluations]) in
-        [("graphsim", our_stats), ("ode_solvers", their_stats)]
-    {
+    let (diffsol, diffsol_stats) = diffsol_run(&hand, &times);
+    for (name, [accepted, rejected, evaluations]) in [
+        ("graphsim", our_stats),
+        ("ode_solvers", their_stats),
+        ("diffsol", diffsol_stats),
+    ] {
         println!(
             "{name}: {accepted} accepted, {rejected} rejected steps, {evaluations} right-hand sides"
         );
     }
-    assert_eq!(ours.len(), theirs.len(), "the same output times");
-    // Both are Dopri5 at the same tolerances: they agree to a few times the tolerance
-    // at every output time (their step sequences differ, so not to the last bit).
-    let worst = ours
-        .iter()
-        .zip(&theirs)
-        .flat_map(|(a, b)| (0..4).map(move |k| (a[k] - b[k]).abs() / (ATOL + RTOL * b[k].abs())))
-        .fold(0.0, f64::max);
-    assert!(
-        worst < 100.0,
-        "graphsim and ode_solvers differ by {worst} tolerances"
-    );
-    println!(
-        "{} output points each; the largest difference {worst:.2} times the tolerance",
-        ours.len()
-    );
+    // Three fifth-order pairs at the same tolerances: they agree to a few times the
+    // tolerance at every output time (their step sequences differ, so not to the last bit).
+    for (name, run) in [("ode_solvers", &theirs), ("diffsol", &diffsol)] {
+        let worst = difference(&ours, run);
+        assert!(
+            worst < 100.0,
+            "graphsim and {name} differ by {worst} tolerances"
+        );
+        println!(
+            "{} output points each; graphsim and {name} differ by at most {worst:.2} tolerances",
+            ours.len()
+        );
+    }
     let mut c = Criterion::default().configure_from_args();
     let mut group = c.benchmark_group("free_stator_fixed_interval");
     group.bench_function("graphsim_dopri5", |bench| {
         bench.iter(|| graphsim_run(&mut system))
     });
     group.bench_function("ode_solvers_dopri5", |bench| bench.iter(ode_solvers_run));
+    group.bench_function("diffsol_tsit45", |bench| {
+        bench.iter(|| diffsol_run(&hand, &times))
+    });
     group.finish();
     c.final_summary();
     println!("\nratios of medians (this run):");
     let group = "free_stator_fixed_interval";
-    if let (Some(a), Some(b)) = (
-        median(group, "ode_solvers_dopri5"),
-        median(group, "graphsim_dopri5"),
-    ) {
-        println!(
-            "  ode_solvers {:.1} µs / graphsim {:.1} µs = {:.2}",
-            a / 1e3,
-            b / 1e3,
-            a / b
-        );
+    let Some(ours) = median(group, "graphsim_dopri5") else {
+        return;
+    };
+    for peer in ["ode_solvers_dopri5", "diffsol_tsit45"] {
+        if let Some(theirs) = median(group, peer) {
+            println!(
+                "  {peer} {:.1} µs / graphsim {:.1} µs = {:.2}",
+                theirs / 1e3,
+                ours / 1e3,
+                theirs / ours
+            );
+        }
     }
 }
