@@ -81,7 +81,7 @@ impl Integrator<'_, '_> {
             .map_err(|switches| SimError::Chattering {
                 t: self.at.t,
                 switches,
-                mode: self.modes()[to].name.clone(),
+                mode: self.mode_name(to),
                 state: mapped.clone(),
             })?;
         let point = SwitchPoint {

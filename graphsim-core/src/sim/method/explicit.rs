@@ -139,7 +139,7 @@ const DOPRI5: Tableau = Tableau {
     // Hairer's own β = 0.04 for DOPRI5. Its events are located on its fourth-order
     // interpolant, which keeps them as close with the longer steps of less memory. Against
     // Gustafsson's 0.4 (BENCHMARKS.md): 14 % fewer evaluations on the paper-forward run at
-    // rtol 1e-7, and the peer run's 60 steps where ode_solvers takes 60 (71 before).
+    // rtol 1e-7, and the peer run in ode_solvers' 60 steps (71 before).
     control_memory: 0.2,
 };
 
