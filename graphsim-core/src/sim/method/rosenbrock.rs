@@ -196,6 +196,8 @@ pub(super) struct Rosenbrock {
     reusable: Option<(f64, f64)>,
     /// The last step linearized afresh (evaluated M and the Jacobians, factored W).
     linearized: bool,
+    /// The rate evaluations the last step made (none in a mode without states).
+    evaluated: u64,
 }
 
 impl Rosenbrock {
@@ -220,6 +222,7 @@ impl Rosenbrock {
             f: vec![0.0; n],
             reusable: None,
             linearized: false,
+            evaluated: 0,
         }
     }
 
@@ -290,10 +293,7 @@ fn combination(out: &mut [f64], base: Option<&[f64]>, weights: &[f64], u: &[Vec<
 
 impl Stepper for Rosenbrock {
     fn evaluations(&self) -> u64 {
-        // f with M at the start where the step linearizes (the integrator's rate there
-        // does not carry M), and q̇ at every later stage.
-        let later = self.method.stages as u64 - 1;
-        later + u64::from(self.linearized)
+        self.evaluated
     }
 
     fn factorizations(&self) -> u64 {
@@ -351,11 +351,15 @@ impl Stepper for Rosenbrock {
         if n == 0 {
             // A mode without states (every storage element held): nothing moves, and a
             // 0 × 0 factorization is no factorization at all.
+            (self.linearized, self.evaluated) = (false, 0);
             return Ok(());
         }
         self.patterns_for(problem.system, mode, n)?;
         let continues = std::mem::take(&mut self.reusable) == Some((t, h));
         self.linearized = !continues;
+        // f with M at the start where the step linearizes (the integrator's rate there
+        // does not carry M), and q̇ at every later stage.
+        self.evaluated = self.method.stages as u64 - 1 + u64::from(self.linearized);
         if self.linearized {
             self.linearize(problem, mode, t, y, h)?;
         }
@@ -464,6 +468,23 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A step in a mode without states does nothing, and its counts say so rather than
+    /// repeat the last real step's.
+    #[test]
+    fn a_step_without_states_counts_no_work() {
+        on_rotation(|problem| {
+            let mut stepper = Rosenbrock::new(&ROS2, 2);
+            stepper.start_rate_mut().copy_from_slice(&[0.0, -1.0]);
+            stepper
+                .step(problem, 0, 0.0, &[1.0, 0.0], 0.01)
+                .expect("steps");
+            assert_eq!((stepper.evaluations(), stepper.factorizations()), (2, 1));
+            stepper.resize(0);
+            stepper.step(problem, 0, 0.01, &[], 0.01).expect("steps");
+            assert_eq!((stepper.evaluations(), stepper.factorizations()), (0, 0));
+        })
     }
 
     /// A small growth is held so that the next step keeps W; a larger one, and every
