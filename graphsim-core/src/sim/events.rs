@@ -156,7 +156,6 @@ impl Integrator<'_, '_> {
         let ends = StepEnds {
             y0: &self.at.y,
             f0: &self.f0,
-            y1: self.stepper.y_new(),
             f1: &self.f1,
             h,
         };

@@ -56,11 +56,6 @@ impl OutputGrid {
 }
 
 impl Integrator<'_, '_> {
-    pub(super) fn push_grid(&mut self, t: f64, outputs: &[f64]) {
-        let mode = self.trajectory.samples.last().map_or(0, |s| s.mode);
-        self.trajectory.grid.push(t, mode, outputs);
-    }
-
     /// Grid points inside the accepted step (t, t + h) up to `until`, from its dense
     /// output with the exact rate at each.
     pub(super) fn sample_grid_in_step(
@@ -94,7 +89,7 @@ impl Integrator<'_, '_> {
                 self.grid_out = grid_out;
                 return Err(failure(self.modes(), e, g, mode, &self.scratch));
             }
-            self.push_grid(g, &grid_out[..self.n_out]);
+            self.trajectory.grid.push(g, mode, &grid_out[..self.n_out]);
         }
         self.grid_out = grid_out;
         Ok(())

@@ -336,7 +336,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
         }
         let start_outputs = self.before[..self.n_out].to_vec();
         while let Some(g) = self.grid.next_until(self.at.t) {
-            self.push_grid(g, &start_outputs);
+            self.trajectory.grid.push(g, self.at.mode, &start_outputs);
         }
         let mut h = self.first_step();
         while self.at.t < self.setup.t_end {

@@ -166,9 +166,14 @@ pub(super) struct ExplicitRk<P, const WIDTH: usize = 0> {
     stage: Vec<f64>,
     y_new: Vec<f64>,
     error: Vec<f64>,
-    /// Σ dₗ kₗ of a pair with a free interpolant, once per step: the one part of the
-    /// interpolant that reads the stages, so a step sampled at many points sums them once.
-    dense_sum: Vec<f64>,
+    /// The coefficients of the free interpolant of a pair with one, for the step just
+    /// taken (`interpolant_ready`): four padded vectors, made from the stages at the first
+    /// point asked for, so that a step sampled at many points (a grid, an event's search)
+    /// combines its stages once and a step sampled at none not at all.
+    interpolant: Vec<f64>,
+    interpolant_ready: bool,
+    /// The size of the step just taken.
+    h: f64,
 }
 
 /// The block size of the stage combinations (four doubles: one AVX register).
@@ -197,7 +202,9 @@ impl<P: Pair, const WIDTH: usize> ExplicitRk<P, WIDTH> {
             stage: Vec::new(),
             y_new: Vec::new(),
             error: Vec::new(),
-            dense_sum: Vec::new(),
+            interpolant: Vec::new(),
+            interpolant_ready: false,
+            h: 0.0,
         };
         stepper.resize(n);
         stepper
@@ -205,6 +212,40 @@ impl<P: Pair, const WIDTH: usize> ExplicitRk<P, WIDTH> {
 
     fn stage_rate(&self, l: usize) -> &[f64] {
         &self.k[l * self.width()..][..self.n]
+    }
+
+    /// Shampine's interpolant of the step just taken, from the stepper's own ends and
+    /// stages (an FSAL pair's last stage is q̇ at the end):
+    /// y(θ) = y₀ + θ(Δ + (1 − θ)(a + θ(b + (1 − θ) c))), with Δ = y₁ − y₀, a = h f₀ − Δ,
+    /// b = Δ − h f₁ − a and c = h Σ dₗ kₗ.
+    fn prepare_interpolant(&mut self, d: &[f64]) {
+        let (width, h, stages) = (self.width(), self.h, Self::TABLEAU.c.len());
+        let (k, y0, y1) = (
+            &self.k[..stages * width],
+            &self.y0[..width],
+            &self.y_new[..width],
+        );
+        let (f0, f1) = (&k[..width], &k[(stages - 1) * width..]);
+        let (change, rest) = self.interpolant[..4 * width].split_at_mut(width);
+        let (first, rest) = rest.split_at_mut(width);
+        let (second, fourth) = rest.split_at_mut(width);
+        combine(fourth, None, d, k, 1.0);
+        for j in 0..width {
+            fourth[j] *= h;
+            change[j] = y1[j] - y0[j];
+            first[j] = h * f0[j] - change[j];
+            second[j] = change[j] - h * f1[j] - first[j];
+        }
+        self.interpolant_ready = true;
+    }
+
+    /// The interpolant's four coefficient vectors, padded.
+    fn coefficients(&self) -> [&[f64]; 4] {
+        let width = self.width();
+        let (change, rest) = self.interpolant[..4 * width].split_at(width);
+        let (first, rest) = rest.split_at(width);
+        let (second, fourth) = rest.split_at(width);
+        [change, first, second, fourth]
     }
 
     /// The padded length: a constant where `WIDTH` fixes it.
@@ -219,15 +260,20 @@ impl<P: Pair, const WIDTH: usize> ExplicitRk<P, WIDTH> {
 #[inline(always)]
 fn combine(out: &mut [f64], base: Option<&[f64]>, weights: &[f64], k: &[f64], h: f64) {
     let width = out.len();
+    if width == 0 {
+        return;
+    }
     for block in (0..width).step_by(LANES) {
         let mut acc = [0.0; LANES];
         if let Some(base) = base {
             acc.copy_from_slice(&base[block..][..LANES]);
         }
-        for (l, &w) in weights.iter().enumerate() {
+        // Stage by stage as whole rows: no index arithmetic, and with a fixed width no
+        // bounds to check.
+        for (&w, stage) in weights.iter().zip(k.chunks_exact(width)) {
             if w != 0.0 {
                 let scaled = h * w;
-                let stage = &k[l * width + block..][..LANES];
+                let stage = &stage[block..][..LANES];
                 for lane in 0..LANES {
                     acc[lane] += scaled * stage[lane];
                 }
@@ -268,11 +314,13 @@ impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
             &mut self.stage,
             &mut self.y_new,
             &mut self.error,
-            &mut self.dense_sum,
         ] {
             v.clear();
             v.resize(width, 0.0);
         }
+        self.interpolant.clear();
+        self.interpolant.resize(4 * width, 0.0);
+        self.interpolant_ready = false;
     }
 
     fn start_rate(&self) -> &[f64] {
@@ -311,9 +359,8 @@ impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
         let k = &self.k[..stages * width];
         combine(&mut self.y_new[..width], Some(y0), tableau.b, k, h);
         combine(&mut self.error[..width], None, tableau.e, k, h);
-        if let Some(d) = tableau.dense {
-            combine(&mut self.dense_sum[..width], None, d, k, 1.0);
-        }
+        self.h = h;
+        self.interpolant_ready = false;
         Ok(())
     }
 
@@ -325,19 +372,21 @@ impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
         &self.error[..self.n]
     }
 
-    fn dense_state(&self, step: &StepEnds<'_>, theta: f64, out: &mut [f64]) {
+    fn dense_state(&mut self, step: &StepEnds<'_>, theta: f64, out: &mut [f64]) {
         let Some(d) = Self::TABLEAU.dense else {
-            return hermite(step, theta, out);
+            return hermite(step, self.y_new(), theta, out);
         };
-        let (h, rest) = (step.h, 1.0 - theta);
-        debug_assert_eq!(d.len(), Self::TABLEAU.c.len());
-        let ends = step.y0.iter().zip(step.y1).zip(step.f0.iter().zip(step.f1));
-        for ((out, sum), ((&y0, &y1), (&f0, &f1))) in out.iter_mut().zip(&self.dense_sum).zip(ends)
-        {
-            let fourth = h * sum;
-            let change = y1 - y0;
-            let first = h * f0 - change;
-            let second = change - h * f1 - first;
+        if !self.interpolant_ready {
+            self.prepare_interpolant(d);
+        }
+        let width = self.width();
+        let rest = 1.0 - theta;
+        let (y0, [change, first, second, fourth]) = (&self.y0[..width], self.coefficients());
+        let terms = y0
+            .iter()
+            .zip(change)
+            .zip(first.iter().zip(second).zip(fourth));
+        for (out, ((&y0, &change), ((&first, &second), &fourth))) in out.iter_mut().zip(terms) {
             *out = y0 + theta * (change + rest * (first + theta * (second + rest * fourth)));
         }
     }
@@ -357,22 +406,21 @@ mod tests {
     /// `then` of one step of size `h` of the rotation from (1, 0), with the step's ends.
     fn one_step<P: Pair, const WIDTH: usize, R>(
         h: f64,
-        then: impl FnOnce(&ExplicitRk<P, WIDTH>, &StepEnds<'_>) -> R,
+        then: impl FnOnce(&mut ExplicitRk<P, WIDTH>, &StepEnds<'_>) -> R,
     ) -> R {
         let y0 = [1.0, 0.0];
         let mut stepper = ExplicitRk::<P, WIDTH>::new(2);
         stepper.start_rate_mut().copy_from_slice(&[0.0, -1.0]);
         on_rotation(|problem| stepper.step(problem, 0, 0.0, &y0, h)).expect("steps");
-        let y1 = stepper.y_new().to_vec();
+        let y1 = stepper.y_new();
         let f1 = [y1[1], -y1[0]];
         let ends = StepEnds {
             y0: &y0,
             f0: &[0.0, -1.0],
-            y1: &y1,
             f1: &f1,
             h,
         };
-        then(&stepper, &ends)
+        then(&mut stepper, &ends)
     }
 
     /// The largest error of the dense output inside one step of size `h` from (1, 0).
@@ -382,7 +430,8 @@ mod tests {
             stepper.dense_state(ends, 0.0, &mut out);
             assert_eq!(out, ends.y0, "the interpolant starts at the step's start");
             stepper.dense_state(ends, 1.0, &mut out);
-            assert!((out[0] - ends.y1[0]).abs() < 1e-15 && (out[1] - ends.y1[1]).abs() < 1e-15);
+            let y1 = stepper.y_new();
+            assert!((out[0] - y1[0]).abs() < 1e-15 && (out[1] - y1[1]).abs() < 1e-15);
             (1..10)
                 .map(|i| {
                     let theta = i as f64 / 10.0;
@@ -403,6 +452,35 @@ mod tests {
         assert!((14.0..18.0).contains(&hermite), "Hermite's ratio {hermite}");
         // And at one size the method's own interpolant is the more accurate.
         assert!(dense_error::<Dopri5>(0.1) < dense_error::<Rkf45>(0.1) / 10.0);
+    }
+
+    /// The interpolant, prepared at the first point asked of a step, is each step's own:
+    /// after a second step it starts and ends where that step does.
+    #[test]
+    fn the_interpolant_is_the_last_steps() {
+        on_rotation(|problem| {
+            let mut stepper = ExplicitRk::<Dopri5, 4>::new(2);
+            let (h, mut y, mut out) = (0.1, [1.0, 0.0], [0.0; 2]);
+            for k in 0..3 {
+                let f0 = [y[1], -y[0]];
+                stepper.start_rate_mut().copy_from_slice(&f0);
+                stepper
+                    .step(problem, 0, k as f64 * h, &y, h)
+                    .expect("steps");
+                let y1 = [stepper.y_new()[0], stepper.y_new()[1]];
+                let ends = StepEnds {
+                    y0: &y,
+                    f0: &f0,
+                    f1: &[y1[1], -y1[0]],
+                    h,
+                };
+                stepper.dense_state(&ends, 0.0, &mut out);
+                assert_eq!(out, y, "step {k} starts at its start");
+                stepper.dense_state(&ends, 1.0, &mut out);
+                assert!((out[0] - y1[0]).abs() < 1e-15 && (out[1] - y1[1]).abs() < 1e-15);
+                y = y1;
+            }
+        })
     }
 
     /// A step and its interpolant at a few points, bit by bit.

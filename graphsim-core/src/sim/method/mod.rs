@@ -167,6 +167,7 @@ impl Problem<'_, '_> {
     }
 
     /// The outputs and guards at (t, y) with q̇ given, with the inputs at t.
+    #[inline]
     pub(crate) fn outputs(
         &mut self,
         mode: usize,
@@ -219,9 +220,11 @@ pub(crate) trait Stepper {
     /// q̇ at the step's end where the method has it for free (first same as last).
     fn end_rate(&self) -> Option<&[f64]>;
     /// The state at t + θh inside the step just taken: the method's own interpolant
-    /// where it has one, else the cubic Hermite one through the step's ends.
-    fn dense_state(&self, step: &StepEnds<'_>, theta: f64, out: &mut [f64]) {
-        hermite(step, theta, out)
+    /// where it has one, else the cubic Hermite one through the step's ends (its end
+    /// the stepper's own `y_new`). Mutable, so that a method may prepare its interpolant
+    /// once per step for the many points a grid or an event search asks of it.
+    fn dense_state(&mut self, step: &StepEnds<'_>, theta: f64, out: &mut [f64]) {
+        hermite(step, self.y_new(), theta, out)
     }
     /// Whether the method can step this system at all (an implicit method needs M and
     /// the Jacobians).
@@ -230,11 +233,11 @@ pub(crate) trait Stepper {
     }
 }
 
-/// An accepted step's ends: y and q̇ at its start and its end, and its size.
+/// An accepted step's ends as the integrator holds them: y and q̇ at its start, q̇ at
+/// its end, and its size (y at its end is the stepper's).
 pub(crate) struct StepEnds<'a> {
     pub(crate) y0: &'a [f64],
     pub(crate) f0: &'a [f64],
-    pub(crate) y1: &'a [f64],
     pub(crate) f1: &'a [f64],
     pub(crate) h: f64,
 }
@@ -242,7 +245,7 @@ pub(crate) struct StepEnds<'a> {
 /// Cubic Hermite interpolation between a step's ends, at θ·h.
 // The four vectors are read at the same index, as the formula writes them.
 #[allow(clippy::needless_range_loop)]
-pub(crate) fn hermite(step: &StepEnds<'_>, theta: f64, out: &mut [f64]) {
+pub(crate) fn hermite(step: &StepEnds<'_>, y1: &[f64], theta: f64, out: &mut [f64]) {
     let (t2, t3) = (theta * theta, theta * theta * theta);
     let h00 = 2.0 * t3 - 3.0 * t2 + 1.0;
     let h10 = t3 - 2.0 * t2 + theta;
@@ -250,7 +253,7 @@ pub(crate) fn hermite(step: &StepEnds<'_>, theta: f64, out: &mut [f64]) {
     let h11 = t3 - t2;
     let h = step.h;
     for j in 0..out.len() {
-        out[j] = h00 * step.y0[j] + h10 * h * step.f0[j] + h01 * step.y1[j] + h11 * h * step.f1[j];
+        out[j] = h00 * step.y0[j] + h10 * h * step.f0[j] + h01 * y1[j] + h11 * h * step.f1[j];
     }
 }
 
