@@ -137,17 +137,18 @@ fn graphsim_run(system: &mut HandSystem) -> (Vec<[f64; 4]>, [u64; 3]) {
     let run = simulate(system, &setup).expect("runs");
     let states = run
         .grid
-        .iter()
-        .map(|s| [s.outputs[0], s.outputs[1], s.outputs[2], s.outputs[3]])
+        .values()
+        .chunks_exact(4)
+        .map(|s| [s[0], s[1], s[2], s[3]])
         .collect();
     let stats = [run.accepted_steps, run.rejected_steps, run.rate_evaluations];
     (states, stats)
 }
 
 /// ode_solvers' Dopri5 on the same right-hand side (its dense output at the same times).
-struct OdeSolversSystem(HandWritten);
+struct OdeSolversSystem<'a>(&'a HandWritten);
 
-impl System<f64, Vector4<f64>> for OdeSolversSystem {
+impl System<f64, Vector4<f64>> for OdeSolversSystem<'_> {
     fn system(&self, _t: f64, y: &Vector4<f64>, dy: &mut Vector4<f64>) {
         let mut out = [0.0; 4];
         self.0.rate(&[y[0], y[1], y[2], y[3]], &U, &mut out);
@@ -155,12 +156,10 @@ impl System<f64, Vector4<f64>> for OdeSolversSystem {
     }
 }
 
-fn ode_solvers_run() -> (Vec<[f64; 4]>, [u64; 3]) {
-    let system = OdeSolversSystem(HandWritten::new(
-        torque_converter::Simulator::default().params(),
-    ));
+/// (The right-hand side is built outside the run, as it is for graphsim and diffsol.)
+fn ode_solvers_run(hand: &HandWritten) -> (Vec<[f64; 4]>, [u64; 3]) {
     let mut stepper = ode_solvers::Dopri5::new(
-        system,
+        OdeSolversSystem(hand),
         0.0,
         T_END,
         OUTPUT_STEP,
@@ -233,7 +232,7 @@ fn main() {
     let hand = HandWritten::new(torque_converter::Simulator::default().params());
     let times = output_times();
     let (ours, our_stats) = graphsim_run(&mut system);
-    let (theirs, their_stats) = ode_solvers_run();
+    let (theirs, their_stats) = ode_solvers_run(&hand);
     let (diffsol, diffsol_stats) = diffsol_run(&hand, &times);
     for (name, [accepted, rejected, evaluations]) in [
         ("graphsim", our_stats),
@@ -262,7 +261,9 @@ fn main() {
     group.bench_function("graphsim_dopri5", |bench| {
         bench.iter(|| graphsim_run(&mut system))
     });
-    group.bench_function("ode_solvers_dopri5", |bench| bench.iter(ode_solvers_run));
+    group.bench_function("ode_solvers_dopri5", |bench| {
+        bench.iter(|| ode_solvers_run(&hand))
+    });
     group.bench_function("diffsol_tsit45", |bench| {
         bench.iter(|| diffsol_run(&hand, &times))
     });

@@ -66,6 +66,17 @@ impl Samples {
         &self.times
     }
 
+    /// Every sample's outputs in one slice, sample after sample ([`Samples::width`]
+    /// each): the samples as a row-major matrix, without a copy.
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+
+    /// The outputs each sample has (0 while there is no sample).
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
     /// Room for `samples` of `width` outputs before the vectors grow.
     pub(super) fn reserve(&mut self, samples: usize, width: usize) {
         self.times.reserve(samples);
