@@ -222,7 +222,9 @@ pub(crate) trait Stepper {
     /// The state at t + θh inside the step just taken: the method's own interpolant
     /// where it has one, else the cubic Hermite one through the step's ends (its end
     /// the stepper's own `y_new`). Mutable, so that a method may prepare its interpolant
-    /// once per step for the many points a grid or an event search asks of it.
+    /// once per step for the many points a grid or an event search asks of it: so it is
+    /// asked only between a step and the writing of the next step's start rate, which a
+    /// method's own interpolant may read as the step's f₀.
     fn dense_state(&mut self, step: &StepEnds<'_>, theta: f64, out: &mut [f64]) {
         hermite(step, self.y_new(), theta, out)
     }
