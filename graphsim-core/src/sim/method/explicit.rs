@@ -226,9 +226,7 @@ impl<P: Pair, const WIDTH: usize> ExplicitRk<P, WIDTH> {
             &self.y_new[..width],
         );
         let (f0, f1) = (&k[..width], &k[(stages - 1) * width..]);
-        let (change, rest) = self.interpolant[..4 * width].split_at_mut(width);
-        let (first, rest) = rest.split_at_mut(width);
-        let (second, fourth) = rest.split_at_mut(width);
+        let [change, first, second, fourth] = interpolant_parts(&mut self.interpolant, width);
         combine(fourth, None, d, k, 1.0);
         for j in 0..width {
             fourth[j] *= h;
@@ -239,20 +237,22 @@ impl<P: Pair, const WIDTH: usize> ExplicitRk<P, WIDTH> {
         self.interpolant_ready = true;
     }
 
-    /// The interpolant's four coefficient vectors, padded.
-    fn coefficients(&self) -> [&[f64]; 4] {
-        let width = self.width();
-        let (change, rest) = self.interpolant[..4 * width].split_at(width);
-        let (first, rest) = rest.split_at(width);
-        let (second, fourth) = rest.split_at(width);
-        [change, first, second, fourth]
-    }
-
     /// The padded length: a constant where `WIDTH` fixes it.
     #[inline(always)]
     fn width(&self) -> usize {
         if WIDTH == 0 { self.width } else { WIDTH }
     }
+}
+
+/// The interpolant's buffer as its four padded coefficient vectors: Δ, a, b and c of
+/// [`ExplicitRk::prepare_interpolant`]. (One buffer: four vectors of their own measured
+/// 2 % more instructions on the peer benchmark's run.)
+#[inline(always)]
+fn interpolant_parts(buffer: &mut [f64], width: usize) -> [&mut [f64]; 4] {
+    let (change, rest) = buffer[..4 * width].split_at_mut(width);
+    let (first, rest) = rest.split_at_mut(width);
+    let (second, fourth) = rest.split_at_mut(width);
+    [change, first, second, fourth]
 }
 
 /// `out = base + h Σ weights[l] · stage l` over padded vectors, block by block: each
@@ -381,11 +381,11 @@ impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
         }
         let width = self.width();
         let rest = 1.0 - theta;
-        let (y0, [change, first, second, fourth]) = (&self.y0[..width], self.coefficients());
-        let terms = y0
+        let [change, first, second, fourth] = interpolant_parts(&mut self.interpolant, width);
+        let terms = self.y0[..width]
             .iter()
-            .zip(change)
-            .zip(first.iter().zip(second).zip(fourth));
+            .zip(change.iter())
+            .zip(first.iter().zip(second.iter()).zip(fourth.iter()));
         for (out, ((&y0, &change), ((&first, &second), &fourth))) in out.iter_mut().zip(terms) {
             *out = y0 + theta * (change + rest * (first + theta * (second + rest * fourth)));
         }

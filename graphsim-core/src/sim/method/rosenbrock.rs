@@ -194,10 +194,19 @@ pub(super) struct Rosenbrock {
     f: Vec<f64>,
     /// Where the last step ends and its size: a step from there of that size reuses W.
     reusable: Option<(f64, f64)>,
-    /// The last step linearized afresh (evaluated M and the Jacobians, factored W).
-    linearized: bool,
-    /// The rate evaluations the last step made (none in a mode without states).
-    evaluated: u64,
+    /// What the last step did, from which its work is counted.
+    last_step: LastStep,
+}
+
+/// A step's work on W, which fixes the rate evaluations and factorizations it made.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum LastStep {
+    /// A mode without states: nothing evaluated, nothing factored.
+    Still,
+    /// W kept from the step before: the stages after the first evaluated q̇.
+    KeptW,
+    /// Linearized afresh: f with M at the start as well, M and the Jacobians, W factored.
+    Linearized,
 }
 
 impl Rosenbrock {
@@ -221,8 +230,7 @@ impl Rosenbrock {
             dmv: Vec::new(),
             f: vec![0.0; n],
             reusable: None,
-            linearized: false,
-            evaluated: 0,
+            last_step: LastStep::Still,
         }
     }
 
@@ -293,11 +301,16 @@ fn combination(out: &mut [f64], base: Option<&[f64]>, weights: &[f64], u: &[Vec<
 
 impl Stepper for Rosenbrock {
     fn evaluations(&self) -> u64 {
-        self.evaluated
+        let stages = self.method.stages as u64;
+        match self.last_step {
+            LastStep::Still => 0,
+            LastStep::KeptW => stages - 1,
+            LastStep::Linearized => stages,
+        }
     }
 
     fn factorizations(&self) -> u64 {
-        u64::from(self.linearized)
+        u64::from(self.last_step == LastStep::Linearized)
     }
 
     fn next_size(&self, h: f64, proposed: f64) -> f64 {
@@ -351,23 +364,27 @@ impl Stepper for Rosenbrock {
         if n == 0 {
             // A mode without states (every storage element held): nothing moves, and a
             // 0 × 0 factorization is no factorization at all.
-            (self.linearized, self.evaluated) = (false, 0);
+            self.last_step = LastStep::Still;
             return Ok(());
         }
         self.patterns_for(problem.system, mode, n)?;
         let continues = std::mem::take(&mut self.reusable) == Some((t, h));
-        self.linearized = !continues;
-        // f with M at the start where the step linearizes (the integrator's rate there
-        // does not carry M), and q̇ at every later stage.
-        self.evaluated = self.method.stages as u64 - 1 + u64::from(self.linearized);
-        if self.linearized {
+        // Linearizing also evaluates f with M at the start (the integrator's rate there
+        // does not carry M).
+        let linearized = !continues;
+        self.last_step = if linearized {
+            LastStep::Linearized
+        } else {
+            LastStep::KeptW
+        };
+        if linearized {
             self.linearize(problem, mode, t, y, h)?;
         }
         let (stages, gamma_h) = (self.method.stages, self.method.gamma * h);
         for i in 0..stages {
             // hγ M₀ q̇ at the stage; at the first stage that is hγ f at the start, or
             // with a kept W, hγ M₀ times the integrator's q̇ there.
-            if i == 0 && self.linearized {
+            if i == 0 && linearized {
                 self.product.copy_from_slice(&self.f);
             } else if i == 0 {
                 self.patterns[0].times(&self.m, &self.start, &mut self.product);
