@@ -3,7 +3,8 @@
 
 use super::{HybridSystem, RunSetup, Settings, StopRule, TableSpan, TimeFunction};
 use crate::expr;
-use crate::model::{InputFunction, Model, Scenario};
+use crate::model::{InputFunction, InputTable, Model, Scenario};
+use std::sync::Arc;
 
 /// The inputs of a scenario, evaluated at any time, with where each jumps or bends, the
 /// slope of each that is affine between its breakpoints, and the span of each table that
@@ -53,14 +54,23 @@ impl std::fmt::Debug for InputSlopes {
     }
 }
 
+/// A function that holds `x`.
+pub(super) fn constant(x: f64) -> TimeFunction {
+    Box::new(move |_| x)
+}
+
 /// The slope of a function that holds its value.
 pub(super) fn flat() -> TimeFunction {
-    Box::new(|_| 0.0)
+    constant(0.0)
+}
+
+/// A table's value at each time (the table shared, as an override holds it, not copied).
+pub(super) fn table_value(table: Arc<InputTable>) -> TimeFunction {
+    Box::new(move |t| table.value_at(t))
 }
 
 /// A table's slope, of the piece beginning at each time.
-pub(super) fn table_slope(table: &crate::model::InputTable) -> TimeFunction {
-    let table = table.clone();
+pub(super) fn table_slope(table: Arc<InputTable>) -> TimeFunction {
     Box::new(move |t| table.slope_at(t))
 }
 
@@ -124,7 +134,7 @@ fn time_function(
     expression: Option<TimeFunction>,
 ) -> Option<TimeFunction> {
     Some(match function {
-        &InputFunction::Constant(x) => Box::new(move |_| x),
+        &InputFunction::Constant(x) => constant(x),
         &InputFunction::Ramp {
             from,
             to,
@@ -142,10 +152,7 @@ fn time_function(
         &InputFunction::Step { before, after, at } => {
             Box::new(move |t| if t < at { before } else { after })
         }
-        InputFunction::Table(table) => {
-            let table = table.clone();
-            Box::new(move |t| table.value_at(t))
-        }
+        InputFunction::Table(table) => table_value(Arc::new(table.clone())),
         InputFunction::Expression(_) => return expression,
     })
 }
@@ -169,7 +176,7 @@ fn slope_function(function: &InputFunction) -> Option<TimeFunction> {
                 }
             })
         }
-        InputFunction::Table(table) => table_slope(table),
+        InputFunction::Table(table) => table_slope(Arc::new(table.clone())),
         InputFunction::Expression(_) => return None,
     })
 }

@@ -212,18 +212,12 @@ impl std::fmt::Debug for InputOverride {
 impl InputOverride {
     fn function(&self) -> TimeFunction {
         match self {
-            InputOverride::Constant(x) => {
-                let x = *x;
-                Box::new(move |_| x)
-            }
+            &InputOverride::Constant(x) => super::plan::constant(x),
             InputOverride::Function(f) => {
                 let f = f.clone();
                 Box::new(move |t| f(t))
             }
-            InputOverride::Table(table) => {
-                let table = table.clone();
-                Box::new(move |t| table.value_at(t))
-            }
+            InputOverride::Table(table) => super::plan::table_value(table.clone()),
         }
     }
 
@@ -233,7 +227,7 @@ impl InputOverride {
         match self {
             InputOverride::Constant(_) => Some(super::plan::flat()),
             InputOverride::Function(_) => None,
-            InputOverride::Table(table) => Some(super::plan::table_slope(table)),
+            InputOverride::Table(table) => Some(super::plan::table_slope(table.clone())),
         }
     }
 
