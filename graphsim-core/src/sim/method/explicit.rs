@@ -172,8 +172,6 @@ pub(super) struct ExplicitRk<P, const WIDTH: usize = 0> {
     /// combines its stages once and a step sampled at none not at all.
     interpolant: Vec<f64>,
     interpolant_ready: bool,
-    /// The size of the step just taken.
-    h: f64,
 }
 
 /// The block size of the stage combinations (four doubles: one AVX register).
@@ -204,7 +202,6 @@ impl<P: Pair, const WIDTH: usize> ExplicitRk<P, WIDTH> {
             error: Vec::new(),
             interpolant: Vec::new(),
             interpolant_ready: false,
-            h: 0.0,
         };
         stepper.resize(n);
         stepper
@@ -217,9 +214,9 @@ impl<P: Pair, const WIDTH: usize> ExplicitRk<P, WIDTH> {
     /// Shampine's interpolant of the step just taken, from the stepper's own ends and
     /// stages (an FSAL pair's last stage is q̇ at the end):
     /// y(θ) = y₀ + θ(Δ + (1 − θ)(a + θ(b + (1 − θ) c))), with Δ = y₁ − y₀, a = h f₀ − Δ,
-    /// b = Δ − h f₁ − a and c = h Σ dₗ kₗ.
-    fn prepare_interpolant(&mut self, d: &[f64]) {
-        let (width, h, stages) = (self.width(), self.h, Self::TABLEAU.c.len());
+    /// b = Δ − h f₁ − a and c = h Σ dₗ kₗ, for the step of size `h` just taken.
+    fn prepare_interpolant(&mut self, d: &[f64], h: f64) {
+        let (width, stages) = (self.width(), Self::TABLEAU.c.len());
         let (k, y0, y1) = (
             &self.k[..stages * width],
             &self.y0[..width],
@@ -359,7 +356,6 @@ impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
         let k = &self.k[..stages * width];
         combine(&mut self.y_new[..width], Some(y0), tableau.b, k, h);
         combine(&mut self.error[..width], None, tableau.e, k, h);
-        self.h = h;
         self.interpolant_ready = false;
         Ok(())
     }
@@ -377,7 +373,7 @@ impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
             return hermite(step, self.y_new(), theta, out);
         };
         if !self.interpolant_ready {
-            self.prepare_interpolant(d);
+            self.prepare_interpolant(d, step.h);
         }
         let width = self.width();
         let rest = 1.0 - theta;
