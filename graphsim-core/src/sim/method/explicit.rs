@@ -354,7 +354,12 @@ impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
             problem.rate(mode, t + tableau.c[i] * h, &self.stage[..n], rate)?;
         }
         let k = &self.k[..stages * width];
-        combine(&mut self.y_new[..width], Some(y0), tableau.b, k, h);
+        if tableau.fsal {
+            // The last stage was taken at the new point: its state is the kept solution.
+            std::mem::swap(&mut self.stage, &mut self.y_new);
+        } else {
+            combine(&mut self.y_new[..width], Some(y0), tableau.b, k, h);
+        }
         combine(&mut self.error[..width], None, tableau.e, k, h);
         self.interpolant_ready = false;
         Ok(())
@@ -477,6 +482,18 @@ mod tests {
                 y = y1;
             }
         })
+    }
+
+    /// A pair that is first same as last takes its last stage at its kept solution: the
+    /// stage's row is the weights, and the last weight is zero.
+    #[test]
+    fn an_fsal_pairs_last_row_is_its_weights() {
+        for tableau in [RKF45, DOPRI5].into_iter().filter(|t| t.fsal) {
+            let last = tableau.c.len() - 1;
+            assert_eq!(tableau.c[last], 1.0);
+            assert_eq!(tableau.a[last], &tableau.b[..last]);
+            assert_eq!(tableau.b[last], 0.0);
+        }
     }
 
     /// A step and its interpolant at a few points, bit by bit.
