@@ -133,6 +133,13 @@ impl Scale {
     }
 }
 
+/// The larger of two numbers neither of which is NaN: one comparison, where `f64::max`
+/// must also sort out NaNs, and the step's error asks it once a state every step.
+#[inline(always)]
+pub(super) fn larger(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
+
 /// Root mean square of values each in units of its scale, given as (value, scale)
 /// pairs; 0 for none.
 pub(super) fn rms(pairs: impl ExactSizeIterator<Item = (f64, f64)>) -> f64 {

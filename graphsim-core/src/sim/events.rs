@@ -3,7 +3,7 @@
 //! exactly to it.
 
 use super::integrator::{Flow, Integrator, failure};
-use super::method::StepEnds;
+use super::method::{StepEnds, Stepper};
 use super::{Event, EventKind, SimError};
 use crate::equations::Direction;
 
@@ -22,7 +22,7 @@ pub(super) fn fires(direction: Direction, before: f64, after: f64) -> bool {
     }
 }
 
-impl Integrator<'_, '_> {
+impl<St: Stepper> Integrator<'_, '_, St> {
     fn value_of(&self, out: &[f64], watch: Watch) -> f64 {
         match watch {
             Watch::Guard(g) => out[self.n_out + g],

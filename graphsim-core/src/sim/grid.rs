@@ -4,6 +4,7 @@
 
 use super::SimError;
 use super::integrator::{Integrator, RunSetup, failure};
+use super::method::{StepEnds, Stepper};
 
 /// Where the grid stands: the next point to sample.
 pub(super) struct OutputGrid {
@@ -13,29 +14,52 @@ pub(super) struct OutputGrid {
     t_end: f64,
     /// Rounding allowed at the ends.
     slack: f64,
+    /// Point `index`'s time (infinity past the last point, or without a grid): every
+    /// step asks for the points inside it, most steps have none, and the answer is then
+    /// one comparison.
+    next: f64,
 }
 
 impl OutputGrid {
     pub(super) fn new(setup: &RunSetup<'_>) -> OutputGrid {
-        OutputGrid {
+        let mut grid = OutputGrid {
             step: setup.settings.output_step,
             index: 0,
             t_start: setup.t_start,
             t_end: setup.t_end,
             slack: 1e-9 * (setup.t_end - setup.t_start),
+            next: f64::INFINITY,
+        };
+        grid.next = grid.point(0);
+        grid
+    }
+
+    /// Point `index`'s time: on the nominal grid, the last one on t_end within rounding.
+    fn point(&self, index: u64) -> f64 {
+        let Some(step) = self.step else {
+            return f64::INFINITY;
+        };
+        let nominal = self.t_start + index as f64 * step;
+        // Comparisons rather than `min`: no time here is NaN, and a point is asked for
+        // at every step.
+        if nominal > self.t_end + self.slack {
+            f64::INFINITY
+        } else if nominal > self.t_end {
+            self.t_end
+        } else {
+            nominal
         }
     }
 
     /// The next grid point at or before `until` (within rounding), taken.
     pub(super) fn next_until(&mut self, until: f64) -> Option<f64> {
-        let step = self.step?;
-        let nominal = self.t_start + self.index as f64 * step;
-        let g = nominal.min(self.t_end.max(self.t_start));
-        if nominal > self.t_end + self.slack || g > until + self.slack {
+        let g = self.next;
+        if g > until + self.slack {
             return None;
         }
         self.index += 1;
-        Some(g.min(until))
+        self.next = self.point(self.index);
+        Some(if g > until { until } else { g })
     }
 
     /// The points the whole grid has (none without one).
@@ -55,7 +79,7 @@ impl OutputGrid {
     }
 }
 
-impl Integrator<'_, '_> {
+impl<St: Stepper> Integrator<'_, '_, St> {
     /// Grid points inside the accepted step (t, t + h) up to `until`, from its dense
     /// output with the exact rate at each.
     pub(super) fn sample_grid_in_step(
@@ -74,9 +98,16 @@ impl Integrator<'_, '_> {
         if !outputs_read_rate {
             self.scratch_rate.fill(0.0);
         }
+        let ends = StepEnds {
+            y0: &self.at.y,
+            f0: &self.f0,
+            f1: &self.f1,
+            h,
+        };
+        let problem = &mut self.problem;
         while let Some(g) = self.grid.next_until(until) {
-            self.dense_state(h, (g - t) / h);
-            let problem = &mut self.problem;
+            self.stepper
+                .dense_state(&ends, (g - t) / h, &mut self.scratch);
             let rated = if outputs_read_rate {
                 self.trajectory.rate_evaluations += 1;
                 problem.rate(mode, g, &self.scratch, &mut self.scratch_rate)
@@ -87,7 +118,7 @@ impl Integrator<'_, '_> {
                 problem.outputs(mode, g, &self.scratch, &self.scratch_rate, &mut grid_out)
             }) {
                 self.grid_out = grid_out;
-                return Err(failure(self.modes(), e, g, mode, &self.scratch));
+                return Err(failure(problem.system.modes(), e, g, mode, &self.scratch));
             }
             self.trajectory.grid.push(g, mode, &grid_out[..self.n_out]);
         }

@@ -5,11 +5,12 @@
 
 use super::control::{Scale, StepControl, initial_step};
 use super::grid::OutputGrid;
-use super::method::{Problem, Stepper};
+use super::method::{Problem, Stepper, WithStepper};
 use super::{
     HybridSystem, InputSlopes, Method, ModeInfo, SimError, SystemError, Trajectory, events::Watch,
 };
 use std::fmt;
+use std::mem::take;
 
 /// Stop early when an output crosses a threshold.
 #[derive(Debug, Clone, PartialEq)]
@@ -191,7 +192,24 @@ pub fn simulate(
     system: &mut dyn HybridSystem,
     setup: &RunSetup<'_>,
 ) -> Result<Trajectory, SimError> {
-    Integrator::new(system, setup)?.run()
+    /// The run, once its method's stepper is made.
+    struct Run<'s, 'a> {
+        system: &'s mut dyn HybridSystem,
+        setup: &'s RunSetup<'a>,
+    }
+    impl WithStepper for Run<'_, '_> {
+        type Output = Result<Trajectory, SimError>;
+        fn with<St: Stepper>(self, stepper: St) -> Self::Output {
+            Integrator::new(self.system, self.setup, stepper)?.run()
+        }
+    }
+    let widest = system.modes().iter().map(|m| m.states.len()).max();
+    let n = setup.state.len();
+    let work = Run { system, setup };
+    setup
+        .settings
+        .method
+        .with_stepper(n, widest.unwrap_or(n), work)
 }
 
 /// Where a run stands between steps.
@@ -210,11 +228,11 @@ pub(super) enum Flow {
 }
 
 /// One run in progress: the problem, the method, where it stands, what it has found.
-pub(super) struct Integrator<'s, 'a> {
+pub(super) struct Integrator<'s, 'a, St> {
     pub(super) problem: Problem<'s, 'a>,
     pub(super) setup: &'s RunSetup<'a>,
     pub(super) n_out: usize,
-    pub(super) stepper: Box<dyn Stepper>,
+    pub(super) stepper: St,
     pub(super) at: Position,
     pub(super) trajectory: Trajectory,
     /// Outputs and guards at the last point evaluated.
@@ -236,11 +254,12 @@ pub(super) struct Integrator<'s, 'a> {
     max_samples: usize,
 }
 
-impl<'s, 'a> Integrator<'s, 'a> {
+impl<'s, 'a, St: Stepper> Integrator<'s, 'a, St> {
     fn new(
         system: &'s mut dyn HybridSystem,
         setup: &'s RunSetup<'a>,
-    ) -> Result<Integrator<'s, 'a>, SimError> {
+        stepper: St,
+    ) -> Result<Integrator<'s, 'a, St>, SimError> {
         let modes = system.modes();
         let Some(first) = modes.get(setup.mode) else {
             return Err(SimError::NoSuchMode(setup.mode));
@@ -278,9 +297,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
         let grid = OutputGrid::new(setup);
         check_sizes(setup, &grid, system.output_names().len())?;
         let n = setup.state.len();
-        let widest = modes.iter().map(|m| m.states.len()).max().unwrap_or(n);
         let guards = modes.iter().map(|m| m.guards.len()).max().unwrap_or(0);
-        let stepper = setup.settings.method.stepper(n, widest);
         stepper
             .supports(system)
             .map_err(|source| SimError::Unsupported {
@@ -365,8 +382,12 @@ impl<'s, 'a> Integrator<'s, 'a> {
         if self.trajectory.last().t == t {
             return Ok(());
         }
-        let (y, rate) = (self.at.y.clone(), self.stepper.start_rate().to_vec());
-        self.watch(mode, t, &y, &rate)?;
+        let (mut y, mut rate) = (take(&mut self.scratch), take(&mut self.scratch_rate));
+        y.copy_from_slice(&self.at.y);
+        rate.copy_from_slice(self.stepper.start_rate());
+        let watched = self.watch(mode, t, &y, &rate);
+        (self.scratch, self.scratch_rate) = (y, rate);
+        watched?;
         self.trajectory
             .samples
             .push(t, mode, &self.out[..self.n_out]);
@@ -440,17 +461,15 @@ impl<'s, 'a> Integrator<'s, 'a> {
         let settings = &self.setup.settings;
         let largest = self.setup.t_end - self.setup.t_start;
         let (t, mode) = (self.at.t, self.at.mode);
-        let f0 = self.stepper.start_rate().to_vec();
+        // The step's own buffers are free before the first step.
+        let (mut f0, mut probe_state) = (take(&mut self.f0), take(&mut self.scratch));
+        f0.copy_from_slice(self.stepper.start_rate());
         let scale = Scale::new(&self.at.y, &f0, settings.rtol, settings.atol);
         let probe = scale.euler_probe(largest).min(self.problem.segment_end - t);
-        let probe_state: Vec<f64> = self
-            .at
-            .y
-            .iter()
-            .zip(&f0)
-            .map(|(y, f)| y + probe * f)
-            .collect();
-        let mut f1 = std::mem::take(&mut self.scratch_rate);
+        for ((state, y), f) in probe_state.iter_mut().zip(&self.at.y).zip(&f0) {
+            *state = y + probe * f;
+        }
+        let mut f1 = take(&mut self.scratch_rate);
         let rated = self.rate_at(mode, t + probe, &probe_state, &mut f1);
         let h = rated.map(|()| {
             initial_step(
@@ -462,7 +481,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
                 largest,
             )
         });
-        self.scratch_rate = f1;
+        (self.f0, self.scratch, self.scratch_rate) = (f0, probe_state, f1);
         // A probe that leaves the finite numbers says nothing; the step control finds a size.
         h.ok()
             .filter(|h| h.is_finite() && *h > 0.0)
@@ -551,7 +570,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
     fn past_breakpoint(&mut self) -> Result<(), SimError> {
         let (mode, t) = (self.at.mode, self.at.t);
         self.problem.start_segment(t, self.next_breakpoint(t));
-        let (y, mut f0) = (self.at.y.clone(), std::mem::take(&mut self.f0));
+        let (y, mut f0) = (self.at.y.clone(), take(&mut self.f0));
         let rated = self.rate_at(mode, t, &y, &mut f0);
         self.stepper.start_rate_mut().copy_from_slice(&f0);
         self.f0 = f0;
@@ -580,7 +599,7 @@ impl<'s, 'a> Integrator<'s, 'a> {
         y: &[f64],
         qdot: &[f64],
     ) -> Result<(), SimError> {
-        let mut out = std::mem::take(&mut self.out);
+        let mut out = take(&mut self.out);
         let result = self.problem.outputs(mode, t, y, qdot, &mut out);
         self.out = out;
         result.map_err(|e| failure(self.modes(), e, t, mode, y))
@@ -662,11 +681,12 @@ pub(super) fn failure(
     }
 }
 
-/// The step's error in units of the tolerances at the larger of its two ends.
+/// The step's error in units of the tolerances at the larger of its two ends (both
+/// finite: the step was checked first).
 fn error_norm(y: &[f64], y_new: &[f64], error: &[f64], rtol: f64, atol: f64) -> f64 {
     let scales = y
         .iter()
         .zip(y_new)
-        .map(|(a, b)| atol + rtol * a.abs().max(b.abs()));
+        .map(|(a, b)| atol + rtol * super::control::larger(a.abs(), b.abs()));
     super::control::rms(error.iter().copied().zip(scales))
 }

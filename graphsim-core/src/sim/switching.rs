@@ -3,10 +3,11 @@
 //! let time advance (chattering).
 
 use super::integrator::Integrator;
+use super::method::Stepper;
 use super::{Event, EventKind, HybridSystem, ModeInfo, SimError, SwitchPoint};
 use crate::equations::Direction;
 
-impl Integrator<'_, '_> {
+impl<St: Stepper> Integrator<'_, '_, St> {
     /// Enters the current mode at the current point: rate, outputs and guards there, and
     /// at once into the next mode while the current one does not hold. Returns the
     /// outputs and guards where the run goes on. `exempt` is the element whose located

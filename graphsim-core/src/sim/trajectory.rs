@@ -91,7 +91,8 @@ impl Samples {
         debug_assert_eq!(outputs.len(), self.width, "samples of one width");
         self.times.push(t);
         self.modes.push(mode);
-        self.values.extend_from_slice(outputs);
+        // Element by element: a sample of a few outputs costs less than a call to memcpy.
+        self.values.extend(outputs.iter().copied());
     }
 }
 

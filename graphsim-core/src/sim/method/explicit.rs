@@ -2,7 +2,7 @@
 // Stage sums read as the tableau writes them, with indices.
 #![allow(clippy::needless_range_loop)]
 
-use super::{Problem, StepEnds, Stepper, hermite};
+use super::{Problem, StepEnds, Stepper, WithStepper, hermite};
 use crate::sim::SystemError;
 use crate::sim::control::GUSTAFSSON_MEMORY;
 
@@ -179,11 +179,15 @@ const LANES: usize = 4;
 
 /// An explicit stepper for `n` states, of a fixed width where every mode fits in one
 /// (`widest` is the most states of any mode the run may enter).
-pub(super) fn explicit<P: Pair + 'static>(n: usize, widest: usize) -> Box<dyn Stepper> {
+pub(super) fn with_explicit<P: Pair, W: WithStepper>(
+    n: usize,
+    widest: usize,
+    work: W,
+) -> W::Output {
     match widest.max(n).next_multiple_of(LANES) {
-        0 | LANES => Box::new(ExplicitRk::<P, LANES>::new(n)),
-        8 => Box::new(ExplicitRk::<P, 8>::new(n)),
-        _ => Box::new(ExplicitRk::<P>::new(n)),
+        0 | LANES => work.with(ExplicitRk::<P, LANES>::new(n)),
+        8 => work.with(ExplicitRk::<P, 8>::new(n)),
+        _ => work.with(ExplicitRk::<P>::new(n)),
     }
 }
 

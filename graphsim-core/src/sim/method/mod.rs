@@ -56,14 +56,27 @@ impl Method {
     }
 }
 
+/// Work to do with a method's stepper, whichever type it is: a run is compiled for each
+/// stepper, so that its many calls into the stepper a step are direct and inlined.
+pub(crate) trait WithStepper {
+    type Output;
+    fn with<St: Stepper>(self, stepper: St) -> Self::Output;
+}
+
 impl Method {
-    /// A stepper of this method for `n` states, in a run whose modes have at most `widest`.
-    pub(crate) fn stepper(self, n: usize, widest: usize) -> Box<dyn Stepper> {
+    /// `work` with a stepper of this method for `n` states, in a run whose modes have
+    /// at most `widest`.
+    pub(crate) fn with_stepper<W: WithStepper>(
+        self,
+        n: usize,
+        widest: usize,
+        work: W,
+    ) -> W::Output {
         match self {
-            Method::Rkf45 => explicit::explicit::<explicit::Rkf45>(n, widest),
-            Method::Dopri5 => explicit::explicit::<explicit::Dopri5>(n, widest),
-            Method::Ros2 => Box::new(rosenbrock::Rosenbrock::new(&rosenbrock::ROS2, n)),
-            Method::Ros34pw2 => Box::new(rosenbrock::Rosenbrock::new(&rosenbrock::ROS34PW2, n)),
+            Method::Rkf45 => explicit::with_explicit::<explicit::Rkf45, W>(n, widest, work),
+            Method::Dopri5 => explicit::with_explicit::<explicit::Dopri5, W>(n, widest, work),
+            Method::Ros2 => work.with(rosenbrock::Rosenbrock::new(&rosenbrock::ROS2, n)),
+            Method::Ros34pw2 => work.with(rosenbrock::Rosenbrock::new(&rosenbrock::ROS34PW2, n)),
         }
     }
 }
