@@ -177,8 +177,8 @@ pub(super) struct ExplicitRk<P, const WIDTH: usize = 0> {
 /// The block size of the stage combinations (four doubles: one AVX register).
 const LANES: usize = 4;
 
-/// An explicit stepper for `n` states, of a fixed width where every mode fits in one
-/// (`widest` is the most states of any mode the run may enter).
+/// `work` with an explicit stepper for `n` states, of a fixed width where every mode
+/// fits in one (`widest` is the most states of any mode the run may enter).
 pub(super) fn with_explicit<P: Pair, W: WithStepper>(
     n: usize,
     widest: usize,
