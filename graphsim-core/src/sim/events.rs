@@ -4,7 +4,7 @@
 
 use super::integrator::{Flow, Integrator, failure};
 use super::method::{StepEnds, Stepper};
-use super::{Event, EventKind, SimError};
+use super::{Event, EventKind, HybridSystem, SimError};
 use crate::equations::Direction;
 
 /// The signed quantity whose crossing of zero a guard or the stop rule watches.
@@ -22,7 +22,7 @@ pub(super) fn fires(direction: Direction, before: f64, after: f64) -> bool {
     }
 }
 
-impl<St: Stepper> Integrator<'_, '_, St> {
+impl<St: Stepper, S: HybridSystem + ?Sized> Integrator<'_, '_, St, S> {
     fn value_of(&self, out: &[f64], watch: Watch) -> f64 {
         match watch {
             Watch::Guard(g) => out[self.n_out + g],

@@ -2,9 +2,9 @@
 //! last one on t_end within rounding, each sampled on the dense output of the step it
 //! falls in.
 
-use super::SimError;
 use super::integrator::{Integrator, RunSetup, failure};
 use super::method::{StepEnds, Stepper};
+use super::{HybridSystem, SimError};
 
 /// Where the grid stands: the next point to sample.
 pub(super) struct OutputGrid {
@@ -51,10 +51,15 @@ impl OutputGrid {
         }
     }
 
+    /// Whether a grid point lies at or before `until` (within rounding).
+    pub(super) fn has_point_until(&self, until: f64) -> bool {
+        self.next <= until + self.slack
+    }
+
     /// The next grid point at or before `until` (within rounding), taken.
     pub(super) fn next_until(&mut self, until: f64) -> Option<f64> {
         let g = self.next;
-        if g > until + self.slack {
+        if !self.has_point_until(until) {
             return None;
         }
         self.index += 1;
@@ -73,13 +78,9 @@ impl OutputGrid {
             }
         })
     }
-
-    pub(super) fn is_on(&self) -> bool {
-        self.step.is_some()
-    }
 }
 
-impl<St: Stepper> Integrator<'_, '_, St> {
+impl<St: Stepper, S: HybridSystem + ?Sized> Integrator<'_, '_, St, S> {
     /// Grid points inside the accepted step (t, t + h) up to `until`, from its dense
     /// output with the exact rate at each.
     pub(super) fn sample_grid_in_step(
@@ -89,7 +90,8 @@ impl<St: Stepper> Integrator<'_, '_, St> {
         mode: usize,
         until: f64,
     ) -> Result<(), SimError> {
-        if !self.grid.is_on() {
+        // Most steps hold no grid point: they cost this comparison and no more.
+        if !self.grid.has_point_until(until) {
             return Ok(());
         }
         let mut grid_out = std::mem::take(&mut self.grid_out);

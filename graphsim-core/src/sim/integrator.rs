@@ -187,17 +187,20 @@ impl<'a> RunSetup<'a> {
     }
 }
 
-/// Integrates a hybrid system from `setup` until `t_end` or the stop rule.
-pub fn simulate(
-    system: &mut dyn HybridSystem,
+/// Integrates a hybrid system from `setup` until `t_end` or the stop rule. The run is
+/// compiled for the system's type: a caller that has the concrete system (generated
+/// code, [`super::Simulation`]) gets one with its right-hand side inlined into the
+/// method's stages; `&mut dyn HybridSystem` gets one run for every system.
+pub fn simulate<S: HybridSystem + ?Sized>(
+    system: &mut S,
     setup: &RunSetup<'_>,
 ) -> Result<Trajectory, SimError> {
     /// The run, once its method's stepper is made.
-    struct Run<'s, 'a> {
-        system: &'s mut dyn HybridSystem,
+    struct Run<'s, 'a, S: ?Sized> {
+        system: &'s mut S,
         setup: &'s RunSetup<'a>,
     }
-    impl WithStepper for Run<'_, '_> {
+    impl<S: HybridSystem + ?Sized> WithStepper for Run<'_, '_, S> {
         type Output = Result<Trajectory, SimError>;
         fn with<St: Stepper>(self, stepper: St) -> Self::Output {
             Integrator::new(self.system, self.setup, stepper)?.run()
@@ -228,8 +231,8 @@ pub(super) enum Flow {
 }
 
 /// One run in progress: the problem, the method, where it stands, what it has found.
-pub(super) struct Integrator<'s, 'a, St> {
-    pub(super) problem: Problem<'s, 'a>,
+pub(super) struct Integrator<'s, 'a, St, S: ?Sized> {
+    pub(super) problem: Problem<'s, 'a, S>,
     pub(super) setup: &'s RunSetup<'a>,
     pub(super) n_out: usize,
     pub(super) stepper: St,
@@ -254,12 +257,12 @@ pub(super) struct Integrator<'s, 'a, St> {
     max_samples: usize,
 }
 
-impl<'s, 'a, St: Stepper> Integrator<'s, 'a, St> {
+impl<'s, 'a, St: Stepper, S: HybridSystem + ?Sized> Integrator<'s, 'a, St, S> {
     fn new(
-        system: &'s mut dyn HybridSystem,
+        system: &'s mut S,
         setup: &'s RunSetup<'a>,
         stepper: St,
-    ) -> Result<Integrator<'s, 'a, St>, SimError> {
+    ) -> Result<Integrator<'s, 'a, St, S>, SimError> {
         let modes = system.modes();
         let Some(first) = modes.get(setup.mode) else {
             return Err(SimError::NoSuchMode(setup.mode));

@@ -7,7 +7,7 @@ use super::method::Stepper;
 use super::{Event, EventKind, HybridSystem, ModeInfo, SimError, SwitchPoint};
 use crate::equations::Direction;
 
-impl<St: Stepper> Integrator<'_, '_, St> {
+impl<St: Stepper, S: HybridSystem + ?Sized> Integrator<'_, '_, St, S> {
     /// Enters the current mode at the current point: rate, outputs and guards there, and
     /// at once into the next mode while the current one does not hold. Returns the
     /// outputs and guards where the run goes on. `exempt` is the element whose located
@@ -110,8 +110,8 @@ impl<St: Stepper> Integrator<'_, '_, St> {
 
 /// The mode that guard `g` of mode `from` leads to: every element as in `from` but the
 /// guard's, which takes the guard's target mode.
-pub(crate) fn switch_target(
-    system: &dyn HybridSystem,
+pub(crate) fn switch_target<S: HybridSystem + ?Sized>(
+    system: &S,
     modes: &[ModeInfo],
     from: usize,
     g: usize,

@@ -192,9 +192,11 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
     let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
     let setup = plan.setup(&inputs);
     let started = Instant::now();
-    let mut result = simulate(system.as_mut(), &setup);
+    // As `dyn HybridSystem`, the type the other commands' runs are compiled for.
+    let stepped: &mut dyn HybridSystem = system.as_mut();
+    let mut result = simulate(stepped, &setup);
     for _ in 1..args.repeat {
-        result = simulate(system.as_mut(), &setup);
+        result = simulate(stepped, &setup);
     }
     let elapsed = started.elapsed();
     let trajectory = match result {

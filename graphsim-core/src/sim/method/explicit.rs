@@ -3,8 +3,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::{Problem, StepEnds, Stepper, WithStepper, hermite};
-use crate::sim::SystemError;
 use crate::sim::control::GUSTAFSSON_MEMORY;
+use crate::sim::{HybridSystem, SystemError};
 
 pub(super) struct Tableau {
     c: &'static [f64],
@@ -334,9 +334,9 @@ impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
 
     /// Leaves the new state in `y_new`, the error estimate in `error`, and for FSAL
     /// pairs f(t+h, y_new) in the last stage.
-    fn step(
+    fn step<S: HybridSystem + ?Sized>(
         &mut self,
-        problem: &mut Problem<'_, '_>,
+        problem: &mut Problem<'_, '_, S>,
         mode: usize,
         t: f64,
         y: &[f64],

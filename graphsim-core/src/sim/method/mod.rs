@@ -81,9 +81,11 @@ impl Method {
     }
 }
 
-/// What a method steps: a system with its inputs as functions of time.
-pub(crate) struct Problem<'s, 'i> {
-    pub(crate) system: &'s mut dyn HybridSystem,
+/// What a method steps: a system with its inputs as functions of time. `S` is the
+/// system's own type where the caller knows it (generated code), so that a run is
+/// compiled with its right-hand side inlined into the stages; or `dyn HybridSystem`.
+pub(crate) struct Problem<'s, 'i, S: ?Sized> {
+    pub(crate) system: &'s mut S,
     inputs: &'i dyn Fn(f64, &mut [f64]),
     /// Where given, the inputs are affine between breakpoints with these slopes.
     slopes: Option<&'i InputSlopes>,
@@ -102,12 +104,12 @@ pub(crate) struct Problem<'s, 'i> {
     pub(crate) segment_end: f64,
 }
 
-impl<'s, 'i> Problem<'s, 'i> {
+impl<'s, 'i, S: HybridSystem + ?Sized> Problem<'s, 'i, S> {
     pub(crate) fn new(
-        system: &'s mut dyn HybridSystem,
+        system: &'s mut S,
         inputs: &'i dyn Fn(f64, &mut [f64]),
         slopes: Option<&'i InputSlopes>,
-    ) -> Problem<'s, 'i> {
+    ) -> Problem<'s, 'i, S> {
         let n = system.input_names().len();
         Problem {
             system,
@@ -124,7 +126,7 @@ impl<'s, 'i> Problem<'s, 'i> {
     }
 }
 
-impl Problem<'_, '_> {
+impl<S: HybridSystem + ?Sized> Problem<'_, '_, S> {
     /// q̇ at (t, y), with the inputs at t.
     #[inline]
     pub(crate) fn rate(
@@ -220,9 +222,9 @@ pub(crate) trait Stepper {
     fn start_rate(&self) -> &[f64];
     fn start_rate_mut(&mut self) -> &mut [f64];
     /// A step of size `h` from (t, y); leaves the new state and the error estimate.
-    fn step(
+    fn step<S: HybridSystem + ?Sized>(
         &mut self,
-        problem: &mut Problem<'_, '_>,
+        problem: &mut Problem<'_, '_, S>,
         mode: usize,
         t: f64,
         y: &[f64],
@@ -243,7 +245,7 @@ pub(crate) trait Stepper {
     }
     /// Whether the method can step this system at all (an implicit method needs M and
     /// the Jacobians).
-    fn supports(&self, _system: &mut dyn HybridSystem) -> Result<(), SystemError> {
+    fn supports<S: HybridSystem + ?Sized>(&self, _system: &mut S) -> Result<(), SystemError> {
         Ok(())
     }
 }

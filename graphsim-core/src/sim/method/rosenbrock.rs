@@ -31,7 +31,7 @@
 
 use super::step_matrix::StepMatrix;
 use super::{Problem, Stepper};
-use crate::sim::{HybridSystem, Pattern, SystemError};
+use crate::sim::{HybridSystem, ModeInfo, Pattern, SystemError};
 
 /// The most stages a method here has.
 const MOST_STAGES: usize = 4;
@@ -237,17 +237,14 @@ impl Rosenbrock {
     /// The mode's patterns and W's analysis, made once per mode entered.
     fn patterns_for(
         &mut self,
-        system: &dyn HybridSystem,
+        modes: &[ModeInfo],
         mode: usize,
         n: usize,
     ) -> Result<(), SystemError> {
         if self.patterns_of == Some(mode) {
             return Ok(());
         }
-        let info = system
-            .modes()
-            .get(mode)
-            .ok_or(SystemError::NoSuchMode(mode))?;
+        let info = modes.get(mode).ok_or(SystemError::NoSuchMode(mode))?;
         self.patterns = [
             info.mass.clone(),
             info.jacobian.clone(),
@@ -263,9 +260,9 @@ impl Rosenbrock {
     }
 
     /// M, f and the Jacobians at the step's start, and W factored.
-    fn linearize(
+    fn linearize<S: HybridSystem + ?Sized>(
         &mut self,
-        problem: &mut Problem<'_, '_>,
+        problem: &mut Problem<'_, '_, S>,
         mode: usize,
         t: f64,
         y: &[f64],
@@ -352,9 +349,9 @@ impl Stepper for Rosenbrock {
 
     // The stage vectors are read at the same index, as the formulas write them.
     #[allow(clippy::needless_range_loop)]
-    fn step(
+    fn step<S: HybridSystem + ?Sized>(
         &mut self,
-        problem: &mut Problem<'_, '_>,
+        problem: &mut Problem<'_, '_, S>,
         mode: usize,
         t: f64,
         y: &[f64],
@@ -367,7 +364,7 @@ impl Stepper for Rosenbrock {
             self.last_step = LastStep::Still;
             return Ok(());
         }
-        self.patterns_for(problem.system, mode, n)?;
+        self.patterns_for(problem.system.modes(), mode, n)?;
         let continues = std::mem::take(&mut self.reusable) == Some((t, h));
         // Linearizing also evaluates f with M at the start (the integrator's rate there
         // does not carry M).
@@ -427,7 +424,7 @@ impl Stepper for Rosenbrock {
         None
     }
 
-    fn supports(&self, system: &mut dyn HybridSystem) -> Result<(), SystemError> {
+    fn supports<S: HybridSystem + ?Sized>(&self, system: &mut S) -> Result<(), SystemError> {
         system
             .implicit()
             .map(|_| ())

@@ -9,7 +9,7 @@ use crate::sim::{HybridSystem, ImplicitSystem, ModeInfo, SystemError};
 
 /// The rotation q = (cos t, −sin t) written as M(q) q̇ = f(q) with a mass matrix that
 /// moves with the state, M = diag(1 + q₀², 2): the stages must see M where they are.
-struct Rotation {
+pub(super) struct Rotation {
     modes: Vec<ModeInfo>,
 }
 
@@ -105,7 +105,7 @@ impl ImplicitSystem for Rotation {
 }
 
 /// `f` run on a problem of the rotation, without inputs.
-pub(super) fn on_rotation<R>(f: impl FnOnce(&mut Problem<'_, '_>) -> R) -> R {
+pub(super) fn on_rotation<R>(f: impl FnOnce(&mut Problem<'_, '_, Rotation>) -> R) -> R {
     let mut system = Rotation::new();
     let no_inputs = |_t: f64, _u: &mut [f64]| {};
     let mut problem = Problem::new(&mut system, &no_inputs, None);
