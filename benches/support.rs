@@ -19,12 +19,17 @@ fn candidates() -> Vec<PathBuf> {
     ]
 }
 
-/// The median of benchmark `id` in `group` from this run, in nanoseconds.
+/// The median of benchmark `id` in `group` from this run, in nanoseconds: of the places
+/// criterion may have written to, the one it wrote to last. (Run from a directory
+/// outside the workspace, criterion writes below that directory, and the workspace's
+/// own estimates are an earlier run's.)
 pub fn median(group: &str, id: &str) -> Option<f64> {
-    candidates().into_iter().find_map(|home| {
-        let path = home.join(group).join(id).join("new/estimates.json");
-        let json: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()?;
-        json["median"]["point_estimate"].as_f64()
-    })
+    let newest = candidates()
+        .into_iter()
+        .map(|home| home.join(group).join(id).join("new/estimates.json"))
+        .filter_map(|path| Some((std::fs::metadata(&path).ok()?.modified().ok()?, path)))
+        .max_by_key(|(written, _)| *written)?;
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(newest.1).ok()?).ok()?;
+    json["median"]["point_estimate"].as_f64()
 }
