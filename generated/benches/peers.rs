@@ -117,7 +117,14 @@ impl HybridSystem for HandSystem {
         _u: &[f64],
         out: &mut [f64],
     ) -> Result<(), SystemError> {
-        out[..q.len()].copy_from_slice(q);
+        // Fixed-size, as its rate's are.
+        let (Ok(q), Ok(out)) = (
+            <&[f64; 4]>::try_from(q),
+            <&mut [f64; 4]>::try_from(&mut out[..4]),
+        ) else {
+            return Err(SystemError::SingularMass);
+        };
+        *out = *q;
         Ok(())
     }
 }

@@ -84,6 +84,7 @@ impl Samples {
         self.values.reserve(samples.saturating_mul(width));
     }
 
+    #[inline]
     pub(super) fn push(&mut self, t: f64, mode: usize, outputs: &[f64]) {
         if self.is_empty() {
             self.width = outputs.len();

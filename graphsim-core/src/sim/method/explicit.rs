@@ -256,6 +256,25 @@ fn interpolant_parts(buffer: &mut [f64], width: usize) -> [&mut [f64]; 4] {
     [change, first, second, fourth]
 }
 
+/// Shampine's interpolant at θ into `out`, from the step's start `y0` and the
+/// coefficients [`ExplicitRk::prepare_interpolant`] made.
+#[inline(always)]
+fn interpolate(
+    out: &mut [f64],
+    y0: &[f64],
+    [change, first, second, fourth]: [&mut [f64]; 4],
+    theta: f64,
+) {
+    let rest = 1.0 - theta;
+    let terms = y0
+        .iter()
+        .zip(change.iter())
+        .zip(first.iter().zip(second.iter()).zip(fourth.iter()));
+    for (out, ((&y0, &change), ((&first, &second), &fourth))) in out.iter_mut().zip(terms) {
+        *out = y0 + theta * (change + rest * (first + theta * (second + rest * fourth)));
+    }
+}
+
 /// `out = base + h Σ weights[l] · stage l` over padded vectors, block by block: each
 /// block loaded once per stage, summed in registers and stored once.
 #[inline(always)]
@@ -385,14 +404,14 @@ impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
             self.prepare_interpolant(d, step.h);
         }
         let width = self.width();
-        let rest = 1.0 - theta;
-        let [change, first, second, fourth] = interpolant_parts(&mut self.interpolant, width);
-        let terms = self.y0[..width]
-            .iter()
-            .zip(change.iter())
-            .zip(first.iter().zip(second.iter()).zip(fourth.iter()));
-        for (out, ((&y0, &change), ((&first, &second), &fourth))) in out.iter_mut().zip(terms) {
-            *out = y0 + theta * (change + rest * (first + theta * (second + rest * fourth)));
+        let parts = interpolant_parts(&mut self.interpolant, width);
+        let y0 = &self.y0[..width];
+        // A state exactly as wide as the fixed width: the same loop at a constant length,
+        // unrolled, its values stored at once for the outputs that read them next.
+        if let Ok(fixed) = <&mut [f64; WIDTH]>::try_from(&mut *out) {
+            interpolate(fixed, y0, parts, theta);
+        } else {
+            interpolate(out, y0, parts, theta);
         }
     }
 
