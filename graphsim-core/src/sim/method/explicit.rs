@@ -228,7 +228,7 @@ impl<P: Pair, const WIDTH: usize> ExplicitRk<P, WIDTH> {
         );
         let (f0, f1) = (&k[..width], &k[(stages - 1) * width..]);
         let [change, first, second, fourth] = interpolant_parts(&mut self.interpolant, width);
-        combine(fourth, None, d, k, 1.0);
+        combine(fourth, None, d, k, 1.0, WIDTH != 0);
         for j in 0..width {
             fourth[j] *= h;
             change[j] = y1[j] - y0[j];
@@ -276,9 +276,22 @@ fn interpolate(
 }
 
 /// `out = base + h Σ weights[l] · stage l` over padded vectors, block by block: each
-/// block loaded once per stage, summed in registers and stored once.
+/// block summed in registers and stored once.
+///
+/// `elementwise`: each stage's values are loaded one by one, not as one vector. A stage
+/// was just written by the right-hand side one value at a time, and a vector load of
+/// values still on their way to memory cannot take them from the stores: it waits until
+/// they are written, on the step's critical path. That wait was 5 % of the small peer run
+/// (BENCHMARKS.md); a large model's stages are written long before they are read.
 #[inline(always)]
-fn combine(out: &mut [f64], base: Option<&[f64]>, weights: &[f64], k: &[f64], h: f64) {
+fn combine(
+    out: &mut [f64],
+    base: Option<&[f64]>,
+    weights: &[f64],
+    k: &[f64],
+    h: f64,
+    elementwise: bool,
+) {
     let width = out.len();
     if width == 0 {
         return;
@@ -295,7 +308,13 @@ fn combine(out: &mut [f64], base: Option<&[f64]>, weights: &[f64], k: &[f64], h:
                 let scaled = h * w;
                 let stage = &stage[block..][..LANES];
                 for lane in 0..LANES {
-                    acc[lane] += scaled * stage[lane];
+                    // black_box hides where the value lies, so it is loaded alone.
+                    let value = if elementwise {
+                        *std::hint::black_box(&stage[lane])
+                    } else {
+                        stage[lane]
+                    };
+                    acc[lane] += scaled * value;
                 }
             }
         }
@@ -372,6 +391,7 @@ impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
                 tableau.a[i],
                 &self.k[..stages * width],
                 h,
+                WIDTH != 0,
             );
             let rate = &mut self.k[i * width..][..n];
             problem.rate(mode, t + tableau.c[i] * h, &self.stage[..n], rate)?;
@@ -381,9 +401,16 @@ impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
             // The last stage was taken at the new point: its state is the kept solution.
             std::mem::swap(&mut self.stage, &mut self.y_new);
         } else {
-            combine(&mut self.y_new[..width], Some(y0), tableau.b, k, h);
+            combine(
+                &mut self.y_new[..width],
+                Some(y0),
+                tableau.b,
+                k,
+                h,
+                WIDTH != 0,
+            );
         }
-        combine(&mut self.error[..width], None, tableau.e, k, h);
+        combine(&mut self.error[..width], None, tableau.e, k, h, WIDTH != 0);
         self.interpolant_ready = false;
         Ok(())
     }
