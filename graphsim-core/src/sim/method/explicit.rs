@@ -278,11 +278,11 @@ fn interpolate(
 /// `out = base + h Σ weights[l] · stage l` over padded vectors, block by block: each
 /// block summed in registers and stored once.
 ///
-/// `elementwise`: each stage's values are loaded one by one, not as one vector. A stage
-/// was just written by the right-hand side one value at a time, and a vector load of
+/// `elementwise`: the newest stage's values are loaded one by one, not as one vector. That
+/// stage was just written by the right-hand side one value at a time, and a vector load of
 /// values still on their way to memory cannot take them from the stores: it waits until
 /// they are written, on the step's critical path. That wait was 5 % of the small peer run
-/// (BENCHMARKS.md); a large model's stages are written long before they are read.
+/// (BENCHMARKS.md). The older stages, and a large model's, are written long before.
 #[inline(always)]
 fn combine(
     out: &mut [f64],
@@ -303,13 +303,14 @@ fn combine(
         }
         // Stage by stage as whole rows: no index arithmetic, and with a fixed width no
         // bounds to check.
-        for (&w, stage) in weights.iter().zip(k.chunks_exact(width)) {
+        for (l, (&w, stage)) in weights.iter().zip(k.chunks_exact(width)).enumerate() {
             if w != 0.0 {
                 let scaled = h * w;
                 let stage = &stage[block..][..LANES];
+                let newest = l + 1 == weights.len();
                 for lane in 0..LANES {
                     // black_box hides where the value lies, so it is loaded alone.
-                    let value = if elementwise {
+                    let value = if elementwise && newest {
                         *std::hint::black_box(&stage[lane])
                     } else {
                         stage[lane]
