@@ -262,7 +262,7 @@ fn interpolant_parts(buffer: &mut [f64], width: usize) -> [&mut [f64]; 4] {
 fn interpolate(
     out: &mut [f64],
     y0: &[f64],
-    [change, first, second, fourth]: [&mut [f64]; 4],
+    [change, first, second, fourth]: [&[f64]; 4],
     theta: f64,
 ) {
     let rest = 1.0 - theta;
@@ -432,7 +432,8 @@ impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
             self.prepare_interpolant(d, step.h);
         }
         let width = self.width();
-        let parts = interpolant_parts(&mut self.interpolant, width);
+        let [change, first, second, fourth] = interpolant_parts(&mut self.interpolant, width);
+        let parts: [&[f64]; 4] = [change, first, second, fourth];
         let y0 = &self.y0[..width];
         // A state exactly as wide as the fixed width: the same loop at a constant length,
         // unrolled, its values stored at once for the outputs that read them next.
