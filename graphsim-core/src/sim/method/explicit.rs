@@ -194,6 +194,11 @@ pub(super) fn with_explicit<P: Pair, W: WithStepper>(
 impl<P: Pair, const WIDTH: usize> ExplicitRk<P, WIDTH> {
     const TABLEAU: Tableau = P::TABLEAU;
 
+    /// Whether a step's combinations load their newest stage value by value (see
+    /// [`combine`]): only where the state is small, where that stage's stores are still
+    /// in flight when the next combination reads them.
+    const NEWEST_ALONE: bool = WIDTH != 0;
+
     pub(super) fn new(n: usize) -> ExplicitRk<P, WIDTH> {
         let mut stepper = ExplicitRk {
             pair: std::marker::PhantomData,
@@ -228,7 +233,8 @@ impl<P: Pair, const WIDTH: usize> ExplicitRk<P, WIDTH> {
         );
         let (f0, f1) = (&k[..width], &k[(stages - 1) * width..]);
         let [change, first, second, fourth] = interpolant_parts(&mut self.interpolant, width);
-        combine(fourth, None, d, k, 1.0, WIDTH != 0);
+        // At grid time, long after the last stage was stored: its vectors load at once.
+        combine(fourth, None, d, k, 1.0, false);
         for j in 0..width {
             fourth[j] *= h;
             change[j] = y1[j] - y0[j];
@@ -392,7 +398,7 @@ impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
                 tableau.a[i],
                 &self.k[..stages * width],
                 h,
-                WIDTH != 0,
+                Self::NEWEST_ALONE,
             );
             let rate = &mut self.k[i * width..][..n];
             problem.rate(mode, t + tableau.c[i] * h, &self.stage[..n], rate)?;
@@ -408,10 +414,17 @@ impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
                 tableau.b,
                 k,
                 h,
-                WIDTH != 0,
+                Self::NEWEST_ALONE,
             );
         }
-        combine(&mut self.error[..width], None, tableau.e, k, h, WIDTH != 0);
+        combine(
+            &mut self.error[..width],
+            None,
+            tableau.e,
+            k,
+            h,
+            Self::NEWEST_ALONE,
+        );
         self.interpolant_ready = false;
         Ok(())
     }
