@@ -117,9 +117,52 @@ fn the_launch_runs_through_the_coupling_point_to_eighty_kilometres_an_hour() {
     let (a, b) = (run.last(), again.last());
     assert!((a.t - b.t).abs() < 1e-9);
     for (x, y) in a.outputs.iter().zip(b.outputs) {
-        assert!(
-            (x - y).abs() <= 1e-9 * x.abs().max(1.0) || (x.is_nan() && y.is_nan()),
-            "{x} vs {y}"
-        );
+        assert!((x - y).abs() <= 1e-9 * x.abs().max(1.0), "{x} vs {y}");
     }
+}
+
+/// The converter's own applied torques (edges 4 and 14) are zero here: the engine and the
+/// vehicle load its shafts through edges of their own. Its efficiency must still be the
+/// power through the turbine shaft over the power through the pump shaft, each shaft's
+/// torque worked out here from the other side: the crankshaft's combustion torque less
+/// the engine's inertia and friction, and the wheels' and the body's load reflected
+/// through the gear and the final drive.
+#[test]
+fn the_converter_efficiency_is_the_power_through_its_shafts() {
+    let mut system = driveline::Simulator::default();
+    let model = model("driveline");
+    let mut plan = plan(&model, "launch", &system).unwrap();
+    plan.settings.output_step = Some(0.05);
+    let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
+    let run = simulate(&mut system, &plan.setup(&inputs)).unwrap();
+    let p = system.params().clone();
+    let modes = system.modes().to_vec();
+    let reduction = p.i_g * p.i_fd;
+    let mut u = vec![0.0; system.input_names().len()];
+    let mut rates = driveline::Simulator::default();
+    let mut checked = 0;
+    for s in run.grid.iter().filter(|s| s.t > 0.0) {
+        let value = |name: &str| output(&system, s.outputs, name);
+        let states = &modes[s.mode].states;
+        let q: Vec<f64> = states.iter().map(|st| value(&st.name)).collect();
+        let mut qdot = vec![0.0; q.len()];
+        plan.inputs.evaluate(s.t, &mut u);
+        rates.rate(s.mode, s.t, &q, &u, &mut qdot).unwrap();
+        let rate_of = |name: &str| qdot[states.iter().position(|st| st.name == name).unwrap()];
+        let (omega_p, omega_t, v) = (value("omega_p"), value("omega_t"), value("v_car"));
+        let pump_shaft = value("T_engine") - p.Je * rate_of("omega_p") - p.c_e * omega_p;
+        let road = p.C_rr * p.m_v * p.g_n * v.signum() + 0.5 * p.rho_air * p.CdA * v * v;
+        let turbine_shaft = (p.Jw + p.r_w * p.r_w * p.m_v) * rate_of("omega_t")
+            / (reduction * reduction)
+            + p.r_w * road / reduction;
+        let expected = turbine_shaft * omega_t / (pump_shaft * omega_p);
+        let efficiency = value("efficiency");
+        assert!(
+            (efficiency - expected).abs() <= 1e-9 * expected.abs().max(1e-3),
+            "t = {}: efficiency {efficiency}, shafts' power ratio {expected}",
+            s.t
+        );
+        checked += 1;
+    }
+    assert!(checked > 20, "{checked} samples");
 }

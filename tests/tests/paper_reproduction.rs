@@ -207,3 +207,23 @@ fn power_balance_holds_along_paper_forward() {
 fn power_balance_holds_along_engine_braking() {
     assert_power_balance("engine-braking");
 }
+
+/// The efficiency is read off the converter's shaft edges so that it survives being
+/// included (tests/driveline.rs); on the converter alone it must be the paper's
+/// −τ_t ω_t / (τ_p ω_p) on the applied torques, by each shaft node's cutset law.
+#[test]
+fn efficiency_is_the_papers_on_the_applied_torques() {
+    let mut system = torque_converter::Simulator::default();
+    let t = run(&mut system, "paper-forward", None, Some(0.01));
+    assert!(t.grid.len() > 100);
+    for s in t.grid.iter() {
+        let get = |n: &str| output(&system, s.outputs, n);
+        let papers = -get("tau_t") * get("omega_t") / (get("tau_p") * get("omega_p"));
+        let efficiency = get("efficiency");
+        assert!(
+            (efficiency - papers).abs() <= 1e-12 * papers.abs().max(1.0),
+            "t = {}: {efficiency} against the paper's {papers}",
+            s.t
+        );
+    }
+}
