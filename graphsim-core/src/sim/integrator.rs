@@ -320,7 +320,7 @@ impl<'s, 'a, St: Stepper, S: HybridSystem + ?Sized> Integrator<'s, 'a, St, S> {
                 y: setup.state.clone(),
                 switches: Default::default(),
             },
-            trajectory: Trajectory::with_grid(grid.points(), n_out),
+            trajectory: Trajectory::with_room(grid.points(), n_out, setup.settings.step_samples),
             out: vec![0.0; n_out + guards],
             before: Vec::new(),
             after: Vec::new(),
@@ -352,7 +352,7 @@ impl<'s, 'a, St: Stepper, S: HybridSystem + ?Sized> Integrator<'s, 'a, St, S> {
         {
             let outputs = self.before[..self.n_out].to_vec();
             self.push_stop(outputs);
-            return Ok(self.trajectory);
+            return Ok(self.finish());
         }
         let start_outputs = self.before[..self.n_out].to_vec();
         while let Some(g) = self.grid.next_until(self.at.t) {
@@ -376,7 +376,13 @@ impl<'s, 'a, St: Stepper, S: HybridSystem + ?Sized> Integrator<'s, 'a, St, S> {
         if !self.setup.settings.step_samples {
             self.push_end_sample()?;
         }
-        Ok(self.trajectory)
+        Ok(self.finish())
+    }
+
+    /// The trajectory as the run leaves it, holding no more room than its samples need.
+    fn finish(mut self) -> Trajectory {
+        self.trajectory.samples.shrink_to_fit();
+        self.trajectory
     }
 
     /// The sample where the run ended, unless an event already stored it.

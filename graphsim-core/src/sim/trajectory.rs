@@ -84,6 +84,13 @@ impl Samples {
         self.values.reserve(samples.saturating_mul(width));
     }
 
+    /// Gives back the room reserved beyond the samples stored.
+    pub(super) fn shrink_to_fit(&mut self) {
+        self.times.shrink_to_fit();
+        self.modes.shrink_to_fit();
+        self.values.shrink_to_fit();
+    }
+
     #[inline]
     pub(super) fn push(&mut self, t: f64, mode: usize, outputs: &[f64]) {
         if self.is_empty() {
@@ -174,13 +181,26 @@ pub struct Trajectory {
 /// (its stop rule) must not hold the whole grid's memory for nothing.
 const RESERVED_GRID_SAMPLES: u64 = 1 << 16;
 
+/// The step samples a run that stores them makes room for before it starts, and the
+/// most values they may hold: a run of a small model then stores its first thousand
+/// steps without its vectors moving as they grow (that growth, copies included, was 3 %
+/// of the paper-forward run), while a large model's run reserves no more than 128 KiB of
+/// values for them. What the run did not use it gives back at its end.
+const RESERVED_STEP_SAMPLES: usize = 1024;
+const RESERVED_STEP_VALUES: usize = 1 << 14;
+
 impl Trajectory {
     /// An empty trajectory with room for a grid of `points` samples of `width` outputs,
-    /// so that sampling it does not grow the vectors step by step.
-    pub(super) fn with_grid(points: u64, width: usize) -> Trajectory {
+    /// so that sampling it does not grow the vectors step by step, and, where the run
+    /// stores `step_samples`, for its first steps' samples.
+    pub(super) fn with_room(points: u64, width: usize, step_samples: bool) -> Trajectory {
         let mut trajectory = Trajectory::default();
         let points = points.min(RESERVED_GRID_SAMPLES) as usize;
         trajectory.grid.reserve(points, width);
+        if step_samples {
+            let steps = (RESERVED_STEP_VALUES / width.max(1)).clamp(1, RESERVED_STEP_SAMPLES);
+            trajectory.samples.reserve(steps, width);
+        }
         trajectory
     }
 
