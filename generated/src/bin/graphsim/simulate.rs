@@ -37,7 +37,8 @@ pub struct SolverArgs {
     /// Absolute tolerance (default: the scenario's).
     #[arg(long)]
     pub atol: Option<f64>,
-    /// Also sample the outputs on a fixed grid with this spacing; the CSV then holds the grid.
+    /// Sample the outputs on a fixed grid with this spacing; the CSV then holds the grid,
+    /// and the run keeps no sample per step.
     #[arg(long)]
     pub output_step: Option<f64>,
 }
@@ -78,6 +79,9 @@ impl SolverArgs {
                 ));
             }
             plan.settings.output_step = Some(step);
+            // Everything a command shows of a run with a grid comes from the grid, the
+            // events and the two ends, which the run keeps without a sample per step.
+            plan.settings.step_samples = false;
         }
         Ok(())
     }
