@@ -12,13 +12,24 @@ SCENARIOS = [
 ]
 
 
-def assert_same_run(run, frame, rtol):
+def assert_same_run(run, frame, rtol, leaving_out=()):
     assert len(run) == len(frame)
     np.testing.assert_allclose(run.t, frame["t"], rtol=rtol, atol=0)
     for name in run.outputs:
+        if name in leaving_out:
+            continue
         scale = max(1.0, float(np.max(np.abs(frame[name]))))
         np.testing.assert_allclose(run[name], frame[name], rtol=0, atol=rtol * scale, err_msg=name)
     assert list(run.modes) == list(frame["mode"])
+
+
+# Outputs that are a ratio of two powers. The converter's efficiency divides by the pump
+# shaft's power, which in the driveline's throttle trace passes through zero (lifting to
+# coast) and stays small beside the turbine's: there the ratio magnifies a difference in
+# the last digits of the states without bound. Runs that took different steps are compared
+# on every other output (the states, the engine's torque, the power balance's terms); runs
+# of the same path are compared on the ratios too.
+RATIOS = ("efficiency",)
 
 
 @pytest.mark.parametrize("model,scenario", SCENARIOS)
@@ -47,7 +58,7 @@ def test_interpreted_runs_equal_the_cli(model, scenario, cli, read_csv, tmp_path
         settings = {} if tolerance is None else {"rtol": tolerance, "atol": tolerance / 100}
         cli("simulate", model, "--scenario", scenario, "--output-step", step, *flags, "--out", tmp_path / "gen.csv")
         run = model_ir.simulate(scenario, output_step=step, **settings)
-        assert_same_run(run, read_csv(tmp_path / "gen.csv"), agreement)
+        assert_same_run(run, read_csv(tmp_path / "gen.csv"), agreement, leaving_out=RATIOS)
 
 
 def test_settings_reach_the_run(cli, read_csv, tmp_path):

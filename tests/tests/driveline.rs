@@ -135,7 +135,7 @@ fn the_converter_efficiency_is_the_power_through_its_shafts() {
     plan.settings.output_step = Some(0.05);
     let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
     let run = simulate(&mut system, &plan.setup(&inputs)).unwrap();
-    let p = system.params().clone();
+    let p = *system.params();
     let modes = system.modes().to_vec();
     let reduction = p.i_g * p.i_fd;
     let mut u = vec![0.0; system.input_names().len()];
