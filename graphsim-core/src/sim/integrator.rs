@@ -379,9 +379,11 @@ impl<'s, 'a, St: Stepper, S: HybridSystem + ?Sized> Integrator<'s, 'a, St, S> {
         Ok(self.finish())
     }
 
-    /// The trajectory as the run leaves it, holding no more room than its samples need.
+    /// The trajectory as the run leaves it, holding no more room than its samples need
+    /// (a run its stop rule ended early leaves much of its grid's room unused).
     fn finish(mut self) -> Trajectory {
         self.trajectory.samples.shrink_to_fit();
+        self.trajectory.grid.shrink_to_fit();
         self.trajectory
     }
 
