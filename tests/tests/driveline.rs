@@ -6,7 +6,9 @@ use crate::common;
 use common::{model, output};
 
 use graphsim_core::check;
-use graphsim_core::sim::{EventKind, HybridSystem, InterpretedSystem, Trajectory, plan, simulate};
+use graphsim_core::sim::{
+    EventKind, HybridSystem, InterpretedSystem, Plan, Trajectory, plan, simulate,
+};
 use graphsim_generated::driveline;
 
 #[test]
@@ -74,9 +76,14 @@ fn the_vehicle_reflects_through_gear_final_drive_and_wheel_onto_the_turbine() {
     );
 }
 
-fn launch(system: &mut dyn HybridSystem) -> Trajectory {
+fn launch_plan(system: &dyn HybridSystem) -> Plan {
     let mut plan = plan(&model("driveline"), "launch", system).unwrap();
     plan.settings.output_step = Some(0.05);
+    plan
+}
+
+fn launch(system: &mut dyn HybridSystem) -> Trajectory {
+    let plan = launch_plan(system);
     let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
     simulate(system, &plan.setup(&inputs)).unwrap()
 }
@@ -130,13 +137,10 @@ fn the_launch_runs_through_the_coupling_point_to_eighty_kilometres_an_hour() {
 #[test]
 fn the_converter_efficiency_is_the_power_through_its_shafts() {
     let mut system = driveline::Simulator::default();
-    let model = model("driveline");
-    let mut plan = plan(&model, "launch", &system).unwrap();
-    plan.settings.output_step = Some(0.05);
-    let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
-    let run = simulate(&mut system, &plan.setup(&inputs)).unwrap();
+    let run = launch(&mut system);
+    let inputs = launch_plan(&system).inputs;
     let p = *system.params();
-    let modes = system.modes().to_vec();
+    let modes = system.modes();
     let reduction = p.i_g * p.i_fd;
     let mut u = vec![0.0; system.input_names().len()];
     let mut rates = driveline::Simulator::default();
@@ -146,7 +150,7 @@ fn the_converter_efficiency_is_the_power_through_its_shafts() {
         let states = &modes[s.mode].states;
         let q: Vec<f64> = states.iter().map(|st| value(&st.name)).collect();
         let mut qdot = vec![0.0; q.len()];
-        plan.inputs.evaluate(s.t, &mut u);
+        inputs.evaluate(s.t, &mut u);
         rates.rate(s.mode, s.t, &q, &u, &mut qdot).unwrap();
         let rate_of = |name: &str| qdot[states.iter().position(|st| st.name == name).unwrap()];
         let (omega_p, omega_t, v) = (value("omega_p"), value("omega_t"), value("v_car"));
