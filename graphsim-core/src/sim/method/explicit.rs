@@ -445,8 +445,7 @@ impl<P: Pair, const WIDTH: usize> Stepper for ExplicitRk<P, WIDTH> {
             self.prepare_interpolant(d, step.h);
         }
         let width = self.width();
-        let [change, first, second, fourth] = interpolant_parts(&mut self.interpolant, width);
-        let parts: [&[f64]; 4] = [change, first, second, fourth];
+        let parts = interpolant_parts(&mut self.interpolant, width).map(|part| &*part);
         let y0 = &self.y0[..width];
         // A state exactly as wide as the fixed width: the same loop at a constant length,
         // unrolled, its values stored at once for the outputs that read them next.
