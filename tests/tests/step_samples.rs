@@ -1,11 +1,13 @@
 //! A run that keeps its output grid alone (`Settings::without_step_samples`) takes the
 //! same steps and gives the same grid, events and end to the bit as one that stores a
-//! sample at every step; its samples are the start, the events' sides and the end.
+//! sample at every step; its samples are the start, the events' sides and the end. A
+//! grid asked for by a scenario, an override or `--output-step` is such a run.
 
 use crate::common;
 use common::model;
 use graphsim_core::check;
-use graphsim_core::sim::{InterpretedSystem, Trajectory, plan, simulate};
+use graphsim_core::sim::{InterpretedSystem, Overrides, Trajectory, plan, simulate};
+use graphsim_generated::torque_converter;
 
 fn both_ways(name: &str, scenario: &str, output_step: f64) -> [Trajectory; 2] {
     let model = model(name);
@@ -72,4 +74,26 @@ fn a_run_with_switches_and_a_stop_keeps_its_events() {
         lean.samples.len()
     );
     assert!(lean.samples.len() > lean.events.len());
+}
+
+/// The embedding API's `output_step` (Python's too) runs on the grid alone: the run that
+/// also stores every step gives the same rows to the bit.
+#[test]
+fn a_grid_asked_for_by_an_override_keeps_no_sample_per_step() {
+    let step = 0.05;
+    let overridden =
+        torque_converter::run_with("paper-forward", &Overrides::new().output_step(step))
+            .expect("runs");
+    let lean = overridden.trajectory();
+    let model = torque_converter::model().expect("embedded");
+    let mut system = torque_converter::Simulator::default();
+    let plan = plan(model, "paper-forward", &system).expect("plans");
+    let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
+    let mut setup = plan.setup(&inputs);
+    setup.settings = setup.settings.with_output_step(step);
+    let every = simulate(&mut system, &setup).expect("runs");
+    assert_same_run(&every, lean);
+    assert!(every.samples.len() as u64 > every.accepted_steps);
+    assert!(lean.samples.len() <= 1 + 2 * lean.events.len());
+    assert_eq!(overridden.time().len(), every.grid.len());
 }

@@ -130,14 +130,25 @@ pub struct Settings {
 impl Default for Settings {
     /// A scenario's defaults (see [`crate::Solver`]).
     fn default() -> Settings {
-        let solver = crate::Solver::default();
-        Settings {
+        Settings::from(&crate::Solver::default())
+    }
+}
+
+impl From<&crate::Solver> for Settings {
+    /// A scenario's solver table as a run's settings: on its grid when it has one
+    /// ([`Settings::on_grid`]).
+    fn from(solver: &crate::Solver) -> Settings {
+        let settings = Settings {
             method: solver.method,
             rtol: solver.rtol,
             atol: solver.atol,
             max_steps: solver.max_steps,
-            output_step: solver.output_step,
+            output_step: None,
             step_samples: true,
+        };
+        match solver.output_step {
+            Some(step) => settings.on_grid(step),
+            None => settings,
         }
     }
 }
@@ -166,6 +177,14 @@ impl Settings {
     pub fn without_step_samples(mut self) -> Settings {
         self.step_samples = false;
         self
+    }
+
+    /// Samples the outputs every `step` and keeps no sample per step: a run on a grid
+    /// stores the grid, both sides of every event and its two ends, all a caller reading
+    /// its rows ([`Trajectory::rows`]) sees. A scenario's grid, a run's `output_step`
+    /// override and the command line's `--output-step` are all this.
+    pub fn on_grid(self, step: f64) -> Settings {
+        self.with_output_step(step).without_step_samples()
     }
 }
 

@@ -305,14 +305,7 @@ pub fn plan(model: &Model, name: &str, system: &dyn HybridSystem) -> Result<Plan
         state,
         inputs,
         stop,
-        settings: Settings {
-            method: scenario.solver.method,
-            rtol: scenario.solver.rtol,
-            atol: scenario.solver.atol,
-            max_steps: scenario.solver.max_steps,
-            output_step: scenario.solver.output_step,
-            step_samples: true,
-        },
+        settings: Settings::from(&scenario.solver),
     })
 }
 

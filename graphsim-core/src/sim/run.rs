@@ -336,7 +336,7 @@ impl Overrides {
             plan.settings.atol = positive("atol", a)?;
         }
         if let Some(s) = self.output_step {
-            plan.settings.output_step = Some(positive("output_step", s)?);
+            plan.settings = plan.settings.on_grid(positive("output_step", s)?);
         }
         if let Some(steps) = self.max_steps {
             plan.settings.max_steps = steps;
@@ -466,7 +466,8 @@ impl Run {
         self.stats
     }
 
-    /// Everything the integrator recorded, every step included.
+    /// Everything the integrator recorded: the grid, the events and the ends for a run
+    /// on a grid ([`super::Settings::on_grid`]), else every accepted step too.
     pub fn trajectory(&self) -> &Trajectory {
         &self.trajectory
     }

@@ -78,10 +78,9 @@ impl SolverArgs {
                     limits.grid_points
                 ));
             }
-            plan.settings.output_step = Some(step);
             // Everything a command shows of a run with a grid comes from the grid, the
             // events and the two ends, which the run keeps without a sample per step.
-            plan.settings.step_samples = false;
+            plan.settings = plan.settings.on_grid(step);
         }
         Ok(())
     }
