@@ -385,6 +385,14 @@ class Model:
         return self._native.path
 
     @property
+    def execution(self) -> Optional[str]:
+        """How an interpreted model runs its tapes: ``"compiled"`` (machine code once a
+        tape has run 5000 times, the same results to the bit) or ``"interpreted"`` (the
+        register interpreter throughout), as ``GRAPHSIM_EXECUTION`` said when the model
+        was loaded; ``None`` for generated code."""
+        return self._native.execution
+
+    @property
     def parameters(self) -> Dict[str, Parameter]:
         """Every parameter by name, with its default value in SI units."""
         return {p[0]: Parameter(*p) for p in self._native.parameters()}
@@ -517,6 +525,10 @@ def load(
     while another process derives, this one says so on stderr and waits, as long as it
     takes or ``lock_timeout`` seconds (``GRAPHSIM_LOCK_TIMEOUT``), then raises
     ``LockTimeout``.
+
+    ``GRAPHSIM_EXECUTION=interpreted`` keeps an interpreted model's tapes in the
+    register interpreter instead of compiling them (``Model.execution``); any value but
+    that and ``compiled`` raises ``SettingError``.
 
     Unit findings (an unknown unit, a dimension its equation does not take) are
     warnings in ``Model.check().diagnostics``; ``strict_units=True`` raises

@@ -4,7 +4,7 @@
 
 use crate::errors::{self, model_error};
 use graphsim_core::equations::Equations;
-use graphsim_core::sim::{HybridSystem, InterpretedSystem};
+use graphsim_core::sim::{Execution, HybridSystem, InterpretedSystem};
 use graphsim_core::{Graph, Model, SourceMap};
 use graphsim_generated::{BuiltinModel, builtin_for, builtin_model};
 use pyo3::prelude::*;
@@ -17,8 +17,9 @@ use std::sync::{Arc, Mutex};
 #[derive(Clone)]
 pub enum Source {
     Generated(&'static BuiltinModel),
-    /// What a pickled model or a saved file carries.
-    Interpreted(Arc<Interpreted>),
+    /// What a pickled model or a saved file carries, and how its tapes run (read from
+    /// `GRAPHSIM_EXECUTION` when the model is loaded, as the command line reads it).
+    Interpreted(Arc<Interpreted>, Execution),
 }
 
 /// A model's equations, and the interpreted system made from them that every run clones.
@@ -41,7 +42,9 @@ impl NativeModel {
     pub fn system(&self) -> Box<dyn HybridSystem + Send> {
         match &self.source {
             Source::Generated(builtin) => (builtin.simulator)(),
-            Source::Interpreted(prototype) => Box::new(prototype.system.clone()),
+            Source::Interpreted(prototype, execution) => {
+                Box::new(prototype.system.clone().with_execution(*execution))
+            }
         }
     }
 
@@ -51,11 +54,12 @@ impl NativeModel {
         origin: String,
         source_map: SourceMap,
     ) -> PyResult<NativeModel> {
+        let execution = execution_from_environment()?;
         let system = InterpretedSystem::new(equations.clone())
             .map_err(|e| model_error(&format!("{origin}: {e}"), &[], None))?;
         Ok(NativeModel {
             model: Arc::new(model),
-            source: Source::Interpreted(Arc::new(Interpreted { system, equations })),
+            source: Source::Interpreted(Arc::new(Interpreted { system, equations }), execution),
             origin,
             source_map: Arc::new(source_map),
         })
@@ -64,13 +68,18 @@ impl NativeModel {
     /// The saved equations file's text (a model that runs its generated code has no IR).
     fn saved(&self) -> Option<String> {
         match &self.source {
-            Source::Interpreted(prototype) => Some(graphsim_core::saved_equations(
+            Source::Interpreted(prototype, _) => Some(graphsim_core::saved_equations(
                 &self.model,
                 &prototype.equations,
             )),
             Source::Generated(_) => None,
         }
     }
+}
+
+/// `GRAPHSIM_EXECUTION`'s choice, or a `SettingError` naming the variable.
+fn execution_from_environment() -> PyResult<Execution> {
+    Execution::from_environment().map_err(|e| errors::setting_error(&e.to_string()))
 }
 
 /// Models derived in this process, by file text, so each is derived once.
@@ -175,10 +184,12 @@ pub fn load(
             source_map: Arc::new(source_map),
         });
     }
+    // Before the derivation, which may take minutes.
+    let execution = execution_from_environment()?;
     let entry = derived(&graph, &source_map, lock_timeout, py)?;
     Ok(NativeModel {
         model: Arc::new(model),
-        source: Source::Interpreted(entry),
+        source: Source::Interpreted(entry, execution),
         origin: name_or_path.to_owned(),
         source_map: Arc::new(source_map),
     })
@@ -260,7 +271,17 @@ impl NativeModel {
     fn path(&self) -> &'static str {
         match self.source {
             Source::Generated(_) => "generated",
-            Source::Interpreted(_) => "interpreted",
+            Source::Interpreted(..) => "interpreted",
+        }
+    }
+
+    /// How an interpreted model runs its tapes: "compiled" or "interpreted"; None for
+    /// generated code.
+    #[getter]
+    fn execution(&self) -> Option<&'static str> {
+        match self.source {
+            Source::Generated(_) => None,
+            Source::Interpreted(_, execution) => Some(execution.name()),
         }
     }
 
@@ -374,7 +395,7 @@ impl NativeModel {
                 module.getattr("restore_builtin")?,
                 (builtin.name,).into_pyobject(py)?.into_any(),
             )),
-            Source::Interpreted(prototype) => {
+            Source::Interpreted(prototype, _) => {
                 let text = graphsim_core::saved_equations(&self.model, &prototype.equations);
                 Ok((
                     module.getattr("restore_saved")?,

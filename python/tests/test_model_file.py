@@ -71,6 +71,30 @@ def test_a_generated_model_pickles_by_name():
     assert pickle.loads(data).path == "generated"
 
 
+def test_the_execution_variable_keeps_the_interpreter_or_compiles_the_tapes(fig2_file, monkeypatch):
+    runs = {}
+    for execution in ["interpreted", "compiled"]:
+        monkeypatch.setenv("GRAPHSIM_EXECUTION", execution)
+        model = graphsim.load(fig2_file)
+        assert model.execution == execution
+        # Three tight runs: past the 5000 evaluations after which a tape is compiled.
+        for _ in range(3):
+            run = model.simulate("step", rtol=1e-12, atol=1e-14)
+        assert run.stats.rate_evaluations * 3 > 5000
+        runs[execution] = run
+    np.testing.assert_array_equal(runs["compiled"].t, runs["interpreted"].t)
+    np.testing.assert_array_equal(runs["compiled"]["omega_out"], runs["interpreted"]["omega_out"])
+    monkeypatch.delenv("GRAPHSIM_EXECUTION")
+    assert graphsim.load(fig2_file).execution == "compiled"
+    assert graphsim.load("rotational_msd").execution is None
+    monkeypatch.setenv("GRAPHSIM_EXECUTION", "jit")
+    expected = "GRAPHSIM_EXECUTION is \"jit\": it may be `compiled` (the default) or `interpreted`"
+    for load in [lambda: graphsim.load(fig2_file), lambda: graphsim.load("rotational_msd", interpreted=True)]:
+        with pytest.raises(graphsim.SettingError) as refused:
+            load()
+        assert expected in str(refused.value)
+
+
 def test_to_toml_reads_back_to_the_same_model(fig2_file, tmp_path):
     model = graphsim.load(fig2_file)
     again = tmp_path / "again.toml"

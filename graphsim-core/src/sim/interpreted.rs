@@ -55,6 +55,37 @@ pub enum Execution {
     Interpreted,
 }
 
+/// The variable that picks an [`Execution`] for the tool and the Python package.
+pub const EXECUTION_VARIABLE: &str = "GRAPHSIM_EXECUTION";
+
+/// A value of [`EXECUTION_VARIABLE`] that names no [`Execution`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{EXECUTION_VARIABLE} is {0:?}: it may be `compiled` (the default) or `interpreted`")]
+pub struct UnknownExecution(pub std::ffi::OsString);
+
+impl Execution {
+    /// The execution [`EXECUTION_VARIABLE`] asks for: `compiled` (the default, also when
+    /// it is unset) or `interpreted`.
+    pub fn from_environment() -> Result<Execution, UnknownExecution> {
+        let Some(value) = std::env::var_os(EXECUTION_VARIABLE) else {
+            return Ok(Execution::Compiled);
+        };
+        match value.to_str() {
+            Some("compiled") => Ok(Execution::Compiled),
+            Some("interpreted") => Ok(Execution::Interpreted),
+            _ => Err(UnknownExecution(value)),
+        }
+    }
+
+    /// How Python and the reports name it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Execution::Compiled => "compiled",
+            Execution::Interpreted => "interpreted",
+        }
+    }
+}
+
 /// A tape in the interpreter's form with its register file.
 #[derive(Debug, Clone)]
 struct Program {

@@ -30,7 +30,9 @@ mod system;
 mod trajectory;
 
 pub use integrator::{RunSetup, Settings, StopRule, TableSpan, simulate};
-pub use interpreted::{Execution, InterpretedSystem, UnknownParameter};
+pub use interpreted::{
+    EXECUTION_VARIABLE, Execution, InterpretedSystem, UnknownExecution, UnknownParameter,
+};
 pub use linear::{
     Eigenvalue, IoBlocks, Jacobians, LinearError, LinearModel, jacobians, linearize, named_outputs,
 };

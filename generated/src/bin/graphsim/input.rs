@@ -86,20 +86,12 @@ pub fn run_only() -> graphsim_symbolic::Options {
 /// register interpreter (the reference) instead of machine code compiled at run time.
 fn execution_from_environment()
 -> Result<graphsim_core::sim::Execution, Vec<graphsim_core::Diagnostic>> {
-    use graphsim_core::sim::Execution;
-    let Some(value) = std::env::var_os("GRAPHSIM_EXECUTION") else {
-        return Ok(Execution::Compiled);
-    };
-    match value.to_str() {
-        Some("compiled") => Ok(Execution::Compiled),
-        Some("interpreted") => Ok(Execution::Interpreted),
-        _ => Err(vec![graphsim_core::Diagnostic::error(
+    graphsim_core::sim::Execution::from_environment().map_err(|e| {
+        vec![graphsim_core::Diagnostic::error(
             "environment",
-            format!(
-                "GRAPHSIM_EXECUTION is {value:?}: it may be `compiled` (the default) or `interpreted`"
-            ),
-        )]),
-    }
+            e.to_string(),
+        )]
+    })
 }
 
 /// Where a command gets its simulator: generated code for a built-in model, else the
