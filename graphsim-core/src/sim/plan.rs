@@ -128,39 +128,15 @@ impl InputPlan {
     }
 }
 
-/// A scenario input's function of time; an expression is the system's to give.
-fn time_function(
+/// A scenario input's function of time (an expression's is the system's to give) and,
+/// where it is affine between its breakpoints, its slope there. The two share a table's
+/// one copy.
+fn input_functions(
     function: &InputFunction,
     expression: Option<TimeFunction>,
-) -> Option<TimeFunction> {
-    Some(match function {
-        &InputFunction::Constant(x) => constant(x),
-        &InputFunction::Ramp {
-            from,
-            to,
-            start,
-            duration,
-        } => Box::new(move |t| {
-            if t <= start {
-                from
-            } else if t >= start + duration {
-                to
-            } else {
-                from + (to - from) * (t - start) / duration
-            }
-        }),
-        &InputFunction::Step { before, after, at } => {
-            Box::new(move |t| if t < at { before } else { after })
-        }
-        InputFunction::Table(table) => table_value(Arc::new(table.clone())),
-        InputFunction::Expression(_) => return expression,
-    })
-}
-
-/// A scenario input's slope, where it is affine between its breakpoints.
-fn slope_function(function: &InputFunction) -> Option<TimeFunction> {
-    Some(match function {
-        InputFunction::Constant(_) | InputFunction::Step { .. } => flat(),
+) -> (Option<TimeFunction>, Option<TimeFunction>) {
+    let (value, slope): (TimeFunction, TimeFunction) = match function {
+        &InputFunction::Constant(x) => (constant(x), flat()),
         &InputFunction::Ramp {
             from,
             to,
@@ -168,17 +144,36 @@ fn slope_function(function: &InputFunction) -> Option<TimeFunction> {
             duration,
         } => {
             let slope = (to - from) / duration;
-            Box::new(move |t| {
-                if t >= start && t < start + duration {
-                    slope
-                } else {
-                    0.0
-                }
-            })
+            (
+                Box::new(move |t| {
+                    if t <= start {
+                        from
+                    } else if t >= start + duration {
+                        to
+                    } else {
+                        from + (to - from) * (t - start) / duration
+                    }
+                }),
+                Box::new(move |t| {
+                    if t >= start && t < start + duration {
+                        slope
+                    } else {
+                        0.0
+                    }
+                }),
+            )
         }
-        InputFunction::Table(table) => table_slope(Arc::new(table.clone())),
-        InputFunction::Expression(_) => return None,
-    })
+        &InputFunction::Step { before, after, at } => (
+            Box::new(move |t| if t < at { before } else { after }),
+            flat(),
+        ),
+        InputFunction::Table(table) => {
+            let table = Arc::new(table.clone());
+            (table_value(table.clone()), table_slope(table))
+        }
+        InputFunction::Expression(_) => return (expression, None),
+    };
+    (Some(value), Some(slope))
 }
 
 /// A scenario ready to run, apart from the settings a caller may override.
@@ -373,13 +368,14 @@ fn input_plan(scenario: &Scenario, system: &dyn HybridSystem) -> Result<InputPla
             });
         };
         let expression = system.scenario_input(&scenario.name, input);
-        let f = time_function(function, expression).ok_or_else(|| PlanError::NoCompiledInput {
+        let (value, slope) = input_functions(function, expression);
+        let value = value.ok_or_else(|| PlanError::NoCompiledInput {
             scenario: scenario.name.clone(),
             input: input.clone(),
         })?;
-        functions.push(f);
+        functions.push(value);
         breakpoints.push(function.breakpoints());
-        slopes.push(slope_function(function));
+        slopes.push(slope);
         spans.push(match function {
             InputFunction::Table(table) if !table.hold => {
                 let (first, last) = table.span();
@@ -424,7 +420,7 @@ pub(crate) fn stop_rule(when: &str, system: &dyn HybridSystem) -> Option<StopRul
 
 #[cfg(test)]
 mod tests {
-    use super::{slope_function, time_function};
+    use super::input_functions;
     use crate::model::{InputFunction, InputTable, Interpolation};
 
     /// Each affine kind of input, followed from the start of each piece between its
@@ -456,8 +452,9 @@ mod tests {
             table(Interpolation::Previous),
         ];
         for function in &kinds {
-            let value = time_function(function, None).expect("not an expression");
-            let slope = slope_function(function).expect("affine");
+            let (Some(value), Some(slope)) = input_functions(function, None) else {
+                panic!("{function:?} is affine and not an expression");
+            };
             let mut starts = function.breakpoints();
             starts.insert(0, -1.0);
             let ends = starts[1..].iter().copied().chain([4.0]);
@@ -475,9 +472,9 @@ mod tests {
             }
         }
         let expression = InputFunction::Expression("sin(t)".to_owned());
-        assert!(
-            slope_function(&expression).is_none(),
-            "an expression is not affine"
-        );
+        let given = super::constant(1.0);
+        let (value, slope) = input_functions(&expression, Some(given));
+        assert!(value.is_some(), "the system's function");
+        assert!(slope.is_none(), "an expression is not affine");
     }
 }
