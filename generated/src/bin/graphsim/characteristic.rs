@@ -262,7 +262,7 @@ fn figures(
         (
             "torque_ratio",
             "Torque ratio against speed ratio",
-            "torque ratio -tau_out/tau_in [-]",
+            "torque ratio -tau_out/tau_in [1]",
             column(|p| p.torque_ratio),
         ),
         (
@@ -274,7 +274,7 @@ fn figures(
         (
             "efficiency",
             "Efficiency against speed ratio",
-            "efficiency [-]",
+            "efficiency [1]",
             column(|p| p.efficiency),
         ),
     ];
@@ -284,7 +284,7 @@ fn figures(
         crate::plots::figure(
             &path,
             title,
-            "speed ratio omega_out/omega_in [-]",
+            "speed ratio omega_out/omega_in [1]",
             label,
             &ratio,
             &[(*name, values)],

@@ -32,7 +32,7 @@ pub fn write_figures(
         figure(
             &path,
             "Fig. 4: pump and turbine speed against speed ratio",
-            "speed ratio omega_t/omega_p [-]",
+            "speed ratio omega_t/omega_p [1]",
             "angular velocity [rad/s]",
             &ratio,
             &curves,
@@ -43,8 +43,8 @@ pub fn write_figures(
             figure(
                 &path,
                 "Fig. 5: efficiency against speed ratio",
-                "speed ratio omega_t/omega_p [-]",
-                "efficiency [-]",
+                "speed ratio omega_t/omega_p [1]",
+                "efficiency [1]",
                 &ratio,
                 &[("efficiency", &eta)],
             )?;

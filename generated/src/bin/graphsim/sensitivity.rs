@@ -178,7 +178,7 @@ fn figures(
             &path,
             &format!("Relative sensitivity of the states to {parameter}"),
             "t [s]",
-            "relative sensitivity [-]",
+            "relative sensitivity [1]",
             &time,
             &borrowed,
         )?;
