@@ -21,8 +21,11 @@ impl Instance {
         }
         let q = self.layout.gather(self.mode, &self.x);
         let inputs = super::inputs_over_time(&self.u, self.baked.as_ref());
+        // A communication step reads its end and a switch's new side, which a run keeps
+        // without a sample per step (and without reserving room for them each step).
+        let settings = self.settings.without_step_samples();
         let setup =
-            RunSetup::new(self.t, self.t + h, self.mode, q, &inputs).with_settings(self.settings);
+            RunSetup::new(self.t, self.t + h, self.mode, q, &inputs).with_settings(settings);
         let trajectory = simulate(&mut *self.system, &setup)?;
         let first_switch = trajectory
             .events
