@@ -5,7 +5,7 @@ use crate::errors::{self, setting_error};
 use crate::model::NativeModel;
 use crate::runs::{overrides_of, state_names};
 use graphsim_core::Limits;
-use graphsim_core::sim::{HybridSystem, Overrides, RunSummary, Simulation, characteristic, plan};
+use graphsim_core::sim::{Overrides, RunSummary, Simulation, characteristic, plan};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -277,11 +277,9 @@ impl NativeModel {
                     |simulation, row| {
                         let mut overrides = settings.clone();
                         overrides.parameters = row.clone();
-                        let run = simulation
-                            .run_with(scenario, &overrides)
-                            .map_err(|e| e.to_string())?;
-                        let system: &dyn HybridSystem = simulation.system().as_ref();
-                        Ok(RunSummary::of(system, run.trajectory()))
+                        simulation
+                            .summary_with(scenario, &overrides)
+                            .map_err(|e| e.to_string())
                     },
                 )
                 .collect()

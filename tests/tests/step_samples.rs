@@ -6,7 +6,9 @@
 use crate::common;
 use common::model;
 use graphsim_core::check;
-use graphsim_core::sim::{InterpretedSystem, Overrides, Trajectory, plan, simulate};
+use graphsim_core::sim::{
+    HybridSystem, InterpretedSystem, Overrides, RunSummary, Trajectory, plan, simulate,
+};
 use graphsim_generated::torque_converter;
 
 fn both_ways(name: &str, scenario: &str, output_step: f64) -> [Trajectory; 2] {
@@ -96,4 +98,29 @@ fn a_grid_asked_for_by_an_override_keeps_no_sample_per_step() {
     assert!(every.samples.len() as u64 > every.accepted_steps);
     assert!(lean.samples.len() <= 1 + 2 * lean.events.len());
     assert_eq!(overridden.time().len(), every.grid.len());
+}
+
+/// A sweep's summary of a run (`Simulation::summary_with`, which keeps no sample per
+/// step) is the summary of the whole run, and leaves the parameters as they were, also
+/// when the run fails.
+#[test]
+fn a_summary_without_step_samples_is_the_whole_runs() {
+    let mut simulation = torque_converter::simulation().expect("embedded");
+    let nominal = simulation.system().parameters().to_vec();
+    let changed = Overrides::new().parameter("Rp", 0.118);
+    let summary = simulation
+        .summary_with("paper-forward", &changed)
+        .expect("runs");
+    assert_eq!(simulation.system().parameters(), nominal.as_slice());
+    let run = simulation
+        .run_with("paper-forward", &changed)
+        .expect("runs");
+    assert_eq!(
+        summary,
+        RunSummary::of(simulation.system(), run.trajectory())
+    );
+    assert!(!summary.switches.is_empty(), "{summary:?}");
+    let starved = changed.clone().max_steps(10);
+    assert!(simulation.summary_with("paper-forward", &starved).is_err());
+    assert_eq!(simulation.system().parameters(), nominal.as_slice());
 }

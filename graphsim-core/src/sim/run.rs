@@ -13,8 +13,8 @@
 //! ```
 
 use super::{
-    EventKind, HybridSystem, Method, PlanError, SimError, SystemError, TimeFunction, Trajectory,
-    plan, simulate,
+    EventKind, HybridSystem, Method, PlanError, RunSummary, Settings, SimError, SystemError,
+    TimeFunction, Trajectory, plan, simulate,
 };
 use crate::model::Model;
 
@@ -63,13 +63,43 @@ impl<S: HybridSystem> Simulation<S> {
     /// Runs a scenario with some of its parameters, inputs, initial values, end time or
     /// solver settings changed. The system's parameters are as before afterwards.
     pub fn run_with(&mut self, scenario: &str, overrides: &Overrides) -> Result<Run, RunError> {
+        let trajectory = self.trajectory_with(scenario, overrides, |settings| settings)?;
+        Ok(Run::new(scenario, &self.system, trajectory))
+    }
+
+    /// What a sweep keeps of a run ([`RunSummary`]): the run of [`Simulation::run_with`],
+    /// without a sample per step, which the summary does not read.
+    pub fn summary_with(
+        &mut self,
+        scenario: &str,
+        overrides: &Overrides,
+    ) -> Result<RunSummary, RunError> {
+        let trajectory =
+            self.trajectory_with(scenario, overrides, Settings::without_step_samples)?;
+        Ok(RunSummary::of(&self.system, &trajectory))
+    }
+
+    /// The run of [`Simulation::trajectory_overridden`], the system's parameters restored
+    /// after it whether it ran or not.
+    fn trajectory_with(
+        &mut self,
+        scenario: &str,
+        overrides: &Overrides,
+        adjust: impl FnOnce(Settings) -> Settings,
+    ) -> Result<Trajectory, RunError> {
         let nominal = self.system.parameters().to_vec();
-        let outcome = self.run_overridden(scenario, overrides);
+        let outcome = self.trajectory_overridden(scenario, overrides, adjust);
         self.system.set_parameters(&nominal)?;
         outcome
     }
 
-    fn run_overridden(&mut self, scenario: &str, overrides: &Overrides) -> Result<Run, RunError> {
+    /// The scenario's run with `overrides`, its settings then passed through `adjust`.
+    fn trajectory_overridden(
+        &mut self,
+        scenario: &str,
+        overrides: &Overrides,
+        adjust: impl FnOnce(Settings) -> Settings,
+    ) -> Result<Trajectory, RunError> {
         let system = &mut self.system;
         if !overrides.parameters.is_empty() {
             let mut values = system.parameters().to_vec();
@@ -97,9 +127,9 @@ impl<S: HybridSystem> Simulation<S> {
             plan.state[k] = *value;
         }
         overrides.apply_settings(&mut plan)?;
+        plan.settings = adjust(plan.settings);
         let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
-        let trajectory = simulate(system, &plan.setup(&inputs))?;
-        Ok(Run::new(scenario, &*system, trajectory))
+        Ok(simulate(system, &plan.setup(&inputs))?)
     }
 }
 
