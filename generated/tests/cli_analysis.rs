@@ -193,25 +193,30 @@ fn a_sweep_of_a_thousand_paper_forward_runs_uses_both_threads() {
     assert!(final_omega_p(rows[1]) > final_omega_p(rows[976]));
 }
 
+/// A sweep asked for its trajectories writes every step of each run; one not asked runs
+/// without them and gives the same summary to the byte.
 #[test]
 fn a_sweep_writes_trajectories_when_asked() {
     let dir = scratch("sweep-trajectories");
-    let out = run(&[
+    let sweep = [
         "sweep",
         "rotational_msd",
         "--scenario",
         "step",
         "--param",
         "c=0.2:1.0:3",
-        "--trajectories",
-        dir.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    ];
+    let with = run(&[&sweep[..], &["--trajectories", dir.to_str().unwrap()]].concat());
+    assert!(with.status.success(), "{}", stderr(&with));
     for k in 1..=3 {
-        assert!(dir.join(format!("run_{k:05}.csv")).exists());
+        let written = std::fs::read_to_string(dir.join(format!("run_{k:05}.csv"))).unwrap();
+        assert!(written.lines().count() > 20, "{written}");
     }
-    let summary = String::from_utf8(out.stdout).unwrap();
+    let summary = String::from_utf8(with.stdout).unwrap();
     assert_eq!(summary.lines().count(), 4, "{summary}");
+    let without = run(&sweep);
+    assert!(without.status.success(), "{}", stderr(&without));
+    assert_eq!(String::from_utf8(without.stdout).unwrap(), summary);
 }
 
 #[test]

@@ -77,7 +77,7 @@ impl Execution {
         }
     }
 
-    /// How Python and the reports name it.
+    /// Its name in the variable and in Python's `Model.execution`.
     pub fn name(self) -> &'static str {
         match self {
             Execution::Compiled => "compiled",

@@ -382,6 +382,10 @@ fn run_one(
 ) -> Result<(Trajectory, RunSummary), String> {
     let mut plan = plan(model, &args.scenario, system).map_err(|e| e.to_string())?;
     args.solver.apply(&mut plan)?;
+    if args.trajectories.is_none() {
+        // The summary reads the run's end and its switches alone.
+        plan.settings = plan.settings.without_step_samples();
+    }
     let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
     let trajectory = simulate(system, &plan.setup(&inputs)).map_err(|e| e.to_string())?;
     let summary = RunSummary::of(system, &trajectory);
