@@ -1,13 +1,14 @@
 //! The torque converter, side by side in one run: the generated right-hand side against
 //! the spec's equations written by hand and against the IR run by the interpreter and as
 //! machine code compiled at run time; the whole paper-forward simulation, generated
-//! against both; derivation plus code generation, and the run-time compilation of the
-//! tapes. After criterion's own report it prints the ratios of the medians.
+//! against both; a sweep's row as a whole run and as its summary; derivation plus code
+//! generation, and the run-time compilation of the tapes. After criterion's own report
+//! it prints the ratios of the medians.
 //!
 //! `cargo fetch && unshare -n -- cargo bench -p graphsim-generated --bench torque_converter --offline`
 
 use criterion::{BenchmarkId, Criterion};
-use graphsim_core::sim::{Execution, HybridSystem, InterpretedSystem, plan, simulate};
+use graphsim_core::sim::{Execution, HybridSystem, InterpretedSystem, Overrides, plan, simulate};
 use graphsim_generated::{builtin_model, parse_builtin, torque_converter};
 use std::hint::black_box;
 
@@ -285,6 +286,25 @@ fn run_against_its_calls(c: &mut Criterion) {
     group.finish();
 }
 
+/// One row of a sweep: the run a caller gets (`run_with`, a sample at every step) against
+/// the summary a sweep keeps of it (`summary_with`, which stores none).
+fn sweep_row(c: &mut Criterion) {
+    let mut simulation = torque_converter::simulation().expect("embedded");
+    let row = Overrides::new().parameter("Rp", 0.118);
+    let mut group = c.benchmark_group("sweep_row");
+    group.bench_function("run_with", |bench| {
+        bench.iter(|| simulation.run_with("paper-forward", &row).expect("runs"))
+    });
+    group.bench_function("summary_with", |bench| {
+        bench.iter(|| {
+            simulation
+                .summary_with("paper-forward", &row)
+                .expect("runs")
+        })
+    });
+    group.finish();
+}
+
 fn derivation(c: &mut Criterion) {
     let builtin = builtin_model("torque_converter").expect("shipped");
     let model = parse_builtin(builtin).model.expect("reads");
@@ -322,6 +342,7 @@ fn report_ratios() {
         ("paper_forward_rtol_1e-5", "compiled", "generated"),
         ("paper_forward_rtol_1e-8", "interpreted", "generated"),
         ("paper_forward_rtol_1e-8", "compiled", "generated"),
+        ("sweep_row", "run_with", "summary_with"),
     ];
     for (group, slow, fast) in pairs {
         if let (Some(a), Some(b)) = (median(group, slow), median(group, fast)) {
@@ -363,6 +384,7 @@ fn main() {
     right_hand_side(&mut c);
     paper_forward(&mut c);
     run_against_its_calls(&mut c);
+    sweep_row(&mut c);
     derivation(&mut c);
     c.final_summary();
     report_ratios();
