@@ -1,14 +1,18 @@
 //! The torque converter, side by side in one run: the generated right-hand side against
 //! the spec's equations written by hand and against the IR run by the interpreter and as
 //! machine code compiled at run time; the whole paper-forward simulation, generated
-//! against both; a sweep's row as a whole run and as its summary; derivation plus code
-//! generation, and the run-time compilation of the tapes. After criterion's own report
-//! it prints the ratios of the medians.
+//! against both and against the right-hand sides it calls; its first segment by graphsim
+//! against the floor (`support/floor.rs`: RKF45 with nothing but the method); a sweep's
+//! row as a whole run and as its summary; derivation plus code generation, and the
+//! run-time compilation of the tapes. After criterion's own report it prints the ratios
+//! of the medians.
 //!
 //! `cargo fetch && unshare -n -- cargo bench -p graphsim-generated --bench torque_converter --offline`
 
 use criterion::{BenchmarkId, Criterion};
-use graphsim_core::sim::{Execution, HybridSystem, InterpretedSystem, Overrides, plan, simulate};
+use graphsim_core::sim::{
+    Execution, HybridSystem, InterpretedSystem, Overrides, Trajectory, plan, simulate,
+};
 use graphsim_generated::{builtin_model, parse_builtin, torque_converter};
 use std::hint::black_box;
 
@@ -19,6 +23,9 @@ use support::median;
 #[path = "support/hand_written.rs"]
 mod hand_written;
 use hand_written::HandWritten;
+
+#[path = "support/floor.rs"]
+mod floor;
 
 fn equations() -> graphsim_core::equations::Equations {
     let builtin = builtin_model("torque_converter").expect("shipped");
@@ -221,17 +228,7 @@ fn run_against_its_calls(c: &mut Criterion) {
     plan.settings.atol = 1e-8;
     let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
     let setup = plan.setup(&inputs);
-    let mut recorder = Recorder {
-        inner: torque_converter::Simulator::default(),
-        rates: Vec::new(),
-        outputs: Vec::new(),
-    };
-    let run = simulate(&mut recorder, &setup).expect("runs");
-    assert_eq!(
-        recorder.rates.len() as u64,
-        run.rate_evaluations,
-        "every rate counted"
-    );
+    let (run, recorder) = recorded(&setup);
     println!(
         "paper-forward, rkf45 rtol 1e-5: {} accepted, {} rejected steps, {} right-hand sides, {} output evaluations",
         run.accepted_steps,
@@ -252,20 +249,7 @@ fn run_against_its_calls(c: &mut Criterion) {
         bench.iter(|| simulate(&mut system, &setup).expect("runs"))
     });
     group.bench_function("its_rates", |bench| {
-        let mut qdot = vec![0.0; width];
-        bench.iter(|| {
-            for call in &recorder.rates {
-                let n = call.q.len();
-                let _ = system.rate(
-                    call.mode,
-                    call.t,
-                    black_box(&call.q),
-                    &call.u,
-                    &mut qdot[..n],
-                );
-            }
-            black_box(&qdot);
-        })
+        bench.iter(|| replay_rates(&mut system, &recorder.rates, width))
     });
     group.bench_function("its_outputs", |bench| {
         let mut out = vec![0.0; out_width];
@@ -283,7 +267,132 @@ fn run_against_its_calls(c: &mut Criterion) {
             black_box(&out);
         })
     });
+    let segment = first_segment(&plan, &setup, system.input_names().len());
+    let y0: [f64; FLOOR_STATES] = setup.state.as_slice().try_into().expect("the locked mode");
+    let counts = floor::rkf45(&mut system, &segment, y0).expect("the floor runs");
+    // graphsim's own run of the floor's segment, storing no sample either: the same
+    // problem, with everything a run does besides the method.
+    let mut on_segment = plan.setup(&inputs);
+    on_segment.t_end = segment.t_end;
+    on_segment.settings = on_segment.settings.without_step_samples();
+    let (own, on_segment_calls) = recorded(&on_segment);
+    assert!(
+        counts.crossings == 0 && own.events.is_empty(),
+        "the segment stays in its mode"
+    );
+    println!(
+        "over [{}, {}] s in mode {}: the floor {} accepted, {} rejected steps, {} right-hand sides; graphsim {}, {}, {}",
+        segment.t_start,
+        segment.t_end,
+        segment.mode,
+        counts.accepted,
+        counts.rejected,
+        counts.rates,
+        own.accepted_steps,
+        own.rejected_steps,
+        own.rate_evaluations
+    );
+    // graphsim's accepted steps on the segment, for the stages alone to take.
+    let mut sampled = plan.setup(&inputs);
+    sampled.t_end = segment.t_end;
+    let step_ends = simulate(&mut system, &sampled)
+        .expect("runs")
+        .samples
+        .times()[1..]
+        .to_vec();
+    let given = floor::given_steps(&mut system, &segment, y0, &step_ends).expect("runs");
+    SEGMENT_RATES
+        .set(vec![
+            ("floor", counts.rates),
+            ("floor_stages_alone", given),
+            ("floor_segment_by_graphsim", own.rate_evaluations),
+        ])
+        .expect("set once");
+    group.bench_function("floor", |bench| {
+        bench.iter(|| floor::rkf45(&mut system, black_box(&segment), y0))
+    });
+    group.bench_function("floor_stages_alone", |bench| {
+        bench.iter(|| floor::given_steps(&mut system, black_box(&segment), y0, &step_ends))
+    });
+    group.bench_function("its_rates_on_the_floors_segment", |bench| {
+        bench.iter(|| replay_rates(&mut system, &on_segment_calls.rates, FLOOR_STATES))
+    });
+    group.bench_function("floor_segment_by_graphsim", |bench| {
+        bench.iter(|| simulate(&mut system, black_box(&on_segment)).expect("runs"))
+    });
     group.finish();
+}
+
+/// The run of `setup` with every call it makes to the system recorded.
+fn recorded(
+    setup: &graphsim_core::sim::RunSetup<'_>,
+) -> (Trajectory, Recorder<torque_converter::Simulator>) {
+    let mut recorder = Recorder {
+        inner: torque_converter::Simulator::default(),
+        rates: Vec::new(),
+        outputs: Vec::new(),
+    };
+    let run = simulate(&mut recorder, setup).expect("runs");
+    assert_eq!(
+        recorder.rates.len() as u64,
+        run.rate_evaluations,
+        "every rate counted"
+    );
+    (run, recorder)
+}
+
+/// Exactly the right-hand-side calls recorded, one after another, each apart from the
+/// last (no call reads another's result).
+fn replay_rates(system: &mut torque_converter::Simulator, calls: &[Call], width: usize) {
+    let mut qdot = vec![0.0; width];
+    for call in calls {
+        let n = call.q.len();
+        let _ = system.rate(
+            call.mode,
+            call.t,
+            black_box(&call.q),
+            &call.u,
+            &mut qdot[..n],
+        );
+    }
+    black_box(&qdot);
+}
+
+/// The states of paper-forward's first mode (the stator locked): the floor's arrays.
+const FLOOR_STATES: usize = 3;
+
+/// The right-hand sides of each run of the floor's segment by its benchmark's id, graphsim's
+/// last, for the ratios printed after the report.
+static SEGMENT_RATES: std::sync::OnceLock<Vec<(&str, u64)>> = std::sync::OnceLock::new();
+
+/// The run's first mode up to its first breakpoint (the end of the engine torque's ramp),
+/// its inputs affine there: where the floor runs.
+fn first_segment(
+    plan: &graphsim_core::sim::Plan,
+    setup: &graphsim_core::sim::RunSetup<'_>,
+    inputs: usize,
+) -> floor::Segment {
+    let t_end = setup.breakpoints.first().copied().unwrap_or(setup.t_end);
+    let at = |t: f64| {
+        let mut u = vec![0.0; inputs];
+        plan.inputs.evaluate(t, &mut u);
+        u
+    };
+    let (start, end) = (at(setup.t_start), at(t_end));
+    let span = t_end - setup.t_start;
+    floor::Segment {
+        mode: setup.mode,
+        t_start: setup.t_start,
+        t_end,
+        inputs_slope: start
+            .iter()
+            .zip(&end)
+            .map(|(a, b)| (b - a) / span)
+            .collect(),
+        inputs_at_start: start,
+        rtol: setup.settings.rtol,
+        atol: setup.settings.atol,
+    }
 }
 
 /// One row of a sweep: the run a caller gets (`run_with`, a sample at every step) against
@@ -365,6 +474,19 @@ fn report_ratios() {
             whole / rates,
             outputs / 1e3
         );
+        // One right-hand side of the segment's mode, from its own calls replayed.
+        let one = part("its_rates_on_the_floors_segment")
+            .zip(SEGMENT_RATES.get().and_then(|r| r.last()))
+            .map(|(time, (_, count))| time / *count as f64);
+        for (id, count) in SEGMENT_RATES.get().into_iter().flatten() {
+            if let (Some(time), Some(one)) = (part(id), one) {
+                println!(
+                    "  paper_forward_parts: on the floor's segment, {id} {:.1} µs / its {count} right-hand sides at {one:.1} ns each = {:.2}",
+                    time / 1e3,
+                    time / (*count as f64 * one)
+                );
+            }
+        }
     }
     if let (Some(d), Some(c)) = (
         median("derive_and_generate", "torque_converter"),
