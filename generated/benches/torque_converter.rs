@@ -251,6 +251,9 @@ fn run_against_its_calls(c: &mut Criterion) {
     group.bench_function("its_rates", |bench| {
         bench.iter(|| replay_rates(&mut system, &recorder.rates, width))
     });
+    group.bench_function("its_rates_chained", |bench| {
+        bench.iter(|| replay_rates_chained(&mut system, &recorder.rates, width))
+    });
     group.bench_function("its_outputs", |bench| {
         let mut out = vec![0.0; out_width];
         bench.iter(|| {
@@ -303,8 +306,12 @@ fn run_against_its_calls(c: &mut Criterion) {
     let given = floor::given_steps(&mut system, &segment, y0, &step_ends).expect("runs");
     SEGMENT_RATES
         .set(vec![
-            ("floor", counts.rates),
+            (
+                "its_rates_on_the_floors_segment_chained",
+                own.rate_evaluations,
+            ),
             ("floor_stages_alone", given),
+            ("floor", counts.rates),
             ("floor_segment_by_graphsim", own.rate_evaluations),
         ])
         .expect("set once");
@@ -316,6 +323,9 @@ fn run_against_its_calls(c: &mut Criterion) {
     });
     group.bench_function("its_rates_on_the_floors_segment", |bench| {
         bench.iter(|| replay_rates(&mut system, &on_segment_calls.rates, FLOOR_STATES))
+    });
+    group.bench_function("its_rates_on_the_floors_segment_chained", |bench| {
+        bench.iter(|| replay_rates_chained(&mut system, &on_segment_calls.rates, FLOOR_STATES))
     });
     group.bench_function("floor_segment_by_graphsim", |bench| {
         bench.iter(|| simulate(&mut system, black_box(&on_segment)).expect("runs"))
@@ -354,6 +364,20 @@ fn replay_rates(system: &mut torque_converter::Simulator, calls: &[Call], width:
             &call.u,
             &mut qdot[..n],
         );
+    }
+    black_box(&qdot);
+}
+
+/// The same calls, each made to wait for the one before it, as a method's stages wait: its
+/// first state takes zero times the last call's first rate (a product the compiler must
+/// keep, since it is NaN for an infinite rate), and nothing else of a method is done.
+fn replay_rates_chained(system: &mut torque_converter::Simulator, calls: &[Call], width: usize) {
+    let (mut q, mut qdot) = (vec![0.0; width], vec![0.0; width]);
+    for call in calls {
+        let n = call.q.len();
+        q[..n].copy_from_slice(&call.q);
+        q[0] += 0.0 * qdot[0];
+        let _ = system.rate(call.mode, call.t, &q[..n], &call.u, &mut qdot[..n]);
     }
     black_box(&qdot);
 }
@@ -464,14 +488,19 @@ fn report_ratios() {
         }
     }
     let part = |id| median("paper_forward_parts", id);
-    if let (Some(whole), Some(rates), Some(outputs)) =
-        (part("whole_run"), part("its_rates"), part("its_outputs"))
-    {
+    if let (Some(whole), Some(rates), Some(chained), Some(outputs)) = (
+        part("whole_run"),
+        part("its_rates"),
+        part("its_rates_chained"),
+        part("its_outputs"),
+    ) {
         println!(
-            "  paper_forward_parts: whole run {:.1} µs / its right-hand sides alone {:.1} µs = {:.2} (its outputs alone {:.1} µs)",
+            "  paper_forward_parts: whole run {:.1} µs / its right-hand sides alone {:.1} µs = {:.2}; / the same each waiting for the last {:.1} µs = {:.2} (its outputs alone {:.1} µs)",
             whole / 1e3,
             rates / 1e3,
             whole / rates,
+            chained / 1e3,
+            whole / chained,
             outputs / 1e3
         );
         // One right-hand side of the segment's mode, from its own calls replayed.
