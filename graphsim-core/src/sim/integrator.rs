@@ -464,10 +464,9 @@ impl<'s, 'a, St: Stepper, S: HybridSystem + ?Sized> Integrator<'s, 'a, St, S> {
             settings.rtol,
             settings.atol,
         );
-        let next = self.control.next(*h, err);
         if err > 1.0 {
             self.trajectory.rejected_steps += 1;
-            *h = next;
+            *h = self.control.next(*h, err);
             if *h < h_min {
                 return Err(SimError::StepUnderflow {
                     t,
@@ -478,8 +477,7 @@ impl<'s, 'a, St: Stepper, S: HybridSystem + ?Sized> Integrator<'s, 'a, St, S> {
             }
             return Ok(Flow::Continue);
         }
-        let next = self.stepper.next_size(*h, next);
-        self.accepted(*h, next).map(|(flow, next)| {
+        self.accepted(*h, err).map(|(flow, next)| {
             *h = next;
             flow
         })
@@ -518,11 +516,11 @@ impl<'s, 'a, St: Stepper, S: HybridSystem + ?Sized> Integrator<'s, 'a, St, S> {
             .unwrap_or(probe)
     }
 
-    /// An accepted step of size `h` from the current position: its end evaluated, the
-    /// first event inside it found, the grid inside it sampled, then the position moved
-    /// to its end or to the event. Returns what follows and the next step size (`next`
-    /// unless an event cut the step short).
-    fn accepted(&mut self, h: f64, next: f64) -> Result<(Flow, f64), SimError> {
+    /// An accepted step of size `h` and error `err` from the current position: its end
+    /// evaluated, the first event inside it found, the grid inside it sampled, then the
+    /// position moved to its end or to the event. Returns what follows and the next step
+    /// size (the step-size law's unless an event cut the step short).
+    fn accepted(&mut self, h: f64, err: f64) -> Result<(Flow, f64), SimError> {
         let (t, mode) = (self.at.t, self.at.mode);
         // The rate at the new point (the last stage of an FSAL pair).
         match self.stepper.end_rate() {
@@ -535,6 +533,9 @@ impl<'s, 'a, St: Stepper, S: HybridSystem + ?Sized> Integrator<'s, 'a, St, S> {
                 }
             }
         }
+        // The law after the rate at the new point, not before: neither reads the other,
+        // so the processor works out the next size while it waits on the rate.
+        let next = self.stepper.next_size(h, self.control.next(h, err));
         self.f0.copy_from_slice(self.stepper.start_rate());
         // A mode without guards is never left, so with nothing watched and no sample
         // stored here, no one reads the outputs at the step's end.
