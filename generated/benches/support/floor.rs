@@ -65,34 +65,6 @@ const FOURTH: [f64; 6] = [
     0.0,
 ];
 
-/// The system's rate behind a call that is never inlined, so that a profile reads the
-/// right-hand sides' cost apart from the loop's (callgrind: the inclusive cost of
-/// `floor::rate_call`).
-#[inline(never)]
-fn rate_call<S: HybridSystem>(
-    system: &mut S,
-    mode: usize,
-    t: f64,
-    q: &[f64],
-    u: &[f64],
-    qdot: &mut [f64],
-) -> bool {
-    system.rate(mode, t, q, u, qdot).is_ok()
-}
-
-#[inline(never)]
-fn outputs_call<S: HybridSystem>(
-    system: &mut S,
-    mode: usize,
-    t: f64,
-    q: &[f64],
-    qdot: &[f64],
-    u: &[f64],
-    out: &mut [f64],
-) -> bool {
-    system.outputs(mode, t, q, qdot, u, out).is_ok()
-}
-
 impl Segment {
     fn inputs_at(&self, t: f64, u: &mut [f64]) {
         let elapsed = t - self.t_start;
@@ -126,7 +98,7 @@ fn stages<S: HybridSystem, const N: usize>(
         }
         let ts = t + C[s] * h;
         segment.inputs_at(ts, u);
-        if !rate_call(system, segment.mode, ts, &stage, u, &mut k[s]) {
+        if system.rate(segment.mode, ts, &stage, u, &mut k[s]).is_err() {
             return false;
         }
     }
@@ -135,6 +107,9 @@ fn stages<S: HybridSystem, const N: usize>(
 
 /// Integrates `segment` from `y0` with RKF45 (local extrapolation, as graphsim's own),
 /// `N` the mode's number of states; `None` where the system fails or a step underflows.
+/// Never inlined, so that a profile can count it alone; the right-hand side is inlined
+/// into it, as graphsim's run has it for a system whose type it knows.
+#[inline(never)]
 pub fn rkf45<S: HybridSystem, const N: usize>(
     system: &mut S,
     segment: &Segment,
@@ -156,11 +131,8 @@ pub fn rkf45<S: HybridSystem, const N: usize>(
     };
     let (mut t, mut y) = (segment.t_start, y0);
     let mut k = [[0.0; N]; 6];
-    if !rate_call(system, mode, t, &y, &u, &mut k[0])
-        || !outputs_call(system, mode, t, &y, &k[0], &u, &mut out)
-    {
-        return None;
-    }
+    system.rate(mode, t, &y, &u, &mut k[0]).ok()?;
+    system.outputs(mode, t, &y, &k[0], &u, &mut out).ok()?;
     before.copy_from_slice(&out[n_out..]);
     let mut h = 1e-4 * (segment.t_end - segment.t_start);
     while t < segment.t_end {
@@ -188,11 +160,8 @@ pub fn rkf45<S: HybridSystem, const N: usize>(
             t += h;
             y = y_new;
             segment.inputs_at(t, &mut u);
-            if !rate_call(system, mode, t, &y, &u, &mut k[0])
-                || !outputs_call(system, mode, t, &y, &k[0], &u, &mut out)
-            {
-                return None;
-            }
+            system.rate(mode, t, &y, &u, &mut k[0]).ok()?;
+            system.outputs(mode, t, &y, &k[0], &u, &mut out).ok()?;
             counts.rates += 1;
             counts.accepted += 1;
             for (was, now) in before.iter_mut().zip(&out[n_out..]) {
@@ -215,7 +184,9 @@ pub fn rkf45<S: HybridSystem, const N: usize>(
 /// Below the floor: RKF45's fifth-order solution over the steps that end at `step_ends`
 /// (a run's accepted steps, given), with no error estimate, no step-size law and no
 /// outputs: the stages' chain alone, each stage waiting for the right-hand side before it.
-/// Returns the right-hand sides evaluated, or `None` where the system fails.
+/// Returns the right-hand sides evaluated, or `None` where the system fails. Never inlined,
+/// as [`rkf45`].
+#[inline(never)]
 pub fn given_steps<S: HybridSystem, const N: usize>(
     system: &mut S,
     segment: &Segment,
@@ -225,9 +196,7 @@ pub fn given_steps<S: HybridSystem, const N: usize>(
     let mut u = segment.inputs_at_start.clone();
     let (mut t, mut y) = (segment.t_start, y0);
     let mut k = [[0.0; N]; 6];
-    if !rate_call(system, segment.mode, t, &y, &u, &mut k[0]) {
-        return None;
-    }
+    system.rate(segment.mode, t, &y, &u, &mut k[0]).ok()?;
     for &end in step_ends {
         let h = end - t;
         if !stages(system, segment, (t, &y, h), &mut k, &mut u) {
@@ -239,9 +208,7 @@ pub fn given_steps<S: HybridSystem, const N: usize>(
         }
         t = end;
         segment.inputs_at(t, &mut u);
-        if !rate_call(system, segment.mode, t, &y, &u, &mut k[0]) {
-            return None;
-        }
+        system.rate(segment.mode, t, &y, &u, &mut k[0]).ok()?;
     }
     Some(1 + 6 * step_ends.len() as u64)
 }
