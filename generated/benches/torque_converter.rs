@@ -270,12 +270,26 @@ fn run_against_its_calls(c: &mut Criterion) {
             black_box(&out);
         })
     });
-    let segment = first_segment(&plan, &setup, system.input_names().len());
+    on_the_floors_segment(&mut group, &plan, &inputs, &mut system);
+    group.finish();
+}
+
+/// The run's first segment (the stator locked, up to the end of the engine torque's ramp)
+/// five ways: graphsim's run, the floor, the stages alone over graphsim's steps, and that
+/// run's right-hand-side calls replayed apart and each waiting for the last.
+fn on_the_floors_segment(
+    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    plan: &graphsim_core::sim::Plan,
+    inputs: &dyn Fn(f64, &mut [f64]),
+    system: &mut torque_converter::Simulator,
+) {
+    let setup = plan.setup(inputs);
+    let segment = first_segment(plan, &setup, system.input_names().len());
     let y0: [f64; FLOOR_STATES] = setup.state.as_slice().try_into().expect("the locked mode");
-    let counts = floor::rkf45(&mut system, &segment, y0).expect("the floor runs");
+    let counts = floor::rkf45(system, &segment, y0).expect("the floor runs");
     // graphsim's own run of the floor's segment, storing no sample either: the same
     // problem, with everything a run does besides the method.
-    let mut on_segment = plan.setup(&inputs);
+    let mut on_segment = plan.setup(inputs);
     on_segment.t_end = segment.t_end;
     on_segment.settings = on_segment.settings.without_step_samples();
     let (own, on_segment_calls) = recorded(&on_segment);
@@ -296,14 +310,10 @@ fn run_against_its_calls(c: &mut Criterion) {
         own.rate_evaluations
     );
     // graphsim's accepted steps on the segment, for the stages alone to take.
-    let mut sampled = plan.setup(&inputs);
+    let mut sampled = plan.setup(inputs);
     sampled.t_end = segment.t_end;
-    let step_ends = simulate(&mut system, &sampled)
-        .expect("runs")
-        .samples
-        .times()[1..]
-        .to_vec();
-    let given = floor::given_steps(&mut system, &segment, y0, &step_ends).expect("runs");
+    let step_ends = simulate(system, &sampled).expect("runs").samples.times()[1..].to_vec();
+    let given = floor::given_steps(system, &segment, y0, &step_ends).expect("runs");
     SEGMENT_RATES
         .set(vec![
             (
@@ -316,21 +326,20 @@ fn run_against_its_calls(c: &mut Criterion) {
         ])
         .expect("set once");
     group.bench_function("floor", |bench| {
-        bench.iter(|| floor::rkf45(&mut system, black_box(&segment), y0))
+        bench.iter(|| floor::rkf45(system, black_box(&segment), y0))
     });
     group.bench_function("floor_stages_alone", |bench| {
-        bench.iter(|| floor::given_steps(&mut system, black_box(&segment), y0, &step_ends))
+        bench.iter(|| floor::given_steps(system, black_box(&segment), y0, &step_ends))
     });
     group.bench_function("its_rates_on_the_floors_segment", |bench| {
-        bench.iter(|| replay_rates(&mut system, &on_segment_calls.rates, FLOOR_STATES))
+        bench.iter(|| replay_rates(system, &on_segment_calls.rates, FLOOR_STATES))
     });
     group.bench_function("its_rates_on_the_floors_segment_chained", |bench| {
-        bench.iter(|| replay_rates_chained(&mut system, &on_segment_calls.rates, FLOOR_STATES))
+        bench.iter(|| replay_rates_chained(system, &on_segment_calls.rates, FLOOR_STATES))
     });
     group.bench_function("floor_segment_by_graphsim", |bench| {
-        bench.iter(|| simulate(&mut system, black_box(&on_segment)).expect("runs"))
+        bench.iter(|| simulate(system, black_box(&on_segment)).expect("runs"))
     });
-    group.finish();
 }
 
 /// The run of `setup` with every call it makes to the system recorded.
@@ -368,15 +377,17 @@ fn replay_rates(system: &mut torque_converter::Simulator, calls: &[Call], width:
     black_box(&qdot);
 }
 
-/// The same calls, each made to wait for the one before it, as a method's stages wait: its
-/// first state takes zero times the last call's first rate (a product the compiler must
-/// keep, since it is NaN for an infinite rate), and nothing else of a method is done.
+/// The same calls, each made to wait for the one before it, as a method's stages wait:
+/// each state takes zero times the last call's rate of it (a product the compiler must
+/// keep, since it is NaN for an infinite rate), the least a stage's combination can be,
+/// and nothing else of a method is done.
 fn replay_rates_chained(system: &mut torque_converter::Simulator, calls: &[Call], width: usize) {
     let (mut q, mut qdot) = (vec![0.0; width], vec![0.0; width]);
     for call in calls {
         let n = call.q.len();
-        q[..n].copy_from_slice(&call.q);
-        q[0] += 0.0 * qdot[0];
+        for ((q, given), rate) in q[..n].iter_mut().zip(&call.q).zip(&qdot[..n]) {
+            *q = given + 0.0 * rate;
+        }
         let _ = system.rate(call.mode, call.t, &q[..n], &call.u, &mut qdot[..n]);
     }
     black_box(&qdot);
