@@ -3,9 +3,9 @@
 //! law (one `powf` a step) and one outputs call per accepted step with a sign test of its
 //! guards (a hybrid run must read them at every step it keeps). No events, no grid, no
 //! samples, no mode switch, no checks. [`given_steps`] goes below even that: the stages
-//! and the solution over steps given, no error control. It is written apart from graphsim's integrator, with
-//! Fehlberg's coefficients of its own, so that it bounds the integrator from below instead
-//! of copying it.
+//! and the solution over steps given, no error control. It is written apart from
+//! graphsim's integrator, with Fehlberg's coefficients of its own, so that it bounds the
+//! integrator from below instead of copying it.
 // Stage sums read as the tableau writes them, with indices.
 #![allow(clippy::needless_range_loop)]
 
