@@ -283,16 +283,20 @@ fn on_the_floors_segment(
     inputs: &dyn Fn(f64, &mut [f64]),
     system: &mut torque_converter::Simulator,
 ) {
-    let setup = plan.setup(inputs);
-    let segment = first_segment(plan, &setup, system.input_names().len());
-    let y0: [f64; FLOOR_STATES] = setup.state.as_slice().try_into().expect("the locked mode");
+    // graphsim's run of the segment, recorded with every step it takes: its calls to
+    // replay, and its accepted steps for the stages alone to take. The run timed below
+    // stores no sample and takes the same steps (tests/tests/step_samples.rs).
+    let mut sampled = plan.setup(inputs);
+    let segment = first_segment(plan, &sampled, system.input_names().len());
+    sampled.t_end = segment.t_end;
+    let (own, own_calls) = recorded(&sampled);
+    let step_ends = own.samples.times()[1..].to_vec();
+    let y0: [f64; FLOOR_STATES] = sampled
+        .state
+        .as_slice()
+        .try_into()
+        .expect("the locked mode");
     let counts = floor::rkf45(system, &segment, y0).expect("the floor runs");
-    // graphsim's own run of the floor's segment, storing no sample either: the same
-    // problem, with everything a run does besides the method.
-    let mut on_segment = plan.setup(inputs);
-    on_segment.t_end = segment.t_end;
-    on_segment.settings = on_segment.settings.without_step_samples();
-    let (own, on_segment_calls) = recorded(&on_segment);
     assert!(
         counts.crossings == 0 && own.events.is_empty(),
         "the segment stays in its mode"
@@ -309,13 +313,20 @@ fn on_the_floors_segment(
         own.rejected_steps,
         own.rate_evaluations
     );
-    // graphsim's accepted steps on the segment, for the stages alone to take.
-    let mut sampled = plan.setup(inputs);
-    sampled.t_end = segment.t_end;
-    let step_ends = simulate(system, &sampled).expect("runs").samples.times()[1..].to_vec();
     let given = floor::given_steps(system, &segment, y0, &step_ends).expect("runs");
+    // graphsim's own run of the segment, storing no sample, as the floor stores none: the
+    // same problem, with everything a run does besides the method.
+    let mut on_segment = plan.setup(inputs);
+    on_segment.t_end = segment.t_end;
+    on_segment.settings = on_segment.settings.without_step_samples();
+    let timed = simulate(system, &on_segment).expect("runs");
+    assert_eq!(
+        timed.rate_evaluations, own.rate_evaluations,
+        "the same steps"
+    );
     SEGMENT_RATES
         .set(vec![
+            (REPLAYED_APART, own.rate_evaluations),
             (
                 "its_rates_on_the_floors_segment_chained",
                 own.rate_evaluations,
@@ -331,11 +342,11 @@ fn on_the_floors_segment(
     group.bench_function("floor_stages_alone", |bench| {
         bench.iter(|| floor::given_steps(system, black_box(&segment), y0, &step_ends))
     });
-    group.bench_function("its_rates_on_the_floors_segment", |bench| {
-        bench.iter(|| replay_rates(system, &on_segment_calls.rates, FLOOR_STATES))
+    group.bench_function(REPLAYED_APART, |bench| {
+        bench.iter(|| replay_rates(system, &own_calls.rates, FLOOR_STATES))
     });
     group.bench_function("its_rates_on_the_floors_segment_chained", |bench| {
-        bench.iter(|| replay_rates_chained(system, &on_segment_calls.rates, FLOOR_STATES))
+        bench.iter(|| replay_rates_chained(system, &own_calls.rates, FLOOR_STATES))
     });
     group.bench_function("floor_segment_by_graphsim", |bench| {
         bench.iter(|| simulate(system, black_box(&on_segment)).expect("runs"))
@@ -396,8 +407,11 @@ fn replay_rates_chained(system: &mut torque_converter::Simulator, calls: &[Call]
 /// The states of paper-forward's first mode (the stator locked): the floor's arrays.
 const FLOOR_STATES: usize = 3;
 
-/// The right-hand sides of each run of the floor's segment by its benchmark's id, graphsim's
-/// last, for the ratios printed after the report.
+/// The benchmark of the floor's segment that times one right-hand side of its mode.
+const REPLAYED_APART: &str = "its_rates_on_the_floors_segment";
+
+/// The right-hand sides of each run of the floor's segment by its benchmark's id, for the
+/// ratios printed after the report.
 static SEGMENT_RATES: std::sync::OnceLock<Vec<(&str, u64)>> = std::sync::OnceLock::new();
 
 /// The run's first mode up to its first breakpoint (the end of the engine torque's ramp),
@@ -514,11 +528,13 @@ fn report_ratios() {
             whole / chained,
             outputs / 1e3
         );
-        // One right-hand side of the segment's mode, from its own calls replayed.
-        let one = part("its_rates_on_the_floors_segment")
-            .zip(SEGMENT_RATES.get().and_then(|r| r.last()))
-            .map(|(time, (_, count))| time / *count as f64);
-        for (id, count) in SEGMENT_RATES.get().into_iter().flatten() {
+        let segment_rates = SEGMENT_RATES.get().map(Vec::as_slice).unwrap_or_default();
+        // One right-hand side of the segment's mode, from its own calls replayed apart.
+        let one = segment_rates
+            .iter()
+            .find(|(id, _)| *id == REPLAYED_APART)
+            .and_then(|&(id, count)| Some(part(id)? / count as f64));
+        for (id, count) in segment_rates {
             if let (Some(time), Some(one)) = (part(id), one) {
                 println!(
                     "  paper_forward_parts: on the floor's segment, {id} {:.1} µs / its {count} right-hand sides at {one:.1} ns each = {:.2}",
