@@ -17,9 +17,4 @@ fn main() {
         .model(models.join("driveline.toml"))
         .generate()
         .unwrap_or_else(|e| panic!("generating the built-in simulators failed:\n{e}"));
-    // Where the sources went, for the tests that compare `graphsim generate` with them.
-    println!(
-        "cargo:rustc-env=OUT_DIR_HINT={}",
-        std::env::var("OUT_DIR").expect("cargo sets OUT_DIR")
-    );
 }

@@ -1,9 +1,10 @@
-//! The models that ship with graphsim, and (as the code generator lands) the
-//! simulators generated from them at build time.
+//! The models that ship with graphsim, and the simulators generated from them at build
+//! time.
 //!
-//! This library links graphsim-core alone. The `graphsim` command-line tool lives in
-//! the same package behind the default `cli` feature; a crate that embeds a model
-//! turns it off with `default-features = false`.
+//! This library links graphsim-core alone: a crate that embeds a shipped model pulls in
+//! no command-line, plotting, JIT or symbolica dependency. The `graphsim` tool is the
+//! `graphsim-cli` package (`generated/cli`), over the application layer `graphsim-app`
+//! (`generated/app`).
 
 graphsim_core::include_simulator!(
     /// The automotive torque converter (models/torque_converter.toml).
@@ -91,29 +92,16 @@ pub fn parse_builtin(builtin: &BuiltinModel) -> graphsim_core::Loaded {
     )
 }
 
-/// Reads `name` as a file if one exists there, else as a built-in model's name (what the
-/// CLI and the Python package accept for a model); the error of neither says which
-/// built-in models there are, and the nearest.
-pub fn load_model(name: &str) -> graphsim_core::Loaded {
-    let path = std::path::Path::new(name);
-    if path.exists() {
-        return graphsim_core::read_model_file(path);
-    }
-    if let Some(builtin) = builtin_model(name) {
-        return parse_builtin(builtin);
-    }
-    let mut loaded = graphsim_core::read_model_file(path);
-    if let Some(d) = loaded.diagnostics.first_mut() {
-        let names: Vec<&str> = BUILTIN_MODELS.iter().map(|m| m.name).collect();
-        let nearest = graphsim_core::closest(name, names.iter().copied())
-            .map(|s| format!("; did you mean `{s}`?"))
-            .unwrap_or_default();
-        d.help = Some(format!(
-            "give a model file's path, or a built-in model: {}{nearest}",
-            names.join(", ")
-        ));
-    }
-    loaded
+/// Where the build script wrote the shipped models' generated sources (for the tests that
+/// compare `graphsim generate` with them).
+#[doc(hidden)]
+pub const GENERATED_SOURCES: &str = env!("OUT_DIR");
+
+/// Where a shipped file named relative to the repository (a [`BuiltinModel::path`], a
+/// [`BUILTIN_DATA`] path, or a file a built-in model was read from) is in the source tree
+/// this library was built from: the file an output must never replace.
+pub fn shipped_path(relative: &std::path::Path) -> std::path::PathBuf {
+    std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join(relative)
 }
 
 /// The built-in model `model` is, if it is exactly one of them (read from the same text).

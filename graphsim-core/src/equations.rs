@@ -9,8 +9,18 @@
 //! Every tape reads one input vector laid out by [`Layout`]:
 //! `[t, q (n), q̇ (n), u (inputs), p (parameters)]`.
 
-use crate::sim::SingularMatrix;
+pub use crate::vocabulary::Direction;
+use crate::vocabulary::SingularMatrix;
 use serde::{Deserialize, Serialize};
+
+/// The output every derivation adds for the energy stored in the model (unless the model
+/// names an output or variable so itself); with [`POWER_IN`] and [`POWER_LOST`] it closes
+/// the power balance dE/dt = P_in − P_lost.
+pub const STORED_ENERGY: &str = "stored_energy";
+/// The output for the power the sources deliver into the model.
+pub const POWER_IN: &str = "power_in";
+/// The output for the power the model's losses dissipate.
+pub const POWER_LOST: &str = "power_lost";
 
 /// A one-argument function a tape can call.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -306,14 +316,6 @@ impl StateVariable {
 pub struct NamedExpression {
     pub name: String,
     pub expression: String,
-}
-
-/// Which way a guard expression must cross zero to fire.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Direction {
-    Rising,
-    Falling,
 }
 
 /// A switching surface: when `expression` crosses zero in `direction`, `element` goes to `to`.

@@ -44,6 +44,13 @@ pub const MAX_CONSTANT_POWER: f64 = 10_000.0;
 /// The longest number literal, in bytes.
 const MAX_LITERAL: usize = 64;
 
+/// A number literal's decimal exponent, counted from its last digit (`1.5e-3` is 15 times
+/// 10^-4), may be at most this far from 0 either way: symbolica reads a literal as an exact
+/// fraction, whose denominator has that many digits. Every finite f64 a literal of
+/// [`MAX_LITERAL`] bytes can write is within it (the smallest, 5e-324, needs -324 less the
+/// digits of its mantissa).
+pub const MAX_DECIMAL_EXPONENT: i64 = 400;
+
 /// Checks `text` and returns every name it uses (not the function names). Besides the
 /// syntax it checks every size a text controls: its length and nesting depth against
 /// [`crate::Limits`], the range of each number, and the exponents of powers
@@ -241,12 +248,12 @@ pub fn rewrite(
     Ok(out)
 }
 
-/// A number literal as an exact fraction `(numerator/denominator)`, so that a computer
-/// algebra system reads `0.106` and `1e-5` exactly and never as a product with `e`.
-pub fn exact_fraction(literal: &str) -> Option<String> {
+/// A literal's digits and its decimal exponent counted from the last digit: `1.5e-3` is
+/// ("15", -4). `None` for what is not a decimal literal.
+fn decimal_parts(literal: &str) -> Option<(String, i64)> {
     let lower = literal.to_ascii_lowercase();
     let (mantissa, exponent) = match lower.split_once('e') {
-        Some((m, e)) => (m, e.parse::<i32>().ok()?),
+        Some((m, e)) => (m, e.parse::<i64>().ok()?),
         None => (lower.as_str(), 0),
     };
     let (whole, fraction) = mantissa.split_once('.').unwrap_or((mantissa, ""));
@@ -256,11 +263,35 @@ pub fn exact_fraction(literal: &str) -> Option<String> {
     }
     let digits = digits.trim_start_matches('0');
     let digits = if digits.is_empty() { "0" } else { digits };
-    let scale = exponent - fraction.len() as i32;
+    Some((
+        digits.to_owned(),
+        exponent.checked_sub(fraction.len() as i64)?,
+    ))
+}
+
+/// The decimal exponent of a literal's last digit (0 for a literal that is zero, whose
+/// exponent says nothing).
+fn decimal_exponent(literal: &str) -> Option<i64> {
+    decimal_parts(literal).map(|(digits, scale)| if digits == "0" { 0 } else { scale })
+}
+
+/// A number literal as an exact fraction `(numerator/denominator)`, so that a computer
+/// algebra system reads `0.106` and `1e-5` exactly and never as a product with `e`.
+/// `None` for what is not a decimal literal or has a decimal exponent beyond
+/// [`MAX_DECIMAL_EXPONENT`] (which checking refuses).
+pub fn exact_fraction(literal: &str) -> Option<String> {
+    let (digits, scale) = decimal_parts(literal)?;
+    if digits == "0" {
+        return Some("(0)".to_owned());
+    }
+    if scale.abs() > MAX_DECIMAL_EXPONENT {
+        return None;
+    }
+    let zeros = "0".repeat(scale.unsigned_abs() as usize);
     Some(if scale >= 0 {
-        format!("({digits}{})", "0".repeat(scale as usize))
+        format!("({digits}{zeros})")
     } else {
-        format!("({digits}/1{})", "0".repeat((-scale) as usize))
+        format!("({digits}/1{zeros})")
     })
 }
 
@@ -634,16 +665,31 @@ fn number(token: &Token<'_>) -> Result<f64, SyntaxError> {
             ),
         });
     }
-    match token.text.parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(v),
-        _ => Err(SyntaxError {
+    let value = match token.text.parse::<f64>() {
+        Ok(v) if v.is_finite() => v,
+        _ => {
+            return Err(SyntaxError {
+                offset: token.offset,
+                message: format!(
+                    "`{}` is out of the range of numbers graphsim computes with",
+                    token.text
+                ),
+            });
+        }
+    };
+    if let Some(scale) = decimal_exponent(token.text)
+        && scale.abs() > MAX_DECIMAL_EXPONENT
+    {
+        return Err(SyntaxError {
             offset: token.offset,
             message: format!(
-                "`{}` is out of the range of numbers graphsim computes with",
+                "`{}` has the decimal exponent {scale}, beyond the ±{MAX_DECIMAL_EXPONENT} graphsim reads \
+                 (MAX_DECIMAL_EXPONENT: a number that small or large is out of the range of f64)",
                 token.text
             ),
-        }),
+        });
     }
+    Ok(value)
 }
 
 #[cfg(test)]
@@ -689,6 +735,23 @@ mod tests {
         assert_eq!(exact_fraction("2.5E2").as_deref(), Some("(250)"));
         assert_eq!(exact_fraction(".5").as_deref(), Some("(5/10)"));
         assert_eq!(exact_fraction("0").as_deref(), Some("(0)"));
+        assert_eq!(exact_fraction("0.0e-2147483648").as_deref(), Some("(0)"));
+        assert_eq!(exact_fraction("1e-2147483648"), None);
+        assert_eq!(exact_fraction("1e-99999999999999999999"), None);
+    }
+
+    /// A decimal exponent far below zero is refused like one far above it, by a bound
+    /// that names itself; a zero with any exponent is zero.
+    #[test]
+    fn bounds_negative_decimal_exponents() {
+        for text in ["c*1e-2147483648", "c*1e-401", "c*1.5e-400"] {
+            let e = names(text).unwrap_err();
+            assert!(e.message.contains("MAX_DECIMAL_EXPONENT"), "{text}: {e}");
+        }
+        assert!(names("c*1e-400").is_ok());
+        assert!(names("c*0e-2147483648").is_ok());
+        let e = names("c*1e999").unwrap_err();
+        assert!(e.message.contains("out of the range"), "{e}");
     }
 
     /// Every size a text controls is refused with its offset, never a stack overflow or

@@ -45,7 +45,7 @@ pub fn rc_ladder(stages: usize) -> Model {
         .parameter("R", 1.0, "ohm", "resistance of every stage")
         .parameter("C", 1e-3, "F", "capacitance of every stage");
     ladder(builder, stages, |_| "C")
-        .scenario(ladder_step(stages, crate::sim::Method::Dopri5))
+        .scenario(ladder_step(stages, crate::vocabulary::Method::Dopri5))
         .build()
 }
 
@@ -65,7 +65,7 @@ pub fn stiff_rc_ladder(stages: usize) -> Model {
         .parameter("C_fast", 1e-6, "F", "capacitance of the fast stages");
     let capacitor = |k: usize| if fast.contains(&k) { "C_fast" } else { "C" };
     ladder(builder, stages, capacitor)
-        .scenario(ladder_step(stages, crate::sim::Method::Ros34pw2))
+        .scenario(ladder_step(stages, crate::vocabulary::Method::Ros34pw2))
         .build()
 }
 
@@ -92,7 +92,7 @@ fn ladder(
 }
 
 /// A ladder's scenario: the source steps to 1 V at t = 0 from every capacitor empty.
-fn ladder_step(stages: usize, method: crate::sim::Method) -> Scenario {
+fn ladder_step(stages: usize, method: crate::vocabulary::Method) -> Scenario {
     let initial = (1..=stages).map(|k| (format!("u_C{k}"), 0.0)).collect();
     let mut scenario = step_scenario("step", "Vs", initial, "the source steps to 1 V at t = 0");
     scenario.solver.method = method;
@@ -189,7 +189,7 @@ fn step_scenario(
             when: None,
         },
         solver: Solver {
-            method: crate::sim::Method::Dopri5,
+            method: crate::vocabulary::Method::Dopri5,
             ..Solver::default()
         },
     }

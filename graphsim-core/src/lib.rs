@@ -24,10 +24,14 @@ pub mod matrices;
 pub mod model;
 pub mod sim;
 pub mod states;
+pub mod suggest;
 pub mod tree;
 pub mod units;
+pub mod vocabulary;
 
-pub use check::{Report, can_name_a_parameter, check, closest, is_safe_model_name};
+pub use check::{
+    CheckOptions, Report, can_name_a_parameter, check, check_with, closest, is_safe_model_name,
+};
 pub use diagnostic::{Diagnostic, Location, Place, Severity, SourceMap};
 pub use domain::{Domain, DomainRegistry, DomainTaken, Variable, VariableKind, builtin_domains};
 pub use format::{

@@ -14,7 +14,9 @@ mod tape;
 mod worker;
 
 pub use derive::Options;
-pub use worker::{LockHolder, LockOptions, WorkerError, lock_path, release, set_lock_options};
+pub use worker::{
+    LockHolder, LockOptions, WORKER_THREAD, WorkerError, lock_path, release, set_lock_options,
+};
 
 use graphsim_core::equations::Equations;
 use graphsim_core::sim::{InterpretedSystem, Simulation};
@@ -33,6 +35,12 @@ pub enum DeriveError {
     /// The derivation made equations that do not fit together: a bug in graphsim.
     #[error("internal error: {0}")]
     Internal(#[from] graphsim_core::equations::InconsistentEquations),
+    /// A stage of the derivation panicked: a bug in graphsim, caught at the worker's
+    /// boundary, naming what was being derived.
+    #[error(
+        "internal error while deriving {during}: {message} (a bug in graphsim; please report it with the model)"
+    )]
+    Panicked { during: String, message: String },
 }
 
 impl DeriveError {
@@ -41,7 +49,18 @@ impl DeriveError {
             DeriveError::Model(d) => d.clone(),
             DeriveError::Worker(e) => vec![Diagnostic::error("symbolica", e.to_string())],
             DeriveError::Internal(e) => vec![Diagnostic::error("internal", e.to_string())],
+            DeriveError::Panicked { .. } => vec![Diagnostic::error("internal", self.to_string())],
         }
+    }
+
+    /// Whether the fault is graphsim's own (a bug), not the model's or the machine's.
+    pub fn is_internal(&self) -> bool {
+        matches!(
+            self,
+            DeriveError::Internal(_)
+                | DeriveError::Panicked { .. }
+                | DeriveError::Worker(WorkerError::Panicked(_))
+        )
     }
 }
 
@@ -68,8 +87,10 @@ pub fn derive(graph: &Graph) -> Result<Equations, DeriveError> {
 /// Derives every mode's equations.
 pub fn derive_with(graph: &Graph, options: Options) -> Result<Equations, DeriveError> {
     let graph = graph.clone();
-    let equations =
-        worker::run(move || derive::derive(&graph, options))?.map_err(DeriveError::Model)?;
+    let equations = worker::run(move || derive::derive(&graph, options))?.map_err(|f| match f {
+        derive::Failure::Model(diagnostics) => DeriveError::Model(diagnostics),
+        derive::Failure::Panicked { during, message } => DeriveError::Panicked { during, message },
+    })?;
     equations.check_consistency()?;
     Ok(equations)
 }

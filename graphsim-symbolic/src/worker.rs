@@ -227,7 +227,7 @@ fn start() -> Result<Worker, WorkerError> {
     let lock = acquire_lock()?;
     let (sender, receiver) = channel::<Job>();
     let thread = std::thread::Builder::new()
-        .name("graphsim-symbolica".to_owned())
+        .name(WORKER_THREAD.to_owned())
         // Symbolica recurses over an expression's depth; a large model's expressions
         // are deep. Address space only: pages are touched as the stack grows.
         .stack_size(WORKER_STACK)
@@ -261,17 +261,23 @@ pub fn run<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> Result<
     sender.send(job).map_err(|_| WorkerError::Stopped)?;
     match answer.recv() {
         Ok(Ok(value)) => Ok(value),
-        Ok(Err(panic)) => {
-            let message = panic
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| panic.downcast_ref::<&str>().map(|s| (*s).to_owned()))
-                .unwrap_or_else(|| "unknown panic".to_owned());
-            Err(WorkerError::Panicked(message))
-        }
+        Ok(Err(panic)) => Err(WorkerError::Panicked(panic_message(panic.as_ref()))),
         Err(_) => Err(WorkerError::Stopped),
     }
 }
+
+/// What a panic said, where it said it in words.
+pub(crate) fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
+    panic
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| panic.downcast_ref::<&str>().map(|s| (*s).to_owned()))
+        .unwrap_or_else(|| "a panic without a message".to_owned())
+}
+
+/// The name of the worker thread, on which every symbolica call runs: a front end's
+/// panic hook keeps quiet for a panic there, which comes back as a typed error.
+pub const WORKER_THREAD: &str = "graphsim-symbolica";
 
 /// Ends the worker once its queue is done and gives the lock back, so that another
 /// process can derive while this one goes on with what it derived (a program that

@@ -135,15 +135,3 @@ fn an_explicit_function_of_time_may_drive_a_capacitor() {
         i.expression
     );
 }
-
-/// The worker ends and gives the lock back when asked, and a later derivation starts
-/// it again: symbolica is used by one thread at a time, never two.
-#[test]
-fn a_released_worker_starts_again() {
-    let a = graphsim_symbolic::identical("(a + b)^2", "a^2 + 2*a*b + b^2").unwrap();
-    graphsim_symbolic::release();
-    let b = graphsim_symbolic::identical("(a - b)^2", "a^2 - 2*a*b + b^2").unwrap();
-    graphsim_symbolic::release();
-    let c = graphsim_symbolic::identical("a*b", "b*a + 1").unwrap();
-    assert!(a && b && !c);
-}

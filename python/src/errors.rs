@@ -111,6 +111,8 @@ pub fn run_error(error: RunError, state_names: &dyn Fn(&str) -> Vec<String>) -> 
         }) => unknown_name("scenario", scenario, known, &error.to_string()),
         RunError::Simulation(e) => simulation_error(e, state_names),
         RunError::BadSetting { .. }
+        | RunError::EndTime { .. }
+        | RunError::GridPoints { .. }
         | RunError::NotFinite { .. }
         | RunError::Plan(_)
         | RunError::System(_) => setting_error(&error.to_string()),

@@ -1,37 +1,23 @@
 //! A loaded model: its description, and where its simulators come from (the generated
 //! code compiled into this module for a built-in model, the equations IR through the
-//! interpreter for any other).
+//! interpreter for any other), both through the application layer (`graphsim_app`).
 
 use crate::errors::{self, model_error};
+use graphsim_app::{LoadedModel, SourceError, SystemSource};
 use graphsim_core::equations::Equations;
 use graphsim_core::sim::{Execution, HybridSystem, InterpretedSystem};
-use graphsim_core::{Graph, Model, SourceMap};
-use graphsim_generated::{BuiltinModel, builtin_for, builtin_model};
+use graphsim_core::{CheckOptions, Model, SourceMap};
+use graphsim_generated::builtin_model;
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use std::collections::HashMap;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 
-/// Where a model's simulators come from.
-#[derive(Clone)]
-pub enum Source {
-    Generated(&'static BuiltinModel),
-    /// What a pickled model or a saved file carries, and how its tapes run (read from
-    /// `GRAPHSIM_EXECUTION` when the model is loaded, as the command line reads it).
-    Interpreted(Arc<Interpreted>, Execution),
-}
-
-/// A model's equations, and the interpreted system made from them that every run clones.
-pub struct Interpreted {
-    system: InterpretedSystem,
-    equations: Equations,
-}
-
 #[pyclass(module = "graphsim._graphsim", name = "NativeModel", frozen)]
 pub struct NativeModel {
     pub model: Arc<Model>,
-    pub source: Source,
+    pub source: SystemSource,
     /// The file or built-in name it was loaded from, for messages.
     pub origin: String,
     pub source_map: Arc<SourceMap>,
@@ -40,12 +26,7 @@ pub struct NativeModel {
 impl NativeModel {
     /// A fresh system with the model's parameters.
     pub fn system(&self) -> Box<dyn HybridSystem + Send> {
-        match &self.source {
-            Source::Generated(builtin) => (builtin.simulator)(),
-            Source::Interpreted(prototype, execution) => {
-                Box::new(prototype.system.clone().with_execution(*execution))
-            }
-        }
+        self.source.make()
     }
 
     fn interpreted(
@@ -55,11 +36,12 @@ impl NativeModel {
         source_map: SourceMap,
     ) -> PyResult<NativeModel> {
         let execution = execution_from_environment()?;
-        let system = InterpretedSystem::new(equations.clone())
-            .map_err(|e| model_error(&format!("{origin}: {e}"), &[], None))?;
+        let system = InterpretedSystem::new(equations)
+            .map_err(|e| model_error(&format!("{origin}: {e}"), &[], None))?
+            .with_execution(execution);
         Ok(NativeModel {
             model: Arc::new(model),
-            source: Source::Interpreted(Arc::new(Interpreted { system, equations }), execution),
+            source: SystemSource::Interpreted(Arc::new(system)),
             origin,
             source_map: Arc::new(source_map),
         })
@@ -68,11 +50,11 @@ impl NativeModel {
     /// The saved equations file's text (a model that runs its generated code has no IR).
     fn saved(&self) -> Option<String> {
         match &self.source {
-            Source::Interpreted(prototype, _) => Some(graphsim_core::saved_equations(
+            SystemSource::Interpreted(system) => Some(graphsim_core::saved_equations(
                 &self.model,
-                &prototype.equations,
+                system.equations(),
             )),
-            Source::Generated(_) => None,
+            SystemSource::Generated(_) => None,
         }
     }
 }
@@ -83,7 +65,7 @@ fn execution_from_environment() -> PyResult<Execution> {
 }
 
 /// Models derived in this process, by file text, so each is derived once.
-static DERIVED: Mutex<Option<HashMap<String, Arc<Interpreted>>>> = Mutex::new(None);
+static DERIVED: Mutex<Option<HashMap<String, Arc<InterpretedSystem>>>> = Mutex::new(None);
 
 /// The text a model file's derivation is cached under: the model written back whole,
 /// includes joined, so that an edited include is a different model.
@@ -91,44 +73,54 @@ fn cache_key(model: &Model) -> String {
     graphsim_core::write_model(model)
 }
 
-/// Reads and checks a model the way the CLI does: a file if one is there, else a
-/// built-in model's name; `strict_units` makes unit findings errors.
-fn read_checked(name: &str, strict_units: bool) -> PyResult<(Graph, SourceMap)> {
-    let loaded = graphsim_generated::load_model(name);
-    let (graph, mut diagnostics) = loaded.checked();
-    if strict_units {
-        graphsim_core::check::strict_units(&mut diagnostics);
-    }
-    let source = loaded.source;
-    match graph.filter(|_| !diagnostics.iter().any(|d| d.is_error())) {
-        Some(graph) => Ok((graph, source)),
-        None => {
-            let errors = diagnostics.iter().filter(|d| d.is_error()).count();
-            let message = format!(
-                "{}: {errors} error(s); the model is not valid",
-                source.file.display()
-            );
-            Err(model_error(&message, &diagnostics, Some(&source)))
-        }
+/// Reads and checks a model the way the CLI does (the application layer's `load`);
+/// `strict_units` makes unit findings errors.
+fn read_checked(name: &str, strict_units: bool) -> PyResult<LoadedModel> {
+    let checked = graphsim_app::load(name, &CheckOptions::default().strict_units(strict_units));
+    let checked = match checked.into_valid() {
+        Ok(model) => return Ok(model),
+        Err(checked) => checked,
+    };
+    let message = format!(
+        "{}: {} error(s); the model is not valid",
+        checked.source.file.display(),
+        checked.error_count()
+    );
+    Err(model_error(
+        &message,
+        &checked.diagnostics,
+        Some(&checked.source),
+    ))
+}
+
+/// A failed derivation as the exception that says why.
+fn source_error(error: &SourceError, source: &SourceMap) -> PyErr {
+    match error {
+        SourceError::Derive(e) => errors::derive_error(e, source),
+        SourceError::Execution(e) => errors::setting_error(&e.to_string()),
+        SourceError::Internal(e) => model_error(&format!("internal error: {e}"), &[], None),
     }
 }
 
 /// Derives a model's equations (symbolica, behind graphsim's machine-wide lock), or takes
-/// them from this process's earlier derivation of the same model.
+/// them from this process's earlier derivation of the same model; the system runs as
+/// `execution` says.
 fn derived(
-    graph: &Graph,
-    source: &SourceMap,
+    model: &LoadedModel,
     lock_timeout: Option<f64>,
+    execution: Execution,
     py: Python<'_>,
-) -> PyResult<Arc<Interpreted>> {
-    let key = cache_key(graph.model());
-    if let Some(found) = DERIVED
+) -> PyResult<SystemSource> {
+    let key = cache_key(model.model());
+    let cached = DERIVED
         .lock()
         .unwrap_or_else(|e| e.into_inner())
         .get_or_insert_with(HashMap::new)
         .get(&key)
-    {
-        return Ok(found.clone());
+        .cloned();
+    if let Some(found) = cached {
+        let system = found.as_ref().clone().with_execution(execution);
+        return Ok(SystemSource::Interpreted(Arc::new(system)));
     }
     errors::symbolica_notice(py)?;
     let mut options = graphsim_symbolic::LockOptions::from_env()
@@ -143,22 +135,21 @@ fn derived(
         options.timeout = Some(std::time::Duration::from_secs_f64(seconds));
     }
     graphsim_symbolic::set_lock_options(options);
-    let derived = py.detach(|| {
-        let derived = graphsim_symbolic::derive(graph);
-        // Simulating needs no symbolica: let another process derive meanwhile.
-        graphsim_symbolic::release();
-        derived
-    });
-    let equations = derived.map_err(|e| errors::derive_error(&e, source))?;
-    let system = InterpretedSystem::new(equations.clone())
-        .map_err(|e| model_error(&format!("internal error: {e}"), &[], None))?;
-    let entry = Arc::new(Interpreted { system, equations });
-    DERIVED
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .get_or_insert_with(HashMap::new)
-        .insert(key, entry.clone());
-    Ok(entry)
+    let choice = graphsim_app::CodeChoice {
+        interpreted: true,
+        execution: Ok(execution),
+        derive: graphsim_symbolic::Options::default(),
+    };
+    let derived = py.detach(|| SystemSource::derive(model, &choice, || {}));
+    let source = derived.map_err(|e| source_error(&e, &model.source))?;
+    if let SystemSource::Interpreted(system) = &source {
+        DERIVED
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get_or_insert_with(HashMap::new)
+            .insert(key, system.clone());
+    }
+    Ok(source)
 }
 
 /// Loads a model file or a built-in model; `interpreted` runs a built-in model's IR
@@ -174,24 +165,17 @@ pub fn load(
     lock_timeout: Option<f64>,
     strict_units: bool,
 ) -> PyResult<NativeModel> {
-    let (graph, source_map) = read_checked(name_or_path, strict_units)?;
-    let model = graph.model().clone();
-    if !interpreted && let Some(builtin) = builtin_for(&model) {
-        return Ok(NativeModel {
-            model: Arc::new(model),
-            source: Source::Generated(builtin),
-            origin: name_or_path.to_owned(),
-            source_map: Arc::new(source_map),
-        });
-    }
-    // Before the derivation, which may take minutes.
-    let execution = execution_from_environment()?;
-    let entry = derived(&graph, &source_map, lock_timeout, py)?;
+    let loaded = read_checked(name_or_path, strict_units)?;
+    let source = match SystemSource::generated(&loaded).filter(|_| !interpreted) {
+        Some(source) => source,
+        // Before the derivation, which may take minutes.
+        None => derived(&loaded, lock_timeout, execution_from_environment()?, py)?,
+    };
     Ok(NativeModel {
-        model: Arc::new(model),
-        source: Source::Interpreted(entry, execution),
+        model: Arc::new(loaded.graph.model().clone()),
+        source,
         origin: name_or_path.to_owned(),
-        source_map: Arc::new(source_map),
+        source_map: Arc::new(loaded.source),
     })
 }
 
@@ -225,7 +209,7 @@ fn restore_builtin(name: &str) -> PyResult<NativeModel> {
         .ok_or_else(|| model_error(&format!("built-in model `{name}` does not read"), &[], None))?;
     Ok(NativeModel {
         model: Arc::new(model),
-        source: Source::Generated(builtin),
+        source: SystemSource::Generated(builtin),
         origin: name.to_owned(),
         source_map: Arc::new(loaded.source),
     })
@@ -269,19 +253,16 @@ impl NativeModel {
     /// "generated" or "interpreted".
     #[getter]
     fn path(&self) -> &'static str {
-        match self.source {
-            Source::Generated(_) => "generated",
-            Source::Interpreted(..) => "interpreted",
-        }
+        self.source.label()
     }
 
     /// How an interpreted model runs its tapes: "compiled" or "interpreted"; None for
     /// generated code.
     #[getter]
     fn execution(&self) -> Option<&'static str> {
-        match self.source {
-            Source::Generated(_) => None,
-            Source::Interpreted(_, execution) => Some(execution.name()),
+        match &self.source {
+            SystemSource::Generated(_) => None,
+            SystemSource::Interpreted(system) => Some(system.execution().name()),
         }
     }
 
@@ -391,12 +372,12 @@ impl NativeModel {
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
         let module = py.import("graphsim._graphsim")?;
         match &self.source {
-            Source::Generated(builtin) => Ok((
+            SystemSource::Generated(builtin) => Ok((
                 module.getattr("restore_builtin")?,
                 (builtin.name,).into_pyobject(py)?.into_any(),
             )),
-            Source::Interpreted(prototype, _) => {
-                let text = graphsim_core::saved_equations(&self.model, &prototype.equations);
+            SystemSource::Interpreted(system) => {
+                let text = graphsim_core::saved_equations(&self.model, system.equations());
                 Ok((
                     module.getattr("restore_saved")?,
                     (PyBytes::new(py, text.as_bytes()),)

@@ -3,9 +3,9 @@
 
 use crate::errors::{self, setting_error};
 use crate::model::NativeModel;
+use graphsim_app::SensitivityFailure;
 use graphsim_core::sim::{
-    HybridSystem, InputOverride, Method, Overrides, Run, RunError, SensitivitySystem, Simulation,
-    plan, simulate,
+    HybridSystem, InputOverride, Method, Overrides, Run, RunError, Simulation,
 };
 use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
@@ -286,14 +286,23 @@ impl NativeModel {
     ) -> PyResult<Bound<'py, PyDict>> {
         let scenario = scenario_name(self, scenario)?;
         let overrides = overrides_of(settings)?;
-        let outcome = py.detach(|| sensitivity_run(self, &scenario, &parameters, &overrides));
+        let outcome = py.detach(|| {
+            graphsim_app::sensitivity(
+                &self.model,
+                &self.source,
+                &scenario,
+                &parameters,
+                &overrides,
+            )
+            .map(|(system, trajectory)| Run::new(&scenario, &system, trajectory))
+        });
         match outcome {
             Ok(run) => run_dict(py, run),
-            Err(Failure::Run(e)) => {
+            Err(SensitivityFailure::Run(e)) => {
                 let system = self.system();
                 Err(errors::run_error(e, &state_names(system.as_ref())))
             }
-            Err(Failure::Sensitivity(e)) => match e {
+            Err(SensitivityFailure::Sensitivity(e)) => match e {
                 graphsim_core::sim::SensitivityError::UnknownParameter { name, known } => {
                     let message = format!(
                         "the model has no parameter `{name}`; it has {}",
@@ -305,28 +314,4 @@ impl NativeModel {
             },
         }
     }
-}
-
-enum Failure {
-    Run(RunError),
-    Sensitivity(graphsim_core::sim::SensitivityError),
-}
-
-fn sensitivity_run(
-    model: &NativeModel,
-    scenario: &str,
-    parameters: &[String],
-    overrides: &Overrides,
-) -> Result<Run, Failure> {
-    let inner = model.system();
-    let mut plan =
-        plan(&model.model, scenario, inner.as_ref()).map_err(|e| Failure::Run(e.into()))?;
-    overrides.apply_settings(&mut plan).map_err(Failure::Run)?;
-    let names: Vec<&str> = parameters.iter().map(String::as_str).collect();
-    let mut system = SensitivitySystem::new(inner, &names).map_err(Failure::Sensitivity)?;
-    plan.state = system.initial_state(&plan.state);
-    let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
-    let trajectory =
-        simulate(&mut system, &plan.setup(&inputs)).map_err(|e| Failure::Run(e.into()))?;
-    Ok(Run::new(scenario, &system, trajectory))
 }

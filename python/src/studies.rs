@@ -4,12 +4,13 @@
 use crate::errors::{self, setting_error};
 use crate::model::NativeModel;
 use crate::runs::{overrides_of, state_names};
+use graphsim_app::study::{self, StudyError};
+use graphsim_app::sweep::{Row, SweepPlan};
 use graphsim_core::Limits;
-use graphsim_core::sim::{Overrides, RunSummary, Simulation, characteristic, plan};
+use graphsim_core::sim::{Overrides, RunSummary};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use rayon::prelude::*;
 
 /// Where each name is in `known`, or the error naming the valid ones.
 fn positions(kind: &str, names: &[String], known: &[String]) -> PyResult<Vec<usize>> {
@@ -123,12 +124,10 @@ impl NativeModel {
         settings: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let settings = overrides_of(settings)?;
-        let probe = self.system();
-        let mut probe_plan = plan(&self.model, scenario, probe.as_ref())
-            .map_err(|e| errors::run_error(e.into(), &state_names(probe.as_ref())))?;
-        settings
-            .apply_settings(&mut probe_plan)
-            .map_err(|e| errors::run_error(e, &state_names(probe.as_ref())))?;
+        let mut probe = self.system();
+        if let Err(e) = settings.plan(&self.model, scenario, probe.as_mut()) {
+            return Err(errors::run_error(e, &state_names(probe.as_ref())));
+        }
         let parameters = positions("parameter", &names, probe.parameter_names())?;
         let outputs = probe.output_names().to_vec();
         let reported = report.unwrap_or_else(|| outputs.clone());
@@ -147,11 +146,7 @@ impl NativeModel {
             runs as u64,
         )?;
         let threads =
-            threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-        if threads == 0 {
-            return Err(setting_error("threads must be at least 1"));
-        }
-        limit("threads", "threads".to_owned(), threads as u64)?;
+            graphsim_app::sweep::threads(threads, "threads").map_err(|e| setting_error(&e))?;
         if let Some((row, column)) = table
             .indexed_iter()
             .find(|(_, v)| !v.is_finite())
@@ -162,7 +157,7 @@ impl NativeModel {
                 names[column]
             )));
         }
-        let rows: Vec<Vec<(String, f64)>> = table
+        let rows: Vec<Row> = table
             .outer_iter()
             .map(|row| names.iter().cloned().zip(row.iter().copied()).collect())
             .collect();
@@ -183,16 +178,7 @@ impl NativeModel {
         ratios: PyReadonlyArray1<'py, f64>,
         speed: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let Some(spec) = self.model.characteristic.clone() else {
-            return Err(setting_error(&format!(
-                "model `{}` has no [characteristic] table naming its input and output shafts; add one, e.g.\n\
-                 [characteristic]\n\
-                 input = {{ speed = \"omega_p\", torque = \"pump_torque\" }}\n\
-                 output = {{ speed = \"omega_t\", torque = \"turbine_torque\" }}\n\
-                 input_speed = 280",
-                self.model.name
-            )));
-        };
+        let spec = study::characteristic_spec(&self.model).map_err(study_error)?;
         let ratios = ratios.as_array().to_vec();
         if ratios.is_empty() || ratios.iter().any(|r| !r.is_finite()) {
             return Err(setting_error("ratios must be one or more finite numbers"));
@@ -202,16 +188,12 @@ impl NativeModel {
             "the characteristic's number of speed ratios".to_owned(),
             ratios.len() as u64,
         )?;
-        let speed = speed.unwrap_or(spec.input_speed);
-        if !(speed.is_finite() && speed > 0.0) {
-            return Err(setting_error(&format!(
-                "speed {speed} must be a positive number (rad/s)"
-            )));
-        }
-        let mut system = self.system();
-        let map = py
-            .detach(|| characteristic(system.as_mut(), &spec, speed, &ratios))
-            .map_err(|e| setting_error(&e.to_string()))?;
+        study::input_speed(&spec, speed).map_err(study_error)?;
+        let (map, system) = py
+            .detach(|| {
+                study::characteristic(&self.model, &self.source, speed, &ratios, &Overrides::new())
+            })
+            .map_err(study_error)?;
         let modes = system.modes();
         let out = PyDict::new(py);
         let column = |f: fn(&graphsim_core::sim::CharacteristicPoint) -> f64| -> Vec<f64> {
@@ -257,32 +239,32 @@ impl NativeModel {
 }
 
 impl NativeModel {
-    /// Each row's run on a pool of `threads`, each thread with a simulator of its own.
+    /// Each row's run on a pool of `threads` (the application layer's sweep, as the
+    /// CLI's).
     fn run_rows(
         &self,
         scenario: &str,
-        rows: &[Vec<(String, f64)>],
+        rows: &[Row],
         settings: &Overrides,
         threads: usize,
     ) -> PyResult<Vec<Result<RunSummary, String>>> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .thread_name(|i| format!("graphsim-sweep-{i}"))
-            .build()
-            .map_err(|e| setting_error(&format!("cannot start {threads} threads: {e}")))?;
-        Ok(pool.install(|| {
-            rows.par_iter()
-                .map_init(
-                    || Simulation::new(self.system(), (*self.model).clone()),
-                    |simulation, row| {
-                        let mut overrides = settings.clone();
-                        overrides.parameters = row.clone();
-                        simulation
-                            .summary_with(scenario, &overrides)
-                            .map_err(|e| e.to_string())
-                    },
-                )
-                .collect()
-        }))
+        let plan = SweepPlan {
+            scenario,
+            base: settings,
+            rows,
+            threads,
+            keep_steps: false,
+        };
+        let runs = graphsim_app::sweep::sweep(&self.model, &self.source, &plan, &|_, _, _| {})
+            .map_err(|e| setting_error(&e.to_string()))?;
+        Ok(runs.into_iter().map(|run| run.summary).collect())
+    }
+}
+
+/// A study's error as the exception that says why.
+fn study_error(error: StudyError) -> PyErr {
+    match error {
+        StudyError::Overrides(e) => errors::run_error(e, &|_| Vec::new()),
+        other => setting_error(&other.to_string()),
     }
 }

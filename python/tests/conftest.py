@@ -77,7 +77,7 @@ def cli():
     """Runs this build's `graphsim` and returns its stdout; fails the test on an error."""
     binary = os.environ.get("GRAPHSIM_BIN")
     if not binary:
-        pytest.fail("GRAPHSIM_BIN must name the graphsim CLI (generated/tests/python_package.rs sets it)")
+        pytest.fail("GRAPHSIM_BIN must name the graphsim CLI (generated/cli/tests/python_package.rs sets it)")
 
     def run(*args):
         done = subprocess.run(

@@ -76,6 +76,33 @@ def test_settings_reach_the_run(cli, read_csv, tmp_path):
     assert abs(coupling.time - 7.858) < 1e-3
 
 
+def test_the_cli_overrides_are_pythons(cli, read_csv, tmp_path):
+    # The command: one parameter, one initial value and the end time, through the
+    # CLI's flags and through Python's keywords, into the same run to the last digit.
+    cli(
+        "simulate", "torque_converter", "--scenario", "paper-forward", "--param", "Sp=0.00033",
+        "--initial", "Q=0.12", "--t-end", "9", "--out", tmp_path / "run.csv",
+    )
+    tc = graphsim.load("torque_converter")
+    run = tc.simulate("paper-forward", params={"Sp": 0.00033}, initial={"Q": 0.12}, t_end=9)
+    frame = read_csv(tmp_path / "run.csv")
+    assert_same_run(run, frame, 1e-12)
+    # The values took: the run starts at Q = 0.12 and ends at 9 s (before the stop at
+    # 17.2 s); S_p enters the fluid's inertia round the pump, so the energy stored at
+    # the start (the same speeds and flow) differs from the nominal S_p's by far more than
+    # rounding (0.85 J of 4648 J).
+    assert frame["Q"].iloc[0] == 0.12 and frame["t"].iloc[-1] == 9
+    nominal = tc.simulate("paper-forward", initial={"Q": 0.12}, t_end=9)
+    assert abs(run["stored_energy"][0] - nominal["stored_energy"][0]) > 0.5
+    # An input held by the CLI is Python's constant input.
+    cli(
+        "simulate", "torque_converter", "--scenario", "paper-forward", "--input", "pump_torque=400",
+        "--t-end", "2", "--out", tmp_path / "held.csv",
+    )
+    held = tc.simulate("paper-forward", inputs={"pump_torque": 400.0}, t_end=2)
+    assert_same_run(held, read_csv(tmp_path / "held.csv"), 1e-12)
+
+
 def test_the_default_scenario_is_the_first():
     tc = graphsim.load("torque_converter")
     assert tc.simulate().scenario == next(iter(tc.scenarios)) == "paper-forward"

@@ -1,6 +1,6 @@
 """graphsim's FMUs checked by an independent importer, FMPy.
 
-Run by `generated/tests/fmu_export.rs`, which exports the FMUs with `graphsim fmu` and
+Run by `generated/cli/tests/fmu_export.rs`, which exports the FMUs with `graphsim fmu` and
 writes graphsim's own runs of the same scenarios into a JSON file (the references):
 
     python check_fmus.py references.json

@@ -207,7 +207,9 @@ fn the_dot_text_has_every_edge_with_its_tree_style() {
 }
 
 /// `models/figures/{model}_graph.svg` is what `graphsim draw` makes now; with
-/// GRAPHSIM_UPDATE_FIGURES=1 the test writes it instead.
+/// GRAPHSIM_UPDATE_FIGURES=1 the test writes it instead. The committed files were drawn by
+/// another process (its own hash seeds, its own thread), so this is also the test that a
+/// drawing is the same every time it is made.
 #[test]
 fn the_shipped_drawings_are_current() {
     let figures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/figures");
@@ -226,10 +228,4 @@ fn the_shipped_drawings_are_current() {
         stale.is_empty(),
         "stale drawings (GRAPHSIM_UPDATE_FIGURES=1 cargo test -p graphsim-tests --test drawings rewrites them): {stale:?}"
     );
-}
-
-#[test]
-fn the_same_model_is_drawn_the_same_every_time() {
-    let g = graph("driveline");
-    assert_eq!(draw::svg(&g, None), draw::svg(&g, None));
 }

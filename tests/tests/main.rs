@@ -9,6 +9,7 @@ mod drawings;
 mod driveline;
 mod embedding;
 mod input_slopes;
+mod layering;
 mod linearize;
 mod lossless_energy;
 mod paper_reproduction;

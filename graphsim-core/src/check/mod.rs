@@ -12,14 +12,12 @@ mod scope;
 pub use scope::can_name_a_parameter;
 mod report_json;
 mod structure;
-mod suggest;
 mod units;
 
 pub use units::{UNIT_CODES, strict_units};
 
+pub use crate::suggest::{closest, did_you_mean, nearest_hint};
 pub use report_json::{diagnostic_json, report_json};
-pub use suggest::closest;
-pub(crate) use suggest::did_you_mean;
 
 use crate::diagnostic::{Diagnostic, Severity, SourceMap, render};
 use crate::domain::DomainRegistry;
@@ -70,9 +68,30 @@ struct Checker<'m> {
     zero_parameters: std::collections::HashSet<&'m str>,
 }
 
+/// How strictly [`check_with`] judges a model.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct CheckOptions {
+    /// Every unit finding (an unknown unit, a dimension that does not match its
+    /// equation) is an error, not a warning: the model then has no graph.
+    pub strict_units: bool,
+}
+
+impl CheckOptions {
+    pub fn strict_units(mut self, strict: bool) -> CheckOptions {
+        self.strict_units = strict;
+        self
+    }
+}
+
 /// Validates a model and, if it holds together, builds its graph, tree and matrices.
 /// Every problem found is reported, not just the first.
 pub fn check(model: &Model) -> Report {
+    check_with(model, &CheckOptions::default())
+}
+
+/// [`check`], as strictly as `options` say.
+pub fn check_with(model: &Model, options: &CheckOptions) -> Report {
     let mut c = Checker {
         model,
         diagnostics: Vec::new(),
@@ -101,6 +120,9 @@ pub fn check(model: &Model) -> Report {
     c.scenarios(&kinds);
     c.characteristic();
     c.units(&kinds);
+    if options.strict_units {
+        strict_units(&mut c.diagnostics);
+    }
     let graph = if structure_ok {
         let kinds: Vec<EdgeKind> = kinds.into_iter().flatten().collect();
         let (graph, found) = Graph::build(

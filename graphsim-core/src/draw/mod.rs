@@ -13,7 +13,7 @@ pub use layout::{FORCE_NODES, Layout, Point, layout};
 pub use svg::svg;
 
 use crate::graph::Graph;
-use crate::model::{EdgeKind, ElementMode};
+use crate::model::ElementMode;
 use crate::states::Mode;
 
 /// A domain's colour: the built-in domains have fixed ones, a model's own take the next of
@@ -38,10 +38,10 @@ pub(crate) fn domain_colour(graph: &Graph, domain: &str) -> &'static str {
     PALETTE[own % PALETTE.len()]
 }
 
-/// What an edge is drawn as in `mode`: its mode's name for a two-mode element.
+/// What an edge is drawn as in `mode`: its mode's name for an element with modes.
 pub(crate) fn element_mode(graph: &Graph, mode: Option<&Mode>, e: usize) -> Option<ElementMode> {
     let mode = mode?;
-    (graph.kind(e) == EdgeKind::OneWayClutch)
+    (!graph.kind(e).modes().is_empty())
         .then(|| graph.element_mode(mode, e))
         .flatten()
 }

@@ -598,7 +598,7 @@ pub unsafe fn get_state(handle: Handle, state: *mut *mut c_void) -> i32 {
     })
 }
 
-fn saved(i: &Instance, state: *mut c_void) -> Outcome<&super::Snapshot> {
+fn saved(i: &Instance, state: *mut c_void) -> Outcome<&super::instance::Snapshot> {
     i.snapshots.get(&state.addr()).ok_or_else(|| {
         Failure::error("the FMUState is not one this instance gave out, or it was freed")
     })

@@ -16,6 +16,7 @@ mod write;
 pub use saved::{
     SavedEquationsError, parse_saved_equations, read_saved_equations, saved_equations,
 };
+pub use table::table_file;
 pub use write::write_model;
 
 use crate::diagnostic::{Diagnostic, Place, SourceMap};
@@ -42,6 +43,14 @@ impl Loaded {
     /// The model checked: its graph when it is valid, and every diagnostic of reading and
     /// checking (a model whose reading failed is not checked).
     pub fn checked(&self) -> (Option<crate::Graph>, Vec<Diagnostic>) {
+        self.checked_with(&crate::CheckOptions::default())
+    }
+
+    /// [`Loaded::checked`], as strictly as `options` say.
+    pub fn checked_with(
+        &self,
+        options: &crate::CheckOptions,
+    ) -> (Option<crate::Graph>, Vec<Diagnostic>) {
         let mut diagnostics = self.diagnostics.clone();
         let Some(model) = self
             .model
@@ -50,7 +59,7 @@ impl Loaded {
         else {
             return (None, diagnostics);
         };
-        let report = crate::check(model);
+        let report = crate::check_with(model, options);
         diagnostics.extend(report.diagnostics);
         let valid = !diagnostics.iter().any(Diagnostic::is_error);
         (report.graph.filter(|_| valid), diagnostics)

@@ -1,6 +1,6 @@
 //! The model file's schema: what serde reads, every entry with its span in the file.
 
-use crate::sim::Method;
+use crate::vocabulary::Method;
 use indexmap::IndexMap;
 use serde::{Deserialize, Deserializer};
 use toml::{Spanned, Value};

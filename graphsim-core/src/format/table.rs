@@ -2,8 +2,8 @@
 //! CSV file beside it.
 
 use super::read::Reader;
-use crate::check::closest;
 use crate::model::{InputFunction, InputTable, Interpolation};
+use crate::suggest::closest;
 use std::path::{Component, Path};
 use toml::{Table, Value};
 
@@ -154,6 +154,24 @@ fn numbers_field(t: &Table, key: &str) -> Result<Vec<f64>, String> {
 
 /// Columns `time` and `value` of a CSV text whose first line names the columns; blank
 /// lines and lines starting with `#` are skipped.
+/// An input's table from a CSV file named outside a model (a command's `--input
+/// NAME=FILE.csv`): its `t` column and the column named `input`, linear between the rows
+/// and held at the ends, as a scenario's table of that file would be read. The error says
+/// what is wrong and where in the file.
+pub fn table_file(path: &Path, input: &str) -> Result<InputTable, String> {
+    let bytes =
+        super::read_bounded(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let text =
+        String::from_utf8(bytes).map_err(|_| format!("{} is not UTF-8 text", path.display()))?;
+    let (times, values) =
+        read_columns(&text, "t", input).map_err(|e| format!("{}: {e}", path.display()))?;
+    let table = InputTable::new(times, values, Interpolation::Linear, true);
+    match table.problem() {
+        Some(problem) => Err(format!("{}: {problem}", path.display())),
+        None => Ok(table),
+    }
+}
+
 fn read_columns(text: &str, time: &str, value: &str) -> Result<(Vec<f64>, Vec<f64>), String> {
     let mut lines = text
         .lines()

@@ -8,7 +8,7 @@
 //! a new kind is one enum arm whose missing answers the compiler lists.
 
 use crate::domain::VariableKind;
-use crate::equations::Direction;
+use crate::vocabulary::Direction;
 use serde::{Deserialize, Serialize};
 
 /// The terminal-equation kind behind an edge type. Each edge type the user can write

@@ -14,7 +14,7 @@ pub use join::{JoinError, JoinProblem};
 pub use kinds::*;
 
 use crate::domain::{Domain, VariableKind};
-use crate::sim::Method;
+use crate::vocabulary::Method;
 
 /// A linear-graph model of a physical system with its parameters and scenarios.
 #[derive(Debug, Clone, PartialEq, Default)]

@@ -11,8 +11,6 @@
 //! symbolica.
 
 mod control;
-mod events;
-mod grid;
 mod integrator;
 mod interpreted;
 mod linear;
@@ -29,6 +27,7 @@ pub(crate) mod switching;
 mod system;
 mod trajectory;
 
+pub use crate::vocabulary::SingularMatrix;
 pub use integrator::{RunSetup, Settings, StopRule, TableSpan, simulate};
 pub use interpreted::{
     EXECUTION_VARIABLE, Execution, InterpretedSystem, UnknownExecution, UnknownParameter,
@@ -45,7 +44,7 @@ pub use run::{
     embedded_model,
 };
 pub use sensitivity::{SensitivityError, SensitivitySystem, sensitivity_name};
-pub use solve::{SingularMatrix, cholesky_factor, cholesky_solve, cholesky_substitute, lu_solve};
+pub use solve::{cholesky_factor, cholesky_solve, cholesky_substitute, lu_solve};
 pub use sparse::SparseLu;
 pub use steady::{
     CharacteristicMap, CharacteristicPoint, SteadyError, SteadyProblem, SteadyState,

@@ -214,7 +214,7 @@ impl Plan {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum PlanError {
-    #[error("model `{model}` has no scenario `{scenario}`; its scenarios are: {}{}", list(.known), crate::check::did_you_mean(crate::closest(.scenario, .known.iter().map(String::as_str))))]
+    #[error("model `{model}` has no scenario `{scenario}`; its scenarios are: {}{}", list(.known), crate::suggest::did_you_mean(crate::suggest::closest(.scenario, .known.iter().map(String::as_str))))]
     UnknownScenario {
         model: String,
         scenario: String,

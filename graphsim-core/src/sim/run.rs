@@ -79,9 +79,11 @@ impl<S: HybridSystem> Simulation<S> {
         Ok(RunSummary::of(&self.system, &trajectory))
     }
 
-    /// The run of [`Simulation::trajectory_overridden`], the system's parameters restored
-    /// after it whether it ran or not.
-    fn trajectory_with(
+    /// The run of [`Simulation::run_with`] as the integrator recorded it, its settings
+    /// passed through `adjust` (a caller that needs no sample per step passes
+    /// [`Settings::without_step_samples`]); the system's parameters are restored after
+    /// it whether it ran or not.
+    pub fn trajectory_with(
         &mut self,
         scenario: &str,
         overrides: &Overrides,
@@ -100,36 +102,10 @@ impl<S: HybridSystem> Simulation<S> {
         overrides: &Overrides,
         adjust: impl FnOnce(Settings) -> Settings,
     ) -> Result<Trajectory, RunError> {
-        let system = &mut self.system;
-        if !overrides.parameters.is_empty() {
-            let mut values = system.parameters().to_vec();
-            for (name, value) in &overrides.parameters {
-                let k = find(system.parameter_names(), name, NameKind::Parameter)?;
-                finite(NameKind::Parameter, name, *value)?;
-                values[k] = *value;
-            }
-            system.set_parameters(&values)?;
-        }
-        let mut plan = plan(&self.model, scenario, system)?;
-        for (name, input) in &overrides.inputs {
-            let k = find(system.input_names(), name, NameKind::Input)?;
-            plan.inputs
-                .replace(k, input.function(), input.breakpoints(), input.slope());
-        }
-        let states: Vec<String> = system.modes()[plan.mode]
-            .states
-            .iter()
-            .map(|s| s.name.clone())
-            .collect();
-        for (name, value) in &overrides.initial {
-            let k = find(&states, name, NameKind::State)?;
-            finite(NameKind::State, name, *value)?;
-            plan.state[k] = *value;
-        }
-        overrides.apply_settings(&mut plan)?;
+        let mut plan = overrides.plan(&self.model, scenario, &mut self.system)?;
         plan.settings = adjust(plan.settings);
         let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
-        Ok(simulate(system, &plan.setup(&inputs))?)
+        Ok(simulate(&mut self.system, &plan.setup(&inputs))?)
     }
 }
 
@@ -200,7 +176,7 @@ pub enum RunError {
     Simulation(#[from] SimError),
     #[error(transparent)]
     System(#[from] SystemError),
-    #[error("the model has no {kind} `{name}`; it has {}{}", .known.join(", "), crate::check::did_you_mean(crate::closest(.name, .known.iter().map(String::as_str))))]
+    #[error("the model has no {kind} `{name}`; it has {}{}", .known.join(", "), crate::suggest::did_you_mean(crate::suggest::closest(.name, .known.iter().map(String::as_str))))]
     UnknownName {
         kind: NameKind,
         name: String,
@@ -208,6 +184,19 @@ pub enum RunError {
     },
     #[error("{setting} = {value} must be a positive number")]
     BadSetting { setting: &'static str, value: f64 },
+    /// An end time that is not after the scenario's start.
+    #[error("t_end = {t_end} must be a finite time after the scenario's start, t = {t_start}")]
+    EndTime { t_end: f64, t_start: f64 },
+    /// An output step that would make more grid points than the `grid_points` limit.
+    #[error(
+        "output_step = {step} gives {points:.3e} grid points over the scenario's {span} s, more than the limit of {limit} (a larger step, or raise the limit grid_points)"
+    )]
+    GridPoints {
+        step: f64,
+        points: f64,
+        span: f64,
+        limit: u64,
+    },
     /// A parameter or initial value given for one run that is NaN or infinite.
     #[error("{kind} `{name}` = {value} must be a finite number")]
     NotFinite {
@@ -337,6 +326,51 @@ impl Overrides {
         self
     }
 
+    /// The plan of `scenario` on `system` with every override applied, each name and
+    /// value checked: the parameters set on `system` (for as long as the caller keeps
+    /// them; [`Simulation::run_with`] restores them after its run), then the scenario
+    /// planned with them, its inputs, initial values, end time and settings replaced.
+    pub fn plan(
+        &self,
+        model: &Model,
+        scenario: &str,
+        system: &mut dyn HybridSystem,
+    ) -> Result<super::Plan, RunError> {
+        self.set_parameters(system)?;
+        let mut plan = plan(model, scenario, system)?;
+        for (name, input) in &self.inputs {
+            let k = find(system.input_names(), name, NameKind::Input)?;
+            plan.inputs
+                .replace(k, input.function(), input.breakpoints(), input.slope());
+        }
+        let states: Vec<String> = system.modes()[plan.mode]
+            .states
+            .iter()
+            .map(|s| s.name.clone())
+            .collect();
+        for (name, value) in &self.initial {
+            let k = find(&states, name, NameKind::State)?;
+            finite(NameKind::State, name, *value)?;
+            plan.state[k] = *value;
+        }
+        self.apply_settings(&mut plan)?;
+        Ok(plan)
+    }
+
+    /// The parameter overrides set on `system`, each name and value checked.
+    pub fn set_parameters(&self, system: &mut dyn HybridSystem) -> Result<(), RunError> {
+        if self.parameters.is_empty() {
+            return Ok(());
+        }
+        let mut values = system.parameters().to_vec();
+        for (name, value) in &self.parameters {
+            let k = find(system.parameter_names(), name, NameKind::Parameter)?;
+            finite(NameKind::Parameter, name, *value)?;
+            values[k] = *value;
+        }
+        Ok(system.set_parameters(&values)?)
+    }
+
     /// The solver settings and the end time into a plan, each checked (the parameters,
     /// inputs and initial values are [`Simulation::run_with`]'s to apply).
     pub fn apply_settings(&self, plan: &mut super::Plan) -> Result<(), RunError> {
@@ -349,9 +383,9 @@ impl Overrides {
         };
         if let Some(t) = self.t_end {
             if !(t.is_finite() && t > plan.t_start) {
-                return Err(RunError::BadSetting {
-                    setting: "t_end",
-                    value: t,
+                return Err(RunError::EndTime {
+                    t_end: t,
+                    t_start: plan.t_start,
                 });
             }
             plan.t_end = t;
@@ -365,8 +399,20 @@ impl Overrides {
         if let Some(a) = self.atol {
             plan.settings.atol = positive("atol", a)?;
         }
-        if let Some(s) = self.output_step {
-            plan.settings = plan.settings.on_grid(positive("output_step", s)?);
+        if let Some(step) = self.output_step {
+            let step = positive("output_step", step)?;
+            let span = plan.t_end - plan.t_start;
+            let points = span / step + 1.0;
+            let limit = crate::Limits::current().grid_points;
+            if points > limit as f64 {
+                return Err(RunError::GridPoints {
+                    step,
+                    points,
+                    span,
+                    limit,
+                });
+            }
+            plan.settings = plan.settings.on_grid(step);
         }
         if let Some(steps) = self.max_steps {
             plan.settings.max_steps = steps;

@@ -2,11 +2,7 @@
 // Matrix kernels read as the textbook writes them, with indices.
 #![allow(clippy::needless_range_loop)]
 
-/// A matrix that could not be factored: singular, or not positive definite where
-/// Cholesky was asked for, or with a non-finite entry.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
-#[error("the matrix is singular (or, for Cholesky, not positive definite)")]
-pub struct SingularMatrix;
+use crate::vocabulary::SingularMatrix;
 
 impl From<SingularMatrix> for super::SystemError {
     fn from(_: SingularMatrix) -> super::SystemError {

@@ -5,7 +5,7 @@
 //! switch or output that wrote it, with the expression.
 
 use super::Deriver;
-use super::symbols::{children, error, internal_token};
+use super::symbols::{children, error, internal_token, oversized};
 use crate::print::Style;
 use crate::tape;
 use graphsim_core::CoefficientValue;
@@ -226,27 +226,4 @@ fn number(view: AtomView<'_>) -> Option<f64> {
         Some((n, d)) => Some(n.parse::<f64>().ok()? / d.parse::<f64>().ok()?),
         None => text.parse().ok(),
     }
-}
-
-/// Whether `base^exponent` is a power larger than expressions may write (`x*x*…*x` is
-/// `x^n` once normalized): evaluating it would be a product of n factors, and building
-/// its evaluator takes time growing with n.
-fn oversized(base: AtomView<'_>, exponent: &str) -> bool {
-    let size = exponent
-        .split('/')
-        .next()
-        .and_then(|n| n.parse::<f64>().ok());
-    !matches!(base, AtomView::Num(_)) && size.is_some_and(|n| n.abs() > expr::MAX_POWER)
-}
-
-/// The first oversized power in `view`, as (base, exponent).
-pub(super) fn oversized_power(view: AtomView<'_>) -> Option<(Atom, String)> {
-    if let AtomView::Pow(p) = view {
-        let (base, exponent) = p.get_base_exp();
-        let exponent = exponent.to_owned().to_string();
-        if oversized(base, &exponent) {
-            return Some((base.to_owned(), exponent));
-        }
-    }
-    children(view).into_iter().find_map(oversized_power)
 }

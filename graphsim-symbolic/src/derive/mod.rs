@@ -50,6 +50,10 @@ pub struct Options {
     /// No parameter sensitivities (∂f/∂p, ∂(M v)/∂p): for a run that needs none. At
     /// 10,000 stages they are about a sixth of the derivation's time.
     pub without_sensitivities: bool,
+    /// Panic in the first mode's derivation, as a bug would: for the tests of the
+    /// worker's boundary (`GRAPHSIM_INJECT_PANIC=derive` in the tool).
+    #[doc(hidden)]
+    pub inject_panic: bool,
 }
 
 impl Options {
@@ -71,6 +75,43 @@ impl Options {
     pub fn without_sensitivities(mut self) -> Options {
         self.without_sensitivities = true;
         self
+    }
+
+    #[doc(hidden)]
+    pub fn with_injected_panic(mut self) -> Options {
+        self.inject_panic = true;
+        self
+    }
+}
+
+/// Why a derivation gave no equations.
+#[derive(Debug)]
+pub enum Failure {
+    /// The model's fault: each diagnostic names the mode and edges.
+    Model(Vec<Diagnostic>),
+    /// A bug in graphsim: a stage panicked while deriving `during`.
+    Panicked { during: String, message: String },
+}
+
+impl From<Vec<Diagnostic>> for Failure {
+    fn from(diagnostics: Vec<Diagnostic>) -> Failure {
+        Failure::Model(diagnostics)
+    }
+}
+
+/// `stage()`, a panic inside it caught and said as a [`Failure::Panicked`] while deriving
+/// `during` (symbolica's state is its own to keep: the worker carries on with the next
+/// job, and the front ends end the run).
+fn guarded<T>(
+    during: impl FnOnce() -> String,
+    stage: impl FnOnce() -> Result<T, Vec<Diagnostic>>,
+) -> Result<T, Failure> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(stage)) {
+        Ok(outcome) => outcome.map_err(Failure::Model),
+        Err(panic) => Err(Failure::Panicked {
+            during: during(),
+            message: crate::worker::panic_message(panic.as_ref()),
+        }),
     }
 }
 
@@ -134,26 +175,45 @@ impl ModeDerivation<'_> {
 }
 
 /// Derives the equations of every mode of a checked graph.
-pub fn derive(graph: &Graph, options: Options) -> Result<Equations, Vec<Diagnostic>> {
-    let deriver = Deriver::new(graph, options);
-    let faults = deriver.numeric_faults();
+pub fn derive(graph: &Graph, options: Options) -> Result<Equations, Failure> {
+    let model_name = || format!("model `{}`", graph.model().name);
+    let deriver = guarded(model_name, || Ok(Deriver::new(graph, options)))?;
+    let faults = guarded(
+        || format!("the numeric checks of {}", model_name()),
+        || Ok(deriver.numeric_faults()),
+    )?;
     if !faults.is_empty() {
-        return Err(faults);
+        return Err(Failure::Model(faults));
     }
     let mut modes = Vec::new();
     let mut diagnostics = Vec::new();
-    for mode in graph.modes() {
-        match deriver.mode(&mode) {
+    for (k, mode) in graph.modes().iter().enumerate() {
+        let during = || format!("mode {} of {}", mode.name(), model_name());
+        let derived = guarded(during, || {
+            if options.inject_panic && k == 0 {
+                panic!("a panic injected for the test of the worker's boundary");
+            }
+            deriver.mode(mode)
+        });
+        match derived {
             Ok(m) => modes.push(m),
-            Err(d) => diagnostics.extend(d),
+            Err(Failure::Model(d)) => diagnostics.extend(d),
+            Err(panicked) => return Err(panicked),
         }
     }
-    let scenario_inputs = deriver.scenario_inputs().unwrap_or_else(|d| {
-        diagnostics.extend(d);
-        Vec::new()
-    });
+    let scenario_inputs = match guarded(
+        || format!("the scenario inputs of {}", model_name()),
+        || deriver.scenario_inputs(),
+    ) {
+        Ok(inputs) => inputs,
+        Err(Failure::Model(d)) => {
+            diagnostics.extend(d);
+            Vec::new()
+        }
+        Err(panicked) => return Err(panicked),
+    };
     if !diagnostics.is_empty() {
-        return Err(diagnostics);
+        return Err(Failure::Model(diagnostics));
     }
     let model = graph.model();
     Ok(Equations {

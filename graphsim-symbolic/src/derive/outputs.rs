@@ -3,7 +3,7 @@
 
 use super::{Deriver, ModeDerivation};
 use graphsim_core::diagnostic::Diagnostic;
-use graphsim_core::equations::{Direction, Guard};
+use graphsim_core::equations::{self, Direction, Guard};
 use graphsim_core::{EnergyRole, StoredEnergy, VariableKind};
 use std::collections::HashSet;
 
@@ -105,9 +105,9 @@ impl Deriver<'_> {
             }
         }
         for (name, terms) in [
-            ("stored_energy", stored),
-            ("power_in", delivered),
-            ("power_lost", lost),
+            (equations::STORED_ENERGY, stored),
+            (equations::POWER_IN, delivered),
+            (equations::POWER_LOST, lost),
         ] {
             if named.contains(name) || self.names.contains_key(name) {
                 continue;

@@ -250,7 +250,7 @@ impl Deriver<'_> {
         let atom = self
             .text(source, coefficients)
             .and_then(|text| self.parse(&text))?;
-        match super::faults::oversized_power(atom.as_view()) {
+        match oversized_power(atom.as_view()) {
             Some((base, exponent)) => Err(format!(
                 "it raises `{}` to the power {exponent} once its factors are gathered, more than {}, the most graphsim takes",
                 self.printer.print(&base, crate::print::Style::Plain),
@@ -363,4 +363,27 @@ pub fn identical(a: &str, b: &str) -> Result<bool, String> {
     special_functions();
     let difference = read(a)? - read(b)?;
     Ok(difference.expand().is_zero())
+}
+
+/// Whether `base^exponent` is a power larger than expressions may write (`x*x*…*x` is
+/// `x^n` once normalized): evaluating it would be a product of n factors, and building
+/// its evaluator takes time growing with n.
+pub(super) fn oversized(base: AtomView<'_>, exponent: &str) -> bool {
+    let size = exponent
+        .split('/')
+        .next()
+        .and_then(|n| n.parse::<f64>().ok());
+    !matches!(base, AtomView::Num(_)) && size.is_some_and(|n| n.abs() > expr::MAX_POWER)
+}
+
+/// The first oversized power in `view`, as (base, exponent).
+pub(super) fn oversized_power(view: AtomView<'_>) -> Option<(Atom, String)> {
+    if let AtomView::Pow(p) = view {
+        let (base, exponent) = p.get_base_exp();
+        let exponent = exponent.to_owned().to_string();
+        if oversized(base, &exponent) {
+            return Some((base.to_owned(), exponent));
+        }
+    }
+    children(view).into_iter().find_map(oversized_power)
 }
