@@ -29,7 +29,36 @@ pub struct Mode {
     pub elements: Vec<(String, String)>,
 }
 
+/// Whether a mode (its `name`, and each element with its mode here) is the one a user
+/// names with `wanted`: its full name (`22=locked,flow=forward`), some of its elements'
+/// modes (`22=locked`: the modes where 22 is locked), or every element's mode in order
+/// (`locked,forward`). The CLI's `--mode` of every command reads it so.
+pub fn mode_matches(name: &str, elements: &[(String, String)], wanted: &str) -> bool {
+    if name == wanted {
+        return true;
+    }
+    let parts: Vec<&str> = wanted.split(',').map(str::trim).collect();
+    let named = |part: &str, (element, mode): &(String, String)| {
+        part.split_once('=')
+            .is_some_and(|(e, m)| e == element && m == mode)
+    };
+    let in_order = parts.len() == elements.len()
+        && parts
+            .iter()
+            .zip(elements)
+            .all(|(part, pair)| *part == pair.1 || named(part, pair));
+    let some_named = parts
+        .iter()
+        .all(|part| part.contains('=') && elements.iter().any(|pair| named(part, pair)));
+    in_order || some_named
+}
+
 impl Mode {
+    /// Whether `wanted` names this mode ([`mode_matches`]).
+    pub fn is_named(&self, wanted: &str) -> bool {
+        mode_matches(&self.name(), &self.elements, wanted)
+    }
+
     /// The mode of one two-mode element or switch here.
     pub fn element_mode(&self, element: &str) -> Option<&str> {
         crate::equations::element_mode(&self.elements, element)
@@ -189,5 +218,44 @@ impl Graph {
             }
         }
         states
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::mode_matches;
+
+    fn elements() -> Vec<(String, String)> {
+        vec![
+            ("22".to_owned(), "locked".to_owned()),
+            ("flow".to_owned(), "forward".to_owned()),
+        ]
+    }
+
+    /// A mode is named by its full name, by some of its elements' modes, or by every
+    /// element's mode in order; nothing else names it.
+    #[test]
+    fn a_mode_is_named_three_ways_and_no_other() {
+        let name = "22=locked,flow=forward";
+        for wanted in [
+            name,
+            "22=locked",
+            "flow=forward",
+            "locked,forward",
+            "locked, flow=forward",
+        ] {
+            assert!(mode_matches(name, &elements(), wanted), "{wanted}");
+        }
+        for wanted in [
+            "22=free",
+            "forward,locked",
+            "locked",
+            "22=locked,flow=backward",
+            "22",
+            "",
+        ] {
+            assert!(!mode_matches(name, &elements(), wanted), "{wanted}");
+        }
+        assert!(mode_matches("default", &[], "default"));
     }
 }

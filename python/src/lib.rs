@@ -19,6 +19,9 @@ fn closest(name: &str, known: Vec<String>) -> Option<String> {
 
 #[pymodule]
 fn _graphsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // A bug inside a derivation comes back as a GraphsimError naming the mode; Rust's
+    // panic message is not printed into the notebook unless RUST_BACKTRACE asks.
+    graphsim_app::quiet_worker_panics(std::env::var_os("RUST_BACKTRACE").is_some_and(|v| v != "0"));
     model::register(m)?;
     m.add_function(wrap_pyfunction!(closest, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

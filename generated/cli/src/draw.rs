@@ -81,23 +81,18 @@ pub fn run(args: &DrawArgs, context: &Context) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The first mode whose elements include every `element=mode` of `name`.
+/// The first mode `name` names ([`graphsim_core::states::mode_matches`]).
 fn mode_named(graph: &Graph, name: &str) -> Result<Mode, String> {
     let modes = graph.modes();
-    let wanted: Vec<&str> = name.split(',').map(str::trim).collect();
-    let matches = |m: &Mode| {
-        let have: Vec<String> = m
-            .elements
-            .iter()
-            .map(|(e, mode)| format!("{e}={mode}"))
-            .collect();
-        wanted.iter().all(|w| have.iter().any(|h| h == w))
-    };
-    modes.iter().find(|m| matches(m)).cloned().ok_or_else(|| {
-        let names: Vec<String> = modes.iter().map(Mode::name).collect();
-        format!(
-            "--mode {name}: no mode has that; the model's modes are {}",
-            names.join("; ")
-        )
-    })
+    modes
+        .iter()
+        .find(|m| m.is_named(name))
+        .cloned()
+        .ok_or_else(|| {
+            let names: Vec<String> = modes.iter().map(Mode::name).collect();
+            format!(
+                "--mode {name}: no mode has that; the model's modes are {}",
+                names.join("; ")
+            )
+        })
 }

@@ -73,14 +73,7 @@ pub fn run(args: &EquationsArgs, context: &Context) -> anyhow::Result<ExitCode> 
 }
 
 fn matches_mode(mode: &ModeEquations, wanted: &str) -> bool {
-    if mode.name == wanted {
-        return true;
-    }
-    let parts: Vec<&str> = wanted.split(',').map(str::trim).collect();
-    parts.len() == mode.elements.len()
-        && parts.iter().zip(&mode.elements).all(|(p, (e, m))| {
-            *p == m || p.split_once('=').is_some_and(|(pe, pm)| pe == e && pm == m)
-        })
+    graphsim_core::states::mode_matches(&mode.name, &mode.elements, wanted)
 }
 
 fn json_form(equations: &Equations, modes: &[&ModeEquations]) -> Value {

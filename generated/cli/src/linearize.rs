@@ -7,10 +7,9 @@ use crate::input::{Context, ModelInput, interpreted_source, load_checked};
 use crate::output::{check_out_and_plot, write_file, write_or_print};
 use crate::simulate::{ParamArgs, ScenarioArgs, assignment, run_failed};
 use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL, out};
-use graphsim_core::sim::{
-    HybridSystem, LinearModel, Overrides, characteristic, linearize, named_outputs, simulate,
-    state_by_name,
-};
+use graphsim_app::linearize::{self, Point, PointError};
+use graphsim_app::study::StudyError;
+use graphsim_core::sim::{HybridSystem, LinearModel, Overrides, RunError};
 use nalgebra::{Complex, DMatrix};
 use serde_json::{Map, Value, json};
 use std::fmt::Write as _;
@@ -67,14 +66,6 @@ pub struct LinearizeArgs {
     pub plot: Option<PathBuf>,
 }
 
-/// Where a linear model is taken: a mode, a time, its states and inputs.
-struct Point {
-    mode: usize,
-    t: f64,
-    state: Vec<f64>,
-    inputs: Vec<f64>,
-}
-
 fn bad(message: String) -> ExitCode {
     crate::errln!("error: {message}");
     ExitCode::from(EXIT_BAD_INPUT)
@@ -110,7 +101,7 @@ pub fn run(args: &LinearizeArgs, context: &Context) -> anyhow::Result<ExitCode> 
         Ok(point) => point,
         Err(code) => return Ok(code),
     };
-    let model = match linearize(
+    let model = match graphsim_core::sim::linearize(
         system.as_mut(),
         point.mode,
         point.t,
@@ -160,62 +151,54 @@ fn operating_point(
 ) -> Result<Point, ExitCode> {
     let found = if let (Some(scenario), Some(time)) = (&args.scenario, args.time) {
         let overrides = point_overrides(args).map_err(bad)?;
-        point_of_run(graph, system, scenario, time, &overrides)?
+        linearize::point_of_run(graph.model(), system, scenario, time, &overrides)
     } else if let Some(ratio) = args.steady {
-        steady_point(graph, system, ratio, args.speed)?
+        linearize::steady_point(graph.model(), system, ratio, args.speed)
     } else {
-        given_point(args, system)?
+        given_point(args, system)
     };
+    let found = found.map_err(|e| point_failed(&e))?;
     match &args.mode {
         None => Ok(found),
-        Some(name) => in_mode(system, found, name),
+        Some(name) => linearize::in_mode(system, found, name).map_err(|e| match e {
+            PointError::State(message) => bad(format!("--mode {name}: {message}")),
+            other => point_failed(&other),
+        }),
     }
 }
 
-fn mode_named(system: &dyn HybridSystem, name: &str) -> Result<usize, ExitCode> {
-    let modes = system.modes();
-    modes
-        .iter()
-        .position(|m| {
-            m.name == name
-                || m.elements
-                    .iter()
-                    .map(|(_, mode)| mode.as_str())
-                    .eq(name.split(','))
-        })
-        .ok_or_else(|| {
-            let names: Vec<&str> = modes.iter().map(|m| m.name.as_str()).collect();
-            bad(format!(
-                "--mode: the model has no mode `{name}`; its modes are {}",
-                names.join("; ")
-            ))
-        })
-}
-
-/// The point carried into mode `name`, each state by name from the point's outputs (as a
-/// switch carries it: a clutch's held speed is the output that says it is 0).
-fn in_mode(system: &mut dyn HybridSystem, point: Point, name: &str) -> Result<Point, ExitCode> {
-    let target = mode_named(system, name)?;
-    let mut rates = vec![0.0; point.state.len()];
-    let outputs = system
-        .rate(point.mode, point.t, &point.state, &point.inputs, &mut rates)
-        .and_then(|()| {
-            named_outputs(
-                system,
-                point.mode,
-                point.t,
-                &point.state,
-                &rates,
-                &point.inputs,
-            )
-        })
-        .map_err(|e| bad(format!("--mode {name}: {e}")))?;
-    let state = state_by_name(&system.modes()[target], system.output_names(), &outputs)
-        .map_err(|e| bad(format!("--mode {name}: {e}")))?;
-    Ok(Point {
-        mode: target,
-        state,
-        ..point
+/// Why there is no operating point, in the flags' words; 3 where the numbers failed.
+fn point_failed(error: &PointError) -> ExitCode {
+    let message = match error {
+        PointError::Overrides(e) => return run_failed(e),
+        PointError::BeforeStart { time, t_start } => {
+            format!("--time {time} must be after the scenario's start, t = {t_start}")
+        }
+        PointError::StopsEarly {
+            scenario,
+            stopped,
+            time,
+        } => format!(
+            "scenario `{scenario}` stops at t = {stopped} (its stop condition), before --time {time}"
+        ),
+        PointError::Study(StudyError::NoCharacteristic(model)) => {
+            format!("--steady: model `{model}` has no [characteristic] table naming its shafts")
+        }
+        PointError::SteadyPoint { ratio, speed } => format!(
+            "--steady {ratio} --speed {speed}: a finite speed ratio and a positive speed are needed"
+        ),
+        PointError::UnknownMode { .. } => format!("--mode: {error}"),
+        PointError::SeveralModesFit => {
+            "several modes have the states given: choose one with --mode".to_owned()
+        }
+        PointError::MissingState { .. } => format!("--state: {error}"),
+        other => other.to_string(),
+    };
+    crate::errln!("error: {message}");
+    ExitCode::from(if error.is_numerical() {
+        EXIT_NUMERICAL
+    } else {
+        EXIT_BAD_INPUT
     })
 }
 
@@ -242,161 +225,35 @@ fn point_overrides(args: &LinearizeArgs) -> Result<Overrides, String> {
     Ok(overrides)
 }
 
-/// The state and inputs of a scenario's run at `time` (the run stopped there), its
-/// inputs and initial values changed by `overrides` (its parameters are set already).
-fn point_of_run(
-    graph: &ModelInput,
-    system: &mut dyn HybridSystem,
-    scenario: &str,
-    time: f64,
-    overrides: &Overrides,
-) -> Result<Point, ExitCode> {
-    let mut plan = overrides
-        .plan(graph.model(), scenario, system)
-        .map_err(|e| run_failed(&e))?;
-    if !(time.is_finite() && time > plan.t_start) {
-        return Err(bad(format!(
-            "--time {time} must be after the scenario's start, t = {}",
-            plan.t_start
-        )));
-    }
-    plan.t_end = time;
-    let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
-    let trajectory = simulate(system, &plan.setup(&inputs)).map_err(|e| {
-        crate::errln!("error: the run of scenario `{scenario}` to t = {time} failed: {e}");
-        ExitCode::from(EXIT_NUMERICAL)
-    })?;
-    let last = trajectory.last();
-    if last.t < time {
-        return Err(bad(format!(
-            "scenario `{scenario}` stops at t = {} (its stop condition), before --time {time}",
-            last.t
-        )));
-    }
-    let state = state_by_name(
-        &system.modes()[last.mode],
-        system.output_names(),
-        last.outputs,
-    )
-    .map_err(|e| bad(e.to_string()))?;
-    let mut u = vec![0.0; system.input_names().len()];
-    plan.inputs.evaluate(last.t, &mut u);
-    Ok(Point {
-        mode: last.mode,
-        t: last.t,
-        state,
-        inputs: u,
-    })
-}
-
-/// The steady state of the model's characteristic at one speed ratio.
-fn steady_point(
-    graph: &ModelInput,
-    system: &mut dyn HybridSystem,
-    ratio: f64,
-    speed: Option<f64>,
-) -> Result<Point, ExitCode> {
-    let Some(spec) = graph.model().characteristic.clone() else {
-        return Err(bad(format!(
-            "--steady: model `{}` has no [characteristic] table naming its shafts",
-            graph.model().name
-        )));
+/// States and inputs given one by one (`--state`, `--input`): every state of the mode.
+fn given_point(args: &LinearizeArgs, system: &dyn HybridSystem) -> Result<Point, PointError> {
+    let parsed = |texts: &[String], flag: &str| -> Result<Vec<(String, f64)>, String> {
+        texts.iter().map(|t| assignment(t, flag)).collect()
     };
-    let speed = speed.unwrap_or(spec.input_speed);
-    if !(speed.is_finite() && speed > 0.0 && ratio.is_finite()) {
-        return Err(bad(format!(
-            "--steady {ratio} --speed {speed}: a finite speed ratio and a positive speed are needed"
-        )));
-    }
-    let map = characteristic(system, &spec, speed, &[ratio]).map_err(|e| bad(e.to_string()))?;
-    let Some(found) = map.points.first() else {
-        crate::errln!(
-            "error: no steady state holds at speed ratio {ratio}; try a `guess` in [characteristic]"
-        );
-        return Err(ExitCode::from(EXIT_NUMERICAL));
-    };
-    Ok(Point {
-        mode: found.steady.mode,
-        t: 0.0,
-        state: found.steady.state.clone(),
-        inputs: found.steady.inputs.clone(),
-    })
-}
-
-/// States and inputs given one by one: every state of the mode (`--mode`, or the only
-/// mode whose states are exactly those given).
-fn given_point(args: &LinearizeArgs, system: &dyn HybridSystem) -> Result<Point, ExitCode> {
-    let states: Vec<(String, f64)> = args
-        .states
-        .iter()
-        .map(|s| assignment(s, "--state"))
-        .collect::<Result<_, _>>()
-        .map_err(bad)?;
-    if states.is_empty() {
-        return Err(bad(
-            "give the operating point: --scenario S --time T, --steady RATIO, or --state NAME=VALUE for each state"
-                .to_owned(),
-        ));
-    }
-    let modes = system.modes();
-    let mode = match &args.mode {
-        Some(name) => mode_named(system, name)?,
-        None => {
-            let fits: Vec<usize> = (0..modes.len())
-                .filter(|&m| {
-                    modes[m].states.len() == states.len()
-                        && modes[m]
-                            .states
-                            .iter()
-                            .all(|s| states.iter().any(|(n, _)| *n == s.name))
-                })
-                .collect();
-            match fits.as_slice() {
-                [only] => *only,
-                [] => return Err(bad("no mode has exactly the states given".to_owned())),
-                _ => {
-                    return Err(bad(
-                        "several modes have the states given: choose one with --mode".to_owned(),
-                    ));
-                }
-            }
+    let given = parsed(&args.states, "--state").and_then(|states| {
+        if states.is_empty() {
+            return Err(
+                "give the operating point: --scenario S --time T, --steady RATIO, or --state NAME=VALUE for each state"
+                    .to_owned(),
+            );
         }
-    };
-    let state = modes[mode]
-        .states
-        .iter()
-        .map(|s| {
-            states
-                .iter()
-                .find(|(n, _)| *n == s.name)
-                .map(|(_, v)| *v)
-                .ok_or_else(|| {
-                    bad(format!(
-                        "--state: mode {} needs a value for its state {}",
-                        modes[mode].name, s.name
-                    ))
-                })
-        })
-        .collect::<Result<Vec<f64>, ExitCode>>()?;
-    let names = system.input_names();
-    let mut inputs = vec![0.0; names.len()];
-    for text in &args.changes.inputs {
-        let (name, value) = assignment(text, "--input").map_err(bad)?;
-        let k = names.iter().position(|n| *n == name).ok_or_else(|| {
-            bad(format!(
-                "--input: the model has no input `{name}`; it has {}{}",
-                names.join(", "),
-                graphsim_core::check::nearest_hint(&name, names)
-            ))
-        })?;
-        inputs[k] = value;
-    }
-    Ok(Point {
-        mode,
-        t: 0.0,
-        state,
-        inputs,
+        Ok((states, parsed(&args.changes.inputs, "--input")?))
+    });
+    let (states, inputs) = given.map_err(PointError::State)?;
+    linearize::given_point(system, &states, &inputs, args.mode.as_deref()).map_err(|e| match e {
+        PointError::Overrides(RunError::UnknownName { .. }) => {
+            PointError::State(format!("--input: {}", run_error_text(&e)))
+        }
+        other => other,
     })
+}
+
+/// A point error's own text (the run error it carries, unprefixed by a flag).
+fn run_error_text(error: &PointError) -> String {
+    match error {
+        PointError::Overrides(e) => e.to_string(),
+        other => other.to_string(),
+    }
 }
 
 fn summary(model: &LinearModel) -> String {

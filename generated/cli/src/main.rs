@@ -116,7 +116,7 @@ enum Command {
 
 fn main() -> ExitCode {
     quiet_symbolica_banner();
-    quiet_worker_panics();
+    graphsim_app::quiet_worker_panics(std::env::var_os("RUST_BACKTRACE").is_some_and(|v| v != "0"));
     output::clean_up_on_signals();
     let cli = Cli::parse();
     let context = match configure(&cli) {
@@ -181,21 +181,6 @@ fn configure(cli: &Cli) -> Result<input::Context, String> {
         execution: graphsim_core::sim::Execution::from_environment(),
         inject_panic: std::env::var_os("GRAPHSIM_INJECT_PANIC").is_some_and(|v| v == "derive"),
     })
-}
-
-/// A panic on the symbolica worker comes back as a typed error that names what was being
-/// derived (exit 3); Rust's hook would print it first with a note about backtraces. It
-/// stays quiet there unless `RUST_BACKTRACE` asks for one; a panic anywhere else is
-/// printed as usual.
-fn quiet_worker_panics() {
-    let backtrace = std::env::var_os("RUST_BACKTRACE").is_some_and(|v| v != "0");
-    let default = std::panic::take_hook();
-    std::panic::set_hook(Box::new(move |info| {
-        let on_worker = std::thread::current().name() == Some(graphsim_symbolic::WORKER_THREAD);
-        if backtrace || !on_worker {
-            default(info);
-        }
-    }));
 }
 
 /// Symbolica prints a license banner on stdout unless `SYMBOLICA_HIDE_BANNER` is set,

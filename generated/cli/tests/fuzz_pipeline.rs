@@ -5,7 +5,7 @@
 //! generation and sensitivities, each a process under a time and memory budget.
 //!
 //! CI runs a short seeded sweep; the long run is
-//! `GRAPHSIM_FUZZ_SECONDS=600 cargo test -p graphsim-generated --release --test fuzz_pipeline -- --ignored --nocapture`
+//! `GRAPHSIM_FUZZ_SECONDS=600 cargo test -p graphsim-cli --release --test fuzz_pipeline -- --ignored --nocapture`
 //! (`GRAPHSIM_FUZZ_SEED` picks the first seed). A failing case is saved under
 //! `generated/cli/tests/fuzz-regressions/`, which the regression test replays.
 
