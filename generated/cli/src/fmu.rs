@@ -39,6 +39,13 @@ pub struct FmuArgs {
     /// ~/.cache/graphsim/fmu]; shared between exports.
     #[arg(long)]
     pub build_dir: Option<PathBuf>,
+    /// The FMU's start values: `--param` sets a parameter's, and with --scenario,
+    /// `--initial` a state's, `--input` an input's (or its table) and `--t-end` the
+    /// default experiment's stop time, as they would change a run.
+    #[command(flatten)]
+    pub params: crate::simulate::ParamArgs,
+    #[command(flatten)]
+    pub changes: crate::simulate::ScenarioArgs,
 }
 
 pub fn run(args: &FmuArgs) -> anyhow::Result<ExitCode> {
@@ -56,10 +63,11 @@ pub fn run(args: &FmuArgs) -> anyhow::Result<ExitCode> {
         model_exchange: args.interface != Interface::Cs,
         co_simulation: args.interface != Interface::Me,
     };
-    let mut builder = FmuBuilder::new()
-        .model(&path)
-        .interfaces(interfaces)
-        .bake_inputs(args.bake_inputs);
+    let builder = match start_values(args, &path) {
+        Ok(builder) => builder,
+        Err(code) => return Ok(code),
+    };
+    let mut builder = builder.interfaces(interfaces).bake_inputs(args.bake_inputs);
     if let Some(scenario) = &args.scenario {
         builder = builder.scenario(scenario);
     }
@@ -97,4 +105,35 @@ pub fn run(args: &FmuArgs) -> anyhow::Result<ExitCode> {
         started.elapsed().as_secs_f64()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// A builder of the model at `path`, with the start values the flags give written into it
+/// (the same `Overrides` a run takes; each name checked).
+fn start_values(args: &FmuArgs, path: &std::path::Path) -> Result<FmuBuilder, ExitCode> {
+    let overrides = crate::simulate::overrides(
+        &crate::simulate::SolverArgs::default(),
+        &args.params,
+        &args.changes,
+    )
+    .map_err(|message| {
+        crate::errln!("error: {message}");
+        ExitCode::from(crate::EXIT_BAD_INPUT)
+    })?;
+    let unchanged = overrides.parameters.is_empty()
+        && overrides.inputs.is_empty()
+        && overrides.initial.is_empty()
+        && overrides.t_end.is_none();
+    let loaded = graphsim_core::read_model_file(path);
+    let valid = !loaded
+        .diagnostics
+        .iter()
+        .any(graphsim_core::Diagnostic::is_error);
+    match loaded.model.filter(|_| valid && !unchanged) {
+        // The model's own problems are the builder's to report, with their places.
+        None => Ok(FmuBuilder::new().model(path)),
+        Some(model) => overrides
+            .written_into(&model, args.scenario.as_deref())
+            .map(|model| FmuBuilder::new().model_value(model))
+            .map_err(|e| crate::simulate::run_failed(&e)),
+    }
 }

@@ -28,7 +28,7 @@ pub fn exit_for(e: &SimError) -> u8 {
 }
 
 /// The solver flags `simulate`, `sensitivity` and `sweep` share; each overrides the scenario's.
-#[derive(Debug, Clone, clap::Args)]
+#[derive(Debug, Clone, Default, clap::Args)]
 pub struct SolverArgs {
     /// The integration method (default: the scenario's).
     #[arg(long, value_enum)]
@@ -191,6 +191,9 @@ pub fn run_error_message(error: &RunError) -> String {
                 _ => "--report",
             };
             format!("{flag} {name}: {error}")
+        }
+        RunError::NoScenario => {
+            "--initial, --input and --t-end change a scenario: give --scenario".to_owned()
         }
         RunError::NotFinite { kind, name, .. } => {
             let flag = if *kind == NameKind::State {

@@ -26,6 +26,7 @@ struct Exports {
     paper_forward: PathBuf,
     engine_braking: PathBuf,
     msd: PathBuf,
+    msd_started: PathBuf,
     rlc: PathBuf,
     user_file: PathBuf,
 }
@@ -70,6 +71,20 @@ fn exports() -> &'static Exports {
                 &["--scenario", "engine-braking", "--interface", "me"],
             ),
             msd: export("rotational_msd", "msd.fmu", &["--scenario", "step"]),
+            msd_started: export(
+                "rotational_msd",
+                "msd_started.fmu",
+                &[
+                    "--scenario",
+                    "step",
+                    "--param",
+                    "k=25",
+                    "--initial",
+                    "omega=0.5",
+                    "--t-end",
+                    "4",
+                ],
+            ),
             rlc: export(
                 "rlc_network",
                 "rlc.fmu",
@@ -596,4 +611,57 @@ mod c_api {
             assert!(statuses[0] > 1000 && statuses[3] > 1000, "{statuses:?}");
         }
     }
+}
+
+/// The overrides a run takes are an FMU's start values: the parameter's, the state's and
+/// the default experiment's stop time, as `graphsim fmu --param/--initial/--t-end` wrote
+/// them; the unchanged export keeps the model's own.
+#[test]
+fn the_overrides_are_the_fmus_start_values() {
+    let description = |fmu: &Path| {
+        let file = std::fs::File::open(fmu).unwrap();
+        let mut archive = zip::ZipArchive::new(file).unwrap();
+        let mut text = String::new();
+        std::io::Read::read_to_string(
+            &mut archive.by_name("modelDescription.xml").unwrap(),
+            &mut text,
+        )
+        .unwrap();
+        text
+    };
+    let start = |text: &str, name: &str| -> f64 {
+        let at = text
+            .find(&format!("name=\"{name}\""))
+            .unwrap_or_else(|| panic!("no variable {name}"));
+        let element = &text[text[..at].rfind('<').unwrap()..];
+        let element = &element[..element.find('>').unwrap()];
+        let value = element.split("start=\"").nth(1).expect("a start value");
+        value[..value.find('"').unwrap()].parse().unwrap()
+    };
+    let stop = |text: &str| -> f64 {
+        let value = text
+            .split("stopTime=\"")
+            .nth(1)
+            .expect("a default experiment");
+        value[..value.find('"').unwrap()].parse().unwrap()
+    };
+    let exports = exports();
+    let (nominal, started) = (description(&exports.msd), description(&exports.msd_started));
+    // models/rotational_msd.toml: k = 20, omega starts at 0, the step scenario ends at 10 s.
+    assert_eq!(
+        (
+            start(&nominal, "k"),
+            start(&nominal, "omega"),
+            stop(&nominal)
+        ),
+        (20.0, 0.0, 10.0)
+    );
+    assert_eq!(
+        (
+            start(&started, "k"),
+            start(&started, "omega"),
+            stop(&started)
+        ),
+        (25.0, 0.5, 4.0)
+    );
 }

@@ -204,6 +204,12 @@ pub enum RunError {
         name: String,
         value: f64,
     },
+    /// Inputs, initial values or an end time to write into a model with no scenario named.
+    #[error("inputs, initial values and an end time change a scenario: name one")]
+    NoScenario,
+    /// An input given as a function, which has no form a model file can hold.
+    #[error("input `{name}` is given as a function, which cannot be written into the model")]
+    NotWritable { name: String },
     /// A generated module's embedded model did not read back (it always should).
     #[error("the embedded model does not read: {0}")]
     EmbeddedModel(String),
@@ -369,6 +375,63 @@ impl Overrides {
             values[k] = *value;
         }
         Ok(system.set_parameters(&values)?)
+    }
+
+    /// The model with these overrides written into it as its own values: the parameters',
+    /// and `scenario`'s inputs, initial values and end time (what an exported FMU takes as
+    /// its start values and default experiment). Each name is checked as a run checks it;
+    /// an input given as a function of the caller's cannot be written down.
+    pub fn written_into(&self, model: &Model, scenario: Option<&str>) -> Result<Model, RunError> {
+        let mut model = model.clone();
+        let names: Vec<String> = model.parameters.iter().map(|p| p.name.clone()).collect();
+        for (name, value) in &self.parameters {
+            let k = find(&names, name, NameKind::Parameter)?;
+            finite(NameKind::Parameter, name, *value)?;
+            model.parameters[k].value = *value;
+        }
+        let changes_scenario =
+            !self.inputs.is_empty() || !self.initial.is_empty() || self.t_end.is_some();
+        if !changes_scenario {
+            return Ok(model);
+        }
+        let scenario = scenario.ok_or(RunError::NoScenario)?;
+        super::find_scenario(&model, scenario)?;
+        let inputs: Vec<String> = model.inputs.iter().map(|u| u.name.clone()).collect();
+        let Some(planned) = model.scenarios.iter_mut().find(|s| s.name == scenario) else {
+            unreachable!("found above");
+        };
+        for (name, input) in &self.inputs {
+            find(&inputs, name, NameKind::Input)?;
+            let function = match input {
+                InputOverride::Constant(x) => crate::model::InputFunction::Constant(*x),
+                InputOverride::Table(table) => {
+                    crate::model::InputFunction::Table((**table).clone())
+                }
+                InputOverride::Function(_) => {
+                    return Err(RunError::NotWritable { name: name.clone() });
+                }
+            };
+            match planned.inputs.iter_mut().find(|(n, _)| n == name) {
+                Some((_, slot)) => *slot = function,
+                None => planned.inputs.push((name.clone(), function)),
+            }
+        }
+        let started: Vec<String> = planned.initial.iter().map(|(n, _)| n.clone()).collect();
+        for (name, value) in &self.initial {
+            let k = find(&started, name, NameKind::State)?;
+            finite(NameKind::State, name, *value)?;
+            planned.initial[k].1 = *value;
+        }
+        if let Some(t) = self.t_end {
+            if !(t.is_finite() && t > planned.t_start) {
+                return Err(RunError::EndTime {
+                    t_end: t,
+                    t_start: planned.t_start,
+                });
+            }
+            planned.stop.t_end = t;
+        }
+        Ok(model)
     }
 
     /// The solver settings and the end time into a plan, each checked (the parameters,
