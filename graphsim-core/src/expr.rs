@@ -46,9 +46,9 @@ const MAX_LITERAL: usize = 64;
 
 /// A number literal's decimal exponent, counted from its last digit (`1.5e-3` is 15 times
 /// 10^-4), may be at most this far from 0 either way: symbolica reads a literal as an exact
-/// fraction, whose denominator has that many digits. Every finite f64 a literal of
-/// [`MAX_LITERAL`] bytes can write is within it (the smallest, 5e-324, needs -324 less the
-/// digits of its mantissa).
+/// fraction, whose denominator has that many digits. Every finite f64 that a literal of
+/// the longest length graphsim reads (64 bytes) can write is within it (the smallest,
+/// 5e-324, needs -324 less the digits of its mantissa).
 pub const MAX_DECIMAL_EXPONENT: i64 = 400;
 
 /// Checks `text` and returns every name it uses (not the function names). Besides the

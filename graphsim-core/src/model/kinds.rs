@@ -11,12 +11,27 @@ use crate::domain::VariableKind;
 use crate::vocabulary::Direction;
 use serde::{Deserialize, Serialize};
 
-/// The terminal-equation kind behind an edge type. Each edge type the user can write
-/// names one of these, optionally limited to one domain (see [`EDGE_TYPES`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-#[non_exhaustive]
-pub enum EdgeKind {
+/// Declares [`EdgeKind`] and [`EdgeKind::ALL`] from one list of variants, so that the list
+/// cannot leave a kind out: a new variant is in `ALL` by being written here.
+macro_rules! edge_kinds {
+    ($($(#[$doc:meta])* $kind:ident,)*) => {
+        /// The terminal-equation kind behind an edge type. Each edge type the user can write
+        /// names one of these, optionally limited to one domain (see [`EDGE_TYPES`]).
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+        #[serde(rename_all = "snake_case")]
+        #[non_exhaustive]
+        pub enum EdgeKind {
+            $($(#[$doc])* $kind,)*
+        }
+
+        impl EdgeKind {
+            /// Every kind, in the order they are declared.
+            pub const ALL: &'static [EdgeKind] = &[$(EdgeKind::$kind,)*];
+        }
+    };
+}
+
+edge_kinds! {
     /// through = value · d(across)/dt (inertia, mass, capacitor).
     AcrossStorage,
     /// across = value · d(through)/dt (fluid inertia, inductor).
@@ -181,20 +196,6 @@ pub enum ValueRule {
 }
 
 impl EdgeKind {
-    pub const ALL: [EdgeKind; 11] = [
-        EdgeKind::AcrossStorage,
-        EdgeKind::ThroughStorage,
-        EdgeKind::Spring,
-        EdgeKind::Damper,
-        EdgeKind::Resistor,
-        EdgeKind::Loss,
-        EdgeKind::ThroughDriver,
-        EdgeKind::AcrossDriver,
-        EdgeKind::Joint,
-        EdgeKind::Port,
-        EdgeKind::OneWayClutch,
-    ];
-
     /// The terminal equation. `gives` is a loss's choice of the variable its value is
     /// (across unless it says through); other kinds ignore it.
     pub fn law(self, gives: Option<VariableKind>) -> Law {
@@ -619,7 +620,7 @@ mod tests {
     /// an exit into another of its modes.
     #[test]
     fn every_edge_kind_answers_every_stage() {
-        for kind in EdgeKind::ALL {
+        for &kind in EdgeKind::ALL {
             assert!(
                 EDGE_TYPES.iter().any(|t| t.kind == kind),
                 "{kind:?} has no type name"
