@@ -5,7 +5,7 @@
 use crate::study::{self, StudyError};
 use graphsim_core::Model;
 use graphsim_core::sim::{
-    HybridSystem, ModeInfo, Overrides, RunError, SimError, named_outputs, simulate, state_by_name,
+    HybridSystem, ModeInfo, Overrides, RunError, SimError, named_outputs, state_by_name,
 };
 
 /// A mode, a time, its states and inputs.
@@ -96,8 +96,7 @@ pub fn point_of_run(
         });
     }
     plan.t_end = time;
-    let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
-    let trajectory = simulate(system, &plan.setup(&inputs)).map_err(|error| PointError::Run {
+    let trajectory = plan.simulate(system).map_err(|error| PointError::Run {
         scenario: scenario.to_owned(),
         time,
         error,

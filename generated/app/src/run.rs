@@ -5,7 +5,7 @@ use graphsim_core::Model;
 use graphsim_core::equations::{POWER_IN, POWER_LOST, STORED_ENERGY};
 use graphsim_core::sim::{
     HybridSystem, Overrides, Plan, RunError, Sample, SensitivityError, SensitivitySystem, SimError,
-    Trajectory, simulate,
+    Trajectory,
 };
 
 /// A scenario ready to run: a fresh system with the overrides' parameters, and the
@@ -40,14 +40,11 @@ impl Prepared {
     /// The run of the plan, `repeat` times (at least once, for timing); the last run's
     /// trajectory.
     pub fn run(&mut self, repeat: u64) -> Result<Trajectory, SimError> {
-        let plan = &self.plan;
-        let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
-        let setup = plan.setup(&inputs);
         // As `dyn HybridSystem`, the type every other run is compiled for.
         let stepped: &mut dyn HybridSystem = self.system.as_mut();
-        let mut result = simulate(stepped, &setup);
+        let mut result = self.plan.simulate(stepped);
         for _ in 1..repeat {
-            result = simulate(stepped, &setup);
+            result = self.plan.simulate(stepped);
         }
         result
     }
@@ -75,8 +72,7 @@ pub fn sensitivity(
     let names: Vec<&str> = parameters.iter().map(String::as_str).collect();
     let mut system = SensitivitySystem::new(system, &names)?;
     plan.state = system.initial_state(&plan.state);
-    let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
-    let trajectory = simulate(&mut system, &plan.setup(&inputs)).map_err(RunError::from)?;
+    let trajectory = plan.simulate(&mut system).map_err(RunError::from)?;
     Ok((system, trajectory))
 }
 

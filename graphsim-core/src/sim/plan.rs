@@ -191,6 +191,16 @@ pub struct Plan {
 }
 
 impl Plan {
+    /// The plan's run on `system`, its inputs the plan's own (generic over the system's
+    /// type, so that a caller holding the concrete system gets its right-hand side inlined).
+    pub fn simulate<S: HybridSystem + ?Sized>(
+        &self,
+        system: &mut S,
+    ) -> Result<super::Trajectory, super::SimError> {
+        let inputs = |t: f64, u: &mut [f64]| self.inputs.evaluate(t, u);
+        super::simulate(system, &self.setup(&inputs))
+    }
+
     /// The run setup, borrowing the input functions (and the plan's slopes of them, when
     /// every input is affine between breakpoints).
     pub fn setup<'a>(&'a self, inputs: &'a dyn Fn(f64, &mut [f64])) -> RunSetup<'a> {

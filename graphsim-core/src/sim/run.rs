@@ -14,7 +14,7 @@
 
 use super::{
     EventKind, HybridSystem, Method, PlanError, RunSummary, Settings, SimError, SystemError,
-    TimeFunction, Trajectory, plan, simulate,
+    TimeFunction, Trajectory, plan,
 };
 use crate::model::Model;
 
@@ -104,8 +104,7 @@ impl<S: HybridSystem> Simulation<S> {
     ) -> Result<Trajectory, RunError> {
         let mut plan = overrides.plan(&self.model, scenario, &mut self.system)?;
         plan.settings = adjust(plan.settings);
-        let inputs = |t: f64, u: &mut [f64]| plan.inputs.evaluate(t, u);
-        Ok(simulate(&mut self.system, &plan.setup(&inputs))?)
+        Ok(plan.simulate(&mut self.system)?)
     }
 }
 
