@@ -577,7 +577,7 @@ impl Equations {
         self.modes.iter().find(|m| m.name == name)
     }
 
-    /// The mode with every element in the given modes, e.g. `[("22", ElementMode::Free.name()), ("flow", "forward")]`.
+    /// The mode with every element in the given modes, e.g. `[("22", "free"), ("flow", "forward")]`.
     pub fn mode_with(&self, elements: &[(&str, &str)]) -> Option<&ModeEquations> {
         self.modes.iter().find(|m| {
             elements

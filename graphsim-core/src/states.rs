@@ -189,13 +189,13 @@ impl Graph {
         modes
     }
 
-    /// The mode a two-mode edge is in, in `mode`.
+    /// The mode an edge with modes is in, in `mode`.
     pub fn element_mode(&self, mode: &Mode, e: usize) -> Option<ElementMode> {
         let id = &self.edge(e).id;
         mode.elements
             .iter()
             .find(|(element, _)| element == id)
-            .and_then(|(_, m)| ElementMode::named(m))
+            .and_then(|(_, m)| self.kind(e).mode_named(m))
     }
 
     /// The states of one mode: those of [`Graph::states`] less, for each element whose

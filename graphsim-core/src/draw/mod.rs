@@ -136,7 +136,7 @@ pub(crate) fn edge_tooltip(graph: &Graph, e: usize) -> String {
     } else {
         "chord"
     };
-    let law = graph.kind(e).law(edge.gives).describe();
+    let law = graph.kind(e).describe_law(edge.gives);
     let value = edge
         .value
         .as_deref()

@@ -197,7 +197,7 @@ fn edges(out: &mut String, graph: &Graph, mode: Option<&Mode>, curves: &[Curve])
             (1.4, " stroke-dasharray=\"6 4\"")
         };
         let state = element_mode(graph, mode, e);
-        let opacity = if state == Some(ElementMode::Free) {
+        let opacity = if state.is_some_and(ElementMode::carries_nothing) {
             0.45
         } else {
             1.0
@@ -224,7 +224,7 @@ fn edges(out: &mut String, graph: &Graph, mode: Option<&Mode>, curves: &[Curve])
             tip = escape(&tip),
             domain = escape(domain),
             text = label(m.x, m.y, "font-size=\"10\"", "#222", &escape(&text)),
-            lock = if state == Some(ElementMode::Locked) {
+            lock = if state.is_some_and(ElementMode::holds_across) {
                 lock_bars(c, colour)
             } else {
                 String::new()

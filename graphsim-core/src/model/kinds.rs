@@ -150,11 +150,7 @@ impl Law {
             Law::Given(v) => format!("{} = value", v.as_str()),
             Law::Zero(v) => format!("{} = 0", v.as_str()),
             Law::Transducer => "given by its transducer".to_owned(),
-            Law::PerMode => ElementMode::ALL
-                .iter()
-                .map(|m| format!("{}: {}", m.name(), m.law().describe()))
-                .collect::<Vec<_>>()
-                .join("; "),
+            Law::PerMode => "the law of the mode it is in".to_owned(),
         }
     }
 }
@@ -282,18 +278,37 @@ impl EdgeKind {
     /// The terminal equation, written out for people (with the alternative a kind's
     /// `gives` chooses, for a loss).
     pub fn terminal_equation(self) -> String {
-        let (usual, through) = (self.law(None), self.law(Some(VariableKind::Through)));
+        let (usual, through) = (
+            self.describe_law(None),
+            self.describe_law(Some(VariableKind::Through)),
+        );
         if usual == through {
-            usual.describe()
+            usual
         } else {
-            format!("{} (or {})", usual.describe(), through.describe())
+            format!("{usual} (or {through})")
         }
     }
 
-    /// The modes of a two-mode element (none for the others), the first its default.
+    /// The terminal equation with a loss's `gives`, written out for people; an element
+    /// with modes gives each mode's.
+    pub fn describe_law(self, gives: Option<VariableKind>) -> String {
+        match self.law(gives) {
+            Law::PerMode => self
+                .modes()
+                .iter()
+                .map(|m| format!("{}: {}", m.name(), m.law().describe()))
+                .collect::<Vec<_>>()
+                .join("; "),
+            law => law.describe(),
+        }
+    }
+
+    /// The modes of an element with modes (none for the others), the first its default:
+    /// data, one [`ElementMode`] each with its law and its exits, so that a kind with
+    /// three modes is three rows.
     pub fn modes(self) -> &'static [ElementMode] {
         match self {
-            EdgeKind::OneWayClutch => &ElementMode::ALL,
+            EdgeKind::OneWayClutch => ONE_WAY_CLUTCH,
             EdgeKind::AcrossStorage
             | EdgeKind::ThroughStorage
             | EdgeKind::Spring
@@ -308,21 +323,20 @@ impl EdgeKind {
     }
 }
 
-/// A mode of a two-mode element (a one-way clutch).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-#[non_exhaustive]
-pub enum ElementMode {
-    /// The element carries a reaction and its across variable is held at zero.
-    Locked,
-    /// The element carries nothing and its across variable is free.
-    Free,
+/// A mode of an element with modes (a one-way clutch's locked and free): one row of its
+/// kind's [`EdgeKind::modes`], with its terminal equation and how the element leaves it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ElementMode {
+    name: &'static str,
+    law: Law,
+    exits: &'static [Exit],
 }
 
-/// How a two-mode element leaves a mode: a guard on one of its variables.
+/// How an element leaves a mode: a guard on one of its variables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Exit {
-    pub to: ElementMode,
+    /// The mode it goes to, by name (a mode of the same kind).
+    pub to: &'static str,
     /// The guard is this variable, less the element's `value` when `less_value` is set.
     pub watch: VariableKind,
     pub less_value: bool,
@@ -331,52 +345,65 @@ pub struct Exit {
     pub reason: &'static str,
 }
 
-impl ElementMode {
-    pub const ALL: [ElementMode; 2] = [ElementMode::Locked, ElementMode::Free];
+/// A one-way clutch: locked carries a reaction that must stay at or above the tolerance,
+/// free carries nothing while its across variable is at or below zero.
+const ONE_WAY_CLUTCH: &[ElementMode] = &[
+    ElementMode {
+        name: "locked",
+        law: Law::Zero(VariableKind::Across),
+        exits: &[Exit {
+            to: "free",
+            watch: VariableKind::Through,
+            less_value: true,
+            direction: Direction::Falling,
+            reason: "unlocks when its reaction falls below the tolerance",
+        }],
+    },
+    ElementMode {
+        name: "free",
+        law: Law::Zero(VariableKind::Through),
+        exits: &[Exit {
+            to: "locked",
+            watch: VariableKind::Across,
+            less_value: false,
+            direction: Direction::Rising,
+            reason: "locks again when its across variable rises back to zero",
+        }],
+    },
+];
 
+impl ElementMode {
     /// The spelling in model files, scenarios and mode names.
     pub fn name(self) -> &'static str {
-        match self {
-            ElementMode::Locked => "locked",
-            ElementMode::Free => "free",
-        }
-    }
-
-    pub fn named(name: &str) -> Option<ElementMode> {
-        ElementMode::ALL.into_iter().find(|m| m.name() == name)
+        self.name
     }
 
     /// The terminal equation in this mode.
     pub fn law(self) -> Law {
-        match self {
-            ElementMode::Locked => Law::Zero(VariableKind::Across),
-            ElementMode::Free => Law::Zero(VariableKind::Through),
-        }
+        self.law
+    }
+
+    /// The guards that leave the mode, one each, in this order.
+    pub fn exits(self) -> &'static [Exit] {
+        self.exits
     }
 
     /// Whether the mode pins the element's across variable (and so takes away the state
-    /// it is tied to).
+    /// it is tied to): a locked clutch.
     pub fn holds_across(self) -> bool {
-        self.law() == Law::Zero(VariableKind::Across)
+        self.law == Law::Zero(VariableKind::Across)
     }
 
-    pub fn exit(self) -> Exit {
-        match self {
-            ElementMode::Locked => Exit {
-                to: ElementMode::Free,
-                watch: VariableKind::Through,
-                less_value: true,
-                direction: Direction::Falling,
-                reason: "unlocks when its reaction falls below the tolerance",
-            },
-            ElementMode::Free => Exit {
-                to: ElementMode::Locked,
-                watch: VariableKind::Across,
-                less_value: false,
-                direction: Direction::Rising,
-                reason: "locks again when its across variable rises back to zero",
-            },
-        }
+    /// Whether the element carries nothing in this mode: a free clutch.
+    pub fn carries_nothing(self) -> bool {
+        self.law == Law::Zero(VariableKind::Through)
+    }
+}
+
+impl EdgeKind {
+    /// This kind's mode of that name.
+    pub fn mode_named(self, name: &str) -> Option<ElementMode> {
+        self.modes().iter().copied().find(|m| m.name == name)
     }
 }
 
@@ -648,9 +675,14 @@ mod tests {
             }
             assert_eq!(law == Law::PerMode, !kind.modes().is_empty(), "{kind:?}");
             for mode in kind.modes() {
-                assert!(kind.modes().contains(&mode.exit().to), "{kind:?} {mode:?}");
-                assert_ne!(mode.exit().to, *mode);
+                assert!(!mode.exits().is_empty(), "{kind:?} {mode:?} has a way out");
+                for exit in mode.exits() {
+                    assert!(kind.mode_named(exit.to).is_some(), "{kind:?} {mode:?}");
+                    assert_ne!(exit.to, mode.name());
+                }
                 assert!(!matches!(mode.law(), Law::PerMode | Law::Transducer));
+                let named = kind.modes().iter().filter(|m| m.name() == mode.name());
+                assert_eq!(named.count(), 1, "{kind:?}: one mode named {}", mode.name());
             }
             if kind == EdgeKind::Port {
                 assert_eq!(law, Law::Transducer);
@@ -681,27 +713,5 @@ mod tests {
             let [first, second] = kind.laws();
             assert_ne!(first.owner, second.owner, "{kind:?}: one law per port");
         }
-    }
-
-    #[test]
-    fn element_modes_spell_as_serde_does() {
-        for mode in ElementMode::ALL {
-            let json = format!("\"{}\"", mode.name());
-            assert_eq!(
-                serde_json_like(&json),
-                Some(mode),
-                "{mode:?} spells differently in serde"
-            );
-        }
-    }
-
-    fn serde_json_like(text: &str) -> Option<ElementMode> {
-        #[derive(Deserialize)]
-        struct Wrapper {
-            mode: ElementMode,
-        }
-        toml::from_str::<Wrapper>(&format!("mode = {text}"))
-            .ok()
-            .map(|w| w.mode)
     }
 }

@@ -124,7 +124,7 @@ impl Deriver<'_> {
         Ok(())
     }
 
-    /// Guards: where a two-mode element (its mode's exit) or a switch changes mode.
+    /// Guards: where an element with modes (each exit of its mode) or a switch changes mode.
     pub(super) fn guards(&self, d: &mut ModeDerivation<'_>) -> Result<(), Vec<Diagnostic>> {
         let graph = self.graph;
         let model = graph.model();
@@ -137,23 +137,24 @@ impl Deriver<'_> {
             let Some(current) = graph.element_mode(d.mode, e) else {
                 continue;
             };
-            let exit = current.exit();
-            let watched = self.variable(e, exit.watch);
-            let text = if exit.less_value {
-                format!("{watched} - {value}")
-            } else {
-                watched
-            };
-            let atom = self.parse(&text).map_err(|m| d.fail("symbolica", m))?;
-            let guard = Guard {
-                element: id.clone(),
-                to: exit.to.name().to_owned(),
-                expression: String::new(),
-                direction: exit.direction,
-                description: format!("edge {id} {}", exit.reason),
-            };
-            let value = d.in_states(&atom)?;
-            d.guards.push((guard, value));
+            for exit in current.exits() {
+                let watched = self.variable(e, exit.watch);
+                let text = if exit.less_value {
+                    format!("{watched} - {value}")
+                } else {
+                    watched
+                };
+                let atom = self.parse(&text).map_err(|m| d.fail("symbolica", m))?;
+                let guard = Guard {
+                    element: id.clone(),
+                    to: exit.to.to_owned(),
+                    expression: String::new(),
+                    direction: exit.direction,
+                    description: format!("edge {id} {}", exit.reason),
+                };
+                let value = d.in_states(&atom)?;
+                d.guards.push((guard, value));
+            }
         }
         for s in &model.switches {
             let first = d.mode.element_mode(&s.name) == Some(s.modes[0].as_str());
