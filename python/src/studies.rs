@@ -188,10 +188,10 @@ impl NativeModel {
             "the characteristic's number of speed ratios".to_owned(),
             ratios.len() as u64,
         )?;
-        study::input_speed(&spec, speed).map_err(study_error)?;
+        let speed = study::input_speed(&spec, speed).map_err(study_error)?;
         let (map, system) = py
             .detach(|| {
-                study::characteristic(&self.model, &self.source, speed, &ratios, &Overrides::new())
+                study::characteristic(&spec, &self.source, speed, &ratios, &Overrides::new())
             })
             .map_err(study_error)?;
         let modes = system.modes();

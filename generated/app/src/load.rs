@@ -28,18 +28,14 @@ impl Checked {
 
     /// The valid model, or the whole report where it has an error.
     pub fn into_valid(self) -> Result<LoadedModel, Box<Checked>> {
-        if !self.is_valid() {
-            return Err(Box::new(self));
-        }
-        match self.graph {
-            Some(graph) => Ok(LoadedModel {
-                graph,
-                source: self.source,
-            }),
-            None => Err(Box::new(Checked {
-                graph: None,
-                ..self
-            })),
+        match self {
+            Checked {
+                graph: Some(graph),
+                source,
+                diagnostics,
+                ..
+            } if !diagnostics.iter().any(Diagnostic::is_error) => Ok(LoadedModel { graph, source }),
+            invalid => Err(Box::new(invalid)),
         }
     }
 }
@@ -81,9 +77,8 @@ pub fn read(name: &str) -> (Loaded, Vec<PathBuf>) {
     let mut loaded = graphsim_core::read_model_file(path);
     if let Some(d) = loaded.diagnostics.first_mut() {
         let names: Vec<&str> = BUILTIN_MODELS.iter().map(|m| m.name).collect();
-        let nearest = graphsim_core::closest(name, names.iter().copied())
-            .map(|s| format!("; did you mean `{s}`?"))
-            .unwrap_or_default();
+        let nearest =
+            graphsim_core::check::did_you_mean(graphsim_core::closest(name, names.iter().copied()));
         d.help = Some(format!(
             "give a model file's path, or a built-in model: {}{nearest}",
             names.join(", ")

@@ -44,20 +44,18 @@ pub fn input_speed(spec: &Characteristic, speed: Option<f64>) -> Result<f64, Stu
     }
 }
 
-/// The steady characteristic at `ratios` and the input shaft's `speed` (the table's
-/// `input_speed` where `None`), on a fresh system of `source` with the overrides'
+/// The steady characteristic `spec` ([`characteristic_spec`]) at `ratios` and the input
+/// shaft's `speed` ([`input_speed`]), on a fresh system of `source` with the overrides'
 /// parameters; the system is returned for the names and modes of the map.
 pub fn characteristic(
-    model: &Model,
+    spec: &Characteristic,
     source: &SystemSource,
-    speed: Option<f64>,
+    speed: f64,
     ratios: &[f64],
     overrides: &Overrides,
 ) -> Result<(CharacteristicMap, Box<dyn HybridSystem + Send>), StudyError> {
-    let spec = characteristic_spec(model)?;
-    let speed = input_speed(&spec, speed)?;
     let mut system = source.make();
     overrides.set_parameters(system.as_mut())?;
-    let map = graphsim_core::sim::characteristic(system.as_mut(), &spec, speed, ratios)?;
+    let map = graphsim_core::sim::characteristic(system.as_mut(), spec, speed, ratios)?;
     Ok((map, system))
 }

@@ -94,9 +94,13 @@ pub fn run(args: &CharacteristicArgs, context: &Context) -> anyhow::Result<ExitC
         Ok(r) => r,
         Err(message) => return bad(message),
     };
-    if let Err(StudyError::Speed(speed)) = study::input_speed(&spec, args.speed) {
-        return bad(format!("--speed {speed} must be a positive number (rad/s)"));
-    }
+    let speed = match study::input_speed(&spec, args.speed) {
+        Ok(speed) => speed,
+        Err(StudyError::Speed(speed)) => {
+            return bad(format!("--speed {speed} must be a positive number (rad/s)"));
+        }
+        Err(other) => return bad(other.to_string()),
+    };
     let mut overrides = Overrides::new();
     if let Err(message) = args.params.add_to(&mut overrides) {
         return bad(message);
@@ -115,7 +119,7 @@ pub fn run(args: &CharacteristicArgs, context: &Context) -> anyhow::Result<ExitC
         Ok(s) => s,
         Err(code) => return Ok(code),
     };
-    let outcome = study::characteristic(graph.model(), &source, args.speed, &ratios, &overrides);
+    let outcome = study::characteristic(&spec, &source, speed, &ratios, &overrides);
     let (map, system) = match outcome {
         Ok(found) => found,
         Err(StudyError::Overrides(e)) => return Ok(crate::simulate::run_failed(&e)),

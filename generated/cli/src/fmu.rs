@@ -110,25 +110,24 @@ pub fn run(args: &FmuArgs) -> anyhow::Result<ExitCode> {
 /// A builder of the model at `path`, with the start values the flags give written into it
 /// (the same `Overrides` a run takes; each name checked).
 fn start_values(args: &FmuArgs, path: &std::path::Path) -> Result<FmuBuilder, ExitCode> {
-    let overrides = crate::simulate::overrides(
+    let overrides = crate::simulate::parsed_overrides(
         &crate::simulate::SolverArgs::default(),
         &args.params,
         &args.changes,
-    )
-    .map_err(|message| {
-        crate::errln!("error: {message}");
-        ExitCode::from(crate::EXIT_BAD_INPUT)
-    })?;
+    )?;
     let unchanged = overrides.parameters.is_empty()
         && overrides.inputs.is_empty()
         && overrides.initial.is_empty()
         && overrides.t_end.is_none();
+    if unchanged {
+        return Ok(FmuBuilder::new().model(path));
+    }
     let loaded = graphsim_core::read_model_file(path);
     let valid = !loaded
         .diagnostics
         .iter()
         .any(graphsim_core::Diagnostic::is_error);
-    match loaded.model.filter(|_| valid && !unchanged) {
+    match loaded.model.filter(|_| valid) {
         // The model's own problems are the builder's to report, with their places.
         None => Ok(FmuBuilder::new().model(path)),
         Some(model) => overrides

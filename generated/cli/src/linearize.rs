@@ -240,20 +240,13 @@ fn given_point(args: &LinearizeArgs, system: &dyn HybridSystem) -> Result<Point,
         Ok((states, parsed(&args.changes.inputs, "--input")?))
     });
     let (states, inputs) = given.map_err(PointError::State)?;
+    // A point's inputs are named by --input, worded as the point's own flags are.
     linearize::given_point(system, &states, &inputs, args.mode.as_deref()).map_err(|e| match e {
-        PointError::Overrides(RunError::UnknownName { .. }) => {
-            PointError::State(format!("--input: {}", run_error_text(&e)))
+        PointError::Overrides(unknown @ RunError::UnknownName { .. }) => {
+            PointError::State(format!("--input: {unknown}"))
         }
         other => other,
     })
-}
-
-/// A point error's own text (the run error it carries, unprefixed by a flag).
-fn run_error_text(error: &PointError) -> String {
-    match error {
-        PointError::Overrides(e) => e.to_string(),
-        other => other.to_string(),
-    }
 }
 
 fn summary(model: &LinearModel) -> String {

@@ -5,7 +5,7 @@ use crate::output::{check_out_and_plot, write_file};
 use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL, number, out, outln, six_places};
 use graphsim_core::equations::{POWER_IN, POWER_LOST, STORED_ENERGY};
 use graphsim_core::sim::{
-    EventKind, HybridSystem, InputOverride, Method, NameKind, Overrides, Plan, RunError, SimError,
+    EventKind, HybridSystem, InputOverride, Method, NameKind, Overrides, RunError, SimError,
     Trajectory,
 };
 use std::fmt::Write as _;
@@ -252,31 +252,19 @@ pub struct SimulateArgs {
     pub report: Option<PathBuf>,
 }
 
-/// A scenario ready to run on a model's system, and where the system came from.
-pub struct Prepared {
-    pub source: SystemSource,
-    pub system: Box<dyn HybridSystem + Send>,
-    pub plan: Plan,
-}
-
-/// The system for a checked model (its equations, where derived, as `code` says) and
-/// the plan of one of its scenarios with `overrides`; problems are reported and become
-/// the exit code.
-pub fn prepare(
+/// Where the system came from (generated or interpreted, for the summary) and one of the
+/// model's scenarios ready to run on it, with `overrides`, the equations derived where
+/// needed as `code` says; problems are reported and become the exit code.
+fn prepare(
     graph: &ModelInput,
     scenario: &str,
     code: &graphsim_app::CodeChoice,
     overrides: &Overrides,
-) -> Result<Prepared, ExitCode> {
+) -> Result<(SystemSource, graphsim_app::Prepared), ExitCode> {
     let source = system_source(graph, code)?;
-    let graphsim_app::Prepared { system, plan } =
-        graphsim_app::prepare(graph.model(), &source, scenario, overrides)
-            .map_err(|e| run_failed(&e))?;
-    Ok(Prepared {
-        source,
-        system,
-        plan,
-    })
+    let prepared = graphsim_app::prepare(graph.model(), &source, scenario, overrides)
+        .map_err(|e| run_failed(&e))?;
+    Ok((source, prepared))
 }
 
 /// The overrides the flags give, or the exit code of a flag that does not parse.
@@ -326,15 +314,10 @@ pub fn run(args: &SimulateArgs, context: &Context) -> anyhow::Result<ExitCode> {
             &o,
         )
     });
-    let Prepared {
-        source,
-        system,
-        plan,
-    } = match prepared {
+    let (source, mut run) = match prepared {
         Ok(p) => p,
         Err(code) => return Ok(code),
     };
-    let mut run = graphsim_app::Prepared { system, plan };
     let started = Instant::now();
     let result = run.run(args.repeat);
     let elapsed = started.elapsed();

@@ -95,10 +95,11 @@ pub fn run(args: &SweepArgs, context: &Context) -> anyhow::Result<ExitCode> {
         Ok(sweep) => sweep,
         Err(code) => return Ok(code),
     };
+    let rows = combinations(&sweep.axes);
     let started = Instant::now();
-    let outcomes = execute(args, &graph, &sweep)?;
+    let outcomes = execute(args, &graph, &sweep, &rows)?;
     let wall = started.elapsed().as_secs_f64();
-    let table = summary_csv(&sweep.axes, &sweep.output_names, &sweep.report, &outcomes);
+    let table = summary_csv(&sweep, &rows, &outcomes);
     write_or_print(args.out.as_deref(), &table)?;
     if let Some(path) = &args.report_html {
         let page = crate::report::sweep_page(&graph, &args.scenario, &table);
@@ -292,8 +293,12 @@ fn trajectory_dir(dir: &std::path::Path) -> Result<(), Refused> {
 
 /// Every run, in parallel on a pool of the sweep's own, each trajectory written as it
 /// ends when asked; then the marker listing them.
-fn execute(args: &SweepArgs, graph: &ModelInput, sweep: &Sweep) -> anyhow::Result<Vec<SweepRun>> {
-    let rows: Vec<Row> = combinations(&sweep.axes);
+fn execute(
+    args: &SweepArgs,
+    graph: &ModelInput,
+    sweep: &Sweep,
+    rows: &[Row],
+) -> anyhow::Result<Vec<SweepRun>> {
     let bar = indicatif::ProgressBar::new(rows.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -321,7 +326,7 @@ fn execute(args: &SweepArgs, graph: &ModelInput, sweep: &Sweep) -> anyhow::Resul
     let plan = SweepPlan {
         scenario: &args.scenario,
         base: &sweep.base,
-        rows: &rows,
+        rows,
         threads: sweep.jobs,
         keep_steps: args.trajectories.is_some(),
     };
@@ -346,16 +351,11 @@ fn execute(args: &SweepArgs, graph: &ModelInput, sweep: &Sweep) -> anyhow::Resul
 
 /// One row per run: its parameters, whether it finished, when it ended and in which
 /// mode, its switches, its steps, and the reported outputs at the end.
-fn summary_csv(
-    axes: &[(String, Vec<f64>)],
-    output_names: &[String],
-    report: &[usize],
-    outcomes: &[SweepRun],
-) -> String {
-    let rows = combinations(axes);
+fn summary_csv(sweep: &Sweep, rows: &[Row], outcomes: &[SweepRun]) -> String {
+    let (output_names, report) = (&sweep.output_names, &sweep.report);
     let mut s = String::new();
     let mut header: Vec<String> = vec!["run".to_owned()];
-    header.extend(axes.iter().map(|(name, _)| name.clone()));
+    header.extend(sweep.axes.iter().map(|(name, _)| name.clone()));
     header.extend(
         [
             "status",
@@ -369,7 +369,7 @@ fn summary_csv(
     );
     header.extend(report.iter().map(|&i| format!("final_{}", output_names[i])));
     let _ = writeln!(s, "{}", header.join(","));
-    for (k, (o, row)) in outcomes.iter().zip(&rows).enumerate() {
+    for (k, (o, row)) in outcomes.iter().zip(rows).enumerate() {
         let _ = write!(s, "{}", k + 1);
         for (_, v) in row {
             let _ = write!(s, ",{v:?}");

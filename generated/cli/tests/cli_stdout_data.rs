@@ -62,40 +62,33 @@ fn csv(args: &[&str], numeric: &[&str]) -> Vec<Vec<String>> {
     rows
 }
 
-#[test]
-fn json_on_stdout_is_json_alone() {
-    let report = json(&["check", "torque_converter", "--json"]);
-    assert_eq!(report["valid"], true, "{report}");
-    let equations = json(&["equations", "rotational_msd", "--format", "json"]);
-    assert!(equations["modes"].is_array());
-    let linear = json(&[
+/// `graphsim linearize` of the Fig. 2 disk at rest, then `more`.
+fn linearize_at_rest<'a>(more: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec![
         "linearize",
         "rotational_msd",
         "--state",
         "omega=0",
         "--state",
         "tau_k=0",
-        "--format",
-        "json",
-    ]);
+    ];
+    args.extend_from_slice(more);
+    args
+}
+
+#[test]
+fn json_on_stdout_is_json_alone() {
+    let report = json(&["check", "torque_converter", "--json"]);
+    assert_eq!(report["valid"], true, "{report}");
+    let equations = json(&["equations", "rotational_msd", "--format", "json"]);
+    assert!(equations["modes"].is_array());
+    let linear = json(&linearize_at_rest(&["--format", "json"]));
     assert_eq!(linear["states"], serde_json::json!(["omega", "tau_k"]));
 }
 
 #[test]
 fn csv_on_stdout_is_csv_alone() {
-    let entries = csv(
-        &[
-            "linearize",
-            "rotational_msd",
-            "--state",
-            "omega=0",
-            "--state",
-            "tau_k=0",
-            "--format",
-            "csv",
-        ],
-        &["value"],
-    );
+    let entries = csv(&linearize_at_rest(&["--format", "csv"]), &["value"]);
     assert!(entries.iter().any(|e| e[0] == "A"));
     let runs = csv(
         &[
@@ -113,21 +106,16 @@ fn csv_on_stdout_is_csv_alone() {
     assert_eq!(runs.len(), 3);
     let dir = common::scratch("stdout-bode");
     let linear = dir.join("linear.json");
+    let bode = [
+        "--bode",
+        "F:tau_k",
+        "--freq",
+        "1:10:3",
+        "--out",
+        linear.to_str().unwrap(),
+    ];
     let response = csv(
-        &[
-            "linearize",
-            "rotational_msd",
-            "--state",
-            "omega=0",
-            "--state",
-            "tau_k=0",
-            "--bode",
-            "F:tau_k",
-            "--freq",
-            "1:10:3",
-            "--out",
-            linear.to_str().unwrap(),
-        ],
+        &linearize_at_rest(&bode),
         &["omega_rad_per_s", "magnitude_db"],
     );
     assert_eq!(response.len(), 3);
@@ -157,18 +145,9 @@ fn drawings_and_model_files_on_stdout_are_those_alone() {
 /// Two data documents would share stdout: refused, with what to do instead.
 #[test]
 fn a_bode_response_and_a_linear_model_do_not_share_stdout() {
-    let out = run(&[
-        "linearize",
-        "rotational_msd",
-        "--state",
-        "omega=0",
-        "--state",
-        "tau_k=0",
-        "--bode",
-        "F:tau_k",
-        "--freq",
-        "1:10:3",
-    ]);
+    let out = run(&linearize_at_rest(&[
+        "--bode", "F:tau_k", "--freq", "1:10:3",
+    ]));
     assert_eq!(out.status.code(), Some(2));
     assert!(out.stdout.is_empty());
     let stderr = String::from_utf8_lossy(&out.stderr);

@@ -276,19 +276,21 @@ fn fmpy_runs_the_exported_fmus_as_graphsim_does() {
     );
 }
 
+/// An FMU's `modelDescription.xml`.
+fn description(fmu: &Path) -> String {
+    let file = std::fs::File::open(fmu).unwrap();
+    let mut archive = zip::ZipArchive::new(file).unwrap();
+    let mut text = String::new();
+    std::io::Read::read_to_string(
+        &mut archive.by_name("modelDescription.xml").unwrap(),
+        &mut text,
+    )
+    .unwrap();
+    text
+}
+
 #[test]
 fn an_fmu_offers_the_interfaces_asked_for() {
-    let description = |fmu: &Path| {
-        let file = std::fs::File::open(fmu).unwrap();
-        let mut archive = zip::ZipArchive::new(file).unwrap();
-        let mut text = String::new();
-        std::io::Read::read_to_string(
-            &mut archive.by_name("modelDescription.xml").unwrap(),
-            &mut text,
-        )
-        .unwrap();
-        text
-    };
     let both = description(&exports().paper_forward);
     assert!(both.contains("<ModelExchange ") && both.contains("<CoSimulation "));
     let me_only = description(&exports().engine_braking);
@@ -618,17 +620,6 @@ mod c_api {
 /// them; the unchanged export keeps the model's own.
 #[test]
 fn the_overrides_are_the_fmus_start_values() {
-    let description = |fmu: &Path| {
-        let file = std::fs::File::open(fmu).unwrap();
-        let mut archive = zip::ZipArchive::new(file).unwrap();
-        let mut text = String::new();
-        std::io::Read::read_to_string(
-            &mut archive.by_name("modelDescription.xml").unwrap(),
-            &mut text,
-        )
-        .unwrap();
-        text
-    };
     let start = |text: &str, name: &str| -> f64 {
         let at = text
             .find(&format!("name=\"{name}\""))

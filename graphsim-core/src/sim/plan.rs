@@ -274,10 +274,15 @@ fn list(names: &[String]) -> String {
 
 /// Scenario `name` of `model`, or the error that lists its scenarios.
 pub fn find_scenario<'m>(model: &'m Model, name: &str) -> Result<&'m Scenario, PlanError> {
+    scenario_index(model, name).map(|k| &model.scenarios[k])
+}
+
+/// Where scenario `name` is among the model's, or the error listing them.
+pub(crate) fn scenario_index(model: &Model, name: &str) -> Result<usize, PlanError> {
     model
         .scenarios
         .iter()
-        .find(|s| s.name == name)
+        .position(|s| s.name == name)
         .ok_or_else(|| PlanError::UnknownScenario {
             model: model.name.clone(),
             scenario: name.to_owned(),

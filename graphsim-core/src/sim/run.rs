@@ -154,6 +154,15 @@ fn finite(kind: NameKind, name: &str, value: f64) -> Result<(), RunError> {
     }
 }
 
+/// `t_end` where it is a finite time after the start.
+fn end_time(t_end: f64, t_start: f64) -> Result<f64, RunError> {
+    if t_end.is_finite() && t_end > t_start {
+        Ok(t_end)
+    } else {
+        Err(RunError::EndTime { t_end, t_start })
+    }
+}
+
 fn find(names: &[String], name: &str, kind: NameKind) -> Result<usize, RunError> {
     names
         .iter()
@@ -394,11 +403,9 @@ impl Overrides {
             return Ok(model);
         }
         let scenario = scenario.ok_or(RunError::NoScenario)?;
-        super::find_scenario(&model, scenario)?;
+        let k = super::plan::scenario_index(&model, scenario)?;
         let inputs: Vec<String> = model.inputs.iter().map(|u| u.name.clone()).collect();
-        let Some(planned) = model.scenarios.iter_mut().find(|s| s.name == scenario) else {
-            unreachable!("found above");
-        };
+        let planned = &mut model.scenarios[k];
         for (name, input) in &self.inputs {
             find(&inputs, name, NameKind::Input)?;
             let function = match input {
@@ -422,13 +429,7 @@ impl Overrides {
             planned.initial[k].1 = *value;
         }
         if let Some(t) = self.t_end {
-            if !(t.is_finite() && t > planned.t_start) {
-                return Err(RunError::EndTime {
-                    t_end: t,
-                    t_start: planned.t_start,
-                });
-            }
-            planned.stop.t_end = t;
+            planned.stop.t_end = end_time(t, planned.t_start)?;
         }
         Ok(model)
     }
@@ -444,13 +445,7 @@ impl Overrides {
             }
         };
         if let Some(t) = self.t_end {
-            if !(t.is_finite() && t > plan.t_start) {
-                return Err(RunError::EndTime {
-                    t_end: t,
-                    t_start: plan.t_start,
-                });
-            }
-            plan.t_end = t;
+            plan.t_end = end_time(t, plan.t_start)?;
         }
         if let Some(m) = self.method {
             plan.settings.method = m;
