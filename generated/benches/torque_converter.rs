@@ -29,7 +29,9 @@ mod floor;
 
 fn equations() -> graphsim_core::equations::Equations {
     let builtin = builtin_model("torque_converter").expect("shipped");
-    let model = parse_builtin(builtin).model.expect("reads");
+    let model = parse_builtin(builtin, &graphsim_core::Limits::default())
+        .model
+        .expect("reads");
     let graph = graphsim_core::check(&model).graph.expect("checks");
     graphsim_symbolic::derive(&graph).expect("derives")
 }
@@ -110,9 +112,12 @@ fn right_hand_side(c: &mut Criterion) {
 }
 
 fn paper_forward(c: &mut Criterion) {
-    let model = parse_builtin(builtin_model("torque_converter").expect("shipped"))
-        .model
-        .expect("reads");
+    let model = parse_builtin(
+        builtin_model("torque_converter").expect("shipped"),
+        &graphsim_core::Limits::default(),
+    )
+    .model
+    .expect("reads");
     let (interpreted, compiled) = (interpreted(), compiled());
     for rtol in [1e-5, 1e-8] {
         let mut group = c.benchmark_group(format!("paper_forward_rtol_{rtol:e}"));
@@ -218,9 +223,12 @@ impl<S: HybridSystem> HybridSystem for Recorder<S> {
 /// sides and output evaluations it makes, replayed alone: what the run costs beyond them
 /// is the integrator's own work.
 fn run_against_its_calls(c: &mut Criterion) {
-    let model = parse_builtin(builtin_model("torque_converter").expect("shipped"))
-        .model
-        .expect("reads");
+    let model = parse_builtin(
+        builtin_model("torque_converter").expect("shipped"),
+        &graphsim_core::Limits::default(),
+    )
+    .model
+    .expect("reads");
     let mut system = torque_converter::Simulator::default();
     let mut plan = plan(&model, "paper-forward", &system).expect("plans");
     plan.settings.method = graphsim_core::sim::Method::Rkf45;
@@ -465,7 +473,9 @@ fn sweep_row(c: &mut Criterion) {
 
 fn derivation(c: &mut Criterion) {
     let builtin = builtin_model("torque_converter").expect("shipped");
-    let model = parse_builtin(builtin).model.expect("reads");
+    let model = parse_builtin(builtin, &graphsim_core::Limits::default())
+        .model
+        .expect("reads");
     let graph = graphsim_core::check(&model).graph.expect("checks");
     let mut group = c.benchmark_group("derive_and_generate");
     group.sample_size(10);

@@ -71,8 +71,11 @@ pub const BUILTIN_DATA: &[(&str, &str)] = &[(
 
 /// Reads a built-in model from the text compiled in, its `[[include]]`s from the other
 /// built-in models' texts and its tables' files from [`BUILTIN_DATA`] (so it needs no
-/// files at run time).
-pub fn parse_builtin(builtin: &BuiltinModel) -> graphsim_core::Loaded {
+/// files at run time), within `limits`.
+pub fn parse_builtin(
+    builtin: &BuiltinModel,
+    limits: &graphsim_core::Limits,
+) -> graphsim_core::Loaded {
     graphsim_core::parse_model_with(
         std::path::Path::new(builtin.path),
         builtin.source,
@@ -89,6 +92,7 @@ pub fn parse_builtin(builtin: &BuiltinModel) -> graphsim_core::Loaded {
                     )
                 })
         },
+        limits,
     )
 }
 
@@ -107,6 +111,6 @@ pub fn shipped_path(relative: &std::path::Path) -> std::path::PathBuf {
 /// The built-in model `model` is, if it is exactly one of them (read from the same text).
 pub fn builtin_for(model: &graphsim_core::Model) -> Option<&'static BuiltinModel> {
     let builtin = BUILTIN_MODELS.iter().find(|b| b.name == model.name)?;
-    let shipped = parse_builtin(builtin).model?;
+    let shipped = parse_builtin(builtin, &graphsim_core::Limits::default()).model?;
     (&shipped == model).then_some(builtin)
 }

@@ -18,10 +18,10 @@
 mod emit;
 pub mod fmu;
 
-pub use emit::source;
+pub use emit::{source, source_within};
 
 use graphsim_core::diagnostic::render;
-use graphsim_core::{Diagnostic, Model, SourceMap};
+use graphsim_core::{CheckOptions, Diagnostic, Model, SourceMap};
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, thiserror::Error)]
@@ -62,6 +62,9 @@ pub enum CodegenError {
     OverLimit(#[from] graphsim_core::OverLimit),
     #[error("internal error: the generated source does not parse: {0}")]
     Syntax(String),
+    /// A variable of the build's environment that cannot be read.
+    #[error("{0}")]
+    Environment(String),
 }
 
 impl CodegenError {
@@ -74,16 +77,24 @@ impl CodegenError {
             | CodegenError::Name { .. }
             | CodegenError::Inconsistent(_)
             | CodegenError::OverLimit(_)
-            | CodegenError::Syntax(_) => Vec::new(),
+            | CodegenError::Syntax(_)
+            | CodegenError::Environment(_) => Vec::new(),
         }
     }
 }
 
 /// Generates the simulator source of one model file.
 pub fn generate(path: &Path) -> Result<String, CodegenError> {
-    ModelInput::File(path.to_owned())
-        .derived(graphsim_symbolic::Options::default())?
-        .source()
+    generate_with(path, graphsim_symbolic::Options::default())
+}
+
+/// [`generate`], reading, deriving and generating within `options`' limits and waiting
+/// for symbolica's lock as they say.
+pub fn generate_with(
+    path: &Path,
+    options: graphsim_symbolic::Options,
+) -> Result<String, CodegenError> {
+    ModelInput::File(path.to_owned()).derived(options)?.source()
 }
 
 /// Generates the simulator source of a model built in Rust (no file: its TOML, as
@@ -119,6 +130,8 @@ pub(crate) struct Derived {
     pub origin: String,
     /// Every file the model was read from.
     pub read: Vec<PathBuf>,
+    /// What bounded the check and the derivation, and bounds the code.
+    pub limits: graphsim_core::Limits,
 }
 
 impl Derived {
@@ -130,7 +143,8 @@ impl Derived {
         read: Vec<PathBuf>,
         options: graphsim_symbolic::Options,
     ) -> Result<Derived, CodegenError> {
-        let report = graphsim_core::check(model);
+        let limits = options.limits;
+        let report = graphsim_core::check_with(model, &CheckOptions::default().within(limits));
         let valid = report.is_ok();
         let Some(graph) = report.graph.filter(|_| valid) else {
             return Err(CodegenError::Model {
@@ -151,6 +165,7 @@ impl Derived {
             text: text.to_owned(),
             origin: origin.to_owned(),
             read,
+            limits,
         })
     }
 
@@ -170,11 +185,12 @@ impl Derived {
     }
 
     pub fn source(&self) -> Result<String, CodegenError> {
-        source(
+        source_within(
             &self.equations,
             self.graph.model(),
             &self.text,
             &self.origin,
+            &self.limits,
         )
     }
 }
@@ -193,7 +209,8 @@ impl ModelInput {
     ) -> Result<Derived, CodegenError> {
         match self {
             ModelInput::File(path) => {
-                Derived::loaded(path, &graphsim_core::read_model_file(path), options)
+                let loaded = graphsim_core::read_model_file_within(path, &options.limits);
+                Derived::loaded(path, &loaded, options)
             }
             ModelInput::Value(model) => {
                 let origin = format!("{}.toml", model.name);
@@ -228,6 +245,7 @@ impl ModelInput {
 pub struct Builder {
     models: Vec<ModelInput>,
     out_dir: Option<PathBuf>,
+    derive: Option<graphsim_symbolic::Options>,
 }
 
 /// What [`Builder::generate`] did: the sources it wrote, and every model file it read
@@ -267,6 +285,15 @@ impl Builder {
         self
     }
 
+    /// How to derive: the limits and the symbolica lock. By default a build script is
+    /// its own front end and reads them from its environment once, as the `graphsim`
+    /// binary does (`GRAPHSIM_LIMIT_*`, `GRAPHSIM_SYMBOLICA_LOCK`, `GRAPHSIM_LOCK_TIMEOUT`),
+    /// so that it queues on the same lock as every other graphsim on the machine.
+    pub fn derive_options(mut self, options: graphsim_symbolic::Options) -> Builder {
+        self.derive = Some(options);
+        self
+    }
+
     /// Where to write (default: `OUT_DIR`, as a build script has it).
     pub fn out_dir(mut self, dir: impl AsRef<Path>) -> Builder {
         self.out_dir = Some(dir.as_ref().to_owned());
@@ -300,13 +327,17 @@ impl Builder {
                     "OUT_DIR is not set: call out_dir() outside a build script",
                 ),
             })?;
+        let options = match self.derive {
+            Some(options) => options,
+            None => options_from_environment()?,
+        };
         let mut generated = Generated::default();
         let mut names = Vec::new();
         for input in &self.models {
-            let options = graphsim_symbolic::Options::default();
+            let options = options.clone();
             let derived = match input {
                 ModelInput::File(path) => {
-                    let loaded = graphsim_core::read_model_file(path);
+                    let loaded = graphsim_core::read_model_file_within(path, &options.limits);
                     // Watched before deriving, so that a model that fails is rebuilt once
                     // its files are fixed.
                     for file in &loaded.files {
@@ -341,6 +372,16 @@ impl Builder {
     pub fn generate_without_directives(self) -> Result<Generated, CodegenError> {
         self.generate_quietly(&mut |_| {})
     }
+}
+
+/// The derivation's limits and lock as the build's environment sets them.
+fn options_from_environment() -> Result<graphsim_symbolic::Options, CodegenError> {
+    let environment = |e: &dyn std::fmt::Display| CodegenError::Environment(e.to_string());
+    let limits = graphsim_core::Limits::from_env().map_err(|e| environment(&e))?;
+    let lock = graphsim_symbolic::LockOptions::from_env().map_err(|e| environment(&e))?;
+    Ok(graphsim_symbolic::Options::default()
+        .within(limits)
+        .with_lock(lock))
 }
 
 /// Writes `<name>.rs` into `out_dir` through a temporary file, so that a failed build

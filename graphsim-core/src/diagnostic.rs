@@ -38,6 +38,8 @@ pub enum Place {
     Scenario(usize, String),
     /// The `[characteristic]` table, or one field of it (`input.speed`, say).
     Characteristic(String),
+    /// A `[figures.NAME]` table.
+    Figure(usize),
     /// An `[[include]]` entry.
     Include(usize),
 }

@@ -5,6 +5,7 @@
 //! lists the names it uses, so that validation can say "unknown parameter" with the
 //! offending name and column. What an expression means is the symbolic crate's business.
 
+use crate::Limits;
 use std::fmt;
 
 /// The functions an expression may call, each with one argument.
@@ -55,8 +56,8 @@ pub const MAX_DECIMAL_EXPONENT: i64 = 400;
 /// syntax it checks every size a text controls: its length and nesting depth against
 /// [`crate::Limits`], the range of each number, and the exponents of powers
 /// ([`MAX_POWER`], [`MAX_CONSTANT_POWER`]).
-pub fn names(text: &str) -> Result<Vec<NameUse>, SyntaxError> {
-    parse(text).map(|parsed| parsed.names)
+pub fn names(text: &str, limits: &Limits) -> Result<Vec<NameUse>, SyntaxError> {
+    parse(text, limits).map(|parsed| parsed.names)
 }
 
 /// An expression read into its tree, with every name it uses. The same checks as
@@ -96,8 +97,7 @@ pub enum Form {
 }
 
 /// Reads `text` into its tree; see [`names`] for what is checked.
-pub fn parse(text: &str) -> Result<Parsed, SyntaxError> {
-    let limits = crate::Limits::current();
+pub fn parse(text: &str, limits: &Limits) -> Result<Parsed, SyntaxError> {
     if let Err(over) = limits.check(
         "expression_bytes",
         "the expression's length",
@@ -160,7 +160,10 @@ impl ComparisonOp {
 }
 
 /// Splits `a >= b` (or `<=`, `>`, `<`) into its sides; both sides are checked with [`names`].
-pub fn comparison(text: &str) -> Result<(Comparison<'_>, Vec<NameUse>), SyntaxError> {
+pub fn comparison<'t>(
+    text: &'t str,
+    limits: &Limits,
+) -> Result<(Comparison<'t>, Vec<NameUse>), SyntaxError> {
     let ops = [
         (">=", ComparisonOp::GreaterEqual),
         ("<=", ComparisonOp::LessEqual),
@@ -185,12 +188,12 @@ pub fn comparison(text: &str) -> Result<(Comparison<'_>, Vec<NameUse>), SyntaxEr
             message: "only one comparison is allowed".to_owned(),
         });
     }
-    let mut used = names(lhs)?;
+    let mut used = names(lhs, limits)?;
     let shift = |mut e: SyntaxError| {
         e.offset += rhs_offset;
         e
     };
-    used.extend(names(rhs).map_err(shift)?.into_iter().map(|mut n| {
+    used.extend(names(rhs, limits).map_err(shift)?.into_iter().map(|mut n| {
         n.offset += rhs_offset;
         n
     }));
@@ -219,9 +222,10 @@ pub enum TokenClass {
 /// through `map`; operators and parentheses are kept, tokens are separated by spaces.
 pub fn rewrite(
     text: &str,
+    limits: &Limits,
     mut map: impl FnMut(TokenClass, &str) -> String,
 ) -> Result<String, SyntaxError> {
-    names(text)?;
+    names(text, limits)?;
     let tokens = tokenize(text)?;
     let mut out = String::with_capacity(text.len() * 2);
     for (i, token) in tokens.iter().enumerate() {
@@ -695,6 +699,22 @@ fn number(token: &Token<'_>) -> Result<f64, SyntaxError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // The default limits, which the tests of sizes below are written against.
+    fn names(text: &str) -> Result<Vec<NameUse>, SyntaxError> {
+        super::names(text, &Limits::default())
+    }
+
+    fn comparison(text: &str) -> Result<(Comparison<'_>, Vec<NameUse>), SyntaxError> {
+        super::comparison(text, &Limits::default())
+    }
+
+    fn rewrite(
+        text: &str,
+        map: impl FnMut(TokenClass, &str) -> String,
+    ) -> Result<String, SyntaxError> {
+        super::rewrite(text, &Limits::default(), map)
+    }
 
     fn used(text: &str) -> Vec<String> {
         names(text).unwrap().into_iter().map(|n| n.name).collect()

@@ -36,7 +36,8 @@ pub use diagnostic::{Diagnostic, Location, Place, Severity, SourceMap};
 pub use domain::{Domain, DomainRegistry, DomainTaken, Variable, VariableKind, builtin_domains};
 pub use format::{
     Loaded, Resolver, SavedEquationsError, parse_model, parse_model_with, parse_saved_equations,
-    read_model_file, read_saved_equations, saved_equations, write_atomically, write_model,
+    read_model_file, read_model_file_within, read_saved_equations, saved_equations,
+    write_atomically, write_model,
 };
 pub use graph::{Component, Graph};
 pub use limits::{LimitError, Limits, OverLimit};

@@ -2,13 +2,12 @@
 //! with a message before it allocates or computes without end.
 //!
 //! The defaults are generous: the 10,000-stage families, the shipped models and the
-//! benchmarks are far inside them. A process reads them once from the environment
-//! (`GRAPHSIM_LIMIT_<NAME>=<value>`, e.g. `GRAPHSIM_LIMIT_MODES=4096`), the `graphsim`
-//! binary also from `--limit NAME=VALUE`, and a program can set them with
-//! [`Limits::set`]. What reads a limit names it in its error, so a user who needs more
-//! knows which one to raise.
-
-use std::sync::RwLock;
+//! benchmarks are far inside them. Limits are a value passed to what they bound (the
+//! load, the check, a run's plan, the derivation's options), never a setting of the
+//! process: a front end makes them once, at its edge, from the environment
+//! ([`Limits::from_env`]: `GRAPHSIM_LIMIT_<NAME>=<value>`, e.g. `GRAPHSIM_LIMIT_MODES=4096`)
+//! and, in the `graphsim` binary, `--limit NAME=VALUE`. What reads a limit names it in its
+//! error, so a user who needs more knows which one to raise.
 
 /// The bounds in force.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -137,8 +136,6 @@ pub enum LimitError {
     Environment { key: String, value: String },
 }
 
-static CURRENT: RwLock<Option<Limits>> = RwLock::new(None);
-
 impl Limits {
     /// The names of the limits, in the order of the README's table.
     pub fn names() -> Vec<&'static str> {
@@ -151,23 +148,6 @@ impl Limits {
             .iter()
             .map(|(n, _)| (*n, self.named(n).expect("every name is a field")))
             .collect()
-    }
-
-    /// The limits in force: set by [`Limits::set`], else the defaults with the
-    /// environment's `GRAPHSIM_LIMIT_*` variables applied (an unreadable one is ignored
-    /// here and reported by [`Limits::from_env`]).
-    pub fn current() -> Limits {
-        if let Some(limits) = *CURRENT.read().unwrap_or_else(|e| e.into_inner()) {
-            return limits;
-        }
-        let limits = Limits::from_env().unwrap_or_default();
-        *CURRENT.write().unwrap_or_else(|e| e.into_inner()) = Some(limits);
-        limits
-    }
-
-    /// Puts `limits` in force for the whole process.
-    pub fn set(limits: Limits) {
-        *CURRENT.write().unwrap_or_else(|e| e.into_inner()) = Some(limits);
     }
 
     /// The defaults with the environment's `GRAPHSIM_LIMIT_<NAME>` variables applied.

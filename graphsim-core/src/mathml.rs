@@ -3,6 +3,7 @@
 //! Names read as engineers write them: a Greek name as its letter (`rho` is ρ), the part
 //! after the first `_` as a subscript (`omega_p` is ω with p below), division as a fraction.
 
+use crate::Limits;
 use crate::equations::ModeEquations;
 use crate::expr::{self, Form, Node, SyntaxError};
 
@@ -94,8 +95,8 @@ fn subscript(text: &str) -> String {
 }
 
 /// An expression of graphsim's syntax as a MathML `<mrow>`.
-pub fn expression(text: &str) -> Result<String, SyntaxError> {
-    let parsed = expr::parse(text)?;
+pub fn expression(text: &str, limits: &Limits) -> Result<String, SyntaxError> {
+    let parsed = expr::parse(text, limits)?;
     let mut out = String::from("<mrow>");
     node(&parsed.tree, &mut out);
     out.push_str("</mrow>");
@@ -212,14 +213,16 @@ fn call(function: &str, argument: &Node, out: &mut String) {
 pub const MAX_STATES: usize = 40;
 
 /// A mode's `M q̇ = f` as a block `<math>`: M as a matrix (each entry with its source text in
-/// `data-source`), q̇ and f as columns; `None` above [`MAX_STATES`] states.
-pub fn mode_equations(mode: &ModeEquations) -> Option<String> {
+/// `data-source`), q̇ and f as columns; `None` above [`MAX_STATES`] states. An entry
+/// longer or deeper than `limits` allow an expression is shown as its text.
+pub fn mode_equations(mode: &ModeEquations, limits: &Limits) -> Option<String> {
     let n = mode.states.len();
     if n > MAX_STATES {
         return None;
     }
     let cell = |text: &str| {
-        let body = expression(text).unwrap_or_else(|_| format!("<mtext>{}</mtext>", escape(text)));
+        let body =
+            expression(text, limits).unwrap_or_else(|_| format!("<mtext>{}</mtext>", escape(text)));
         format!("<mtd data-source=\"{}\">{body}</mtd>", escape(text))
     };
     // Brackets as the table's borders: a stretched `[` needs a math font with stretchy
@@ -256,11 +259,11 @@ pub fn mode_equations(mode: &ModeEquations) -> Option<String> {
 
 #[cfg(test)]
 mod tests {
-    use super::expression;
+    use super::{Limits, expression};
 
     #[test]
     fn reads_as_written_by_hand() {
-        let m = |t: &str| expression(t).unwrap_or_default();
+        let m = |t: &str| expression(t, &Limits::default()).unwrap_or_default();
         assert_eq!(
             m("rho*Sp"),
             "<mrow><mrow><mi>ρ</mi><mo>·</mo><mi>Sp</mi></mrow></mrow>"

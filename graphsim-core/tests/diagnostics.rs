@@ -488,3 +488,103 @@ fn every_problem_is_reported_not_just_the_first() {
         assert!(codes.contains(&code), "{codes:?}");
     }
 }
+
+/// A figure of BASE's shaft speed against its flow, with `curves` as written.
+fn with_figure(name: &str, x: &str, curves: &str) -> String {
+    format!(
+        "{BASE}\n[variables]\nomega = {{ edge = \"1\", variable = \"across\" }}\nflow = {{ edge = \"6\", variable = \"through\" }}\n\n\
+         [figures.{name}]\ntitle = \"speed against flow\"\nx = \"{x}\"\nx_label = \"Q [m^3/s]\"\ny_label = \"omega [rad/s]\"\ncurves = {curves}\n"
+    )
+}
+
+#[test]
+fn a_figure_draws_outputs_the_run_has() {
+    let good = with_figure(
+        "speed",
+        "flow",
+        r#"[{ output = "omega", label = "shaft" }]"#,
+    );
+    let (loaded, all) = diagnostics(&good);
+    assert!(all.is_empty(), "{all:#?}");
+    let figure = &loaded.model.as_ref().unwrap().figures[0];
+    assert_eq!((figure.name.as_str(), figure.x.as_str()), ("speed", "flow"));
+    assert_eq!(figure.curves[0].label, "shaft");
+    let unknown = with_figure(
+        "speed",
+        "flow",
+        r#"[{ output = "omegaa", label = "shaft" }]"#,
+    );
+    let line = line_of(&unknown, "[figures.speed]");
+    expect(
+        &unknown,
+        "bad-figure",
+        &[],
+        Some(line),
+        &["figure `speed` draws `omegaa`", "did you mean `omega`"],
+    );
+    expect(
+        &with_figure(
+            "speed",
+            "t_flow",
+            r#"[{ output = "omega", label = "shaft" }]"#,
+        ),
+        "bad-figure",
+        &[],
+        None,
+        &["draws `t_flow`"],
+    );
+    expect(
+        &with_figure("speed", "flow", "[]"),
+        "bad-figure",
+        &[],
+        None,
+        &["figure `speed` has no curves"],
+    );
+    expect(
+        &with_figure(
+            "\"../up\"",
+            "flow",
+            r#"[{ output = "omega", label = "shaft" }]"#,
+        ),
+        "bad-figure",
+        &[],
+        None,
+        &["part of a file's name"],
+    );
+}
+
+#[test]
+fn a_figure_reads_back_as_written() {
+    let text = with_figure(
+        "speed",
+        "flow",
+        r#"[{ output = "omega", label = "shaft" }]"#,
+    );
+    let model = load(&text).model.unwrap();
+    let again = load(&graphsim_core::write_model(&model)).model.unwrap();
+    assert_eq!(again.figures, model.figures);
+}
+
+/// Limits are values: two checks in one process, each within its own, do not see each
+/// other's (a process-wide setting would make the second like the first).
+#[test]
+fn limits_are_passed_not_set() {
+    let model = load(&replace("value = \"b\"", "value = \"2*b\""))
+        .model
+        .unwrap();
+    let mut short = graphsim_core::Limits::default();
+    short.parse_assignment("expression_bytes=1").unwrap();
+    let tight = graphsim_core::CheckOptions::default().within(short);
+    for _ in 0..2 {
+        let refused = graphsim_core::check_with(&model, &tight);
+        assert!(
+            refused
+                .diagnostics
+                .iter()
+                .any(|d| d.message.contains("--limit expression_bytes=N")),
+            "{:#?}",
+            refused.diagnostics
+        );
+        assert!(check(&model).is_ok(), "the defaults still hold");
+    }
+}

@@ -68,7 +68,12 @@ fn files(path: &Path) -> std::io::Result<String> {
 }
 
 fn load(text: &str) -> graphsim_core::Loaded {
-    parse_model_with(&PathBuf::from("dir/host.toml"), text, &files)
+    parse_model_with(
+        &PathBuf::from("dir/host.toml"),
+        text,
+        &files,
+        &graphsim_core::Limits::default(),
+    )
 }
 
 #[test]

@@ -5,7 +5,7 @@
 //! simulator consume. Symbolica does the algebra (substitution, elimination,
 //! differentiation, common-subexpression elimination); it never appears in this
 //! crate's public API, and every call into it runs on one worker thread per process,
-//! behind a machine-wide lock (see [`lock_path`]), so callers on any thread and in any
+//! behind a machine-wide lock (see [`LockOptions`]), so callers on any thread and in any
 //! number of processes simply queue.
 
 mod derive;
@@ -14,9 +14,7 @@ mod tape;
 mod worker;
 
 pub use derive::Options;
-pub use worker::{
-    LockHolder, LockOptions, WORKER_THREAD, WorkerError, lock_path, release, set_lock_options,
-};
+pub use worker::{LockHolder, LockOptions, WORKER_THREAD, WorkerError, release};
 
 use graphsim_core::equations::Equations;
 use graphsim_core::sim::{InterpretedSystem, Simulation};
@@ -87,10 +85,14 @@ pub fn derive(graph: &Graph) -> Result<Equations, DeriveError> {
 /// Derives every mode's equations.
 pub fn derive_with(graph: &Graph, options: Options) -> Result<Equations, DeriveError> {
     let graph = graph.clone();
-    let equations = worker::run(move || derive::derive(&graph, options))?.map_err(|f| match f {
-        derive::Failure::Model(diagnostics) => DeriveError::Model(diagnostics),
-        derive::Failure::Panicked { during, message } => DeriveError::Panicked { during, message },
-    })?;
+    let lock = options.lock.clone();
+    let equations =
+        worker::run(&lock, move || derive::derive(&graph, &options))?.map_err(|f| match f {
+            derive::Failure::Model(diagnostics) => DeriveError::Model(diagnostics),
+            derive::Failure::Panicked { during, message } => {
+                DeriveError::Panicked { during, message }
+            }
+        })?;
     equations.check_consistency()?;
     Ok(equations)
 }
@@ -103,7 +105,12 @@ pub fn derive_with(graph: &Graph, options: Options) -> Result<Equations, DeriveE
 /// assert!(!graphsim_symbolic::identical("tan(x)", "sin(x)").unwrap());
 /// ```
 pub fn identical(a: &str, b: &str) -> Result<bool, DeriveError> {
-    let (a, b) = (a.to_owned(), b.to_owned());
-    worker::run(move || derive::identical(&a, &b))?
+    identical_with(a, b, &Options::default())
+}
+
+/// [`identical`], within `options`' limits and waiting for the lock as they say.
+pub fn identical_with(a: &str, b: &str, options: &Options) -> Result<bool, DeriveError> {
+    let (a, b, limits) = (a.to_owned(), b.to_owned(), options.limits);
+    worker::run(&options.lock, move || derive::identical(&a, &b, &limits))?
         .map_err(|m| DeriveError::Model(vec![Diagnostic::error("expression", m)]))
 }

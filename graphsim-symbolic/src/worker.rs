@@ -30,9 +30,14 @@ struct Worker {
 
 static WORKER: Mutex<Option<Worker>> = Mutex::new(None);
 
-/// How long to wait for the lock, and whom to tell that we wait.
-#[derive(Debug, Clone, Copy)]
+/// Which file is the machine's lock, how long to wait for it, and whom to tell that we
+/// wait. They matter to the derivation that starts the worker: the lock is then held
+/// until [`release`].
+#[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct LockOptions {
+    /// The lock file every graphsim process on the machine agrees on.
+    pub path: PathBuf,
     /// Give up after this long (`None`: wait as long as it takes).
     pub timeout: Option<Duration>,
     /// Called once when the lock is held elsewhere, with what the holder wrote.
@@ -73,17 +78,12 @@ fn say_on_stderr(holder: &LockHolder) {
     );
 }
 
-static OPTIONS: Mutex<Option<LockOptions>> = Mutex::new(None);
-
-/// Sets how long derivations wait for the lock and what they say while they wait.
-pub fn set_lock_options(options: LockOptions) {
-    *OPTIONS.lock().unwrap_or_else(PoisonError::into_inner) = Some(options);
-}
-
 impl Default for LockOptions {
-    /// Waits as long as it takes, and says so on stderr.
+    /// `graphsim-symbolica.lock` in the temporary directory; waits as long as it takes,
+    /// and says so on stderr.
     fn default() -> LockOptions {
         LockOptions {
+            path: std::env::temp_dir().join("graphsim-symbolica.lock"),
             timeout: None,
             on_wait: say_on_stderr,
         }
@@ -91,40 +91,44 @@ impl Default for LockOptions {
 }
 
 impl LockOptions {
-    /// The default, with the timeout `GRAPHSIM_LOCK_TIMEOUT` gives in seconds where it
-    /// is set.
+    /// The default as the environment changes it, read once by a front end:
+    /// `GRAPHSIM_SYMBOLICA_LOCK` names another lock file (for machines whose temporary
+    /// directory is not shared), `GRAPHSIM_LOCK_TIMEOUT` a timeout in seconds.
     pub fn from_env() -> Result<LockOptions, WorkerError> {
-        let Some(text) = std::env::var_os("GRAPHSIM_LOCK_TIMEOUT") else {
-            return Ok(LockOptions::default());
-        };
-        let text = text.to_string_lossy();
-        let seconds = text
-            .trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|s| s.is_finite() && *s >= 0.0)
-            .ok_or_else(|| WorkerError::BadTimeout(text.clone().into_owned()))?;
-        Ok(LockOptions {
-            timeout: Some(Duration::from_secs_f64(seconds)),
-            ..LockOptions::default()
-        })
+        let mut options = LockOptions::default();
+        if let Some(path) = std::env::var_os("GRAPHSIM_SYMBOLICA_LOCK") {
+            options.path = PathBuf::from(path);
+        }
+        if let Some(text) = std::env::var_os("GRAPHSIM_LOCK_TIMEOUT") {
+            let text = text.to_string_lossy();
+            let seconds = text
+                .trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|s| s.is_finite() && *s >= 0.0)
+                .ok_or_else(|| WorkerError::BadTimeout(text.clone().into_owned()))?;
+            options.timeout = Some(Duration::from_secs_f64(seconds));
+        }
+        Ok(options)
     }
-}
 
-/// What [`set_lock_options`] set, else [`LockOptions::from_env`].
-fn lock_options() -> Result<LockOptions, WorkerError> {
-    match *OPTIONS.lock().unwrap_or_else(PoisonError::into_inner) {
-        Some(options) => Ok(options),
-        None => LockOptions::from_env(),
+    /// Giving up after `timeout`.
+    pub fn with_timeout(mut self, timeout: Duration) -> LockOptions {
+        self.timeout = Some(timeout);
+        self
     }
-}
 
-/// The lock file every graphsim process on this machine agrees on.
-/// `GRAPHSIM_SYMBOLICA_LOCK` overrides it (for machines whose temporary directory is not shared).
-pub fn lock_path() -> PathBuf {
-    std::env::var_os("GRAPHSIM_SYMBOLICA_LOCK")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| std::env::temp_dir().join("graphsim-symbolica.lock"))
+    /// `on_wait` told when the lock is held elsewhere.
+    pub fn on_wait(mut self, on_wait: fn(&LockHolder)) -> LockOptions {
+        self.on_wait = on_wait;
+        self
+    }
+
+    /// The lock file at `path`.
+    pub fn at(mut self, path: PathBuf) -> LockOptions {
+        self.path = path;
+        self
+    }
 }
 
 /// Why the symbolica worker could not run a job.
@@ -170,8 +174,8 @@ fn holder(file: &mut File, path: &std::path::Path) -> LockHolder {
     }
 }
 
-fn acquire_lock() -> Result<File, WorkerError> {
-    let path = lock_path();
+fn acquire_lock(options: &LockOptions) -> Result<File, WorkerError> {
+    let path = options.path.clone();
     let mut file = File::options()
         .create(true)
         .truncate(false)
@@ -182,7 +186,6 @@ fn acquire_lock() -> Result<File, WorkerError> {
             path: path.clone(),
             message: e.to_string(),
         })?;
-    let options = lock_options()?;
     let started = Instant::now();
     let mut told = false;
     loop {
@@ -223,8 +226,8 @@ fn acquire_lock() -> Result<File, WorkerError> {
 
 const WORKER_STACK: usize = 512 << 20;
 
-fn start() -> Result<Worker, WorkerError> {
-    let lock = acquire_lock()?;
+fn start(lock: &LockOptions) -> Result<Worker, WorkerError> {
+    let lock = acquire_lock(lock)?;
     let (sender, receiver) = channel::<Job>();
     let thread = std::thread::Builder::new()
         .name(WORKER_THREAD.to_owned())
@@ -242,13 +245,17 @@ fn start() -> Result<Worker, WorkerError> {
     Ok(Worker { sender, thread })
 }
 
-/// Runs `f` on the worker thread and returns its result. A panic inside `f` comes
-/// back as an error; the worker itself carries on.
-pub fn run<R: Send + 'static>(f: impl FnOnce() -> R + Send + 'static) -> Result<R, WorkerError> {
+/// Runs `f` on the worker thread and returns its result, starting the worker (and taking
+/// the lock as `lock` says) if it is not running. A panic inside `f` comes back as an
+/// error; the worker itself carries on.
+pub fn run<R: Send + 'static>(
+    lock: &LockOptions,
+    f: impl FnOnce() -> R + Send + 'static,
+) -> Result<R, WorkerError> {
     let sender = {
         let mut worker = WORKER.lock().unwrap_or_else(PoisonError::into_inner);
         if worker.is_none() {
-            *worker = Some(start()?);
+            *worker = Some(start(lock)?);
         }
         worker.as_ref().map(|w| w.sender.clone())
     }

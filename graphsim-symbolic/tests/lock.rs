@@ -2,7 +2,7 @@
 //! hears about it once, with the holder, and gets a typed timeout; once the holder is
 //! gone the same process derives. (Its own test binary: it holds the machine's lock.)
 
-use graphsim_symbolic::{DeriveError, LockOptions, WorkerError};
+use graphsim_symbolic::{DeriveError, LockOptions, Options, WorkerError};
 use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
@@ -15,7 +15,7 @@ fn told(_: &graphsim_symbolic::LockHolder) {
 
 #[test]
 fn a_held_lock_is_a_typed_timeout_then_a_derivation() {
-    let lock = graphsim_symbolic::lock_path();
+    let lock = LockOptions::default().path;
     let mut holder = Command::new("sh")
         .arg("-c")
         .arg("echo $$ > \"$0\"; exec flock -o \"$0\" sleep 30")
@@ -34,11 +34,11 @@ fn a_held_lock_is_a_typed_timeout_then_a_derivation() {
         assert!(started.elapsed() < Duration::from_secs(10));
         std::thread::sleep(Duration::from_millis(20));
     }
-    graphsim_symbolic::set_lock_options(LockOptions {
-        timeout: Some(Duration::from_millis(300)),
-        on_wait: told,
-    });
-    let outcome = graphsim_symbolic::identical("a + b", "b + a");
+    let impatient = LockOptions::default()
+        .with_timeout(Duration::from_millis(300))
+        .on_wait(told);
+    let options = Options::default().with_lock(impatient);
+    let outcome = graphsim_symbolic::identical_with("a + b", "b + a", &options);
     let _ = holder.kill();
     let _ = holder.wait();
     let Err(DeriveError::Worker(WorkerError::LockTimeout {

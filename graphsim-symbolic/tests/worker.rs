@@ -19,7 +19,7 @@ fn another_holder() -> File {
     File::options()
         .read(true)
         .write(true)
-        .open(graphsim_symbolic::lock_path())
+        .open(graphsim_symbolic::LockOptions::default().path)
         .expect("the worker made the lock file")
 }
 

@@ -6,7 +6,7 @@ use crate::errors::{self, model_error};
 use graphsim_app::{LoadedModel, SourceError, SystemSource};
 use graphsim_core::equations::Equations;
 use graphsim_core::sim::{Execution, HybridSystem, InterpretedSystem};
-use graphsim_core::{CheckOptions, Model, SourceMap};
+use graphsim_core::{CheckOptions, Limits, Model, SourceMap};
 use graphsim_generated::builtin_model;
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
@@ -21,6 +21,8 @@ pub struct NativeModel {
     /// The file or built-in name it was loaded from, for messages.
     pub origin: String,
     pub source_map: Arc<SourceMap>,
+    /// The limits read from the environment when it was loaded, bounding its runs.
+    pub limits: Limits,
 }
 
 impl NativeModel {
@@ -34,16 +36,19 @@ impl NativeModel {
         equations: Equations,
         origin: String,
         source_map: SourceMap,
+        limits: Limits,
     ) -> PyResult<NativeModel> {
         let execution = execution_from_environment()?;
         let system = InterpretedSystem::new(equations)
             .map_err(|e| model_error(&format!("{origin}: {e}"), &[], None))?
-            .with_execution(execution);
+            .with_execution(execution)
+            .within(limits);
         Ok(NativeModel {
             model: Arc::new(model),
             source: SystemSource::Interpreted(Arc::new(system)),
             origin,
             source_map: Arc::new(source_map),
+            limits,
         })
     }
 
@@ -64,6 +69,11 @@ fn execution_from_environment() -> PyResult<Execution> {
     Execution::from_environment().map_err(|e| errors::setting_error(&e.to_string()))
 }
 
+/// The limits `GRAPHSIM_LIMIT_*` set, or a `SettingError` naming the variable.
+fn limits_from_environment() -> PyResult<Limits> {
+    Limits::from_env().map_err(|e| errors::setting_error(&e.to_string()))
+}
+
 /// Models derived in this process, by file text, so each is derived once.
 static DERIVED: Mutex<Option<HashMap<String, Arc<InterpretedSystem>>>> = Mutex::new(None);
 
@@ -75,8 +85,11 @@ fn cache_key(model: &Model) -> String {
 
 /// Reads and checks a model the way the CLI does (the application layer's `load`);
 /// `strict_units` makes unit findings errors.
-fn read_checked(name: &str, strict_units: bool) -> PyResult<LoadedModel> {
-    let checked = graphsim_app::load(name, &CheckOptions::default().strict_units(strict_units));
+fn read_checked(name: &str, strict_units: bool, limits: Limits) -> PyResult<LoadedModel> {
+    let options = CheckOptions::default()
+        .strict_units(strict_units)
+        .within(limits);
+    let checked = graphsim_app::load(name, &options);
     let checked = match checked.into_valid() {
         Ok(model) => return Ok(model),
         Err(checked) => checked,
@@ -109,6 +122,7 @@ fn derived(
     model: &LoadedModel,
     lock_timeout: Option<f64>,
     execution: Execution,
+    limits: Limits,
     py: Python<'_>,
 ) -> PyResult<SystemSource> {
     let key = cache_key(model.model());
@@ -119,26 +133,31 @@ fn derived(
         .get(&key)
         .cloned();
     if let Some(found) = cached {
-        let system = found.as_ref().clone().with_execution(execution);
+        let system = found
+            .as_ref()
+            .clone()
+            .with_execution(execution)
+            .within(limits);
         return Ok(SystemSource::Interpreted(Arc::new(system)));
     }
     errors::symbolica_notice(py)?;
-    let mut options = graphsim_symbolic::LockOptions::from_env()
-        .map_err(|e| errors::setting_error(&e.to_string()))?;
-    options.on_wait = errors::say_lock_wait;
+    let mut lock = graphsim_symbolic::LockOptions::from_env()
+        .map_err(|e| errors::setting_error(&e.to_string()))?
+        .on_wait(errors::say_lock_wait);
     if let Some(seconds) = lock_timeout {
         if !(seconds.is_finite() && seconds >= 0.0) {
             return Err(errors::setting_error(&format!(
                 "lock_timeout = {seconds} must be a number of seconds, 0 or more"
             )));
         }
-        options.timeout = Some(std::time::Duration::from_secs_f64(seconds));
+        lock = lock.with_timeout(std::time::Duration::from_secs_f64(seconds));
     }
-    graphsim_symbolic::set_lock_options(options);
     let choice = graphsim_app::CodeChoice {
         interpreted: true,
         execution: Ok(execution),
-        derive: graphsim_symbolic::Options::default(),
+        derive: graphsim_symbolic::Options::default()
+            .within(limits)
+            .with_lock(lock),
     };
     let derived = py.detach(|| SystemSource::derive(model, &choice, || {}));
     let source = derived.map_err(|e| source_error(&e, &model.source))?;
@@ -165,32 +184,43 @@ pub fn load(
     lock_timeout: Option<f64>,
     strict_units: bool,
 ) -> PyResult<NativeModel> {
-    let loaded = read_checked(name_or_path, strict_units)?;
+    let limits = limits_from_environment()?;
+    let loaded = read_checked(name_or_path, strict_units, limits)?;
     let source = match SystemSource::generated(&loaded).filter(|_| !interpreted) {
         Some(source) => source,
         // Before the derivation, which may take minutes.
-        None => derived(&loaded, lock_timeout, execution_from_environment()?, py)?,
+        None => derived(
+            &loaded,
+            lock_timeout,
+            execution_from_environment()?,
+            limits,
+            py,
+        )?,
     };
     Ok(NativeModel {
         model: Arc::new(loaded.graph.model().clone()),
         source,
         origin: name_or_path.to_owned(),
         source_map: Arc::new(loaded.source),
+        limits,
     })
 }
 
 /// Loads a saved equations file: no derivation, no symbolica.
 #[pyfunction]
 pub fn load_equations(py: Python<'_>, path: &str) -> PyResult<NativeModel> {
-    let read = py.detach(|| graphsim_core::read_saved_equations(Path::new(path)));
-    from_saved(read, path)
+    let limits = limits_from_environment()?;
+    let read = py.detach(|| graphsim_core::read_saved_equations(Path::new(path), &limits));
+    from_saved(read, path, limits)
 }
 
 /// A model from the text a pickled model carries.
 #[pyfunction]
 fn restore_saved(py: Python<'_>, bytes: &[u8]) -> PyResult<NativeModel> {
-    let read = py.detach(|| graphsim_core::parse_saved_equations("<pickled model>", bytes));
-    from_saved(read, "<pickled model>")
+    let limits = limits_from_environment()?;
+    let read =
+        py.detach(|| graphsim_core::parse_saved_equations("<pickled model>", bytes, &limits));
+    from_saved(read, "<pickled model>", limits)
 }
 
 /// A built-in model from its name in a pickle.
@@ -203,7 +233,8 @@ fn restore_builtin(name: &str) -> PyResult<NativeModel> {
             None,
         )
     })?;
-    let loaded = graphsim_generated::parse_builtin(builtin);
+    let limits = limits_from_environment()?;
+    let loaded = graphsim_generated::parse_builtin(builtin, &limits);
     let model = loaded
         .model
         .ok_or_else(|| model_error(&format!("built-in model `{name}` does not read"), &[], None))?;
@@ -212,17 +243,19 @@ fn restore_builtin(name: &str) -> PyResult<NativeModel> {
         source: SystemSource::Generated(builtin),
         origin: name.to_owned(),
         source_map: Arc::new(loaded.source),
+        limits,
     })
 }
 
 fn from_saved(
     read: Result<(Model, Equations), graphsim_core::SavedEquationsError>,
     origin: &str,
+    limits: Limits,
 ) -> PyResult<NativeModel> {
     match read {
         Ok((model, equations)) => {
             let source_map = SourceMap::new(Path::new(origin), &graphsim_core::write_model(&model));
-            NativeModel::interpreted(model, equations, origin.to_owned(), source_map)
+            NativeModel::interpreted(model, equations, origin.to_owned(), source_map, limits)
         }
         Err(graphsim_core::SavedEquationsError::Model { diagnostics, .. }) => Err(model_error(
             &format!("{origin}: the model it holds is not valid"),
@@ -338,7 +371,8 @@ impl NativeModel {
 
     /// `graphsim check --json`'s report, as JSON text.
     fn check(&self) -> String {
-        let report = graphsim_core::check(&self.model);
+        let options = CheckOptions::default().within(self.limits);
+        let report = graphsim_core::check_with(&self.model, &options);
         let valid = report.graph.is_some() && report.is_ok();
         graphsim_core::check::report_json(
             report.graph.as_ref().filter(|_| valid),

@@ -92,9 +92,14 @@ type Raised = Arc<Mutex<Option<PyErr>>>;
 
 /// A table of an input over time: linear between its points, its end values held
 /// outside them; the run steps onto each of its times.
-fn table(name: &str, t: Vec<f64>, v: Vec<f64>) -> PyResult<InputOverride> {
+fn table(
+    name: &str,
+    t: Vec<f64>,
+    v: Vec<f64>,
+    limits: &graphsim_core::Limits,
+) -> PyResult<InputOverride> {
     let table = graphsim_core::InputTable::new(t, v, graphsim_core::Interpolation::Linear, true);
-    match table.problem() {
+    match table.problem(limits) {
         Some(problem) => Err(setting_error(&format!("inputs['{name}']: {problem}"))),
         None => Ok(InputOverride::Table(Arc::new(table))),
     }
@@ -124,6 +129,7 @@ fn callable(name: &str, f: Py<PyAny>, raised: &Raised) -> InputOverride {
 fn input_overrides(
     inputs: Option<&Bound<'_, PyDict>>,
     raised: &Raised,
+    limits: &graphsim_core::Limits,
 ) -> PyResult<Vec<(String, InputOverride)>> {
     let Some(inputs) = inputs else {
         return Ok(Vec::new());
@@ -144,7 +150,7 @@ fn input_overrides(
                 })?;
                 Ok(array.as_array().to_vec())
             };
-            table(&name, column(0)?, column(1)?)?
+            table(&name, column(0)?, column(1)?, limits)?
         } else if value.is_callable() {
             callable(&name, value.clone().unbind(), raised)
         } else {
@@ -222,7 +228,9 @@ pub fn run_scenario(
     scenario: &str,
     overrides: &Overrides,
 ) -> Result<Run, RunError> {
-    Simulation::new(model.system(), (*model.model).clone()).run_with(scenario, overrides)
+    Simulation::new(model.system(), (*model.model).clone())
+        .within(model.limits)
+        .run_with(scenario, overrides)
 }
 
 #[pymethods]
@@ -242,7 +250,7 @@ impl NativeModel {
         overrides.parameters = named_values(params, "params")?;
         overrides.initial = named_values(initial, "initial")?;
         let raised: Raised = Arc::default();
-        overrides.inputs = input_overrides(inputs, &raised)?;
+        overrides.inputs = input_overrides(inputs, &raised, &self.limits)?;
         let outcome = py.detach(|| run_scenario(self, &scenario, &overrides));
         drop(overrides);
         if let Some(e) = raised.lock().unwrap_or_else(|p| p.into_inner()).take() {
@@ -258,7 +266,7 @@ impl NativeModel {
     /// the same work as `simulate` without Python's side of it, for the overhead
     /// benchmark (python/benchmarks/bench.py).
     fn time_native_runs(&self, py: Python<'_>, scenario: &str, repeats: u64) -> PyResult<Vec<f64>> {
-        graphsim_core::Limits::current()
+        self.limits
             .check("repeats", "repeats", repeats)
             .map_err(|e| setting_error(&e.to_string()))?;
         let overrides = Overrides::new();
@@ -293,6 +301,7 @@ impl NativeModel {
                 &scenario,
                 &parameters,
                 &overrides,
+                &self.limits,
             )
             .map(|(system, trajectory)| Run::new(&scenario, &system, trajectory))
         });

@@ -31,8 +31,8 @@ fn positions(kind: &str, names: &[String], known: &[String]) -> PyResult<Vec<usi
     Ok(found)
 }
 
-fn limit(name: &'static str, what: String, size: u64) -> PyResult<()> {
-    Limits::current()
+fn limit(limits: &Limits, name: &'static str, what: String, size: u64) -> PyResult<()> {
+    limits
         .check(name, what, size)
         .map_err(|e| setting_error(&e.to_string()))
 }
@@ -125,7 +125,7 @@ impl NativeModel {
     ) -> PyResult<Bound<'py, PyDict>> {
         let settings = overrides_of(settings)?;
         let mut probe = self.system();
-        if let Err(e) = settings.plan(&self.model, scenario, probe.as_mut()) {
+        if let Err(e) = settings.plan(&self.model, scenario, probe.as_mut(), &self.limits) {
             return Err(errors::run_error(e, &state_names(probe.as_ref())));
         }
         let parameters = positions("parameter", &names, probe.parameter_names())?;
@@ -141,12 +141,13 @@ impl NativeModel {
             )));
         }
         limit(
+            &self.limits,
             "sweep_runs",
             "the sweep's number of runs".to_owned(),
             runs as u64,
         )?;
-        let threads =
-            graphsim_app::sweep::threads(threads, "threads").map_err(|e| setting_error(&e))?;
+        let threads = graphsim_app::sweep::threads(threads, "threads", &self.limits)
+            .map_err(|e| setting_error(&e))?;
         if let Some((row, column)) = table
             .indexed_iter()
             .find(|(_, v)| !v.is_finite())
@@ -184,6 +185,7 @@ impl NativeModel {
             return Err(setting_error("ratios must be one or more finite numbers"));
         }
         limit(
+            &self.limits,
             "characteristic_points",
             "the characteristic's number of speed ratios".to_owned(),
             ratios.len() as u64,
@@ -254,6 +256,7 @@ impl NativeModel {
             rows,
             threads,
             keep_steps: false,
+            limits: &self.limits,
         };
         let runs = graphsim_app::sweep::sweep(&self.model, &self.source, &plan, &|_, _, _| {})
             .map_err(|e| setting_error(&e.to_string()))?;

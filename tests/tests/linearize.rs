@@ -5,6 +5,7 @@
 use crate::common;
 
 use common::model;
+use graphsim_core::Limits;
 use graphsim_core::sim::{
     HybridSystem, InterpretedSystem, LinearModel, Overrides, Simulation, characteristic, linearize,
 };
@@ -58,7 +59,7 @@ fn the_disk_on_a_spring_has_its_closed_form_linear_model_and_bode_diagram() {
         parameter(&system, "k"),
         parameter(&system, "c"),
     );
-    let lin = linearize(&mut system, 0, 0.0, &[0.0, 0.0], &[0.0]).unwrap();
+    let lin = linearize(&mut system, 0, 0.0, &[0.0, 0.0], &[0.0], &Limits::default()).unwrap();
     assert_eq!(lin.states, ["omega", "tau_k"]);
     // I ω' = F − τ_k − c ω and τ_k' = k ω.
     assert_matrix(lin.a(), &[&[-c / i, -1.0 / i], &[k, 0.0]], 1e-12, "A");
@@ -105,7 +106,7 @@ fn the_disk_on_a_spring_has_its_closed_form_linear_model_and_bode_diagram() {
 fn the_rlc_network_has_its_closed_form_linear_model() {
     let mut system = with_io("rlc_network");
     let [r1, l, c, r2] = ["R1", "L", "C", "R2"].map(|n| parameter(&system, n));
-    let lin = linearize(&mut system, 0, 0.0, &[0.0, 0.0], &[0.0]).unwrap();
+    let lin = linearize(&mut system, 0, 0.0, &[0.0, 0.0], &[0.0], &Limits::default()).unwrap();
     assert_eq!(lin.states, ["u_C", "i_L"]);
     // C u_C' = i_L − u_C/R2 and L i_L' = Vs − R1 i_L − u_C.
     assert_matrix(
@@ -184,7 +185,7 @@ fn the_converters_exact_model_equals_differences_of_its_generated_code() {
     let mut system = with_io("torque_converter");
     for ratio in [0.0, 0.5, 0.8] {
         let (mode, q, u) = steady(&mut system, ratio);
-        let lin = linearize(&mut system, mode, 0.0, &q, &u).unwrap();
+        let lin = linearize(&mut system, mode, 0.0, &q, &u, &Limits::default()).unwrap();
         let (a, b) = differences(mode, &q, &u);
         let (gap_a, gap_b) = (relative_gap(lin.a(), &a), relative_gap(&lin.io.b, &b));
         assert!(
@@ -201,7 +202,7 @@ fn the_converters_exact_model_equals_differences_of_its_generated_code() {
 fn the_linear_model_predicts_a_small_step_of_the_nonlinear_one() {
     let mut system = with_io("torque_converter");
     let (mode, q, u) = steady(&mut system, 0.5);
-    let lin = linearize(&mut system, mode, 0.0, &q, &u).unwrap();
+    let lin = linearize(&mut system, mode, 0.0, &q, &u, &Limits::default()).unwrap();
     let (step, duration): (f64, f64) = (1.0, 0.05);
     // The linear response to a 1 N·m pump-torque step: δq' = A δq + B δu, RK4.
     let pump = lin.inputs.iter().position(|n| n == "pump_torque").unwrap();
@@ -276,7 +277,7 @@ fn the_drivelines_slowest_mode_is_the_vehicle_against_the_converter() {
     let q: Vec<f64> = states.iter().map(|s| at(s)).collect();
     let mut u = vec![0.0; system.input_names().len()];
     plan.inputs.evaluate(last.t, &mut u);
-    let lin = linearize(&mut system, last.mode, last.t, &q, &u).unwrap();
+    let lin = linearize(&mut system, last.mode, last.t, &q, &u, &Limits::default()).unwrap();
     assert!(lin.mode.contains("22=locked"), "{}", lin.mode);
     let slowest = lin.eigenvalues()[0].value;
     assert_eq!(slowest.im, 0.0);

@@ -54,9 +54,12 @@ fn check(
     parameters: &[&str],
     [relative, floor]: [f64; 2],
 ) -> (Vec<f64>, usize) {
-    let mut with_sensitivities =
-        SensitivitySystem::new(Box::new(torque_converter::Simulator::default()), parameters)
-            .unwrap();
+    let mut with_sensitivities = SensitivitySystem::new(
+        Box::new(torque_converter::Simulator::default()),
+        parameters,
+        &graphsim_core::Limits::default(),
+    )
+    .unwrap();
     let derived = run(&mut with_sensitivities, scenario, step, parameters.len());
     let switches: Vec<f64> = derived
         .events
@@ -233,7 +236,12 @@ fn sensitivities_jump_where_the_rate_jumps() {
     let interpreted =
         graphsim_core::sim::InterpretedSystem::new(equations).expect("consistent equations");
     let parameters = ["J", "b_low", "b_high", "w_c"];
-    let mut system = SensitivitySystem::new(Box::new(interpreted.clone()), &parameters).unwrap();
+    let mut system = SensitivitySystem::new(
+        Box::new(interpreted.clone()),
+        &parameters,
+        &graphsim_core::Limits::default(),
+    )
+    .unwrap();
     let mut plan = plan(&model, "spin-up", &interpreted).unwrap();
     plan.settings.rtol = 1e-10;
     plan.settings.atol = 1e-12;

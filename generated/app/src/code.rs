@@ -48,7 +48,8 @@ pub struct CodeChoice {
     /// How the IR's tapes run, as the front end read it (`GRAPHSIM_EXECUTION`); an error
     /// stops only a run of the IR.
     pub execution: Result<Execution, UnknownExecution>,
-    /// What the derivation derives.
+    /// What the derivation derives, within which limits, and how it waits for
+    /// symbolica's lock; the interpreted system keeps the limits.
     pub derive: graphsim_symbolic::Options,
 }
 
@@ -81,10 +82,12 @@ impl SystemSource {
         // Before the derivation, which may take minutes.
         let execution = choice.execution.clone()?;
         before_deriving();
-        let derived = graphsim_symbolic::derive_with(&model.graph, choice.derive);
+        let derived = graphsim_symbolic::derive_with(&model.graph, choice.derive.clone());
         // Running needs no symbolica: let another process derive meanwhile.
         graphsim_symbolic::release();
-        let system = InterpretedSystem::new(derived?)?.with_execution(execution);
+        let system = InterpretedSystem::new(derived?)?
+            .with_execution(execution)
+            .within(choice.derive.limits);
         Ok(SystemSource::Interpreted(Arc::new(system)))
     }
 

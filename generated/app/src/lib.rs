@@ -14,7 +14,7 @@
 //!   values on a thread pool.
 //!
 //! It holds no configuration of its own: what a front end read from its flags and its
-//! environment comes in as values ([`CodeChoice`], `CheckOptions`).
+//! environment comes in as values ([`CodeChoice`], `CheckOptions`, `Limits`).
 //!
 //! A run as `graphsim simulate torque_converter --scenario paper-forward --param
 //! Sp=0.00033 --initial Q=0.12 --t-end 9 --check-power` makes it (the README's "From Rust"):
@@ -23,17 +23,20 @@
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! use graphsim_core::sim::Overrides;
 //!
-//! let model = graphsim_app::load("torque_converter", &graphsim_core::CheckOptions::default())
+//! let limits = graphsim_core::Limits::default(); // or Limits::from_env()?
+//! let options = graphsim_core::CheckOptions::default().within(limits);
+//! let model = graphsim_app::load("torque_converter", &options)
 //!     .into_valid()
 //!     .expect("a valid model");
 //! let choice = graphsim_app::CodeChoice {
 //!     interpreted: false, // the built-in model's generated code; a file's equations are derived
 //!     execution: graphsim_core::sim::Execution::from_environment(),
-//!     derive: graphsim_symbolic::Options::default(),
+//!     derive: graphsim_symbolic::Options::default().within(limits),
 //! };
 //! let source = graphsim_app::SystemSource::choose(&model, &choice, || {})?;
 //! let overrides = Overrides::new().parameter("Sp", 0.00033).initial("Q", 0.12).t_end(9.0);
-//! let mut run = graphsim_app::prepare(model.model(), &source, "paper-forward", &overrides)?;
+//! let mut run =
+//!     graphsim_app::prepare(model.model(), &source, "paper-forward", &overrides, &limits)?;
 //! let trajectory = run.run(1)?;
 //! println!("{:.3}", graphsim_app::power_balance(run.system.as_ref(), &trajectory).unwrap());
 //! # assert_eq!(trajectory.last().t, 9.0);

@@ -80,15 +80,16 @@ pub fn mode_named(modes: &[ModeInfo], name: &str) -> Result<usize, PointError> {
 }
 
 /// The state and inputs of a scenario's run at `time` (the run stopped there), its
-/// inputs and initial values changed by `overrides`.
+/// inputs and initial values changed by `overrides`, the run bounded by `limits`.
 pub fn point_of_run(
     model: &Model,
     system: &mut dyn HybridSystem,
     scenario: &str,
     time: f64,
     overrides: &Overrides,
+    limits: &graphsim_core::Limits,
 ) -> Result<Point, PointError> {
-    let mut plan = overrides.plan(model, scenario, system)?;
+    let mut plan = overrides.plan(model, scenario, system, limits)?;
     if !(time.is_finite() && time > plan.t_start) {
         return Err(PointError::BeforeStart {
             time,

@@ -1,6 +1,6 @@
 //! Finding and checking the model a user names: a file path, or a built-in model's name.
 
-use graphsim_core::{CheckOptions, Diagnostic, Graph, Loaded, SourceMap};
+use graphsim_core::{CheckOptions, Diagnostic, Graph, Limits, Loaded, SourceMap};
 use graphsim_generated::{BUILTIN_MODELS, builtin_model, parse_builtin, shipped_path};
 use std::path::{Path, PathBuf};
 
@@ -56,16 +56,16 @@ impl std::ops::Deref for LoadedModel {
 
 /// Reads `name` as a file if one exists there, else as a built-in model's name; the
 /// error of neither says which built-in models there are, and the nearest. Also gives
-/// the files read, as they are on this machine.
-pub fn read(name: &str) -> (Loaded, Vec<PathBuf>) {
+/// the files read, as they are on this machine. `limits` bound what is read.
+pub fn read(name: &str, limits: &Limits) -> (Loaded, Vec<PathBuf>) {
     let path = Path::new(name);
     if path.exists() {
-        let loaded = graphsim_core::read_model_file(path);
+        let loaded = graphsim_core::read_model_file_within(path, limits);
         let files = loaded.files.clone();
         return (loaded, files);
     }
     if let Some(builtin) = builtin_model(name) {
-        let loaded = parse_builtin(builtin);
+        let loaded = parse_builtin(builtin, limits);
         // A built-in model's files are named relative to the repository (`models/...`),
         // not to where the command runs: these are the shipped files themselves.
         let files = std::iter::once(Path::new(builtin.path))
@@ -74,7 +74,7 @@ pub fn read(name: &str) -> (Loaded, Vec<PathBuf>) {
             .collect();
         return (loaded, files);
     }
-    let mut loaded = graphsim_core::read_model_file(path);
+    let mut loaded = graphsim_core::read_model_file_within(path, limits);
     if let Some(d) = loaded.diagnostics.first_mut() {
         let names: Vec<&str> = BUILTIN_MODELS.iter().map(|m| m.name).collect();
         let nearest =
@@ -89,9 +89,9 @@ pub fn read(name: &str) -> (Loaded, Vec<PathBuf>) {
 }
 
 /// Reads and checks a model (a file, or a built-in model's name) as strictly as
-/// `options` say.
+/// `options` say, within their limits.
 pub fn load(name: &str, options: &CheckOptions) -> Checked {
-    let (loaded, files) = read(name);
+    let (loaded, files) = read(name, &options.limits);
     let (graph, diagnostics) = loaded.checked_with(options);
     Checked {
         source: loaded.source,

@@ -1,12 +1,12 @@
 //! A scenario's run, its sensitivities, and what is read off a run (the power balance).
 
 use crate::code::SystemSource;
-use graphsim_core::Model;
 use graphsim_core::equations::{POWER_IN, POWER_LOST, STORED_ENERGY};
 use graphsim_core::sim::{
     HybridSystem, Overrides, Plan, RunError, Sample, SensitivityError, SensitivitySystem, SimError,
     Trajectory,
 };
+use graphsim_core::{Limits, Model};
 
 /// A scenario ready to run: a fresh system with the overrides' parameters, and the
 /// scenario's plan with the rest of them.
@@ -24,15 +24,16 @@ impl std::fmt::Debug for Prepared {
 }
 
 /// The plan of `scenario` on a fresh system of `source`, `overrides` applied (each name
-/// and value checked).
+/// and value checked), the run bounded by `limits`.
 pub fn prepare(
     model: &Model,
     source: &SystemSource,
     scenario: &str,
     overrides: &Overrides,
+    limits: &Limits,
 ) -> Result<Prepared, RunError> {
     let mut system = source.make();
-    let plan = overrides.plan(model, scenario, system.as_mut())?;
+    let plan = overrides.plan(model, scenario, system.as_mut(), limits)?;
     Ok(Prepared { system, plan })
 }
 
@@ -67,10 +68,11 @@ pub fn sensitivity(
     scenario: &str,
     parameters: &[String],
     overrides: &Overrides,
+    limits: &Limits,
 ) -> Result<(SensitivitySystem, Trajectory), SensitivityFailure> {
-    let Prepared { system, mut plan } = prepare(model, source, scenario, overrides)?;
+    let Prepared { system, mut plan } = prepare(model, source, scenario, overrides, limits)?;
     let names: Vec<&str> = parameters.iter().map(String::as_str).collect();
-    let mut system = SensitivitySystem::new(system, &names)?;
+    let mut system = SensitivitySystem::new(system, &names, limits)?;
     plan.state = system.initial_state(&plan.state);
     let trajectory = plan.simulate(&mut system).map_err(RunError::from)?;
     Ok((system, trajectory))

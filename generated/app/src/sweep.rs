@@ -3,8 +3,8 @@
 //! global one symbolica narrows), each row's summary the same whichever front end asks.
 
 use crate::code::SystemSource;
-use graphsim_core::Model;
 use graphsim_core::sim::{HybridSystem, Overrides, RunSummary, Settings, Simulation, Trajectory};
+use graphsim_core::{Limits, Model};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -22,6 +22,8 @@ pub struct SweepPlan<'a> {
     pub threads: usize,
     /// Keep every run's samples per step, for a caller that writes its trajectory.
     pub keep_steps: bool,
+    /// What bounds each run.
+    pub limits: &'a Limits,
 }
 
 /// One run's result.
@@ -43,13 +45,13 @@ pub enum SweepError {
 
 /// The threads a sweep runs on: `asked`, else every core; at least one, within the
 /// `threads` limit (the error says which, in `flag`'s words).
-pub fn threads(asked: Option<usize>, flag: &str) -> Result<usize, String> {
+pub fn threads(asked: Option<usize>, flag: &str, limits: &Limits) -> Result<usize, String> {
     let threads =
         asked.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     if threads == 0 {
         return Err(format!("{flag} must be at least 1"));
     }
-    graphsim_core::Limits::current()
+    limits
         .check("threads", flag, threads as u64)
         .map_err(|e| e.to_string())?;
     Ok(threads)
@@ -102,7 +104,7 @@ pub fn sweep(
             .par_iter()
             .enumerate()
             .map_init(
-                || Simulation::new(source.make(), model.clone()),
+                || Simulation::new(source.make(), model.clone()).within(*plan.limits),
                 |simulation, (k, row)| {
                     let started = Instant::now();
                     let mut overrides = plan.base.clone();

@@ -41,8 +41,13 @@ pub struct CharacteristicArgs {
 }
 
 /// `FROM:TO:STEPS` as the list of points, or what is wrong with it; `limit` names the
-/// bound on STEPS.
-pub fn grid(text: &str, flag: &str, limit: &'static str) -> Result<Vec<f64>, String> {
+/// bound on STEPS among `limits`.
+pub fn grid(
+    text: &str,
+    flag: &str,
+    limit: &'static str,
+    limits: &graphsim_core::Limits,
+) -> Result<Vec<f64>, String> {
     let parts: Vec<&str> = text.split(':').collect();
     let bad = || format!("{flag} `{text}` must be FROM:TO:STEPS, e.g. 0:1:101");
     let [from, to, steps] = parts.as_slice() else {
@@ -60,7 +65,7 @@ pub fn grid(text: &str, flag: &str, limit: &'static str) -> Result<Vec<f64>, Str
             "{flag} `{text}`: FROM and TO must be numbers and STEPS at least 1 (1 only when FROM = TO)"
         ));
     }
-    graphsim_core::Limits::current()
+    limits
         .check(
             limit,
             format!("{flag} `{text}`'s number of points"),
@@ -90,7 +95,12 @@ pub fn run(args: &CharacteristicArgs, context: &Context) -> anyhow::Result<ExitC
         Ok(spec) => spec,
         Err(e) => return bad(e.to_string()),
     };
-    let ratios = match grid(&args.ratios, "--ratios", "characteristic_points") {
+    let ratios = match grid(
+        &args.ratios,
+        "--ratios",
+        "characteristic_points",
+        context.limits(),
+    ) {
         Ok(r) => r,
         Err(message) => return bad(message),
     };
@@ -143,11 +153,16 @@ pub fn run(args: &CharacteristicArgs, context: &Context) -> anyhow::Result<ExitC
         }
     }
     if let Some(path) = &args.report {
-        let Some(equations) = crate::report::equations_for(&graph, &source) else {
+        let Some(equations) = crate::report::equations_for(context, &graph, &source) else {
             return Ok(ExitCode::from(EXIT_BAD_INPUT));
         };
-        let page =
-            crate::report::characteristic_page(&graph, Some(&equations), system.as_ref(), &map);
+        let page = crate::report::characteristic_page(
+            &graph,
+            Some(&equations),
+            system.as_ref(),
+            &map,
+            context.limits(),
+        );
         write_file(path, page.as_bytes())?;
         outln!("wrote {}", path.display());
     }

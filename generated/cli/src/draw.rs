@@ -57,7 +57,7 @@ pub fn run(args: &DrawArgs, context: &Context) -> anyhow::Result<ExitCode> {
         );
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     };
-    let limits = graphsim_core::Limits::current();
+    let limits = context.limits();
     let edges = graph.model().edges.len() as u64;
     if let Err(over) = limits.check("drawn_edges", "the edges to draw", edges) {
         return Ok(Refused::input(over.to_string()).report());

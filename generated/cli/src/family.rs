@@ -18,10 +18,9 @@ pub struct FamilyArgs {
     pub out: Option<PathBuf>,
 }
 
-pub fn run(args: &FamilyArgs) -> anyhow::Result<ExitCode> {
-    if let Err(e) =
-        graphsim_core::Limits::current().check("family_stages", "--stages", args.stages as u64)
-    {
+pub fn run(args: &FamilyArgs, context: &crate::input::Context) -> anyhow::Result<ExitCode> {
+    let limits = context.limits();
+    if let Err(e) = limits.check("family_stages", "--stages", args.stages as u64) {
         crate::errln!("error: {e}");
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     }

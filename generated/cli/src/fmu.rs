@@ -48,8 +48,9 @@ pub struct FmuArgs {
     pub changes: crate::simulate::ScenarioArgs,
 }
 
-pub fn run(args: &FmuArgs) -> anyhow::Result<ExitCode> {
-    let path = model_path(&args.model);
+pub fn run(args: &FmuArgs, context: &crate::input::Context) -> anyhow::Result<ExitCode> {
+    let limits = context.limits();
+    let path = model_path(&args.model, limits);
     let out = args.out.clone().unwrap_or_else(|| {
         let stem = path
             .file_stem()
@@ -63,16 +64,27 @@ pub fn run(args: &FmuArgs) -> anyhow::Result<ExitCode> {
         model_exchange: args.interface != Interface::Cs,
         co_simulation: args.interface != Interface::Me,
     };
-    let builder = match start_values(args, &path) {
+    let builder = match start_values(args, &path, limits) {
         Ok(builder) => builder,
         Err(code) => return Ok(code),
     };
-    let mut builder = builder.interfaces(interfaces).bake_inputs(args.bake_inputs);
+    let mut builder = builder
+        .interfaces(interfaces)
+        .bake_inputs(args.bake_inputs)
+        .derive_options(context.derive(graphsim_symbolic::Options::default()));
     if let Some(scenario) = &args.scenario {
         builder = builder.scenario(scenario);
     }
-    if let Some(dir) = &args.build_dir {
+    // The build's folders are the tool's to read from the environment, not the library's.
+    let build_dir = args
+        .build_dir
+        .clone()
+        .or_else(|| std::env::var_os("GRAPHSIM_FMU_BUILD_DIR").map(PathBuf::from));
+    if let Some(dir) = build_dir {
         builder = builder.build_dir(dir);
+    }
+    if let Some(dir) = std::env::var_os("GRAPHSIM_CORE_DIR") {
+        builder = builder.core_dir(dir);
     }
     crate::symbolica_notice();
     let started = Instant::now();
@@ -80,7 +92,7 @@ pub fn run(args: &FmuArgs) -> anyhow::Result<ExitCode> {
     graphsim_symbolic::release();
     let packaged = match packaged {
         Ok(packaged) => packaged,
-        Err(FmuError::Codegen(e)) => return Ok(codegen_failed(e)),
+        Err(FmuError::Codegen(e)) => return Ok(codegen_failed(e, limits)),
         Err(e) => {
             crate::errln!("error: {e}");
             let code = match e {
@@ -109,11 +121,16 @@ pub fn run(args: &FmuArgs) -> anyhow::Result<ExitCode> {
 
 /// A builder of the model at `path`, with the start values the flags give written into it
 /// (the same `Overrides` a run takes; each name checked).
-fn start_values(args: &FmuArgs, path: &std::path::Path) -> Result<FmuBuilder, ExitCode> {
+fn start_values(
+    args: &FmuArgs,
+    path: &std::path::Path,
+    limits: &graphsim_core::Limits,
+) -> Result<FmuBuilder, ExitCode> {
     let overrides = crate::simulate::parsed_overrides(
         &crate::simulate::SolverArgs::default(),
         &args.params,
         &args.changes,
+        limits,
     )?;
     let unchanged = overrides.parameters.is_empty()
         && overrides.inputs.is_empty()
@@ -122,7 +139,7 @@ fn start_values(args: &FmuArgs, path: &std::path::Path) -> Result<FmuBuilder, Ex
     if unchanged {
         return Ok(FmuBuilder::new().model(path));
     }
-    let loaded = graphsim_core::read_model_file(path);
+    let loaded = graphsim_core::read_model_file_within(path, limits);
     let valid = !loaded
         .diagnostics
         .iter()

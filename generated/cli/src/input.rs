@@ -8,7 +8,10 @@ use std::process::ExitCode;
 /// What `main` read from the global flags and the environment, once, for every command.
 #[derive(Debug, Clone)]
 pub struct Context {
+    /// How strictly models are checked, and the limits every stage is bounded by.
     pub check: graphsim_core::CheckOptions,
+    /// How a derivation waits for symbolica's lock.
+    pub lock: graphsim_symbolic::LockOptions,
     /// `GRAPHSIM_EXECUTION`'s choice; a bad value stops only a command that runs the IR.
     pub execution: Result<Execution, UnknownExecution>,
     /// `GRAPHSIM_INJECT_PANIC=derive`: every derivation panics inside the worker, for
@@ -31,8 +34,15 @@ impl Context {
         }
     }
 
-    /// What a derivation derives: `options`, with the injected panic where asked for.
+    /// The limits every stage is bounded by (`--limit`, `GRAPHSIM_LIMIT_*`).
+    pub fn limits(&self) -> &graphsim_core::Limits {
+        &self.check.limits
+    }
+
+    /// What a derivation derives: `options` within the limits, waiting for the lock as
+    /// the flags say, with the injected panic where asked for.
     pub fn derive(&self, options: graphsim_symbolic::Options) -> graphsim_symbolic::Options {
+        let options = options.within(*self.limits()).with_lock(self.lock.clone());
         if self.inject_panic {
             options.with_injected_panic()
         } else {

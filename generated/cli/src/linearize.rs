@@ -9,6 +9,7 @@ use crate::simulate::{ParamArgs, ScenarioArgs, assignment, run_failed};
 use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL, out};
 use graphsim_app::linearize::{self, Point, PointError};
 use graphsim_app::study::StudyError;
+use graphsim_core::Limits;
 use graphsim_core::sim::{HybridSystem, LinearModel, Overrides, RunError};
 use nalgebra::{Complex, DMatrix};
 use serde_json::{Map, Value, json};
@@ -85,7 +86,8 @@ pub fn run(args: &LinearizeArgs, context: &Context) -> anyhow::Result<ExitCode> 
                 .to_owned(),
         ));
     }
-    let overrides = match point_overrides(args) {
+    let limits = context.limits();
+    let overrides = match point_overrides(args, limits) {
         Ok(overrides) => overrides,
         Err(message) => return Ok(bad(message)),
     };
@@ -97,7 +99,7 @@ pub fn run(args: &LinearizeArgs, context: &Context) -> anyhow::Result<ExitCode> 
     if let Err(e) = overrides.set_parameters(system.as_mut()) {
         return Ok(run_failed(&e));
     }
-    let point = match operating_point(args, &graph, system.as_mut()) {
+    let point = match operating_point(args, &graph, system.as_mut(), limits) {
         Ok(point) => point,
         Err(code) => return Ok(code),
     };
@@ -107,6 +109,7 @@ pub fn run(args: &LinearizeArgs, context: &Context) -> anyhow::Result<ExitCode> 
         point.t,
         &point.state,
         &point.inputs,
+        limits,
     ) {
         Ok(model) => model,
         Err(e) => {
@@ -138,7 +141,7 @@ pub fn run(args: &LinearizeArgs, context: &Context) -> anyhow::Result<ExitCode> 
         None => out!("{text}"),
     }
     if let (Some(pair), Some(freq)) = (&args.bode, &args.freq) {
-        return bode(args, &graph.model().name, &model, pair, freq);
+        return bode(args, &graph.model().name, &model, pair, freq, limits);
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -148,10 +151,11 @@ fn operating_point(
     args: &LinearizeArgs,
     graph: &ModelInput,
     system: &mut dyn HybridSystem,
+    limits: &Limits,
 ) -> Result<Point, ExitCode> {
     let found = if let (Some(scenario), Some(time)) = (&args.scenario, args.time) {
-        let overrides = point_overrides(args).map_err(bad)?;
-        linearize::point_of_run(graph.model(), system, scenario, time, &overrides)
+        let overrides = point_overrides(args, limits).map_err(bad)?;
+        linearize::point_of_run(graph.model(), system, scenario, time, &overrides, limits)
     } else if let Some(ratio) = args.steady {
         linearize::steady_point(graph.model(), system, ratio, args.speed)
     } else {
@@ -204,7 +208,7 @@ fn point_failed(error: &PointError) -> ExitCode {
 
 /// What the flags change: the parameters always; the inputs and initial values of a
 /// scenario's run (with --state, the inputs are the point's, read by `given_point`).
-fn point_overrides(args: &LinearizeArgs) -> Result<Overrides, String> {
+fn point_overrides(args: &LinearizeArgs, limits: &Limits) -> Result<Overrides, String> {
     let mut overrides = Overrides::new();
     args.params.add_to(&mut overrides)?;
     if args.changes.t_end.is_some() {
@@ -215,7 +219,7 @@ fn point_overrides(args: &LinearizeArgs) -> Result<Overrides, String> {
         return Err("--steady: the steady state sets the states and inputs; --input and --initial go with --scenario or --state".to_owned());
     }
     if args.scenario.is_some() {
-        args.changes.add_to(&mut overrides)?;
+        args.changes.add_to(&mut overrides, limits)?;
     } else if !args.changes.initial.is_empty() {
         return Err(
             "--initial goes with --scenario; at a point given by --state, give every state there"
@@ -379,6 +383,7 @@ fn bode(
     model: &LinearModel,
     pair: &str,
     freq: &str,
+    limits: &Limits,
 ) -> anyhow::Result<ExitCode> {
     let Some((input, output)) = pair.split_once(':') else {
         return Ok(bad(format!("--bode `{pair}` must be INPUT:OUTPUT")));
@@ -395,7 +400,7 @@ fn bode(
             model.outputs.join(", ")
         )));
     };
-    let exponents = match grid(freq, "--freq", "grid_points") {
+    let exponents = match grid(freq, "--freq", "grid_points", limits) {
         Ok(points) if points.iter().all(|w| *w > 0.0) => {
             // FROM:TO:N in rad/s, spaced evenly in log10.
             let (from, to) = (points[0].log10(), points[points.len() - 1].log10());

@@ -131,15 +131,15 @@ fn main() -> ExitCode {
         Command::Check(args) => check::run(&args, context),
         Command::Draw(args) => draw::run(&args, context),
         Command::Equations(args) => equations::run(&args, context),
-        Command::Generate(args) => generate::run(&args),
+        Command::Generate(args) => generate::run(&args, context),
         Command::Simulate(args) => simulate::run(&args, context),
         Command::Characteristic(args) => characteristic::run(&args, context),
         Command::Report(args) => report::run(&args, context),
         Command::Sensitivity(args) => sensitivity::run(&args, context),
         Command::Sweep(args) => sweep::run(&args, context),
         Command::Linearize(args) => linearize::run(&args, context),
-        Command::Family(args) => family::run(&args),
-        Command::Fmu(args) => fmu::run(&args),
+        Command::Family(args) => family::run(&args, context),
+        Command::Fmu(args) => fmu::run(&args, context),
     };
     match outcome {
         Ok(code) => code,
@@ -156,8 +156,8 @@ fn main() -> ExitCode {
     }
 }
 
-/// The limits and the lock's timeout from the environment and the flags, for the whole
-/// process, and what every command is told: how strictly to check, how to run the IR.
+/// What every command is told, read once from the environment and the flags: the
+/// limits, how strictly to check, how to wait for symbolica's lock, how to run the IR.
 fn configure(cli: &Cli) -> Result<input::Context, String> {
     let mut limits = graphsim_core::Limits::from_env().map_err(|e| e.to_string())?;
     for assignment in &cli.limits {
@@ -165,7 +165,6 @@ fn configure(cli: &Cli) -> Result<input::Context, String> {
             .parse_assignment(assignment)
             .map_err(|e| format!("--limit {assignment}: {e}"))?;
     }
-    graphsim_core::Limits::set(limits);
     let mut lock = graphsim_symbolic::LockOptions::from_env().map_err(|e| e.to_string())?;
     if let Some(seconds) = cli.lock_timeout {
         if !(seconds.is_finite() && seconds >= 0.0) {
@@ -175,9 +174,11 @@ fn configure(cli: &Cli) -> Result<input::Context, String> {
         }
         lock.timeout = Some(std::time::Duration::from_secs_f64(seconds));
     }
-    graphsim_symbolic::set_lock_options(lock);
     Ok(input::Context {
-        check: graphsim_core::CheckOptions::default().strict_units(cli.strict_units),
+        check: graphsim_core::CheckOptions::default()
+            .strict_units(cli.strict_units)
+            .within(limits),
+        lock,
         execution: graphsim_core::sim::Execution::from_environment(),
         inject_panic: std::env::var_os("GRAPHSIM_INJECT_PANIC").is_some_and(|v| v == "derive"),
     })

@@ -1,5 +1,5 @@
-//! SVG figures of a trajectory: the paper's Fig. 4 and Fig. 5 where the outputs allow,
-//! and every state against time.
+//! SVG figures of a trajectory: those the model declares (`[figures.NAME]`: the paper's
+//! Fig. 4 and Fig. 5 for the converter), and every output against time.
 
 use anyhow::Context as _;
 use graphsim_core::sim::Trajectory;
@@ -24,32 +24,31 @@ pub fn write_figures(
     };
     let time: Vec<f64> = rows.iter().map(|r| r.t).collect();
     let mut written = Vec::new();
-    if let (Some(ratio), Some(wp), Some(wt)) =
-        (column("speed_ratio"), column("omega_p"), column("omega_t"))
-    {
-        let path = dir.join(format!("{model}_fig4_speeds.svg"));
-        let curves = [("omega_p (pump)", &wp), ("omega_t (turbine)", &wt)];
+    // The figures the model asks for (the paper's Fig. 4 and 5 for the converter); the
+    // check made sure that each draws outputs the run has.
+    for declared in &graph.model().figures {
+        let Some(x) = column(&declared.x) else {
+            continue;
+        };
+        let Some(curves) = declared
+            .curves
+            .iter()
+            .map(|c| Some((c.label.as_str(), column(&c.output)?)))
+            .collect::<Option<Vec<_>>>()
+        else {
+            continue;
+        };
+        let curves: Vec<(&str, &Vec<f64>)> = curves.iter().map(|(l, v)| (*l, v)).collect();
+        let path = dir.join(format!("{model}_{}.svg", declared.name));
         figure(
             &path,
-            "Fig. 4: pump and turbine speed against speed ratio",
-            "speed ratio omega_t/omega_p [1]",
-            "angular velocity [rad/s]",
-            &ratio,
+            &declared.title,
+            &declared.x_label,
+            &declared.y_label,
+            &x,
             &curves,
         )?;
         written.push(path);
-        if let Some(eta) = column("efficiency") {
-            let path = dir.join(format!("{model}_fig5_efficiency.svg"));
-            figure(
-                &path,
-                "Fig. 5: efficiency against speed ratio",
-                "speed ratio omega_t/omega_p [1]",
-                "efficiency [1]",
-                &ratio,
-                &[("efficiency", &eta)],
-            )?;
-            written.push(path);
-        }
     }
     // States (and named variables) against time, one figure each, grouped by name.
     for (i, name) in names.iter().enumerate() {

@@ -59,7 +59,8 @@ pub fn run(args: &SensitivityArgs, context: &Context) -> anyhow::Result<ExitCode
     {
         return Ok(refused.report());
     }
-    let overrides = match parsed_overrides(&args.solver, &args.values, &args.changes) {
+    let limits = context.limits();
+    let overrides = match parsed_overrides(&args.solver, &args.values, &args.changes, limits) {
         Ok(o) => o,
         Err(code) => return Ok(code),
     };
@@ -75,6 +76,7 @@ pub fn run(args: &SensitivityArgs, context: &Context) -> anyhow::Result<ExitCode
         &args.scenario,
         &args.params,
         &overrides,
+        limits,
     );
     let (system, trajectory) = match outcome {
         Ok(run) => run,
@@ -103,6 +105,7 @@ pub fn run(args: &SensitivityArgs, context: &Context) -> anyhow::Result<ExitCode
     if let Some(path) = &args.report
         && !crate::report::write_run_report(
             path,
+            context,
             &graph,
             &source,
             &args.scenario,

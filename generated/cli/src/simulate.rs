@@ -3,6 +3,7 @@
 use crate::input::{Context, ModelInput, SystemSource, load_checked, system_source};
 use crate::output::{check_out_and_plot, write_file};
 use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL, number, out, outln, six_places};
+use graphsim_core::Limits;
 use graphsim_core::equations::{POWER_IN, POWER_LOST, STORED_ENERGY};
 use graphsim_core::sim::{
     EventKind, HybridSystem, InputOverride, Method, NameKind, Overrides, RunError, SimError,
@@ -108,10 +109,11 @@ impl ParamArgs {
 }
 
 impl ScenarioArgs {
-    /// The inputs, initial values and end time given, into `overrides`.
-    pub fn add_to(&self, overrides: &mut Overrides) -> Result<(), String> {
+    /// The inputs, initial values and end time given, into `overrides`; a table file is
+    /// read within `limits`.
+    pub fn add_to(&self, overrides: &mut Overrides, limits: &Limits) -> Result<(), String> {
         for text in &self.inputs {
-            overrides.inputs.push(input_override(text)?);
+            overrides.inputs.push(input_override(text, limits)?);
         }
         for text in &self.initial {
             overrides.initial.push(assignment(text, "--initial")?);
@@ -122,7 +124,7 @@ impl ScenarioArgs {
 }
 
 /// `--input NAME=VALUE` or `--input NAME=FILE.csv`.
-fn input_override(text: &str) -> Result<(String, InputOverride), String> {
+fn input_override(text: &str, limits: &Limits) -> Result<(String, InputOverride), String> {
     let Some((name, value)) = text.split_once('=') else {
         return Err(format!(
             "--input `{text}` must be NAME=VALUE or NAME=FILE.csv"
@@ -133,7 +135,7 @@ fn input_override(text: &str) -> Result<(String, InputOverride), String> {
         Ok(v) if v.is_finite() => Ok((name, InputOverride::Constant(v))),
         Ok(_) => Err(format!("--input `{text}` must be a finite number")),
         Err(_) => {
-            let table = graphsim_core::format::table_file(Path::new(value.trim()), &name)
+            let table = graphsim_core::format::table_file(Path::new(value.trim()), &name, limits)
                 .map_err(|e| format!("--input {name}: {e}"))?;
             Ok((name, InputOverride::Table(std::sync::Arc::new(table))))
         }
@@ -145,10 +147,11 @@ pub fn overrides(
     solver: &SolverArgs,
     params: &ParamArgs,
     scenario: &ScenarioArgs,
+    limits: &Limits,
 ) -> Result<Overrides, String> {
     let mut overrides = solver.overrides();
     params.add_to(&mut overrides)?;
-    scenario.add_to(&mut overrides)?;
+    scenario.add_to(&mut overrides, limits)?;
     Ok(overrides)
 }
 
@@ -260,9 +263,10 @@ fn prepare(
     scenario: &str,
     code: &graphsim_app::CodeChoice,
     overrides: &Overrides,
+    limits: &Limits,
 ) -> Result<(SystemSource, graphsim_app::Prepared), ExitCode> {
     let source = system_source(graph, code)?;
-    let prepared = graphsim_app::prepare(graph.model(), &source, scenario, overrides)
+    let prepared = graphsim_app::prepare(graph.model(), &source, scenario, overrides, limits)
         .map_err(|e| run_failed(&e))?;
     Ok((source, prepared))
 }
@@ -272,19 +276,20 @@ pub fn parsed_overrides(
     solver: &SolverArgs,
     params: &ParamArgs,
     scenario: &ScenarioArgs,
+    limits: &Limits,
 ) -> Result<Overrides, ExitCode> {
-    overrides(solver, params, scenario).map_err(|message| {
+    overrides(solver, params, scenario, limits).map_err(|message| {
         crate::errln!("error: {message}");
         ExitCode::from(EXIT_BAD_INPUT)
     })
 }
 
 /// `--repeat N` against its bounds.
-pub fn check_repeat(repeat: u64) -> Result<(), String> {
+pub fn check_repeat(repeat: u64, limits: &Limits) -> Result<(), String> {
     if repeat == 0 {
         return Err("--repeat must be at least 1".to_owned());
     }
-    graphsim_core::Limits::current()
+    limits
         .check("repeats", "--repeat", repeat)
         .map_err(|e| e.to_string())
 }
@@ -293,7 +298,7 @@ pub fn run(args: &SimulateArgs, context: &Context) -> anyhow::Result<ExitCode> {
     let Some(graph) = load_checked(context, &args.model) else {
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     };
-    if let Err(message) = check_repeat(args.repeat) {
+    if let Err(message) = check_repeat(args.repeat, context.limits()) {
         crate::errln!("error: {message}");
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     }
@@ -306,14 +311,17 @@ pub fn run(args: &SimulateArgs, context: &Context) -> anyhow::Result<ExitCode> {
     {
         return Ok(refused.report());
     }
-    let prepared = parsed_overrides(&args.solver, &args.params, &args.changes).and_then(|o| {
-        prepare(
-            &graph,
-            &args.scenario,
-            &context.code(args.interpreted, crate::input::run_only()),
-            &o,
-        )
-    });
+    let limits = context.limits();
+    let prepared =
+        parsed_overrides(&args.solver, &args.params, &args.changes, limits).and_then(|o| {
+            prepare(
+                &graph,
+                &args.scenario,
+                &context.code(args.interpreted, crate::input::run_only()),
+                &o,
+                limits,
+            )
+        });
     let (source, mut run) = match prepared {
         Ok(p) => p,
         Err(code) => return Ok(code),
@@ -365,6 +373,7 @@ pub fn run(args: &SimulateArgs, context: &Context) -> anyhow::Result<ExitCode> {
     if let Some(path) = &args.report
         && !crate::report::write_run_report(
             path,
+            context,
             &graph,
             &source,
             &args.scenario,

@@ -7,6 +7,7 @@ use crate::output::{Refused, check_dir, check_file, write_file, write_or_print};
 use crate::simulate::{ScenarioArgs, SolverArgs, csv, run_failed};
 use crate::{EXIT_BAD_INPUT, EXIT_NUMERICAL};
 use graphsim_app::sweep::{Row, SweepPlan, SweepRun, combinations};
+use graphsim_core::Limits;
 use graphsim_core::sim::{HybridSystem, Overrides, Trajectory};
 use std::collections::HashSet;
 use std::fmt::Write as _;
@@ -59,7 +60,7 @@ enum ParamFlag {
 }
 
 /// `NAME=VALUE` or `NAME=FROM:TO:STEPS`.
-fn parse_param(text: &str) -> Result<ParamFlag, String> {
+fn parse_param(text: &str, limits: &Limits) -> Result<ParamFlag, String> {
     let Some((name, range)) = text.split_once('=') else {
         return Err(format!(
             "--param `{text}` must be NAME=FROM:TO:STEPS, e.g. Rp=0.11:0.12:5"
@@ -73,7 +74,7 @@ fn parse_param(text: &str) -> Result<ParamFlag, String> {
             Err(format!("--param `{text}` must be a finite number"))
         };
     }
-    let values = grid(range, &format!("--param {name}"), "sweep_runs")?;
+    let values = grid(range, &format!("--param {name}"), "sweep_runs", limits)?;
     Ok(ParamFlag::Axis(name, values))
 }
 
@@ -85,6 +86,7 @@ struct Sweep {
     output_names: Vec<String>,
     report: Vec<usize>,
     jobs: usize,
+    limits: Limits,
 }
 
 pub fn run(args: &SweepArgs, context: &Context) -> anyhow::Result<ExitCode> {
@@ -133,7 +135,7 @@ fn prepare(args: &SweepArgs, context: &Context, graph: &ModelInput) -> Result<Sw
         crate::errln!("error: {message}");
         ExitCode::from(EXIT_BAD_INPUT)
     };
-    let limits = graphsim_core::Limits::current();
+    let limits = context.limits();
     outputs_ok(args).map_err(Refused::report)?;
     let source = system_source(
         graph,
@@ -144,10 +146,11 @@ fn prepare(args: &SweepArgs, context: &Context, graph: &ModelInput) -> Result<Sw
         &args.solver,
         &crate::simulate::ParamArgs::default(),
         &args.changes,
+        limits,
     )
     .map_err(bad)?;
-    let axes = axes(args, probe.parameter_names(), &mut base).map_err(bad)?;
-    base.plan(graph.model(), &args.scenario, probe.as_mut())
+    let axes = axes(args, probe.parameter_names(), &mut base, limits).map_err(bad)?;
+    base.plan(graph.model(), &args.scenario, probe.as_mut(), limits)
         .map_err(|e| run_failed(&e))?;
     let runs = axes
         .iter()
@@ -161,7 +164,7 @@ fn prepare(args: &SweepArgs, context: &Context, graph: &ModelInput) -> Result<Sw
         .map_err(|e| bad(e.to_string()))?;
     let output_names = probe.output_names().to_vec();
     let report = report_columns(args, &output_names).map_err(bad)?;
-    let jobs = graphsim_app::sweep::threads(args.jobs, "--jobs").map_err(bad)?;
+    let jobs = graphsim_app::sweep::threads(args.jobs, "--jobs", limits).map_err(bad)?;
     if let Some(dir) = &args.trajectories {
         trajectory_dir(dir).map_err(Refused::report)?;
     }
@@ -172,6 +175,7 @@ fn prepare(args: &SweepArgs, context: &Context, graph: &ModelInput) -> Result<Sw
         output_names,
         report,
         jobs,
+        limits: *limits,
     })
 }
 
@@ -193,11 +197,12 @@ fn axes(
     args: &SweepArgs,
     parameter_names: &[String],
     base: &mut Overrides,
+    limits: &Limits,
 ) -> Result<Vec<(String, Vec<f64>)>, String> {
     let mut axes = Vec::new();
     let mut seen = HashSet::new();
     for text in &args.params {
-        let flag = parse_param(text)?;
+        let flag = parse_param(text, limits)?;
         let name = match &flag {
             ParamFlag::Fixed(name, _) | ParamFlag::Axis(name, _) => name.clone(),
         };
@@ -329,6 +334,7 @@ fn execute(
         rows,
         threads: sweep.jobs,
         keep_steps: args.trajectories.is_some(),
+        limits: &sweep.limits,
     };
     let outcomes = graphsim_app::sweep::sweep(graph.model(), &sweep.source, &plan, &finished)?;
     bar.finish();

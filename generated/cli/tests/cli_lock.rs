@@ -18,7 +18,8 @@ static TURNS: Mutex<()> = Mutex::new(());
 /// This test's turn, and the lock every graphsim on the machine agrees on.
 fn turn() -> (MutexGuard<'static, ()>, std::path::PathBuf) {
     let guard = TURNS.lock().unwrap_or_else(PoisonError::into_inner);
-    (guard, graphsim_symbolic::lock_path())
+    let lock = graphsim_symbolic::LockOptions::from_env().expect("a readable environment");
+    (guard, lock.path)
 }
 
 /// A process that holds `lock` (flock(1), as any other graphsim would) for `seconds`,

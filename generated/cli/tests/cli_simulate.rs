@@ -67,6 +67,51 @@ fn paper_forward_writes_the_csv_the_figures_and_a_summary() {
     }
 }
 
+/// The figures a run is drawn in are the model's to say, not guessed from its outputs'
+/// names: the converter without its `[figures]` gets no Fig. 4 or 5 though it has every
+/// output they draw, and a figure of its own under the name it gives.
+#[test]
+fn the_model_says_which_figures_a_run_gets() {
+    let dir = scratch("declared-figures");
+    let shipped =
+        std::fs::read_to_string(common::root().join("models/torque_converter.toml")).unwrap();
+    let without = &shipped[..shipped.find("[figures.").expect("the shipped figures")];
+    let own = "[figures.flow]\ntitle = \"flow against pump speed\"\nx = \"omega_p\"\n\
+               x_label = \"omega_p [rad/s]\"\ny_label = \"Q [m^3/s]\"\n\
+               curves = [{ output = \"Q\", label = \"loop flow\" }]\n";
+    let model = dir.join("converter.toml");
+    std::fs::write(&model, format!("{without}\n{own}")).unwrap();
+    let figures = dir.join("figures");
+    let out = run(&[
+        "simulate",
+        model.to_str().unwrap(),
+        "--scenario",
+        "paper-forward",
+        "--plot",
+        figures.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let written: Vec<String> = std::fs::read_dir(&figures)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        !written
+            .iter()
+            .any(|f| f.contains("fig4") || f.contains("fig5")),
+        "{written:?}"
+    );
+    let svg = std::fs::read_to_string(figures.join("torque_converter_flow.svg")).unwrap();
+    assert!(
+        svg.contains("flow against pump speed") && svg.contains("loop flow"),
+        "the declared title and legend"
+    );
+}
+
 /// The time column of a run's CSV.
 fn csv_times(csv: &Path) -> Vec<f64> {
     let text = std::fs::read_to_string(csv).unwrap();

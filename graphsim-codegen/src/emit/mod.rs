@@ -32,9 +32,26 @@ pub fn source(
     model_source: &str,
     origin: &str,
 ) -> Result<String, CodegenError> {
+    source_within(
+        equations,
+        model,
+        model_source,
+        origin,
+        &graphsim_core::Limits::default(),
+    )
+}
+
+/// [`source`], its size bounded by `limits`.
+pub fn source_within(
+    equations: &Equations,
+    model: &Model,
+    model_source: &str,
+    origin: &str,
+    limits: &graphsim_core::Limits,
+) -> Result<String, CodegenError> {
     equations.check_consistency()?;
     names::check_names(equations, model)?;
-    check_size(equations)?;
+    check_size(equations, limits)?;
     let mut hoisted = Hoisted::default();
     let mut functions = String::new();
     let mut modes: Vec<ModeCode> = Vec::with_capacity(equations.modes.len());
@@ -240,7 +257,7 @@ fn params(equations: &Equations) -> TokenStream {
 /// Code generation holds every mode's token streams at once, about 5 kB per tape
 /// instruction (2.1 GB for the 400,000 of the 10,000-stage mass-spring chain): the
 /// instructions of all modes are bounded before any is written.
-fn check_size(equations: &Equations) -> Result<(), CodegenError> {
+fn check_size(equations: &Equations, limits: &graphsim_core::Limits) -> Result<(), CodegenError> {
     let instructions: usize = equations
         .modes
         .iter()
@@ -258,7 +275,7 @@ fn check_size(equations: &Equations) -> Result<(), CodegenError> {
             .sum::<usize>()
         })
         .sum();
-    graphsim_core::Limits::current().check(
+    limits.check(
         "generated_instructions",
         format!(
             "the generated code's tape instructions (in {} mode{})",

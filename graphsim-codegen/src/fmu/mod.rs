@@ -61,6 +61,8 @@ struct Options {
     interfaces: Interfaces,
     scenario: Option<String>,
     bake_inputs: bool,
+    /// graphsim-core's source, which the FMU's binary is built from.
+    core_dir: Option<PathBuf>,
 }
 
 /// Makes FMUs of graphsim models, from the CLI (`graphsim fmu`) or from a user's own
@@ -69,6 +71,7 @@ struct Options {
 pub struct FmuBuilder {
     model: Option<ModelInput>,
     options: Options,
+    derive: graphsim_symbolic::Options,
     build_dir: Option<PathBuf>,
 }
 
@@ -83,7 +86,9 @@ impl Default for FmuBuilder {
                 },
                 scenario: None,
                 bake_inputs: false,
+                core_dir: None,
             },
+            derive: graphsim_symbolic::Options::default(),
             build_dir: None,
         }
     }
@@ -163,11 +168,26 @@ impl FmuBuilder {
         self
     }
 
-    /// Where the FMU crates are built (default: `$GRAPHSIM_FMU_BUILD_DIR`, else
-    /// graphsim's cache, `~/.cache/graphsim/fmu`). Shared between exports, so that
-    /// graphsim-core is compiled once.
+    /// How to derive: the limits and the symbolica lock (default: the defaults). The
+    /// input and output Jacobians the FMU's directional derivatives are made of are
+    /// always derived.
+    pub fn derive_options(mut self, options: graphsim_symbolic::Options) -> FmuBuilder {
+        self.derive = options;
+        self
+    }
+
+    /// Where the FMU crates are built (default: graphsim's cache,
+    /// `$XDG_CACHE_HOME/graphsim/fmu` or `~/.cache/graphsim/fmu`). Shared between
+    /// exports, so that graphsim-core is compiled once.
     pub fn build_dir(mut self, dir: impl AsRef<Path>) -> FmuBuilder {
         self.build_dir = Some(dir.as_ref().to_owned());
+        self
+    }
+
+    /// Where graphsim-core's source is, which the FMU's binary is built from (default:
+    /// beside this crate's, as in graphsim's repository).
+    pub fn core_dir(mut self, dir: impl AsRef<Path>) -> FmuBuilder {
+        self.options.core_dir = Some(dir.as_ref().to_owned());
         self
     }
 
@@ -209,7 +229,7 @@ impl FmuBuilder {
                 "baking inputs in needs a scenario (--scenario) to take them from".to_owned(),
             ));
         }
-        let derived = input.derived(derive_options())?;
+        let derived = input.derived(self.derive.clone().with_io_jacobians())?;
         if let Some(name) = &self.options.scenario {
             graphsim_core::sim::find_scenario(derived.graph.model(), name)
                 .map_err(|e| FmuError::Options(e.to_string()))?;
@@ -218,16 +238,8 @@ impl FmuBuilder {
     }
 }
 
-/// An FMU's derivation: with the input and output Jacobians its directional derivatives
-/// are made of.
-fn derive_options() -> graphsim_symbolic::Options {
-    graphsim_symbolic::Options::default().with_io_jacobians()
-}
-
+/// The user's cache, where the platform's convention puts it.
 fn default_build_dir() -> PathBuf {
-    if let Some(dir) = std::env::var_os("GRAPHSIM_FMU_BUILD_DIR") {
-        return PathBuf::from(dir);
-    }
     let cache = std::env::var_os("XDG_CACHE_HOME")
         .map(PathBuf::from)
         .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))

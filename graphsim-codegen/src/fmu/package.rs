@@ -18,15 +18,16 @@ pub(super) fn identifier(model: &str) -> String {
     id
 }
 
-/// Where graphsim-core's source is: the FMU crate links it.
-fn core_dir() -> Result<PathBuf, FmuError> {
-    let dir = std::env::var_os("GRAPHSIM_CORE_DIR").map_or_else(
+/// Where graphsim-core's source is (the FMU crate links it): `given`, else beside this
+/// crate's.
+fn core_dir(given: Option<&Path>) -> Result<PathBuf, FmuError> {
+    let dir = given.map_or_else(
         || Path::new(env!("CARGO_MANIFEST_DIR")).join("../graphsim-core"),
-        PathBuf::from,
+        Path::to_owned,
     );
     dir.canonicalize().map_err(|e| {
         FmuError::Options(format!(
-            "graphsim-core's source, which the FMU's binary is built from, is not at {} ({e}); set GRAPHSIM_CORE_DIR to it",
+            "graphsim-core's source, which the FMU's binary is built from, is not at {} ({e}); give its folder (GRAPHSIM_CORE_DIR, or FmuBuilder::core_dir)",
             dir.display()
         ))
     })
@@ -45,7 +46,7 @@ pub(super) fn write_crate(
         .map_err(FmuError::io(&dir.join("modelDescription.xml")))?;
     let token = token(&draft, &source, options);
     let description = draft.replace(TOKEN_PLACEHOLDER, &token);
-    let core = core_dir()?;
+    let core = core_dir(options.core_dir.as_deref())?;
     let files = [
         ("Cargo.toml", manifest(&id, &core)),
         ("src/lib.rs", library(derived, options, &id, &token)),

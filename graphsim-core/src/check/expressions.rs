@@ -18,7 +18,7 @@ impl Checker<'_> {
         what: &str,
         edges: &[&str],
     ) -> Option<Vec<NameUse>> {
-        match expr::names(text) {
+        match expr::names(text, &self.limits) {
             Ok(used) => {
                 self.names_in_scope(text, &used, place, context, what, edges);
                 Some(used)

@@ -66,6 +66,7 @@ struct Checker<'m> {
     scope: HashMap<String, Meaning>,
     /// The parameters whose value is 0 (a division by one is refused).
     zero_parameters: std::collections::HashSet<&'m str>,
+    limits: crate::Limits,
 }
 
 /// How strictly [`check_with`] judges a model.
@@ -75,11 +76,18 @@ pub struct CheckOptions {
     /// Every unit finding (an unknown unit, a dimension that does not match its
     /// equation) is an error, not a warning: the model then has no graph.
     pub strict_units: bool,
+    /// The sizes the model may reach: its modes, its expressions, its tables.
+    pub limits: crate::Limits,
 }
 
 impl CheckOptions {
     pub fn strict_units(mut self, strict: bool) -> CheckOptions {
         self.strict_units = strict;
+        self
+    }
+
+    pub fn within(mut self, limits: crate::Limits) -> CheckOptions {
+        self.limits = limits;
         self
     }
 }
@@ -105,6 +113,7 @@ pub fn check_with(model: &Model, options: &CheckOptions) -> Report {
             .filter(|p| p.value == 0.0)
             .map(|p| p.name.as_str())
             .collect(),
+        limits: options.limits,
     };
     c.model_name();
     c.domains();
@@ -119,6 +128,7 @@ pub fn check_with(model: &Model, options: &CheckOptions) -> Report {
     c.expressions(&kinds);
     c.scenarios(&kinds);
     c.characteristic();
+    c.figures();
     c.units(&kinds);
     if options.strict_units {
         strict_units(&mut c.diagnostics);
@@ -184,7 +194,7 @@ impl Checker<'_> {
         let count = per_edge
             .chain(per_switch)
             .fold(1u64, |n, m| n.saturating_mul(m as u64));
-        if let Err(over) = crate::Limits::current().check("modes", "the number of modes", count) {
+        if let Err(over) = self.limits.check("modes", "the number of modes", count) {
             let elements = kinds
                 .iter()
                 .flatten()
@@ -202,7 +212,7 @@ impl Checker<'_> {
             return;
         }
         let derived = count.saturating_mul(model.expression_bytes());
-        let limits = crate::Limits::current();
+        let limits = self.limits;
         let what = format!(
             "the text derived over the model's {count} modes (its expressions' bytes times the modes)"
         );

@@ -73,6 +73,36 @@ impl<'m> Checker<'m> {
         }
     }
 
+    /// Each figure's name can be a file's, and it draws outputs a run has: the model's
+    /// outputs and named variables.
+    pub(super) fn figures(&mut self) {
+        let model = self.model;
+        let drawable = || {
+            let outputs = model.outputs.iter().map(|o| o.name.as_str());
+            outputs.chain(model.variables.iter().map(|v| v.name.as_str()))
+        };
+        for (i, f) in model.figures.iter().enumerate() {
+            let mut problems = Vec::new();
+            if !super::is_safe_model_name(&f.name) {
+                problems.push(format!("figure `{}`: its name becomes part of a file's name, so letters, digits, `_` and `-` only (up to 100, not starting with `-`)", f.name));
+            }
+            if f.curves.is_empty() {
+                problems.push(format!("figure `{}` has no curves", f.name));
+            }
+            let drawn = std::iter::once(&f.x).chain(f.curves.iter().map(|c| &c.output));
+            for name in drawn.filter(|name| !drawable().any(|n| n == name.as_str())) {
+                problems.push(format!(
+                    "figure `{}` draws `{name}`, which is not an output or named variable of the model{}",
+                    f.name,
+                    did_you_mean(closest(name, drawable()))
+                ));
+            }
+            for message in problems {
+                self.push(Diagnostic::error("bad-figure", message).at(Place::Figure(i)));
+            }
+        }
+    }
+
     pub(super) fn scenarios(&mut self, kinds: &[Option<EdgeKind>]) {
         let model = self.model;
         let mut names = HashSet::new();
@@ -195,7 +225,7 @@ impl<'m> Checker<'m> {
     /// A table's samples are usable and, unless it holds its end values, cover the run.
     fn scenario_table(&mut self, i: usize, s: &Scenario, input: &str, table: &InputTable) {
         let at = Place::Scenario(i, format!("inputs.{input}"));
-        if let Some(problem) = table.problem() {
+        if let Some(problem) = table.problem(&self.limits) {
             self.push(
                 Diagnostic::error(
                     "bad-table",
@@ -300,7 +330,7 @@ impl<'m> Checker<'m> {
             );
         }
         if let Some(when) = &s.stop.when {
-            match expr::comparison(when) {
+            match expr::comparison(when, &self.limits) {
                 Ok((_, used)) => {
                     let what = format!("scenario `{}` stop condition", s.name);
                     self.names_in_scope(

@@ -351,7 +351,7 @@ impl Checker<'_> {
                 c.value
                     .expressions()
                     .into_iter()
-                    .filter_map(|(_, text)| expr::names(text).ok())
+                    .filter_map(|(_, text)| expr::names(text, &self.limits).ok())
                     .flatten()
                     .filter_map(|n| index.get(n.name.as_str()).copied())
                     .collect()
@@ -396,7 +396,7 @@ impl Checker<'_> {
 
     /// The dimension of `text`, with what is wrong inside it reported at `place`.
     fn infer_at(&mut self, names: &Names, text: &str, place: Place) -> Ty {
-        let Ok(parsed) = expr::parse(text) else {
+        let Ok(parsed) = expr::parse(text, &self.limits) else {
             return Ty::Unknown;
         };
         let mut found = Vec::new();
@@ -431,7 +431,7 @@ impl Checker<'_> {
         if found == expected.dimension {
             return;
         }
-        let origins: Vec<&str> = expr::names(text)
+        let origins: Vec<&str> = expr::names(text, &self.limits)
             .unwrap_or_default()
             .iter()
             .filter_map(|n| names.dimension.get(&n.name).map(|(_, o)| o.as_str()))
@@ -634,7 +634,7 @@ impl Checker<'_> {
 
     /// The two sides of a stop condition must be in one dimension.
     fn stop_units(&mut self, names: &Names, scenario: usize, when: &str) {
-        let Ok((comparison, _)) = expr::comparison(when) else {
+        let Ok((comparison, _)) = expr::comparison(when, &self.limits) else {
             return;
         };
         let place = Place::Scenario(scenario, "stop.when".to_owned());

@@ -26,8 +26,9 @@ impl Reader<'_> {
             );
             return;
         }
-        if self.budget.get() == 0 {
-            let limit = crate::Limits::current().include_files;
+        let files_left = &self.reading.files_left;
+        if files_left.get() == 0 {
+            let limit = self.reading.limits.include_files;
             self.problem(
                 Place::Include(k),
                 "include-count",
@@ -35,14 +36,14 @@ impl Reader<'_> {
             );
             return;
         }
-        self.budget.set(self.budget.get() - 1);
+        files_left.set(files_left.get() - 1);
         let path = self
             .source
             .file
             .parent()
             .unwrap_or(Path::new(""))
             .join(&name);
-        let text = match (self.resolve)(&path) {
+        let text = match (self.reading.resolve)(&path) {
             Ok(text) => text,
             Err(e) => {
                 self.problem(
@@ -54,7 +55,7 @@ impl Reader<'_> {
             }
         };
         self.included.push(path.clone());
-        let loaded = parse_at_depth(&path, &text, self.resolve, self.depth + 1, self.budget);
+        let loaded = parse_at_depth(&path, &text, self.reading, self.depth + 1);
         self.included.extend(loaded.files);
         let mut failed = false;
         for mut d in loaded.diagnostics {
@@ -86,7 +87,7 @@ impl Reader<'_> {
     /// Everything that came in points at the `[[include]]` entry.
     fn mark_joined(&mut self, before: Counts, after: Counts, span: &Range<usize>) {
         type Mark = (usize, usize, fn(usize) -> Place);
-        let marks: [Mark; 8] = [
+        let marks: [Mark; 9] = [
             (before.edges, after.edges, |i| {
                 Place::Edge(i, EdgeField::Whole)
             }),
@@ -101,6 +102,7 @@ impl Reader<'_> {
             (before.outputs, after.outputs, Place::Output),
             (before.switches, after.switches, Place::Switch),
             (before.nodes, after.nodes, Place::Node),
+            (before.figures, after.figures, Place::Figure),
         ];
         for (from, to, place) in marks {
             for i in from..to {
@@ -121,6 +123,7 @@ struct Counts {
     outputs: usize,
     switches: usize,
     nodes: usize,
+    figures: usize,
 }
 
 impl Counts {
@@ -134,6 +137,7 @@ impl Counts {
             outputs: model.outputs.len(),
             switches: model.switches.len(),
             nodes: model.nodes.len(),
+            figures: model.figures.len(),
         }
     }
 }

@@ -19,6 +19,7 @@ pub use saved::{
 pub use table::table_file;
 pub use write::write_model;
 
+use crate::Limits;
 use crate::diagnostic::{Diagnostic, Place, SourceMap};
 use crate::model::Model;
 use read::Reader;
@@ -68,9 +69,8 @@ impl Loaded {
 
 /// Reads a whole file, refusing one larger than the `file_bytes` limit before reading
 /// more than that (a device or a growing file ends at the limit too).
-pub fn read_bounded(path: &Path) -> std::io::Result<Vec<u8>> {
+pub fn read_bounded(path: &Path, limits: &Limits) -> std::io::Result<Vec<u8>> {
     use std::io::Read as _;
-    let limits = crate::Limits::current();
     let limit = limits.file_bytes;
     let over = |size: u64, what: String| {
         let over = limits.check("file_bytes", what, size).err();
@@ -113,8 +113,8 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 }
 
 /// [`read_bounded`] as UTF-8 text.
-fn read_text(path: &Path) -> std::io::Result<String> {
-    String::from_utf8(read_bounded(path)?).map_err(|e| {
+fn read_text(path: &Path, limits: &Limits) -> std::io::Result<String> {
+    String::from_utf8(read_bounded(path, limits)?).map_err(|e| {
         std::io::Error::new(
             std::io::ErrorKind::InvalidData,
             format!(
@@ -125,11 +125,17 @@ fn read_text(path: &Path) -> std::io::Result<String> {
     })
 }
 
-/// Reads a model file from disk. An unreadable file is a diagnostic like any other.
+/// Reads a model file from disk within the default limits. An unreadable file is a
+/// diagnostic like any other.
 pub fn read_model_file(path: &Path) -> Loaded {
-    let mut loaded = match read_bounded(path) {
+    read_model_file_within(path, &Limits::default())
+}
+
+/// [`read_model_file`] within `limits`.
+pub fn read_model_file_within(path: &Path, limits: &Limits) -> Loaded {
+    let mut loaded = match read_bounded(path, limits) {
         Ok(bytes) => match String::from_utf8(bytes) {
-            Ok(text) => parse_model(path, &text),
+            Ok(text) => parse_model_with(path, &text, &|p| read_text(p, limits), limits),
             Err(e) => failed(
                 path,
                 "",
@@ -171,18 +177,24 @@ pub type Resolver<'a> = &'a dyn Fn(&Path) -> std::io::Result<String>;
 /// How deep `[[include]]`s may nest (a file including itself would never end).
 const MAX_INCLUDE_DEPTH: usize = 8;
 
-/// Reads a model from TOML text; `path` names the file in diagnostics and locates the
-/// files its `[[include]]`s name, read from disk.
+/// Reads a model from TOML text within the default limits; `path` names the file in
+/// diagnostics and locates the files its `[[include]]`s name, read from disk.
 pub fn parse_model(path: &Path, text: &str) -> Loaded {
-    parse_model_with(path, text, &read_text)
+    let limits = Limits::default();
+    parse_model_with(path, text, &|p| read_text(p, &limits), &limits)
 }
 
-/// [`parse_model`] with included files found by `resolve` (models embedded in a binary).
-pub fn parse_model_with(path: &Path, text: &str, resolve: Resolver<'_>) -> Loaded {
-    let budget = std::cell::Cell::new(crate::Limits::current().include_files);
-    let mut loaded = parse_at_depth(path, text, resolve, 0, &budget);
+/// [`parse_model`] within `limits`, with included files found by `resolve` (models
+/// embedded in a binary).
+pub fn parse_model_with(path: &Path, text: &str, resolve: Resolver<'_>, limits: &Limits) -> Loaded {
+    let reading = Reading {
+        resolve,
+        limits,
+        files_left: std::cell::Cell::new(limits.include_files),
+    };
+    let mut loaded = parse_at_depth(path, text, &reading, 0);
     if let Some(model) = &loaded.model
-        && let Err(over) = crate::Limits::current().check(
+        && let Err(over) = limits.check(
             "edges",
             "the number of edges (includes joined)",
             model.edges.len() as u64,
@@ -197,15 +209,16 @@ pub fn parse_model_with(path: &Path, text: &str, resolve: Resolver<'_>) -> Loade
     loaded
 }
 
-/// `budget` is the number of files `[[include]]`s may still read, shared by the whole
-/// tree of includes (so that neither depth nor breadth can multiply it).
-fn parse_at_depth(
-    path: &Path,
-    text: &str,
-    resolve: Resolver<'_>,
-    depth: usize,
-    budget: &std::cell::Cell<usize>,
-) -> Loaded {
+/// What the whole tree of a model's includes shares while it is read.
+pub(super) struct Reading<'a> {
+    pub(super) resolve: Resolver<'a>,
+    pub(super) limits: &'a Limits,
+    /// Files the includes may still read, shared by the whole tree (so that neither
+    /// depth nor breadth can multiply it).
+    pub(super) files_left: std::cell::Cell<usize>,
+}
+
+fn parse_at_depth(path: &Path, text: &str, reading: &Reading<'_>, depth: usize) -> Loaded {
     if text.trim().is_empty() {
         return failed(
             path,
@@ -223,7 +236,7 @@ fn parse_at_depth(
             return failed(path, text, d);
         }
     };
-    let mut reader = Reader::new(SourceMap::new(path, text), resolve, depth, budget);
+    let mut reader = Reader::new(SourceMap::new(path, text), reading, depth);
     let model = reader.model(file);
     Loaded {
         model: Some(model),

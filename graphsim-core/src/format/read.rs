@@ -1,7 +1,7 @@
 //! From the schema to a [`Model`], one table at a time, every entry's span marked in the
 //! [`SourceMap`] so that diagnostics can point at it.
 
-use super::Resolver;
+use super::Reading;
 use super::schema::*;
 use crate::diagnostic::{Diagnostic, EdgeField, Place, SourceMap, TransducerField};
 use crate::domain::{Domain, Variable, VariableKind};
@@ -14,10 +14,8 @@ use toml::{Spanned, Table, Value};
 pub(super) struct Reader<'a> {
     pub(super) source: SourceMap,
     pub(super) diagnostics: Vec<Diagnostic>,
-    pub(super) resolve: Resolver<'a>,
+    pub(super) reading: &'a Reading<'a>,
     pub(super) depth: usize,
-    /// Files the tree of includes may still read.
-    pub(super) budget: &'a std::cell::Cell<usize>,
     /// Every file an `[[include]]` read, nested ones too.
     pub(super) included: Vec<PathBuf>,
 }
@@ -27,18 +25,12 @@ pub(super) fn span_of<T>(s: &Spanned<T>) -> Range<usize> {
 }
 
 impl<'a> Reader<'a> {
-    pub(super) fn new(
-        source: SourceMap,
-        resolve: Resolver<'a>,
-        depth: usize,
-        budget: &'a std::cell::Cell<usize>,
-    ) -> Reader<'a> {
+    pub(super) fn new(source: SourceMap, reading: &'a Reading<'a>, depth: usize) -> Reader<'a> {
         Reader {
             source,
             diagnostics: Vec::new(),
-            resolve,
+            reading,
             depth,
-            budget,
             included: Vec::new(),
         }
     }
@@ -93,6 +85,7 @@ impl Reader<'_> {
         }
         model.scenarios = self.scenarios(file.scenarios);
         model.characteristic = file.characteristic.map(|c| self.characteristic(c));
+        model.figures = self.figures(file.figures);
         for (k, include) in file.include.into_iter().enumerate() {
             self.include(&mut model, k, include);
         }
@@ -363,6 +356,21 @@ impl Reader<'_> {
             input_speed: c.input_speed.into_inner(),
             guess,
         }
+    }
+
+    fn figures(&mut self, figures: IndexMap<String, Spanned<FigureFile>>) -> Vec<Figure> {
+        let mut out = Vec::with_capacity(figures.len());
+        for (i, (name, f)) in figures.into_iter().enumerate() {
+            self.mark(Place::Figure(i), span_of(&f));
+            let f = f.into_inner();
+            let figure = Figure::new(&name, &f.title, (&f.x, &f.x_label), &f.y_label);
+            out.push(
+                f.curves
+                    .into_iter()
+                    .fold(figure, |figure, c| figure.curve(&c.output, &c.label)),
+            );
+        }
+        out
     }
 
     fn node(&mut self, name: String, value: Value, i: usize) -> Option<Node> {

@@ -7,6 +7,7 @@
 //! model as a model file is checked and the IR as the interpreter checks it, and that the
 //! two belong together.
 
+use crate::Limits;
 use crate::diagnostic::Diagnostic;
 use crate::equations::Equations;
 use crate::model::Model;
@@ -53,20 +54,25 @@ pub fn saved_equations(model: &Model, equations: &Equations) -> String {
     serde_json::to_string(&file).expect("the IR is plain data")
 }
 
-/// Reads a file [`saved_equations`] wrote: the model and its equations, both checked.
-pub fn read_saved_equations(path: &Path) -> Result<(Model, Equations), SavedEquationsError> {
+/// Reads a file [`saved_equations`] wrote: the model and its equations, both checked
+/// within `limits`.
+pub fn read_saved_equations(
+    path: &Path,
+    limits: &Limits,
+) -> Result<(Model, Equations), SavedEquationsError> {
     let shown = path.display().to_string();
-    let bytes = super::read_bounded(path).map_err(|e| SavedEquationsError::Read {
+    let bytes = super::read_bounded(path, limits).map_err(|e| SavedEquationsError::Read {
         path: shown.clone(),
         reason: e.to_string(),
     })?;
-    parse_saved_equations(&shown, &bytes)
+    parse_saved_equations(&shown, &bytes, limits)
 }
 
 /// [`read_saved_equations`] of bytes already read; `origin` names them in messages.
 pub fn parse_saved_equations(
     origin: &str,
     bytes: &[u8],
+    limits: &Limits,
 ) -> Result<(Model, Equations), SavedEquationsError> {
     let format = |reason: String| SavedEquationsError::Format {
         path: origin.to_owned(),
@@ -79,7 +85,10 @@ pub fn parse_saved_equations(
             file.format, file.version
         )));
     }
-    let (graph, diagnostics) = super::parse_model(Path::new(origin), &file.model).checked();
+    let path = Path::new(origin);
+    let loaded =
+        super::parse_model_with(path, &file.model, &|p| super::read_text(p, limits), limits);
+    let (graph, diagnostics) = loaded.checked_with(&crate::CheckOptions::default().within(*limits));
     let Some(graph) = graph else {
         return Err(SavedEquationsError::Model {
             path: origin.to_owned(),

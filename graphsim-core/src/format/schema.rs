@@ -73,7 +73,26 @@ pub(super) struct FileModel {
     pub(super) scenarios: IndexMap<String, Spanned<ScenarioFile>>,
     pub(super) characteristic: Option<Spanned<CharacteristicFile>>,
     #[serde(default)]
+    pub(super) figures: IndexMap<String, Spanned<FigureFile>>,
+    #[serde(default)]
     pub(super) include: Vec<Spanned<IncludeFile>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct FigureFile {
+    pub(super) title: String,
+    pub(super) x: String,
+    pub(super) x_label: String,
+    pub(super) y_label: String,
+    pub(super) curves: Vec<CurveFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct CurveFile {
+    pub(super) output: String,
+    pub(super) label: String,
 }
 
 #[derive(Deserialize)]

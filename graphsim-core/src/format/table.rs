@@ -2,6 +2,7 @@
 //! CSV file beside it.
 
 use super::read::Reader;
+use crate::Limits;
 use crate::model::{InputFunction, InputTable, Interpolation};
 use crate::suggest::closest;
 use std::path::{Component, Path};
@@ -74,10 +75,11 @@ impl Reader<'_> {
                 real.display()
             ));
         }
-        let text = (self.resolve)(&path)
+        let text = (self.reading.resolve)(&path)
             .map_err(|e| format!("cannot read table file {}: {e}", path.display()))?;
         self.included.push(path.clone());
-        read_columns(&text, time, value).map_err(|e| format!("{}: {e}", path.display()))
+        read_columns(&text, time, value, self.reading.limits)
+            .map_err(|e| format!("{}: {e}", path.display()))
     }
 }
 
@@ -158,21 +160,26 @@ fn numbers_field(t: &Table, key: &str) -> Result<Vec<f64>, String> {
 /// NAME=FILE.csv`): its `t` column and the column named `input`, linear between the rows
 /// and held at the ends, as a scenario's table of that file would be read. The error says
 /// what is wrong and where in the file.
-pub fn table_file(path: &Path, input: &str) -> Result<InputTable, String> {
-    let bytes =
-        super::read_bounded(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+pub fn table_file(path: &Path, input: &str, limits: &Limits) -> Result<InputTable, String> {
+    let bytes = super::read_bounded(path, limits)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let text =
         String::from_utf8(bytes).map_err(|_| format!("{} is not UTF-8 text", path.display()))?;
     let (times, values) =
-        read_columns(&text, "t", input).map_err(|e| format!("{}: {e}", path.display()))?;
+        read_columns(&text, "t", input, limits).map_err(|e| format!("{}: {e}", path.display()))?;
     let table = InputTable::new(times, values, Interpolation::Linear, true);
-    match table.problem() {
+    match table.problem(limits) {
         Some(problem) => Err(format!("{}: {problem}", path.display())),
         None => Ok(table),
     }
 }
 
-fn read_columns(text: &str, time: &str, value: &str) -> Result<(Vec<f64>, Vec<f64>), String> {
+fn read_columns(
+    text: &str,
+    time: &str,
+    value: &str,
+    limits: &Limits,
+) -> Result<(Vec<f64>, Vec<f64>), String> {
     let mut lines = text
         .lines()
         .enumerate()
@@ -196,7 +203,7 @@ fn read_columns(text: &str, time: &str, value: &str) -> Result<(Vec<f64>, Vec<f6
         })
     };
     let (at_time, at_value) = (column(time)?, column(value)?);
-    let limit = crate::Limits::current().grid_points;
+    let limit = limits.grid_points;
     let mut times = Vec::new();
     let mut values = Vec::new();
     for (index, line) in lines {
@@ -230,11 +237,12 @@ fn read_columns(text: &str, time: &str, value: &str) -> Result<(Vec<f64>, Vec<f6
 #[cfg(test)]
 mod tests {
     use super::read_columns;
+    use crate::Limits;
 
     #[test]
     fn reads_two_named_columns_skipping_comments() {
         let text = "# a trace\nt, rpm, throttle\n0, 800, 0\n\n0.5, 900, 0.25\n1.0,1000,1\n";
-        let (t, v) = read_columns(text, "t", "throttle").unwrap_or_default();
+        let (t, v) = read_columns(text, "t", "throttle", &Limits::default()).unwrap_or_default();
         assert_eq!(t, [0.0, 0.5, 1.0]);
         assert_eq!(v, [0.0, 0.25, 1.0]);
     }
@@ -242,20 +250,20 @@ mod tests {
     #[test]
     fn names_what_is_wrong_and_where() {
         let text = "t,throttle\n0,0\n0.5,x\n";
-        let err = read_columns(text, "t", "throttle").unwrap_err();
+        let err = read_columns(text, "t", "throttle", &Limits::default()).unwrap_err();
         assert!(
             err.contains("line 3: `x` in column `throttle` is not a number"),
             "{err}"
         );
-        let err = read_columns(text, "t", "throtle").unwrap_err();
+        let err = read_columns(text, "t", "throtle", &Limits::default()).unwrap_err();
         assert!(
             err.contains("no column `throtle`") && err.contains("did you mean `throttle`"),
             "{err}"
         );
-        let err = read_columns("t,throttle\n0\n", "t", "throttle").unwrap_err();
+        let err = read_columns("t,throttle\n0\n", "t", "throttle", &Limits::default()).unwrap_err();
         assert!(err.contains("line 2: has 1 fields"), "{err}");
         assert!(
-            read_columns("", "t", "v")
+            read_columns("", "t", "v", &Limits::default())
                 .unwrap_err()
                 .contains("no header")
         );

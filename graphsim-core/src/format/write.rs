@@ -23,6 +23,7 @@ pub fn write_model(model: &Model) -> String {
         tree,
         scenarios,
         characteristic,
+        figures,
     ] {
         section(&mut doc, model);
     }
@@ -257,6 +258,27 @@ fn characteristic(doc: &mut Table, model: &Model) {
         insert_table(&mut t, "guess", guess);
         doc.insert("characteristic".into(), t.into());
     }
+}
+
+/// `[figures.NAME]`.
+fn figures(doc: &mut Table, model: &Model) {
+    let mut figures = Table::new();
+    for f in &model.figures {
+        let curves = f.curves.iter().map(|c| {
+            let mut t = Table::new();
+            t.insert("output".into(), c.output.clone().into());
+            t.insert("label".into(), c.label.clone().into());
+            Value::Table(t)
+        });
+        let mut t = Table::new();
+        t.insert("title".into(), f.title.clone().into());
+        t.insert("x".into(), f.x.clone().into());
+        t.insert("x_label".into(), f.x_label.clone().into());
+        t.insert("y_label".into(), f.y_label.clone().into());
+        t.insert("curves".into(), Value::Array(curves.collect()));
+        figures.insert(f.name.clone(), t.into());
+    }
+    insert_table(doc, "figures", figures);
 }
 
 fn scenario_table(s: &Scenario) -> Table {

@@ -34,7 +34,7 @@ pub struct JoinError {
 
 impl Model {
     /// Joins `other` into this model: its parameters, inputs, nodes, edges, transducers,
-    /// switches, coefficients, variables and outputs. Each `(theirs, ours)` in `nodes`
+    /// switches, coefficients, variables, outputs and the figures drawn of them. Each `(theirs, ours)` in `nodes`
     /// makes node `theirs` of `other` the same node as `ours` here (a shared ground, a
     /// shaft the two graphs meet on). `other`'s pinned tree becomes a preference of this
     /// model's tree; its scenarios and characteristic stay behind: they describe it
@@ -82,6 +82,7 @@ impl Model {
         self.coefficients.extend(other.coefficients);
         self.variables.extend(other.variables);
         self.outputs.extend(other.outputs);
+        self.figures.extend(other.figures);
         Ok(())
     }
 
@@ -161,6 +162,9 @@ impl Model {
             }),
             ("output", |m| {
                 m.outputs.iter().map(|x| x.name.as_str()).collect()
+            }),
+            ("figure", |m| {
+                m.figures.iter().map(|x| x.name.as_str()).collect()
             }),
         ] {
             compare(kind, names(self), names(other));

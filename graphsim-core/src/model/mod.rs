@@ -42,6 +42,54 @@ pub struct Model {
     pub scenarios: Vec<Scenario>,
     /// How to compute the model's steady characteristic, if it has one.
     pub characteristic: Option<Characteristic>,
+    /// The figures a run of the model is drawn in besides each output against time.
+    pub figures: Vec<Figure>,
+}
+
+/// A figure the model asks for when a run is plotted (`graphsim simulate --plot`): outputs
+/// against another output, as the paper's Fig. 4 draws the pump's and turbine's speeds
+/// against the speed ratio.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct Figure {
+    /// Its file's name after the model's: `<model>_<name>.svg`.
+    pub name: String,
+    pub title: String,
+    /// The output (or named variable) along the horizontal axis.
+    pub x: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub curves: Vec<Curve>,
+}
+
+/// One curve of a [`Figure`]: the output (or named variable) it draws, and its legend.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct Curve {
+    pub output: String,
+    pub label: String,
+}
+
+impl Figure {
+    pub fn new(name: &str, title: &str, x: (&str, &str), y_label: &str) -> Figure {
+        Figure {
+            name: name.to_owned(),
+            title: title.to_owned(),
+            x: x.0.to_owned(),
+            x_label: x.1.to_owned(),
+            y_label: y_label.to_owned(),
+            curves: Vec::new(),
+        }
+    }
+
+    /// With a curve of `output`, labelled `label`.
+    pub fn curve(mut self, output: &str, label: &str) -> Figure {
+        self.curves.push(Curve {
+            output: output.to_owned(),
+            label: label.to_owned(),
+        });
+        self
+    }
 }
 
 /// A two-shaft machine's steady characteristic (a torque converter's torque ratio,
@@ -366,7 +414,7 @@ impl InputTable {
     /// What makes the table unusable, if anything: no samples, columns of two lengths,
     /// more samples than the `grid_points` limit, a value that is not finite, or times that
     /// do not increase strictly.
-    pub fn problem(&self) -> Option<String> {
+    pub fn problem(&self, limits: &crate::Limits) -> Option<String> {
         let (t, v) = (&self.times, &self.values);
         if t.is_empty() || t.len() != v.len() {
             return Some(format!(
@@ -375,9 +423,7 @@ impl InputTable {
                 v.len()
             ));
         }
-        if let Err(over) =
-            crate::Limits::current().check("grid_points", "the table's samples", t.len() as u64)
-        {
+        if let Err(over) = limits.check("grid_points", "the table's samples", t.len() as u64) {
             return Some(over.to_string());
         }
         if let Some(k) = (0..t.len()).find(|&k| !t[k].is_finite() || !v[k].is_finite()) {

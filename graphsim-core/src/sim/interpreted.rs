@@ -206,6 +206,8 @@ pub struct InterpretedSystem {
     /// calls where M depends on the parameters alone, as the generated code keeps it.
     mass_factored: Vec<bool>,
     programs: Programs,
+    /// Bounds the dense solve a mass matrix may fall back to.
+    limits: crate::Limits,
 }
 
 /// The tapes of every mode in the interpreter's form and the parameters they read: apart
@@ -352,7 +354,14 @@ impl InterpretedSystem {
             input_names,
             parameter_names,
             sensitivity_parameters,
+            limits: crate::Limits::default(),
         })
+    }
+
+    /// Bounded by `limits` instead of the defaults.
+    pub fn within(mut self, limits: crate::Limits) -> InterpretedSystem {
+        self.limits = limits;
+        self
     }
 
     /// Forgets what was computed for the parameters before.
@@ -461,7 +470,7 @@ impl HybridSystem for InterpretedSystem {
         }
         // Without pivoting the sparse solve can miss a matrix that only needs rows
         // swapped; a dense solve with pivoting settles it, where its cube is affordable.
-        crate::Limits::current().check(
+        self.limits.check(
             "dense_states",
             "the states of a mass matrix the sparse solve cannot factor without row exchanges, solved densely at every evaluation",
             n as u64,

@@ -69,17 +69,19 @@ fn dense(pattern: &Pattern, values: &[f64]) -> DMatrix<f64> {
     DMatrix::from_row_slice(pattern.rows, pattern.columns, &pattern.dense(values))
 }
 
-/// The Jacobians of `mode` at `(t, q, u)`; `None` for a system without symbolic ones.
+/// The Jacobians of `mode` at `(t, q, u)`, their size bounded by `limits`; `None` for a
+/// system without symbolic ones.
 pub fn jacobians(
     system: &mut dyn HybridSystem,
     mode: usize,
     t: f64,
     q: &[f64],
     u: &[f64],
+    limits: &crate::Limits,
 ) -> Result<Option<Jacobians>, LinearError> {
     let info = system.modes()[mode].clone();
     let (n, m, p) = (info.states.len(), u.len(), system.output_names().len());
-    crate::Limits::current().check(
+    limits.check(
         "dense_states",
         "the states whose Jacobians a linear model (or an FMU's derivatives) forms densely, in its mode",
         n as u64,
@@ -187,17 +189,19 @@ pub fn named_outputs(
     Ok(outputs)
 }
 
-/// The linear model of `mode` at `(t, q, u)`; the system must have the input and
-/// output Jacobians.
+/// The linear model of `mode` at `(t, q, u)`, its size bounded by `limits`; the system
+/// must have the input and output Jacobians.
 pub fn linearize(
     system: &mut dyn HybridSystem,
     mode: usize,
     t: f64,
     q: &[f64],
     u: &[f64],
+    limits: &crate::Limits,
 ) -> Result<LinearModel, LinearError> {
     let info = system.modes()[mode].clone();
-    let mut jacobians = jacobians(system, mode, t, q, u)?.ok_or(LinearError::NoJacobians)?;
+    let mut jacobians =
+        jacobians(system, mode, t, q, u, limits)?.ok_or(LinearError::NoJacobians)?;
     let io = jacobians
         .io
         .take()

@@ -413,7 +413,9 @@ fn input_plan(scenario: &Scenario, system: &dyn HybridSystem) -> Result<InputPla
 
 /// `output >= number` (or `<=`, or with the sides swapped) as a stop rule.
 pub(crate) fn stop_rule(when: &str, system: &dyn HybridSystem) -> Option<StopRule> {
-    let (cmp, _) = expr::comparison(when).ok()?;
+    // A stop rule is an output's name and a number: the default bounds on an expression
+    // are far above any text of that form.
+    let (cmp, _) = expr::comparison(when, &crate::Limits::default()).ok()?;
     let (lhs, rhs) = (cmp.lhs.trim(), cmp.rhs.trim());
     let output = |name: &str| system.output_names().iter().position(|n| n == name);
     let rising = matches!(

@@ -23,6 +23,7 @@ use crate::model::Model;
 pub struct Simulation<S> {
     system: S,
     model: Model,
+    limits: crate::Limits,
 }
 
 impl<S: HybridSystem> Simulation<S> {
@@ -31,7 +32,17 @@ impl<S: HybridSystem> Simulation<S> {
     ///
     /// [`run`]: Simulation::run
     pub fn new(system: S, model: Model) -> Simulation<S> {
-        Simulation { system, model }
+        Simulation {
+            system,
+            model,
+            limits: crate::Limits::default(),
+        }
+    }
+
+    /// Its runs bounded by `limits` instead of the defaults.
+    pub fn within(mut self, limits: crate::Limits) -> Simulation<S> {
+        self.limits = limits;
+        self
     }
 
     pub fn model(&self) -> &Model {
@@ -102,7 +113,7 @@ impl<S: HybridSystem> Simulation<S> {
         overrides: &Overrides,
         adjust: impl FnOnce(Settings) -> Settings,
     ) -> Result<Trajectory, RunError> {
-        let mut plan = overrides.plan(&self.model, scenario, &mut self.system)?;
+        let mut plan = overrides.plan(&self.model, scenario, &mut self.system, &self.limits)?;
         plan.settings = adjust(plan.settings);
         Ok(plan.simulate(&mut self.system)?)
     }
@@ -343,15 +354,18 @@ impl Overrides {
     /// The plan of `scenario` on `system` with every override applied, each name and
     /// value checked: the parameters set on `system` (for as long as the caller keeps
     /// them; [`Simulation::run_with`] restores them after its run), then the scenario
-    /// planned with them, its inputs, initial values, end time and settings replaced.
+    /// planned with them, its inputs, initial values, end time and settings replaced,
+    /// and the run bounded by `limits`.
     pub fn plan(
         &self,
         model: &Model,
         scenario: &str,
         system: &mut dyn HybridSystem,
+        limits: &crate::Limits,
     ) -> Result<super::Plan, RunError> {
         self.set_parameters(system)?;
         let mut plan = plan(model, scenario, system)?;
+        plan.settings.limits = *limits;
         for (name, input) in &self.inputs {
             let k = find(system.input_names(), name, NameKind::Input)?;
             plan.inputs
@@ -460,7 +474,7 @@ impl Overrides {
             let step = positive("output_step", step)?;
             let span = plan.t_end - plan.t_start;
             let points = span / step + 1.0;
-            let limit = crate::Limits::current().grid_points;
+            let limit = plan.settings.limits.grid_points;
             if points > limit as f64 {
                 return Err(RunError::GridPoints {
                     step,

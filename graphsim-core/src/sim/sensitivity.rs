@@ -47,10 +47,12 @@ pub fn sensitivity_name(state: &str, parameter: &str) -> String {
 }
 
 impl SensitivitySystem {
-    /// Wraps `inner` for the named parameters.
+    /// Wraps `inner` for the named parameters; its dense work per evaluation is bounded
+    /// by `limits`.
     pub fn new(
         mut inner: Box<dyn HybridSystem>,
         parameters: &[&str],
+        limits: &crate::Limits,
     ) -> Result<SensitivitySystem, SensitivityError> {
         let mut chosen = Vec::with_capacity(parameters.len());
         for name in parameters {
@@ -71,6 +73,7 @@ impl SensitivitySystem {
         super::system::check_dense(
             inner.modes(),
             "the states whose mass matrix and Jacobians the sensitivity equations take densely at every evaluation (in the largest mode)",
+            limits,
         )?;
         let mut all_states: Vec<String> = Vec::new();
         for mode in inner.modes() {

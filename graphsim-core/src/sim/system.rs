@@ -113,9 +113,13 @@ impl Pattern {
 
 /// The largest mode's states against the `dense_states` limit, for what factors an
 /// n × n matrix at every evaluation (`what` says so in the message).
-pub(crate) fn check_dense(modes: &[ModeInfo], what: &str) -> Result<(), crate::OverLimit> {
+pub(crate) fn check_dense(
+    modes: &[ModeInfo],
+    what: &str,
+    limits: &crate::Limits,
+) -> Result<(), crate::OverLimit> {
     let largest = modes.iter().map(|m| m.states.len()).max().unwrap_or(0);
-    crate::Limits::current().check("dense_states", what, largest as u64)
+    limits.check("dense_states", what, largest as u64)
 }
 
 /// What the runtime needs to know about one mode.

@@ -34,10 +34,11 @@ impl Deriver<'_> {
         let mut resolved: HashMap<Symbol, Atom> = HashMap::with_capacity(reduced.solutions.len());
         let what = || "the size in bytes of a solved unknown written in the states".to_owned();
         for (y, value) in reduced.solutions.iter().rev() {
-            let value = substituted(value, &resolved, what)
+            let limits = &self.options.limits;
+            let value = substituted(value, &resolved, limits, what)
                 .map_err(|over| d.fail("too-large", over.to_string()))?;
             let value = settled(value);
-            bounded(&value, what).map_err(|over| d.fail("too-large", over.to_string()))?;
+            bounded(&value, limits, what).map_err(|over| d.fail("too-large", over.to_string()))?;
             resolved.insert(*y, value);
         }
         d.resolved = resolved;

@@ -33,7 +33,7 @@ impl Deriver<'_> {
             .filter(|e| !is_state.contains(e))
             .collect();
         let mut solutions: Vec<(Symbol, Atom)> = Vec::new();
-        let mut open = Residuals::new(residuals);
+        let mut open = Residuals::new(residuals, self.options.limits);
         loop {
             self.eliminate(d, &mut open, &mut algebraic, &mut solutions)?;
             // A residual in the states alone constrains them: solve it for a state.
@@ -276,7 +276,7 @@ impl Deriver<'_> {
         let rest = r.replace(var(y)).with(Atom::num(0));
         let solution = settled(-(rest / coef));
         let edges = &self.graph.model().edges;
-        bounded(&solution, || {
+        bounded(&solution, &self.options.limits, || {
             format!(
                 "the size in bytes of edge {}'s equation solved for edge {}'s variable",
                 edges[owner].id, edges[unknown].id
@@ -315,13 +315,15 @@ struct Residuals {
     slots: Vec<Option<(Atom, usize)>>,
     /// May list a residual more than once or after the symbol left it: checked on use.
     occurs: HashMap<Symbol, Vec<usize>>,
+    limits: graphsim_core::Limits,
 }
 
 impl Residuals {
-    fn new(list: Vec<(Atom, usize)>) -> Residuals {
+    fn new(list: Vec<(Atom, usize)>, limits: graphsim_core::Limits) -> Residuals {
         let mut residuals = Residuals {
             slots: list.into_iter().map(Some).collect(),
             occurs: HashMap::new(),
+            limits,
         };
         for k in 0..residuals.slots.len() {
             residuals.index(k);
@@ -367,8 +369,9 @@ impl Residuals {
                 && atom.contains_symbol(y)
             {
                 let what = || "the size in bytes of an equation".to_owned();
-                *atom = substituted(atom, &values, what).map_err(|over| (*owner, over))?;
-                bounded(atom, what).map_err(|over| (*owner, over))?;
+                *atom = substituted(atom, &values, &self.limits, what)
+                    .map_err(|over| (*owner, over))?;
+                bounded(atom, &self.limits, what).map_err(|over| (*owner, over))?;
                 changed.push(k);
             }
         }

@@ -95,7 +95,7 @@ impl Deriver<'_> {
     /// What is wrong with an expression for the model's parameters, if anything. Names
     /// other than parameters stand for themselves: what depends on them is not judged.
     fn fault_in(&self, source: &str, values: &HashMap<Symbol, f64>) -> Option<String> {
-        let text = expr::rewrite(source, |class, token| match class {
+        let text = expr::rewrite(source, &self.options.limits, |class, token| match class {
             TokenClass::Number | TokenClass::Function => internal_token(class, token),
             TokenClass::Name => match self.names.get(token) {
                 Some(internal) if internal.starts_with("gs_p") => internal.clone(),

@@ -37,8 +37,9 @@ use std::collections::HashMap;
 use symbolica::atom::{Atom, AtomCore, Symbol};
 use symbols::{Symbols, error, special_functions};
 
-/// What the derivation adds to the outputs, and what it may leave out.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+/// What the derivation adds to the outputs, what it may leave out, the sizes it may
+/// reach and how it waits for symbolica's lock.
+#[derive(Debug, Clone, Default)]
 #[non_exhaustive]
 pub struct Options {
     /// Every edge's through and across variable as an output, besides the named ones.
@@ -54,6 +55,11 @@ pub struct Options {
     /// worker's boundary (`GRAPHSIM_INJECT_PANIC=derive` in the tool).
     #[doc(hidden)]
     pub inject_panic: bool,
+    /// The sizes the derivation may reach: coefficients written out, equations while a
+    /// mode is solved, expressions read.
+    pub limits: graphsim_core::Limits,
+    /// How the derivation that starts the symbolica worker waits for the machine's lock.
+    pub lock: crate::LockOptions,
 }
 
 impl Options {
@@ -74,6 +80,18 @@ impl Options {
     /// [`Equations::sensitivities_derived`]: graphsim_core::equations::Equations::sensitivities_derived
     pub fn without_sensitivities(mut self) -> Options {
         self.without_sensitivities = true;
+        self
+    }
+
+    /// Bounded by `limits` instead of the defaults.
+    pub fn within(mut self, limits: graphsim_core::Limits) -> Options {
+        self.limits = limits;
+        self
+    }
+
+    /// Waiting for symbolica's lock as `lock` says.
+    pub fn with_lock(mut self, lock: crate::LockOptions) -> Options {
+        self.lock = lock;
         self
     }
 
@@ -132,6 +150,7 @@ struct ModeDerivation<'m> {
     mode: &'m Mode,
     /// `22=locked,flow=forward`, for messages and the IR.
     name: String,
+    limits: graphsim_core::Limits,
     /// Each coefficient's internal text in this mode.
     coefficients: HashMap<String, String>,
     /// Within a mode a switch's condition has a known sign: `sign()` and `abs()` of it
@@ -159,9 +178,12 @@ impl ModeDerivation<'_> {
     /// `atom` with the switches' signs fixed and every eliminated unknown replaced, its
     /// size counted before it is made (an output may name many large unknowns).
     fn in_states(&self, atom: &Atom) -> Result<Atom, Vec<Diagnostic>> {
-        swell::substituted(&self.fix_signs(atom.clone()), &self.resolved, || {
-            "the size in bytes of an output or guard written in the states".to_owned()
-        })
+        swell::substituted(
+            &self.fix_signs(atom.clone()),
+            &self.resolved,
+            &self.limits,
+            || "the size in bytes of an output or guard written in the states".to_owned(),
+        )
         .map_err(|over| self.fail("too-large", over.to_string()))
     }
 
@@ -175,9 +197,9 @@ impl ModeDerivation<'_> {
 }
 
 /// Derives the equations of every mode of a checked graph.
-pub fn derive(graph: &Graph, options: Options) -> Result<Equations, Failure> {
+pub fn derive(graph: &Graph, options: &Options) -> Result<Equations, Failure> {
     let model_name = || format!("model `{}`", graph.model().name);
-    let deriver = guarded(model_name, || Ok(Deriver::new(graph, options)))?;
+    let deriver = guarded(model_name, || Ok(Deriver::new(graph, options.clone())))?;
     let faults = guarded(
         || format!("the numeric checks of {}", model_name()),
         || Ok(deriver.numeric_faults()),
@@ -240,7 +262,7 @@ pub fn derive(graph: &Graph, options: Options) -> Result<Equations, Failure> {
                     .filter(|e| {
                         e.value
                             .as_deref()
-                            .and_then(|v| expr::names(v).ok())
+                            .and_then(|v| expr::names(v, &options.limits).ok())
                             .is_some_and(|used| used.iter().any(|n| n.name == input.name))
                     })
                     .map(|e| e.id.clone())
@@ -298,6 +320,7 @@ impl<'g> Deriver<'g> {
         let mut d = ModeDerivation {
             mode,
             name: mode.name(),
+            limits: self.options.limits,
             coefficients: self.coefficient_texts(mode)?,
             sign_rules: Vec::new(),
             states: Vec::new(),

@@ -67,8 +67,12 @@ fn quietly<R>(f: impl FnOnce() -> R) -> Option<R> {
 }
 
 /// `atom` against the `equation_bytes` limit.
-pub(super) fn bounded(atom: &Atom, what: impl FnOnce() -> String) -> Result<(), OverLimit> {
-    bounded_size(bytes(atom), what)
+pub(super) fn bounded(
+    atom: &Atom,
+    limits: &Limits,
+    what: impl FnOnce() -> String,
+) -> Result<(), OverLimit> {
+    bounded_size(bytes(atom), limits, what)
 }
 
 /// `atom` with the symbols `values` names replaced, once the size that gives has been
@@ -77,6 +81,7 @@ pub(super) fn bounded(atom: &Atom, what: impl FnOnce() -> String) -> Result<(), 
 pub(super) fn substituted(
     atom: &Atom,
     values: &HashMap<Symbol, Atom>,
+    limits: &Limits,
     what: impl FnOnce() -> String,
 ) -> Result<Atom, OverLimit> {
     let mut size = bytes(atom);
@@ -89,13 +94,16 @@ pub(super) fn substituted(
         }
         pending.extend(children(v));
     }
-    bounded_size(size, what)?;
+    bounded_size(size, limits, what)?;
     Ok(substitute_map(atom, values))
 }
 
 /// `size` against the `equation_bytes` limit.
-fn bounded_size(size: u64, what: impl FnOnce() -> String) -> Result<(), OverLimit> {
-    let limits = Limits::current();
+fn bounded_size(
+    size: u64,
+    limits: &Limits,
+    what: impl FnOnce() -> String,
+) -> Result<(), OverLimit> {
     if size > limits.equation_bytes as u64 {
         limits.check("equation_bytes", what(), size)
     } else {

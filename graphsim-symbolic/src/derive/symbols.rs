@@ -203,9 +203,10 @@ impl Deriver<'_> {
         let mut unknown = None;
         // Coefficients are written out where they are named: a text that names a large one
         // many times is bounded as it is built, not after.
-        let limit = graphsim_core::Limits::current().coefficient_bytes;
+        let limits = &self.options.limits;
+        let limit = limits.coefficient_bytes;
         let mut written = 0usize;
-        let out = expr::rewrite(source, |class, token| {
+        let out = expr::rewrite(source, limits, |class, token| {
             let text = match class {
                 TokenClass::Number | TokenClass::Function => internal_token(class, token),
                 TokenClass::Name => {
@@ -268,7 +269,7 @@ impl Deriver<'_> {
         let model = self.graph.model();
         let mut done: HashMap<String, String> = HashMap::new();
         let mut diagnostics = Vec::new();
-        let limits = graphsim_core::Limits::current();
+        let limits = self.options.limits;
         let mut written = 0u64;
         // Coefficients may name each other (validation rules out circles): resolve in rounds.
         let mut pending: Vec<usize> = (0..model.coefficients.len()).collect();
@@ -302,7 +303,7 @@ impl Deriver<'_> {
                         }
                     }
                 };
-                let needs_pending = expr::names(source).is_ok_and(|used| {
+                let needs_pending = expr::names(source, &limits).is_ok_and(|used| {
                     used.iter().any(|n| {
                         model.coefficients.iter().any(|o| o.name == n.name)
                             && !done.contains_key(&n.name)
@@ -351,9 +352,9 @@ impl Deriver<'_> {
 }
 
 /// See [`crate::identical`].
-pub fn identical(a: &str, b: &str) -> Result<bool, String> {
+pub fn identical(a: &str, b: &str, limits: &graphsim_core::Limits) -> Result<bool, String> {
     let read = |text: &str| -> Result<Atom, String> {
-        let internal = expr::rewrite(text, |class, token| match class {
+        let internal = expr::rewrite(text, limits, |class, token| match class {
             TokenClass::Number | TokenClass::Function => internal_token(class, token),
             TokenClass::Name => format!("gs_n_{token}"),
         })

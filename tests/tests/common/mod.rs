@@ -8,9 +8,12 @@ use graphsim_generated::{builtin_model, parse_builtin};
 
 /// A shipped model by name (`torque_converter`, `driveline`, ...).
 pub fn model(name: &str) -> Model {
-    parse_builtin(builtin_model(name).expect("a shipped model"))
-        .model
-        .expect("a shipped model reads")
+    parse_builtin(
+        builtin_model(name).expect("a shipped model"),
+        &graphsim_core::Limits::default(),
+    )
+    .model
+    .expect("a shipped model reads")
 }
 
 /// The value of the output `name` among a system's outputs.

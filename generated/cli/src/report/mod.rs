@@ -27,8 +27,9 @@ pub fn check_path(path: &std::path::Path) -> Result<(), crate::output::Refused> 
 }
 
 /// The equations for a report: the interpreter's own when the run used it, else derived
-/// now (symbolica, behind its lock); a failed derivation is reported.
+/// now as `context` says (symbolica, behind its lock); a failed derivation is reported.
 pub fn equations_for(
+    context: &crate::input::Context,
     graph: &crate::input::ModelInput,
     source: &crate::input::SystemSource,
 ) -> Option<Equations> {
@@ -36,7 +37,8 @@ pub fn equations_for(
         return Some(system.equations().clone());
     }
     crate::symbolica_notice();
-    let derived = graphsim_symbolic::derive(&graph.graph);
+    let options = context.derive(graphsim_symbolic::Options::default());
+    let derived = graphsim_symbolic::derive_with(&graph.graph, options);
     graphsim_symbolic::release();
     match derived {
         Ok(equations) => Some(equations),
@@ -51,6 +53,7 @@ pub fn equations_for(
 /// `false` when the run is too large to report or the derivation failed (either said why).
 pub fn write_run_report(
     path: &std::path::Path,
+    context: &crate::input::Context,
     graph: &crate::input::ModelInput,
     source: &crate::input::SystemSource,
     scenario: &str,
@@ -59,15 +62,17 @@ pub fn write_run_report(
 ) -> anyhow::Result<bool> {
     let values = trajectory.rows().len() as u64 * (system.output_names().len() as u64 + 2);
     let what = "the values the report would embed (samples times columns)";
-    if let Err(over) = graphsim_core::Limits::current().check("report_values", what, values) {
+    let limits = context.limits();
+    if let Err(over) = limits.check("report_values", what, values) {
         crate::errln!("error: {over}; a coarser --output-step makes fewer samples");
         return Ok(false);
     }
-    let Some(equations) = equations_for(graph, source) else {
+    let Some(equations) = equations_for(context, graph, source) else {
         return Ok(false);
     };
     let page = run_page(&RunReport {
         graph,
+        limits,
         equations: Some(&equations),
         scenario,
         system,
@@ -123,6 +128,8 @@ pub fn run(
 /// What a run's report is made of.
 pub struct RunReport<'a> {
     pub graph: &'a Graph,
+    /// What bounds the expressions written out in MathML.
+    pub limits: &'a graphsim_core::Limits,
     /// The derived equations, for the equations section (none: the section says so).
     pub equations: Option<&'a Equations>,
     pub scenario: &'a str,
@@ -159,6 +166,7 @@ pub fn characteristic_page(
     equations: Option<&Equations>,
     system: &dyn HybridSystem,
     map: &graphsim_core::sim::CharacteristicMap,
+    limits: &graphsim_core::Limits,
 ) -> String {
     let model = graph.model();
     let points = &map.points;
@@ -228,7 +236,7 @@ pub fn characteristic_page(
         landmarks_table(map, system)
     );
     body.push_str(&graph_section(graph));
-    body.push_str(&equations_section(equations));
+    body.push_str(&equations_section(equations, limits));
     body.push_str(&summary_section(graph));
     page(&format!("{} — steady characteristic", model.name), &body)
 }
@@ -307,7 +315,7 @@ pub fn run_page(report: &RunReport<'_>) -> String {
     body.push_str("<nav><a href=\"#run\">Run</a> <a href=\"#graph\">Graph</a> <a href=\"#equations\">Equations</a> <a href=\"#summary\">Summary</a></nav>\n");
     body.push_str(&run_section(report));
     body.push_str(&graph_section(report.graph));
-    body.push_str(&equations_section(report.equations));
+    body.push_str(&equations_section(report.equations, report.limits));
     body.push_str(&summary_section(report.graph));
     page(&format!("{} — {}", model.name, report.scenario), &body)
 }
@@ -536,7 +544,7 @@ fn graph_section(graph: &Graph) -> String {
     )
 }
 
-fn equations_section(equations: Option<&Equations>) -> String {
+fn equations_section(equations: Option<&Equations>, limits: &graphsim_core::Limits) -> String {
     let mut out =
         String::from("<section id=\"equations\"><h2>Equations of each mode, M q̇ = f</h2>\n");
     let Some(equations) = equations else {
@@ -545,7 +553,7 @@ fn equations_section(equations: Option<&Equations>) -> String {
     };
     for (k, mode) in equations.modes.iter().enumerate() {
         let open = if k == 0 { " open" } else { "" };
-        let body = graphsim_core::mathml::mode_equations(mode).unwrap_or_else(|| {
+        let body = graphsim_core::mathml::mode_equations(mode, limits).unwrap_or_else(|| {
             format!(
                 "<p>{} states: more than {} are not written out here (`graphsim equations` prints them).</p>",
                 mode.states.len(),

@@ -113,7 +113,9 @@ impl Instance {
         let mode = self.mode;
         let (t, u) = (self.t, self.inputs_at(self.t));
         let q = self.layout.gather(mode, &self.x);
-        let exact = crate::sim::jacobians(&mut *self.system, mode, t, &q, &u)
+        // An importer gives an FMU no graphsim limits: the defaults bound it.
+        let limits = crate::Limits::default();
+        let exact = crate::sim::jacobians(&mut *self.system, mode, t, &q, &u, &limits)
             .map_err(|e| Failure::error(e.to_string()))?;
         Ok(exact.map(|j| Linearization {
             states: self.layout.mode_states[mode].clone(),

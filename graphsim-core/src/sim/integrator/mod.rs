@@ -129,6 +129,8 @@ pub struct Settings {
     /// without guards or a stop rule to watch evaluates no outputs at all: for a run
     /// whose output grid is all that is wanted.
     pub step_samples: bool,
+    /// The sizes the run may reach: its steps, its grid, the values it stores.
+    pub limits: crate::Limits,
 }
 
 impl Default for Settings {
@@ -149,6 +151,7 @@ impl From<&crate::Solver> for Settings {
             max_steps: solver.max_steps,
             output_step: None,
             step_samples: true,
+            limits: crate::Limits::default(),
         };
         match solver.output_step {
             Some(step) => settings.on_grid(step),
@@ -169,6 +172,12 @@ impl Settings {
 
     pub fn with_max_steps(mut self, steps: u64) -> Settings {
         self.max_steps = steps;
+        self
+    }
+
+    /// The run bounded by `limits` instead of the defaults.
+    pub fn within(mut self, limits: crate::Limits) -> Settings {
+        self.limits = limits;
         self
     }
 
@@ -356,7 +365,7 @@ impl<'s, 'a, St: Stepper, S: HybridSystem + ?Sized> Integrator<'s, 'a, St, S> {
             watches: Vec::new(),
             control,
             max_samples: usize::try_from(
-                crate::Limits::current().stored_values / (n_out.max(1) as u64),
+                setup.settings.limits.stored_values / (n_out.max(1) as u64),
             )
             .unwrap_or(usize::MAX),
         })
@@ -630,14 +639,15 @@ impl<'s, 'a, St: Stepper, S: HybridSystem + ?Sized> Integrator<'s, 'a, St, S> {
 
     fn too_many_samples(&self) -> SimError {
         let stored = (self.trajectory.samples.len() as u64 + 1) * self.n_out.max(1) as u64;
-        let over = crate::Limits::current()
+        let limits = &self.setup.settings.limits;
+        let over = limits
             .check(
                 "stored_values",
                 format!(
                     "the values the run has stored by t = {} (samples times outputs)",
                     self.at.t
                 ),
-                stored.max(crate::Limits::current().stored_values + 1),
+                stored.max(limits.stored_values + 1),
             )
             .expect_err("over the limit");
         SimError::OverLimit(over)
@@ -664,7 +674,7 @@ impl<'s, 'a, St: Stepper, S: HybridSystem + ?Sized> Integrator<'s, 'a, St, S> {
 /// The sizes a run is asked for, against the limits, before it starts: the steps, the
 /// output grid's points and the values they store.
 fn check_sizes(setup: &RunSetup<'_>, grid: &OutputGrid, outputs: usize) -> Result<(), SimError> {
-    let limits = crate::Limits::current();
+    let limits = &setup.settings.limits;
     limits.check(
         "steps",
         "the steps a run may take (max_steps)",
