@@ -208,3 +208,33 @@ fn equations_that_do_not_fit_together_are_an_error() {
         assert!(err.to_string().contains(wanted), "{what}: {err}");
     }
 }
+
+/// The rotational_msd equations with its three parameters renamed `names`.
+fn renamed(names: [&str; 3]) -> Result<String, graphsim_codegen::CodegenError> {
+    let (model, mut equations) = derived("rotational_msd");
+    for (p, name) in equations.parameters.iter_mut().zip(names) {
+        let old = std::mem::replace(&mut p.name, name.to_owned());
+        for mode in &mut equations.modes {
+            for s in mode.sensitivities.iter_mut().filter(|s| s.parameter == old) {
+                s.parameter = name.to_owned();
+            }
+        }
+    }
+    graphsim_codegen::source(&equations, &model, "", "m.toml")
+}
+
+/// A component's parameters become fields of `Params` without two sharing one: `a.b_c`
+/// and `a_b.c`, which one `_` for every `.` would make one, are two fields; a name that
+/// still becomes another's field is refused, not generated wrong.
+#[test]
+fn dotted_parameter_names_become_fields_of_their_own() {
+    let source = renamed(["a.b_c", "a_b.c", "stage[3].R"]).unwrap();
+    for field in ["pub a__b_c: f64", "pub a_b__c: f64", "pub stage_3__R: f64"] {
+        assert!(source.contains(field), "{field}");
+    }
+    for name in ["\"a.b_c\"", "\"a_b.c\"", "\"stage[3].R\""] {
+        assert!(source.contains(name), "set() knows {name}");
+    }
+    let err = renamed(["a.b", "a__b", "c"]).unwrap_err();
+    assert!(err.to_string().contains("same field of `Params`"), "{err}");
+}

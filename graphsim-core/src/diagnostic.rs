@@ -42,6 +42,8 @@ pub enum Place {
     Figure(usize),
     /// An `[[include]]` entry.
     Include(usize),
+    /// A `[[component]]` entry.
+    Component(usize),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -306,6 +306,62 @@ pub fn is_identifier(name: &str) -> bool {
         && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
+/// Whether `name` is a name of a component's part as expressions read it: identifiers
+/// joined by `.`, each but the last an instance, which may carry an array index
+/// (`front_axle.r_w`, `stage[3].u_C`, `gearbox.stage[2].omega`); a plain identifier is one.
+pub fn is_qualified_name(name: &str) -> bool {
+    let bytes = name.as_bytes();
+    let starts = bytes
+        .first()
+        .is_some_and(|&c| c.is_ascii_alphabetic() || c == b'_');
+    starts && qualified_name_end(bytes, 0) == bytes.len() && !name.ends_with(']')
+}
+
+/// The instance a qualified name is inside, and its own last part: `("stage[3]", "u_C")`
+/// for `stage[3].u_C`, `(None, name)` for a plain one.
+pub fn split_qualified(name: &str) -> (Option<&str>, &str) {
+    match name.rfind('.') {
+        Some(at) => (Some(&name[..at]), &name[at + 1..]),
+        None => (None, name),
+    }
+}
+
+/// Where the qualified name starting at `start` (an identifier's first byte) ends.
+fn qualified_name_end(bytes: &[u8], start: usize) -> usize {
+    let word = |mut i: usize| {
+        while i < bytes.len() && (bytes[i].is_ascii_alphanumeric() || bytes[i] == b'_') {
+            i += 1;
+        }
+        i
+    };
+    let mut i = word(start);
+    loop {
+        // An index, `[digits]`, then `.` and the next part.
+        let mut j = i;
+        if bytes.get(j) == Some(&b'[') {
+            let digits = (j + 1..bytes.len())
+                .take_while(|&k| bytes[k].is_ascii_digit())
+                .count();
+            if digits == 0 || bytes.get(j + 1 + digits) != Some(&b']') {
+                return i;
+            }
+            j += digits + 2;
+        }
+        let next_starts = bytes
+            .get(j + 1)
+            .is_some_and(|&c| c.is_ascii_alphabetic() || c == b'_');
+        if bytes.get(j) == Some(&b'.') && next_starts {
+            i = word(j + 1);
+        } else if j > i {
+            // An index not followed by a part: the instance itself, read whole so that
+            // the name is reported as it is written.
+            return j;
+        } else {
+            return i;
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum TokenKind {
     Number,
@@ -359,9 +415,7 @@ fn tokenize(text: &str) -> Result<Vec<Token<'_>>, SyntaxError> {
             }
             TokenKind::Number
         } else if c.is_ascii_alphabetic() || c == b'_' {
-            while i < bytes.len() && (bytes[i].is_ascii_alphanumeric() || bytes[i] == b'_') {
-                i += 1;
-            }
+            i = qualified_name_end(bytes, i);
             TokenKind::Name
         } else {
             i += 1;

@@ -155,7 +155,13 @@ impl Graph {
 }
 
 pub fn edge_variable_name(domain: &Domain, id: &str, kind: VariableKind) -> String {
-    format!("{}_{}", domain.variable(kind).symbol, id)
+    let symbol = &domain.variable(kind).symbol;
+    // An edge of a component's instance (`front_axle.5`) has its variables inside the
+    // instance too: `front_axle.omega_5`.
+    match crate::expr::split_qualified(id) {
+        (Some(instance), own) => format!("{instance}.{symbol}_{own}"),
+        (None, _) => format!("{symbol}_{id}"),
+    }
 }
 
 /// What building a graph needs of the checks before it.

@@ -15,8 +15,13 @@
 pub struct Limits {
     /// Bytes of one file read: a model, an included model, a table.
     pub file_bytes: u64,
-    /// Files one model's `[[include]]`s read in all, nested ones counted.
+    /// Files one model's `[[include]]`s and `[[component]]`s read in all, nested ones
+    /// counted.
     pub include_files: usize,
+    /// How deep components may nest (a gearbox of gear stages of gears is three).
+    pub component_depth: usize,
+    /// Instances one `[[component]]` array makes (`count`).
+    pub instances: u64,
     /// Edges a model has once its includes are joined.
     pub edges: usize,
     /// Modes a model's two-mode elements and switches multiply into.
@@ -66,9 +71,11 @@ pub struct Limits {
 
 /// Each limit by the name users give it, with its default: one list for the environment,
 /// the command line, the messages and the README.
-const NAMES: [(&str, u64); 21] = [
+const NAMES: [(&str, u64); 23] = [
     ("file_bytes", 64 << 20),
     ("include_files", 256),
+    ("component_depth", 16),
+    ("instances", 1_000_000),
     ("edges", 1_000_000),
     ("modes", 256),
     ("expression_depth", 200),
@@ -95,6 +102,8 @@ impl Default for Limits {
         let mut limits = Limits {
             file_bytes: 0,
             include_files: 0,
+            component_depth: 0,
+            instances: 0,
             edges: 0,
             modes: 0,
             expression_depth: 0,
@@ -188,6 +197,8 @@ impl Limits {
         Some(match name {
             "file_bytes" => Field::U64(&mut self.file_bytes),
             "include_files" => Field::Usize(&mut self.include_files),
+            "component_depth" => Field::Usize(&mut self.component_depth),
+            "instances" => Field::U64(&mut self.instances),
             "edges" => Field::Usize(&mut self.edges),
             "modes" => Field::Usize(&mut self.modes),
             "expression_depth" => Field::Usize(&mut self.expression_depth),

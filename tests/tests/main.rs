@@ -5,6 +5,7 @@
 mod characteristic;
 mod common;
 mod compiled_tapes;
+mod components;
 mod drawings;
 mod driveline;
 mod embedding;

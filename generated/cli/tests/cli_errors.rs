@@ -92,12 +92,37 @@ fn rows() -> Vec<Row> {
         ("sweep whose every run fails", Ok(replaced("rtol = 1e-8", "rtol = 1e-8, max_steps = 20")), vec!["@sweep", "--scenario", "step", "--param", "c=0.5:0.8:3", "--out", "/dev/null"], 3, "every run of the sweep failed"),
         ("FMU of an unknown scenario", Err("torque_converter"), vec!["@fmu", "--scenario", "nope", "-o", "never.fmu"], 2, "has no scenario `nope`; its scenarios are: paper-forward, engine-braking"),
         ("FMU baking inputs without a scenario", Err("rotational_msd"), vec!["@fmu", "--bake-inputs", "-o", "never.fmu"], 2, "baking inputs in needs a scenario (--scenario)"),
+        ("component with an unknown parameter", Ok(stages("parameters = { kk = 3 }\n")), vec![], 2, "component `one`: it has no parameter `kk` (its parameters: I, k, c)"),
+        ("component with a port left unbound", Ok(stages("").replace(", left = \"g\"", "")), vec![], 2, "component `one`: port `left` of `one` is not connected"),
+        ("component bound to a node of another domain", Ok(stages("").replace("left = \"g\"", "left = \"h\"").replace("[[component]]", "h = \"hydraulic\"\n[[component]]")), vec![], 2, "`nodes` joins `one.left` (rotational domain) to `h` (hydraulic domain)"),
+        ("component array index out of range", Ok(stages("count = 2\n").replace("left = \"g\"", "left = \"one[i-1].disk\"")), vec![], 2, "`[i-1]` is 0: instances are numbered from 1"),
+        ("component file outside the folder", Ok(stages("").replace("file = \"disk_stage.toml\"", "file = \"../disk_stage.toml\"")), vec![], 2, "component file `../disk_stage.toml` must be a path inside the model's folder"),
+        ("component that instantiates itself", Ok(stages("").replace("disk_stage.toml", "loop.toml")), vec![], 2, "`loop.toml` instantiates itself"),
     ]
+}
+
+/// A model of one instance of `disk_stage.toml` (which the test puts beside the rows),
+/// `extra` added to its `[[component]]` table.
+fn stages(extra: &str) -> String {
+    format!(
+        "[model]\nname = \"parent\"\n[inputs]\nT = {{ unit = \"N*m\" }}\n[nodes]\n\
+         g = {{ domain = \"rotational\", datum = true }}\n[[component]]\nname = \"one\"\n\
+         file = \"disk_stage.toml\"\n{extra}inputs = {{ tau = \"T\" }}\nnodes = {{ ground = \"g\", left = \"g\" }}\n"
+    )
 }
 
 #[test]
 fn every_bad_input_gets_its_message_and_exit_code() {
     let dir = common::scratch("errors");
+    // The component files the component rows use, beside them.
+    std::fs::copy(
+        root().join("models/components/disk_stage.toml"),
+        dir.join("disk_stage.toml"),
+    )
+    .unwrap();
+    let looping =
+        "[model]\nname = \"loop\"\n[[component]]\nname = \"again\"\nfile = \"loop.toml\"\n";
+    std::fs::write(dir.join("loop.toml"), looping).unwrap();
     for (k, (row, model, args, code, wanted)) in rows().into_iter().enumerate() {
         let model_arg = match &model {
             Ok(text) => {

@@ -71,20 +71,36 @@ pub(super) fn check_names(equations: &Equations, model: &Model) -> Result<(), Co
             "names are letters, digits, `_` and `-`",
         );
     }
-    let mut seen = std::collections::HashSet::new();
+    let mut fields = std::collections::HashMap::new();
     for p in &equations.parameters {
-        if !graphsim_core::can_name_a_parameter(&p.name) {
+        let qualified = graphsim_core::expr::is_qualified_name(&p.name);
+        if !(graphsim_core::can_name_a_parameter(&p.name) || qualified && p.name.contains('.')) {
             return refuse(
                 "parameter",
                 &p.name,
                 "it is not an identifier, or is one Rust keeps even as a raw identifier",
             );
         }
-        if !seen.insert(p.name.as_str()) {
-            return refuse("parameter", &p.name, "two parameters have this name");
+        if let Some(other) = fields.insert(field_name(&p.name), p.name.as_str()) {
+            let why = if other == p.name {
+                "two parameters have this name"
+            } else {
+                "another parameter's name becomes the same field of `Params` (a component's `a.b` is the field `a__b`); rename one"
+            };
+            return refuse("parameter", &p.name, why);
         }
     }
     Ok(())
+}
+
+/// A parameter's name as the text of its field: a component's part with `.` as `__` and
+/// an array's index `[3]` as `_3` (`stage[3].R` is `stage_3__R`). Two names that would
+/// become one field are refused by [`check_names`].
+fn field_name(name: &str) -> String {
+    if !name.contains('.') {
+        return name.to_owned();
+    }
+    name.replace('.', "__").replace('[', "_").replace(']', "")
 }
 
 /// A parameter's name as a field of `Params`.
@@ -92,6 +108,6 @@ pub(super) fn field(name: &str) -> proc_macro2::Ident {
     if KEYWORDS.contains(&name) {
         format_ident!("r#{}", name)
     } else {
-        format_ident!("{}", name)
+        format_ident!("{}", field_name(name))
     }
 }

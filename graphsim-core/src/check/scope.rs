@@ -77,11 +77,11 @@ pub fn can_name_a_parameter(name: &str) -> bool {
 
 impl Checker<'_> {
     fn declare(&mut self, name: &str, meaning: Meaning, place: Place) {
-        if !expr::is_identifier(name) {
+        if !expr::is_qualified_name(name) {
             self.push(
                 Diagnostic::error(
                     "bad-name",
-                    format!("`{name}` cannot be used in expressions: names are letters, digits and `_`, not starting with a digit"),
+                    format!("`{name}` cannot be used in expressions: names are letters, digits and `_`, not starting with a digit (a component's parts are reached with `.`)"),
                 )
                 .at(place),
             );
@@ -173,7 +173,9 @@ impl Checker<'_> {
     fn edge_variables(&mut self, kinds: &[Option<EdgeKind>]) {
         let model = self.model;
         for (e, edge) in model.edges.iter().enumerate() {
-            if kinds[e].is_none() || !expr::is_identifier(&format!("x{}", edge.id)) {
+            let (instance, own) = expr::split_qualified(&edge.id);
+            let named = instance.map_or_else(|| format!("x{own}"), |i| format!("{i}.x{own}"));
+            if kinds[e].is_none() || !expr::is_qualified_name(&named) {
                 continue;
             }
             let Some(domain) = self

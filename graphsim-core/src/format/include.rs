@@ -85,7 +85,7 @@ impl Reader<'_> {
     }
 
     /// Everything that came in points at the `[[include]]` entry.
-    fn mark_joined(&mut self, before: Counts, after: Counts, span: &Range<usize>) {
+    pub(super) fn mark_joined(&mut self, before: Counts, after: Counts, span: &Range<usize>) {
         type Mark = (usize, usize, fn(usize) -> Place);
         let marks: [Mark; 9] = [
             (before.edges, after.edges, |i| {
@@ -114,7 +114,7 @@ impl Reader<'_> {
 
 /// How many entries of each kind a model has.
 #[derive(Clone, Copy)]
-struct Counts {
+pub(super) struct Counts {
     edges: usize,
     transducers: usize,
     coefficients: usize,
@@ -127,7 +127,7 @@ struct Counts {
 }
 
 impl Counts {
-    fn of(model: &Model) -> Counts {
+    pub(super) fn of(model: &Model) -> Counts {
         Counts {
             edges: model.edges.len(),
             transducers: model.transducers.len(),

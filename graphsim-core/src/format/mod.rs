@@ -6,6 +6,7 @@
 //! `[[include]]`d files, and the writer. See `models/` for complete examples and the
 //! README for the reference of every table.
 
+mod component;
 mod include;
 mod read;
 mod saved;
@@ -191,6 +192,7 @@ pub fn parse_model_with(path: &Path, text: &str, resolve: Resolver<'_>, limits: 
         resolve,
         limits,
         files_left: std::cell::Cell::new(limits.include_files),
+        components: std::cell::RefCell::new(Vec::new()),
     };
     let mut loaded = parse_at_depth(path, text, &reading, 0);
     if let Some(model) = &loaded.model
@@ -213,9 +215,12 @@ pub fn parse_model_with(path: &Path, text: &str, resolve: Resolver<'_>, limits: 
 pub(super) struct Reading<'a> {
     pub(super) resolve: Resolver<'a>,
     pub(super) limits: &'a Limits,
-    /// Files the includes may still read, shared by the whole tree (so that neither
-    /// depth nor breadth can multiply it).
+    /// Files the includes and components may still read, shared by the whole tree (so
+    /// that neither depth nor breadth can multiply it).
     pub(super) files_left: std::cell::Cell<usize>,
+    /// The component files being read, outermost first: one read again inside itself
+    /// would never end.
+    pub(super) components: std::cell::RefCell<Vec<PathBuf>>,
 }
 
 fn parse_at_depth(path: &Path, text: &str, reading: &Reading<'_>, depth: usize) -> Loaded {

@@ -18,6 +18,8 @@ pub(super) struct Reader<'a> {
     pub(super) depth: usize,
     /// Every file an `[[include]]` read, nested ones too.
     pub(super) included: Vec<PathBuf>,
+    /// Each component array of this file, by name, with its number of instances.
+    pub(super) arrays: std::collections::HashMap<String, u64>,
 }
 
 pub(super) fn span_of<T>(s: &Spanned<T>) -> Range<usize> {
@@ -32,6 +34,7 @@ impl<'a> Reader<'a> {
             reading,
             depth,
             included: Vec::new(),
+            arrays: std::collections::HashMap::new(),
         }
     }
 }
@@ -88,6 +91,13 @@ impl Reader<'_> {
         model.figures = self.figures(file.figures);
         for (k, include) in file.include.into_iter().enumerate() {
             self.include(&mut model, k, include);
+        }
+        for (k, component) in file.component.into_iter().enumerate() {
+            self.component(&mut model, k, component);
+        }
+        for scenario in &mut model.scenarios {
+            scenario.initial = self.every_instance(std::mem::take(&mut scenario.initial));
+            scenario.modes = self.every_instance(std::mem::take(&mut scenario.modes));
         }
         model
     }
@@ -378,6 +388,7 @@ impl Reader<'_> {
             name,
             domain: String::new(),
             datum: false,
+            port: false,
             description: String::new(),
         };
         match value {
@@ -403,6 +414,15 @@ impl Reader<'_> {
                         format!("node `{}`: `datum` must be true or false", node.name),
                     ),
                 }
+                match table.remove("port") {
+                    None => {}
+                    Some(Value::Boolean(b)) => node.port = b,
+                    Some(_) => self.problem(
+                        Place::Node(i),
+                        "bad-node",
+                        format!("node `{}`: `port` must be true or false", node.name),
+                    ),
+                }
                 match table.remove("description") {
                     None => {}
                     Some(Value::String(d)) => node.description = d,
@@ -416,7 +436,7 @@ impl Reader<'_> {
                     self.problem(
                         Place::Node(i),
                         "bad-node",
-                        format!("node `{}` has an unknown key `{key}` (known: domain, datum, description)", node.name),
+                        format!("node `{}` has an unknown key `{key}` (known: domain, datum, port, description)", node.name),
                     );
                 }
             }

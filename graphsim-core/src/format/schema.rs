@@ -76,6 +76,41 @@ pub(super) struct FileModel {
     pub(super) figures: IndexMap<String, Spanned<FigureFile>>,
     #[serde(default)]
     pub(super) include: Vec<Spanned<IncludeFile>>,
+    #[serde(default)]
+    pub(super) component: Vec<Spanned<ComponentFile>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct ComponentFile {
+    pub(super) name: String,
+    pub(super) file: String,
+    /// Instances `name[1]` … `name[count]`, each with `i` its index.
+    pub(super) count: Option<i64>,
+    /// Parameter → a number, or an expression of the parent's names.
+    #[serde(default)]
+    pub(super) parameters: IndexMap<String, Value>,
+    /// Input → an expression of the parent's names.
+    #[serde(default)]
+    pub(super) inputs: IndexMap<String, String>,
+    /// The component's node → the parent's node it is.
+    #[serde(default)]
+    pub(super) nodes: IndexMap<String, String>,
+    /// Instance index → its own bindings, over the array's.
+    #[serde(default)]
+    pub(super) at: IndexMap<String, BindingsFile>,
+}
+
+/// One instance's own bindings, over its array's.
+#[derive(Deserialize, Default, Clone)]
+#[serde(deny_unknown_fields)]
+pub(super) struct BindingsFile {
+    #[serde(default)]
+    pub(super) parameters: IndexMap<String, Value>,
+    #[serde(default)]
+    pub(super) inputs: IndexMap<String, String>,
+    #[serde(default)]
+    pub(super) nodes: IndexMap<String, String>,
 }
 
 #[derive(Deserialize)]

@@ -5,7 +5,7 @@ use super::read::Reader;
 use crate::Limits;
 use crate::model::{InputFunction, InputTable, Interpolation};
 use crate::suggest::closest;
-use std::path::{Component, Path};
+use std::path::{Component, Path, PathBuf};
 use toml::{Table, Value};
 
 /// What a `table = { ... }` entry says, before any file is read.
@@ -28,6 +28,37 @@ enum Samples {
 }
 
 impl Reader<'_> {
+    /// `file` (a table's, a component's) relative to the model file, refused unless it
+    /// stays inside the model's folder; `what` names it in the error.
+    pub(super) fn inside_folder(&self, file: &str, what: &str) -> Result<PathBuf, String> {
+        let relative = Path::new(file);
+        let inside = relative
+            .components()
+            .all(|c| matches!(c, Component::Normal(_) | Component::CurDir));
+        if !inside || file.is_empty() {
+            return Err(format!(
+                "{what} `{file}` must be a path inside the model's folder (no `..`, not absolute)"
+            ));
+        }
+        let folder = self
+            .source
+            .file
+            .parent()
+            .unwrap_or(Path::new(""))
+            .to_owned();
+        let path = folder.join(relative);
+        // A link inside the folder may still point out of it.
+        if let (Ok(real), Ok(real_folder)) = (path.canonicalize(), folder.canonicalize())
+            && !real.starts_with(&real_folder)
+        {
+            return Err(format!(
+                "{what} `{file}` leads outside the model's folder (to {})",
+                real.display()
+            ));
+        }
+        Ok(path)
+    }
+
     /// The input function of a `table = { ... }` entry; a CSV file it names is read
     /// (relative to the model file, inside its folder) and becomes the model's samples.
     pub(super) fn table_input(&mut self, body: Value) -> Result<InputFunction, String> {
@@ -50,31 +81,7 @@ impl Reader<'_> {
         time: &str,
         value: &str,
     ) -> Result<(Vec<f64>, Vec<f64>), String> {
-        let relative = Path::new(file);
-        let inside = relative
-            .components()
-            .all(|c| matches!(c, Component::Normal(_) | Component::CurDir));
-        if !inside || file.is_empty() {
-            return Err(format!(
-                "table file `{file}` must be a path inside the model's folder (no `..`, not absolute)"
-            ));
-        }
-        let folder = self
-            .source
-            .file
-            .parent()
-            .unwrap_or(Path::new(""))
-            .to_owned();
-        let path = folder.join(relative);
-        // A link inside the folder may still point out of it.
-        if let (Ok(real), Ok(real_folder)) = (path.canonicalize(), folder.canonicalize())
-            && !real.starts_with(&real_folder)
-        {
-            return Err(format!(
-                "table file `{file}` leads outside the model's folder (to {})",
-                real.display()
-            ));
-        }
+        let path = self.inside_folder(file, "table file")?;
         let text = (self.reading.resolve)(&path)
             .map_err(|e| format!("cannot read table file {}: {e}", path.display()))?;
         self.included.push(path.clone());

@@ -95,6 +95,9 @@ fn nodes(doc: &mut Table, model: &Model) {
         if n.datum {
             t.insert("datum".into(), true.into());
         }
+        if n.port {
+            t.insert("port".into(), true.into());
+        }
         insert_nonempty(&mut t, "description", &n.description);
         nodes.insert(n.name.clone(), t.into());
     }

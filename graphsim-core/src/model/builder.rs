@@ -76,6 +76,7 @@ impl ModelBuilder {
             name: name.to_owned(),
             domain: domain.to_owned(),
             datum: false,
+            port: false,
             description: String::new(),
         });
         self

@@ -1,7 +1,7 @@
 //! Joining one model into another: what `[[include]]` does.
 
-use super::Model;
-use std::collections::HashSet;
+use super::{Model, Node};
+use std::collections::{HashMap, HashSet};
 
 /// One reason two models cannot be joined.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -45,13 +45,20 @@ impl Model {
         if !problems.is_empty() {
             return Err(JoinError { problems });
         }
-        let joined: HashSet<&str> = nodes.iter().map(|(t, _)| t.as_str()).collect();
-        let renamed = |node: &str| -> String {
-            nodes
-                .iter()
-                .find(|(theirs, _)| theirs == node)
-                .map_or_else(|| node.to_owned(), |(_, ours)| ours.clone())
-        };
+        self.absorb(other, nodes);
+        Ok(())
+    }
+
+    /// `other`'s parts added to this model's, each of `nodes`' (theirs, ours) made our
+    /// node, without looking for clashes (the caller knows there are none: the
+    /// instances of one component array).
+    pub(crate) fn absorb(&mut self, other: Model, nodes: &[(String, String)]) {
+        // By name, not by search: an array's instances come with thousands of pairs.
+        let joined: HashMap<&str, &str> = (nodes.iter())
+            .map(|(theirs, ours)| (theirs.as_str(), ours.as_str()))
+            .collect();
+        let renamed =
+            |node: &str| -> String { joined.get(node).copied().unwrap_or(node).to_owned() };
         for domain in other.domains {
             if !self.domains.contains(&domain) {
                 self.domains.push(domain);
@@ -70,7 +77,7 @@ impl Model {
             other
                 .nodes
                 .into_iter()
-                .filter(|n| !joined.contains(n.name.as_str())),
+                .filter(|n| !joined.contains_key(n.name.as_str())),
         );
         self.edges.extend(other.edges.into_iter().map(|mut e| {
             e.from = renamed(&e.from);
@@ -83,15 +90,22 @@ impl Model {
         self.variables.extend(other.variables);
         self.outputs.extend(other.outputs);
         self.figures.extend(other.figures);
-        Ok(())
     }
 
     /// The problems with the `nodes` that join the two graphs.
-    fn node_problems(&self, other: &Model, nodes: &[(String, String)]) -> Vec<JoinProblem> {
+    fn node_problems<'a>(
+        &'a self,
+        other: &'a Model,
+        nodes: &[(String, String)],
+    ) -> Vec<JoinProblem> {
         let mut problems = Vec::new();
+        let by_name = |m: &'a Model| -> HashMap<&'a str, &'a Node> {
+            m.nodes.iter().map(|n| (n.name.as_str(), n)).collect()
+        };
+        let (theirs_by_name, ours_by_name) = (by_name(other), by_name(self));
         for (theirs, ours) in nodes {
-            let their_node = other.nodes.iter().find(|n| &n.name == theirs);
-            let our_node = self.nodes.iter().find(|n| &n.name == ours);
+            let their_node = theirs_by_name.get(theirs.as_str());
+            let our_node = ours_by_name.get(ours.as_str());
             match (their_node, our_node) {
                 (None, _) => problems.push(JoinProblem::UnknownIncludedNode {
                     theirs: theirs.clone(),

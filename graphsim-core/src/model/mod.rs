@@ -6,10 +6,12 @@
 //! validated yet; [`crate::check`] does that and reports every problem it finds.
 
 mod builder;
+mod instance;
 mod join;
 mod kinds;
 
 pub use builder::ModelBuilder;
+pub use instance::Bound;
 pub use join::{JoinError, JoinProblem};
 pub use kinds::*;
 
@@ -142,6 +144,9 @@ pub struct Node {
     /// The reference node of its connected subgraph (ground). At most one per subgraph;
     /// where none is marked, the subgraph's first node in file order is taken.
     pub datum: bool,
+    /// A node that a model using this one as a component must connect to one of its own
+    /// (`nodes = { ... }` of the `[[component]]`): left out, it is an error.
+    pub port: bool,
     pub description: String,
 }
 
