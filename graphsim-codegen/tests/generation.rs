@@ -238,3 +238,29 @@ fn dotted_parameter_names_become_fields_of_their_own() {
     let err = renamed(["a.b", "a__b", "c"]).unwrap_err();
     assert!(err.to_string().contains("same field of `Params`"), "{err}");
 }
+
+/// A model of components: the build script reruns when the component's file changes too,
+/// and its simulator's source is written with the components' parameters as fields.
+#[test]
+fn the_builder_watches_every_component_file() {
+    let dir = scratch("components");
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/components");
+    let generated = graphsim_codegen::Builder::new()
+        .model(models.join("two_disks.toml"))
+        .out_dir(&dir)
+        .generate_without_directives()
+        .expect("generates");
+    assert_eq!(
+        generated.read,
+        vec![
+            models.join("two_disks.toml"),
+            models.join("disk_stage.toml")
+        ]
+    );
+    let source = std::fs::read_to_string(&generated.written[0]).unwrap();
+    assert!(
+        source.contains("pub second__I: f64"),
+        "the instances' parameters"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

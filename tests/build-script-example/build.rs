@@ -1,6 +1,7 @@
 //! Generates the crate's simulators into OUT_DIR, as a user's own crate would: the DC
 //! motor and the winch (which includes the motor) from their model files, a circuit
-//! whose every name is a Rust keyword, and two
+//! whose every name is a Rust keyword, two disks instanced from one component file and
+//! the same system written flat, and two
 //! models built in Rust and handed to the builder as they are, large enough for the
 //! generated code's large-model form (a sparse mass-matrix solve, functions split into
 //! parts): a 300-stage RC ladder, and a chain of 10 bodies (20 states) whose first mass
@@ -22,6 +23,8 @@ fn main() {
         .model("dc_motor.toml")
         .model("winch.toml")
         .model("keywords.toml")
+        .model("../../models/components/two_disks.toml")
+        .model("../../models/components/two_disks_flat.toml")
         .model_value(ladder)
         .model_value(chain)
         .generate()

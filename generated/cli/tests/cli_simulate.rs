@@ -389,3 +389,47 @@ fn a_model_file_reads_its_table_from_a_csv_beside_it() {
     assert!(String::from_utf8_lossy(&refused.stderr).contains("which the model was read from"));
     assert_eq!(std::fs::read_to_string(&table).unwrap(), trace);
 }
+
+/// A component's parts are named with dots on the command line as everywhere: a
+/// parameter and an initial state of an instance set, a misspelt one suggested.
+#[test]
+fn dotted_names_reach_an_instance() {
+    let dir = scratch("dotted");
+    let model = common::root().join("models/components/two_disks.toml");
+    let csv = dir.join("run.csv");
+    let out = run(&[
+        "simulate",
+        model.to_str().unwrap(),
+        "--scenario",
+        "spin-up",
+        "--param",
+        "second.I=1.2",
+        "--initial",
+        "first.omega=0.5",
+        "--t-end",
+        "1",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let column = header.iter().position(|h| *h == "first.omega").unwrap();
+    let first_row: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(first_row[column].parse::<f64>().unwrap(), 0.5);
+    let misspelt = run(&[
+        "simulate",
+        model.to_str().unwrap(),
+        "--scenario",
+        "spin-up",
+        "--param",
+        "second.II=1",
+    ]);
+    assert_eq!(misspelt.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&misspelt.stderr);
+    assert!(stderr.contains("did you mean `second.I`"), "{stderr}");
+}

@@ -43,6 +43,12 @@ pub(super) fn write(
     let mut writer = Writer::new_with_indent(Vec::new(), b' ', 2);
     writer.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)))?;
     let tool = format!("graphsim {}", env!("CARGO_PKG_VERSION"));
+    // A model of components names its parts `front_axle.omega`, `stage[3].u_C`: FMI's
+    // structured names, which importers show as a tree; a model without keeps the flat
+    // convention its FMUs always had.
+    let structured =
+        (0..layout.roles.len()).any(|vr| layout.name(layout.roles[vr], system).contains('.'));
+    let convention = if structured { "structured" } else { "flat" };
     writer
         .create_element("fmiModelDescription")
         .with_attributes([
@@ -51,7 +57,7 @@ pub(super) fn write(
             ("description", model.description.as_str()),
             ("instantiationToken", super::TOKEN_PLACEHOLDER),
             ("generationTool", tool.as_str()),
-            ("variableNamingConvention", "flat"),
+            ("variableNamingConvention", convention),
         ])
         .write_inner_content(|w| {
             interfaces(w, options, identifier)?;

@@ -26,3 +26,14 @@ graphsim_core::include_simulator!(
     /// Ten bodies in a chain, the first one's mass growing with its speed (20 states).
     pub mod varying_mass_chain
 );
+
+graphsim_core::include_simulator!(
+    /// Two torsional stages instanced from one component file (`models/components`):
+    /// its parameters are the fields `first__I`, `second__c`, ...
+    pub mod two_disks
+);
+
+graphsim_core::include_simulator!(
+    /// The same two stages written flat, to compare with.
+    pub mod two_disks_flat
+);
