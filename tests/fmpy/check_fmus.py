@@ -48,6 +48,17 @@ def validation(fmus):
         check("validate " + path.split("/")[-1], not problems, "; ".join(problems) or "no problems")
 
 
+def structured(case):
+    """A model of components: its FMU declares FMI's structured names, which an importer
+    shows as a tree of instances."""
+    description = read_model_description(case["fmu"])
+    check("structured naming convention", description.variableNamingConvention == "structured",
+          description.variableNamingConvention)
+    names = {v.name for v in description.modelVariables}
+    missing = [n for n in case["names"] if n not in names]
+    check("structured names", not missing, f"missing {missing}" if missing else ", ".join(case["names"]))
+
+
 def paper_forward(case):
     """The paper's run through the FMU exported from the scenario, and through the one
     exported plain (`graphsim fmu torque_converter`) with the scenario's start values given
@@ -347,6 +358,7 @@ def main():
     with open(sys.argv[1]) as f:
         references = json.load(f)
     validation(references["fmus"])
+    structured(references["structured"])
     paper_forward(references["paper_forward"])
     engine_braking(references["engine_braking"])
     for case in references["grids"]:

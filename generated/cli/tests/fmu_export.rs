@@ -29,6 +29,8 @@ struct Exports {
     msd_started: PathBuf,
     rlc: PathBuf,
     user_file: PathBuf,
+    /// A model of components: its variables have FMI's structured names.
+    components: PathBuf,
 }
 
 /// Exports every FMU the tests use, once per process.
@@ -91,8 +93,32 @@ fn exports() -> &'static Exports {
                 &["--scenario", "switch-on", "--bake-inputs"],
             ),
             user_file: export(user_model.to_str().unwrap(), "dc_motor.fmu", &[]),
+            components: export(
+                components_model().to_str().unwrap(),
+                "two_disks.fmu",
+                &["--scenario", "spin-up", "--bake-inputs"],
+            ),
         }
     })
+}
+
+fn components_model() -> PathBuf {
+    root().join("models/components/two_disks.toml")
+}
+
+/// The model of components run by graphsim on the interpreted path, on a grid.
+fn components_run() -> (Model, Run) {
+    let model = graphsim_core::read_model_file(&components_model())
+        .model
+        .unwrap();
+    let run = graphsim_symbolic::interpreted(&model)
+        .unwrap()
+        .run_with(
+            "spin-up",
+            &Overrides::new().tolerances(1e-11, 1e-13).output_step(0.01),
+        )
+        .unwrap();
+    (model, run)
 }
 
 fn python() -> PathBuf {
@@ -170,7 +196,14 @@ fn grid_case(
 ) -> Value {
     let t_end = *run.time().last().unwrap();
     let (names, rows) = signal_of.map_or((Vec::new(), Vec::new()), |s| signal(model, s, t_end));
-    let system_states = ["omega", "tau_k", "u_C", "i_L"];
+    let system_states = [
+        "omega",
+        "tau_k",
+        "u_C",
+        "i_L",
+        "first.omega",
+        "second.twist",
+    ];
     let outputs: serde_json::Map<String, Value> = run
         .output_names()
         .iter()
@@ -232,8 +265,9 @@ fn references() -> Value {
                "pump_torque": s[4], "turbine_torque": s[5]})
     })
     .collect();
+    let (components, components_run) = components_run();
     json!({
-        "fmus": [&fmus.plain, &fmus.paper_forward, &fmus.engine_braking, &fmus.msd, &fmus.rlc, &fmus.user_file],
+        "fmus": [&fmus.plain, &fmus.paper_forward, &fmus.engine_braking, &fmus.msd, &fmus.rlc, &fmus.user_file, &fmus.components],
         "paper_forward": {
             "fmu": fmus.paper_forward, "plain": fmus.plain,
             "start_values": {"omega_p": 280.0, "omega_t": 0.0, "omega_s": 0.0, "Q": 0.13}, "inputs": rows, "input_names": names, "stop_time": stop_time,
@@ -247,10 +281,12 @@ fn references() -> Value {
         "grids": [
             grid_case("rotational_msd", &fmus.msd, (&msd, 0.01), rotational_msd::model().unwrap(), Some("step")),
             grid_case("rlc_network", &fmus.rlc, (&rlc, 0.0002), rlc_network::model().unwrap(), None),
+            grid_case("two_disks", &fmus.components, (&components_run, 0.01), &components, None),
         ],
         "jacobians": {"fmu": fmus.paper_forward, "starts": starts, "mode_outputs": ["mode.22", "mode.flow"],
                       "modes": torque_converter::Simulator::default().modes().len()},
         "misuse": {"fmu": fmus.paper_forward},
+        "structured": {"fmu": fmus.components, "names": ["first.omega", "second.twist", "der(first.omega)", "second.I"]},
         "readme": {"readme": root().join("README.md"), "fmu": fmus.paper_forward, "unlock_time": unlock},
     })
 }

@@ -44,10 +44,14 @@ pub(super) fn write(
     writer.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)))?;
     let tool = format!("graphsim {}", env!("CARGO_PKG_VERSION"));
     // A model of components names its parts `front_axle.omega`, `stage[3].u_C`: FMI's
-    // structured names, which importers show as a tree; a model without keeps the flat
-    // convention its FMUs always had.
+    // structured names, which importers show as a tree, where every name keeps their
+    // grammar (a mode output of an edge with a numeric id, `mode.22`, does not); other
+    // models keep the flat convention their FMUs always had.
+    let names: Vec<String> = (layout.roles.iter())
+        .map(|&role| layout.name(role, system))
+        .collect();
     let structured =
-        (0..layout.roles.len()).any(|vr| layout.name(layout.roles[vr], system).contains('.'));
+        names.iter().any(|n| n.contains('.')) && names.iter().all(|n| is_structured(n));
     let convention = if structured { "structured" } else { "flat" };
     writer
         .create_element("fmiModelDescription")
@@ -204,6 +208,16 @@ fn default_experiment(w: &mut Writer<Vec<u8>>, scenario: Option<&Scenario>) -> i
         ])
         .write_empty()?;
     Ok(())
+}
+
+/// Whether `name` is a name of FMI's structured convention: `der(` a name `)`, or
+/// identifiers joined by `.`, each with an optional `[index]`.
+fn is_structured(name: &str) -> bool {
+    let inner = name
+        .strip_prefix("der(")
+        .and_then(|n| n.strip_suffix(')'))
+        .unwrap_or(name);
+    graphsim_core::expr::is_qualified_name(inner)
 }
 
 fn variables(
