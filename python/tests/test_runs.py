@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import graphsim
+from conftest import ROOT
 
 SCENARIOS = [
     (name, scenario)
@@ -101,6 +102,24 @@ def test_the_cli_overrides_are_pythons(cli, read_csv, tmp_path):
     )
     held = tc.simulate("paper-forward", inputs={"pump_torque": 400.0}, t_end=2)
     assert_same_run(held, read_csv(tmp_path / "held.csv"), 1e-12)
+
+
+def test_a_model_of_components_runs_by_its_dotted_names(cli, read_csv, tmp_path):
+    # Two instances of one component file: their parts are `first.omega`, `second.I`, in
+    # Python's keywords and the run's columns as on the CLI's flags, and the two agree.
+    path = str(ROOT / "models" / "components" / "two_disks.toml")
+    cli(
+        "simulate", path, "--scenario", "spin-up", "--param", "second.I=1.2",
+        "--initial", "first.omega=0.5", "--t-end", "1", "--out", tmp_path / "run.csv",
+    )
+    model = graphsim.load(path)
+    assert {"first.I", "second.I", "k_shaft"} <= set(model.parameters)
+    run = model.simulate("spin-up", params={"second.I": 1.2}, initial={"first.omega": 0.5}, t_end=1)
+    assert run["first.omega"][0] == 0.5
+    assert_same_run(run, read_csv(tmp_path / "run.csv"), 1e-12)
+    with pytest.raises(graphsim.UnknownNameError) as misspelt:
+        model.simulate("spin-up", params={"second.II": 1.0})
+    assert misspelt.value.suggestion == "second.I"
 
 
 def test_the_default_scenario_is_the_first():

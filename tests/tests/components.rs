@@ -28,9 +28,14 @@ fn read(path: &Path) -> graphsim_core::Model {
     loaded.model.expect("reads")
 }
 
-/// Each `(instanced, flat)` pair of outputs agrees at every sample to `tolerance`.
+/// The two runs take the same steps, and each `(instanced, flat)` pair of outputs agrees
+/// at every one, times and values to `tolerance` of their largest.
 fn assert_same_run(instanced: &Run, flat: &Run, names: &[(&str, &str)], tolerance: f64) {
-    assert_eq!(instanced.time(), flat.time(), "the same steps");
+    let (t, u) = (instanced.time(), flat.time());
+    assert_eq!(t.len(), u.len(), "the same number of steps");
+    let end = u.last().copied().unwrap_or(1.0);
+    let worst_t = t.iter().zip(u).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(worst_t <= tolerance * end, "the steps' times differ by {worst_t:e}");
     for (a, b) in names {
         let (x, y) = (instanced.output(a).unwrap(), flat.output(b).unwrap());
         let worst = x
@@ -87,4 +92,29 @@ fn an_array_of_stages_runs_as_the_family_file() {
         .map(|(a, b)| (a.as_str(), b.as_str()))
         .collect();
     assert_same_run(&array, &family, &pairs, 1e-12);
+}
+
+#[test]
+fn an_array_of_bodies_runs_as_the_family_chain() {
+    let array = run(read(&components("msd_chain.toml")), "step");
+    let family = run(
+        graphsim_core::families::family("msd-chain", 3).unwrap(),
+        "step",
+    );
+    let pairs: Vec<(String, String)> = (1..=3)
+        .flat_map(|k| {
+            [
+                (format!("body[{k}].v_m"), format!("v_m{k}")),
+                (format!("body[{k}].F_k"), format!("F_k{k}")),
+            ]
+        })
+        .collect();
+    let pairs: Vec<(&str, &str)> = pairs
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+    // The load's edge comes before the bodies' in the array's file and after them in the
+    // family's: the same equations, their terms summed in another order, so the runs
+    // agree to rounding rather than bit for bit.
+    assert_same_run(&array, &family, &pairs, 1e-9);
 }
