@@ -34,8 +34,15 @@ fn assert_same_run(instanced: &Run, flat: &Run, names: &[(&str, &str)], toleranc
     let (t, u) = (instanced.time(), flat.time());
     assert_eq!(t.len(), u.len(), "the same number of steps");
     let end = u.last().copied().unwrap_or(1.0);
-    let worst_t = t.iter().zip(u).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-    assert!(worst_t <= tolerance * end, "the steps' times differ by {worst_t:e}");
+    let worst_t = t
+        .iter()
+        .zip(u)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        worst_t <= tolerance * end,
+        "the steps' times differ by {worst_t:e}"
+    );
     for (a, b) in names {
         let (x, y) = (instanced.output(a).unwrap(), flat.output(b).unwrap());
         let worst = x

@@ -229,3 +229,42 @@ fn the_shipped_drawings_are_current() {
         "stale drawings (GRAPHSIM_UPDATE_FIGURES=1 cargo test -p graphsim-tests --test drawings rewrites them): {stale:?}"
     );
 }
+
+/// Each component instance's nodes stand in a box labelled with its name, each node
+/// inside its own instance's box and shown by its own name; a model without components
+/// has no boxes.
+#[test]
+fn instances_are_boxed_with_their_nodes() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/components/rc_ladder.toml");
+    let loaded = graphsim_core::read_model_file(&path);
+    let graph = check(loaded.model.as_ref().unwrap()).graph.unwrap();
+    let svg = draw::svg(&graph, None);
+    let boxes = groups(&svg, "instance");
+    let names: Vec<&str> = boxes.iter().map(|(id, _)| id.as_str()).collect();
+    assert_eq!(names, ["stage[1]", "stage[2]", "stage[3]"]);
+    for (id, body) in &boxes {
+        let (x, y) = (attribute(body, "x").unwrap(), attribute(body, "y").unwrap());
+        let (w, h) = (
+            attribute(body, "width").unwrap(),
+            attribute(body, "height").unwrap(),
+        );
+        let node = groups(&svg, "node")
+            .into_iter()
+            .find(|(n, _)| *n == format!("{id}.right"))
+            .unwrap()
+            .1;
+        let (cx, cy) = (
+            attribute(node, "cx").unwrap(),
+            attribute(node, "cy").unwrap(),
+        );
+        assert!(
+            x < cx && cx < x + w && y < cy && cy < y + h,
+            "{id}.right in its box"
+        );
+        assert!(node.contains(">right</text>"), "shown by its own name");
+        assert!(body.contains(&format!(">{id}</text>")), "labelled {id}");
+    }
+    for name in SHIPPED {
+        assert!(groups(&draw::svg(&self::graph(name), None), "instance").is_empty());
+    }
+}

@@ -299,6 +299,49 @@ fn transducers(out: &mut String, graph: &Graph, curves: &[Curve]) {
     }
 }
 
+/// Each component instance's nodes in a labelled box, behind the graph: the instance a
+/// node is in is its name's first part (`first` of `first.disk`, `stage[3]` of
+/// `stage[3].right`).
+fn instances(out: &mut String, graph: &Graph, at: &[Point]) {
+    let mut boxes: Vec<(&str, Point, Point)> = Vec::new();
+    for (n, node) in graph.model().nodes.iter().enumerate() {
+        let Some((instance, _)) = node.name.split_once('.') else {
+            continue;
+        };
+        let (across, down) = node_reach(&node.name);
+        let (low, high) = (
+            Point {
+                x: at[n].x - across - 6.0,
+                y: at[n].y - NODE_RADIUS - 22.0,
+            },
+            Point {
+                x: at[n].x + across + 6.0,
+                y: at[n].y + down + 6.0,
+            },
+        );
+        match boxes.iter_mut().find(|(name, ..)| *name == instance) {
+            Some((_, l, h)) => {
+                (l.x, l.y) = (l.x.min(low.x), l.y.min(low.y));
+                (h.x, h.y) = (h.x.max(high.x), h.y.max(high.y));
+            }
+            None => boxes.push((instance, low, high)),
+        }
+    }
+    for (name, low, high) in boxes {
+        let name = escape(name);
+        let _ = writeln!(
+            out,
+            "<g class=\"instance\" id=\"instance-{name}\"><title>component instance {name}</title><rect x=\"{:.1}\" y=\"{:.1}\" width=\"{:.1}\" height=\"{:.1}\" rx=\"8\" fill=\"#f4f6f8\" stroke=\"#8a94a0\" stroke-dasharray=\"5 3\"/><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"11\" font-style=\"italic\" fill=\"#5a6470\">{name}</text></g>",
+            low.x,
+            low.y,
+            high.x - low.x,
+            high.y - low.y,
+            low.x + 6.0,
+            low.y + 13.0,
+        );
+    }
+}
+
 fn nodes(out: &mut String, graph: &Graph, at: &[Point]) {
     let model = graph.model();
     let datums: Vec<usize> = graph.components().iter().map(|c| c.datum).collect();
@@ -324,9 +367,13 @@ fn nodes(out: &mut String, graph: &Graph, at: &[Point]) {
             format!(": {}", node.description)
         };
         let name = escape(&node.name);
-        let text = if node.name.chars().count() <= NAME_INSIDE {
+        // Inside its instance's box a node is shown by its own name (`disk`, not
+        // `first.disk`); its title keeps the whole.
+        let own = crate::expr::split_qualified(&node.name).1;
+        let shown = escape(own);
+        let text = if own.chars().count() <= NAME_INSIDE {
             format!(
-                "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"12\" font-weight=\"bold\" text-anchor=\"middle\" dominant-baseline=\"central\" fill=\"{colour}\">{name}</text>",
+                "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"12\" font-weight=\"bold\" text-anchor=\"middle\" dominant-baseline=\"central\" fill=\"{colour}\">{shown}</text>",
                 p.x, p.y
             )
         } else {
@@ -335,7 +382,7 @@ fn nodes(out: &mut String, graph: &Graph, at: &[Point]) {
                 p.y + r + 10.0,
                 "font-size=\"11\" font-weight=\"bold\"",
                 colour,
-                &name,
+                &shown,
             )
         };
         let _ = writeln!(
@@ -424,6 +471,7 @@ pub fn svg(graph: &Graph, mode: Option<&Mode>) -> String {
     let height = drawing_height + LEGEND_HEIGHT;
     let mut out = String::new();
     header(&mut out, graph, width, height);
+    instances(&mut out, graph, &at);
     edges(&mut out, graph, mode, &curves);
     transducers(&mut out, graph, &curves);
     nodes(&mut out, graph, &at);
