@@ -5,15 +5,21 @@
 use graphsim_core::{check, parse_model};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-fn seeds() -> Vec<String> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
-    let mut seeds: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
+/// The shipped model files, each with its path: a component's file (`models/components`)
+/// is found beside the mutated parent, so that `[[component]]` entries are fuzzed too.
+fn seeds() -> Vec<(PathBuf, String)> {
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
+    let mut seeds: Vec<(PathBuf, String)> = [models.clone(), models.join("components")]
+        .iter()
+        .flat_map(|dir| std::fs::read_dir(dir).unwrap())
         .filter_map(|e| {
             let p = e.ok()?.path();
-            (p.extension()? == "toml").then(|| std::fs::read_to_string(p).unwrap())
+            (p.extension()? == "toml").then(|| {
+                let text = std::fs::read_to_string(&p).unwrap();
+                (p, text)
+            })
         })
         .collect();
     seeds.sort();
@@ -119,8 +125,8 @@ fn apply(text: &str, m: &Mutation) -> String {
     lines.join("\n")
 }
 
-fn read_and_check(text: &str) {
-    let loaded = parse_model(Path::new("fuzz.toml"), text);
+fn read_and_check(path: &Path, text: &str) {
+    let loaded = parse_model(path, text);
     let rendered = graphsim_core::diagnostic::render(&loaded.diagnostics, Some(&loaded.source));
     let _ = rendered;
     if let Some(model) = &loaded.model {
@@ -146,11 +152,11 @@ fn fuzz(cases: u32, seconds: Option<u64>) {
         let strategy = (0..seeds.len(), proptest::collection::vec(mutation(), 1..6));
         runner
             .run(&strategy, |(seed, mutations)| {
-                let mut text = seeds[seed].clone();
+                let (path, mut text) = seeds[seed].clone();
                 for m in &mutations {
                     text = apply(&text, m);
                 }
-                read_and_check(&text);
+                read_and_check(&path, &text);
                 Ok(())
             })
             .unwrap();
