@@ -248,3 +248,23 @@ def test_the_sweep_report_sorts_and_scatters_the_summary(browser):
         assert y == wy and abs(x - wx) <= 1e-10 * abs(wx)
     SHOTS.mkdir(parents=True, exist_ok=True)
     browser.save_screenshot(str(SHOTS / "torque_converter-sweep.png"))
+
+
+def test_a_model_of_components_reports_its_dotted_names_and_instances(browser):
+    # Two instances of one component file: the plot's series carry the instances' names,
+    # the drawing boxes each instance, and the page opens as every report does.
+    model = Path(__file__).resolve().parents[2] / "models" / "components" / "two_disks.toml"
+    OUT.mkdir(parents=True, exist_ok=True)
+    html, table = OUT / "two_disks-spin-up.html", OUT / "two_disks-spin-up.csv"
+    run_graphsim("simulate", model, "--scenario", "spin-up", "--out", table, "--report", html)
+    open_report(browser, html)
+    errors = [e for e in browser.get_log("browser") if e["level"] in ("SEVERE", "ERROR")]
+    assert errors == []
+    labels = browser.execute_script("return window.graphsimReport.plot.series.map(s => s.label)")
+    for name in ("first.omega", "second.twist"):
+        assert any(label.startswith(name + " ") or label == name for label in labels), labels
+    instances = browser.execute_script(
+        "return Array.from(document.querySelectorAll('#graph g.instance')).map(g => g.id)")
+    assert instances == ["instance-first", "instance-second"]
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    browser.save_screenshot(str(SHOTS / "two_disks-spin-up.png"))
