@@ -173,20 +173,8 @@ impl Reader<'_> {
         self.reading.components.borrow_mut().push(key);
         let loaded = parse_at_depth(&path, &text, self.reading, self.depth + 1);
         self.reading.components.borrow_mut().pop();
-        self.included.extend(loaded.files);
-        let mut failed = false;
-        for mut d in loaded.diagnostics {
-            failed |= d.is_error();
-            let at = loaded
-                .source
-                .locate(&d)
-                .map_or_else(|| path.display().to_string(), |l| l.to_string());
-            d.message = format!("in component `{}` ({at}): {}", entry.name, d.message);
-            d.place = Some(Place::Component(k));
-            (d.span, d.offset) = (None, None);
-            self.diagnostics.push(d);
-        }
-        match loaded.model.filter(|_| !failed) {
+        let within = |at: &str| format!("in component `{}` ({at})", entry.name);
+        match self.inner_model(loaded, &path, Place::Component(k), within) {
             Some(model) => Ok(model),
             // Said above, each at its line in the component's file.
             None => Err(Vec::new()),

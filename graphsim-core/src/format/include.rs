@@ -56,21 +56,9 @@ impl Reader<'_> {
         };
         self.included.push(path.clone());
         let loaded = parse_at_depth(&path, &text, self.reading, self.depth + 1);
-        self.included.extend(loaded.files);
-        let mut failed = false;
-        for mut d in loaded.diagnostics {
-            failed |= d.is_error();
-            let at = loaded
-                .source
-                .locate(&d)
-                .map_or_else(|| path.display().to_string(), |l| l.to_string());
-            d.message = format!("in included {at}: {}", d.message);
-            d.place = Some(Place::Include(k));
-            d.span = None;
-            d.offset = None;
-            self.diagnostics.push(d);
-        }
-        let Some(other) = loaded.model.filter(|_| !failed) else {
+        let Some(other) = self.inner_model(loaded, &path, Place::Include(k), |at| {
+            format!("in included {at}")
+        }) else {
             return;
         };
         let before = Counts::of(model);
@@ -82,6 +70,32 @@ impl Reader<'_> {
             return;
         }
         self.mark_joined(before, Counts::of(model), &span);
+    }
+
+    /// The model of a file read inside this one (an include, a component) when it read
+    /// without errors. Its files count as read; its diagnostics are reported at `place`,
+    /// each message led by `within` of where in that file it is.
+    pub(super) fn inner_model(
+        &mut self,
+        loaded: super::Loaded,
+        path: &Path,
+        place: Place,
+        within: impl Fn(&str) -> String,
+    ) -> Option<Model> {
+        self.included.extend(loaded.files);
+        let mut failed = false;
+        for mut d in loaded.diagnostics {
+            failed |= d.is_error();
+            let at = loaded
+                .source
+                .locate(&d)
+                .map_or_else(|| path.display().to_string(), |l| l.to_string());
+            d.message = format!("{}: {}", within(&at), d.message);
+            d.place = Some(place.clone());
+            (d.span, d.offset) = (None, None);
+            self.diagnostics.push(d);
+        }
+        loaded.model.filter(|_| !failed)
     }
 
     /// Everything that came in points at the `[[include]]` entry.
