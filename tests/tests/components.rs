@@ -87,6 +87,113 @@ fn two_instances_run_as_the_system_written_flat() {
     assert_eq!(value("first.k"), Some(20.0), "the component's default");
 }
 
+/// `stage[3].u_C` as the family names it, `u_C3`: the instance's index after its name.
+fn flat_name(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(open) = rest.find('[') {
+        let start = rest[..open]
+            .rfind(|c: char| !(c.is_alphanumeric() || c == '_'))
+            .map_or(0, |k| k + 1);
+        let close = open + rest[open..].find("].").expect("an instance's name");
+        let index = &rest[open + 1..close];
+        let after = &rest[close + 2..];
+        let end = after
+            .find(|c: char| !(c.is_alphanumeric() || c == '_'))
+            .unwrap_or(after.len());
+        out.push_str(&rest[..start]);
+        out.push_str(&after[..end]);
+        out.push_str(index);
+        rest = &after[end..];
+    }
+    out.push_str(rest);
+    out
+}
+
+/// Both models derive to one mode each with the same states (the array's named as the
+/// family names them), and each state's equation, row of the mass matrix included, is
+/// the same function of the same names, decided by symbolica, not by text.
+fn assert_same_equations(array: &graphsim_core::Model, family: &graphsim_core::Model) {
+    let derive = |model: &graphsim_core::Model| {
+        let report = graphsim_core::check(model);
+        assert!(report.is_ok(), "{:#?}", report.diagnostics);
+        graphsim_symbolic::derive(report.graph.as_ref().unwrap()).unwrap()
+    };
+    let (a, f) = (derive(array), derive(family));
+    let (a, f) = (&a.modes[0], &f.modes[0]);
+    let names = |m: &graphsim_core::equations::ModeEquations, rename: bool| -> Vec<String> {
+        (m.states.iter())
+            .map(|s| {
+                if rename {
+                    flat_name(&s.name)
+                } else {
+                    s.name.clone()
+                }
+            })
+            .collect()
+    };
+    let (a_names, f_names) = (names(a, true), names(f, false));
+    let mut sorted = (a_names.clone(), f_names.clone());
+    sorted.0.sort();
+    sorted.1.sort();
+    assert_eq!(sorted.0, sorted.1, "the same states");
+    let row_of = |name: &String| f_names.iter().position(|n| n == name).unwrap();
+    let same = |x: Option<&str>, y: Option<&str>| match (x, y) {
+        (None, None) => true,
+        (Some(x), Some(y)) => graphsim_symbolic::identical(&flat_name(x), y).unwrap(),
+        (Some(x), None) | (None, Some(x)) => {
+            graphsim_symbolic::identical(&flat_name(x), "0").unwrap()
+        }
+    };
+    for (i, name) in a_names.iter().enumerate() {
+        let r = row_of(name);
+        assert!(
+            same(Some(&a.rhs[i]), Some(&f.rhs[r])),
+            "{name}: {} against {}",
+            a.rhs[i],
+            f.rhs[r]
+        );
+        for (j, column) in a_names.iter().enumerate() {
+            let c = row_of(column);
+            assert!(
+                same(a.mass_matrix.get(i, j), f.mass_matrix.get(r, c)),
+                "M[{name}, {column}]"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_arrays_derive_the_family_files_equations() {
+    use graphsim_core::families;
+    assert_same_equations(
+        &read(&components("rc_ladder.toml")),
+        &families::rc_ladder(3),
+    );
+    assert_same_equations(
+        &read(&components("stiff_rc_ladder.toml")),
+        &families::stiff_rc_ladder(12),
+    );
+    assert_same_equations(
+        &read(&components("msd_chain.toml")),
+        &families::family("msd-chain", 3).unwrap(),
+    );
+}
+
+#[test]
+fn the_stiff_array_runs_as_the_family_file() {
+    let array = run(read(&components("stiff_rc_ladder.toml")), "step");
+    let family = run(graphsim_core::families::stiff_rc_ladder(12), "step");
+    let pairs: Vec<(String, String)> = (1..=12)
+        .map(|k| (format!("stage[{k}].u_C"), format!("u_C{k}")))
+        .collect();
+    let pairs: Vec<(&str, &str)> = pairs
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+    assert_same_run(&array, &family, &pairs, 1e-12);
+}
+
 #[test]
 fn an_array_of_stages_runs_as_the_family_file() {
     let array = run(read(&components("rc_ladder.toml")), "step");
