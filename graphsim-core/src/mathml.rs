@@ -62,8 +62,21 @@ fn letters(base: &str) -> String {
     }
 }
 
-/// A name: `omega_p` as ω with the subscript p; `dot_x` as x with a dot over it.
+/// A name: `omega_p` as ω with the subscript p; `dot_x` as x with a dot over it; an
+/// instance's part as the instance's name, upright, a dot, and the part
+/// (`dot_first.omega` as first.ω with the dot over the ω).
 pub fn name(text: &str) -> String {
+    let (rate, plain) = match text.strip_prefix("dot_") {
+        Some(rest) => ("dot_", rest),
+        None => ("", text),
+    };
+    if let Some((instance, part)) = plain.rsplit_once('.') {
+        return format!(
+            "<mrow><mi mathvariant=\"normal\">{}</mi><mo lspace=\"0\" rspace=\"0\">.</mo>{}</mrow>",
+            escape(instance),
+            name(&format!("{rate}{part}"))
+        );
+    }
     if let Some(rest) = text.strip_prefix("dot_") {
         // A middle dot as the over-script: the dot-above accent has no glyph in some
         // fonts, and the time derivative is the one thing that must show.
@@ -275,6 +288,9 @@ mod tests {
             "<msup><msub><mi>ω</mi><mrow><mi>p</mi></mrow></msub><mrow><mn>2</mn></mrow></msup>"
         ));
         assert!(m("-(a + b)*c").contains("<mo>(</mo><mi>a</mi><mo>+</mo><mi>b</mi><mo>)</mo>"));
+        assert!(m("first.omega_p").contains(
+            "<mrow><mi mathvariant=\"normal\">first</mi><mo lspace=\"0\" rspace=\"0\">.</mo><msub><mi>ω</mi>"
+        ));
         assert!(m("tan(alpha_s)").contains("<mi>tan</mi><mo>&#x2061;</mo><mrow><mo>(</mo>"));
         assert!(m("sqrt(x)").contains("<msqrt>"));
         assert!(m("tau_22").contains("<mn>22</mn>"));

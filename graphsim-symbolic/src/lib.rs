@@ -14,6 +14,7 @@ mod tape;
 mod worker;
 
 pub use derive::Options;
+pub use print::latex_name;
 pub use worker::{LockHolder, LockOptions, WORKER_THREAD, WorkerError, release};
 
 use graphsim_core::equations::Equations;

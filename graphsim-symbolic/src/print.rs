@@ -341,16 +341,35 @@ impl Printer {
     }
 }
 
-/// `omega_p` → `\omega_{p}`, `dot_Q` → `\dot{Q}`; other names as they are.
-fn latex_name(name: &str) -> String {
-    if let Some(inner) = name.strip_prefix("dot_") {
-        return format!("\\dot{{{}}}", latex_name(inner));
+/// `omega_p` → `\omega_{p}`, `dot_Q` → `\dot{Q}`; an instance's name upright before its
+/// part's (`front_axle.omega` → `\mathrm{front\_axle}.\omega`, the dot of a state on the
+/// part: `\mathrm{first}.\dot{\omega}`), so that a prefix does not read as a product of
+/// letters; other names as they are.
+pub fn latex_name(name: &str) -> String {
+    let (dot, plain) = match name.strip_prefix("dot_") {
+        Some(inner) => (true, inner),
+        None => (false, name),
+    };
+    if let Some((instance, part)) = plain.rsplit_once('.') {
+        let part = latex_name(&if dot {
+            format!("dot_{part}")
+        } else {
+            part.to_owned()
+        });
+        let instance = (instance.split('.'))
+            .map(|level| format!("\\mathrm{{{}}}", level.replace('_', "\\_")))
+            .collect::<Vec<_>>()
+            .join(".");
+        return format!("{instance}.{part}");
+    }
+    if dot {
+        return format!("\\dot{{{}}}", latex_name(plain));
     }
     const GREEK: &[&str] = &[
         "alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "kappa", "lambda",
         "mu", "nu", "xi", "rho", "sigma", "tau", "phi", "chi", "psi", "omega",
     ];
-    let (head, tail) = name
+    let (head, tail) = plain
         .split_once('_')
         .map_or((name, None), |(h, t)| (h, Some(t)));
     let head = if GREEK.contains(&head) {
@@ -361,5 +380,24 @@ fn latex_name(name: &str) -> String {
     match tail {
         Some(t) => format!("{head}_{{{}}}", t.replace('_', "\\_")),
         None => head,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::latex_name;
+
+    #[test]
+    fn instance_names_are_upright_before_their_parts() {
+        for (name, latex) in [
+            ("omega_p", "\\omega_{p}"),
+            ("dot_Q", "\\dot{Q}"),
+            ("first.omega", "\\mathrm{first}.\\omega"),
+            ("dot_first.omega", "\\mathrm{first}.\\dot{\\omega}"),
+            ("front_axle.r_w", "\\mathrm{front\\_axle}.r_{w}"),
+            ("box.stage[3].u_C", "\\mathrm{box}.\\mathrm{stage[3]}.u_{C}"),
+        ] {
+            assert_eq!(latex_name(name), latex, "{name}");
+        }
     }
 }

@@ -105,16 +105,22 @@ def test_the_cli_overrides_are_pythons(cli, read_csv, tmp_path):
 
 
 def test_a_model_of_components_runs_by_its_dotted_names(cli, read_csv, tmp_path):
-    # Two instances of one component file: their parts are `first.omega`, `second.I`, in
-    # Python's keywords and the run's columns as on the CLI's flags, and the two agree.
+    # Two instances of one component file: their parts are `first.omega`, `second.I` and
+    # the input left unbound, `second.tau`, in Python's keywords and the run's columns as
+    # on the CLI's flags, and the two agree.
     path = str(ROOT / "models" / "components" / "two_disks.toml")
     cli(
         "simulate", path, "--scenario", "spin-up", "--param", "second.I=1.2",
-        "--initial", "first.omega=0.5", "--t-end", "1", "--out", tmp_path / "run.csv",
+        "--initial", "first.omega=0.5", "--input", "second.tau=0.2", "--t-end", "1",
+        "--out", tmp_path / "run.csv",
     )
     model = graphsim.load(path)
     assert {"first.I", "second.I", "k_shaft"} <= set(model.parameters)
-    run = model.simulate("spin-up", params={"second.I": 1.2}, initial={"first.omega": 0.5}, t_end=1)
+    assert "second.tau" in model.inputs
+    run = model.simulate(
+        "spin-up", params={"second.I": 1.2}, initial={"first.omega": 0.5},
+        inputs={"second.tau": 0.2}, t_end=1,
+    )
     assert run["first.omega"][0] == 0.5
     assert_same_run(run, read_csv(tmp_path / "run.csv"), 1e-12)
     with pytest.raises(graphsim.UnknownNameError) as misspelt:

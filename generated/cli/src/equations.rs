@@ -218,7 +218,8 @@ fn latex_form(modes: &[&ModeEquations]) -> String {
         }
         let _ = writeln!(s, "\\end{{bmatrix}}\n\\begin{{bmatrix}}");
         for st in &m.states {
-            let _ = writeln!(s, "  \\dot{{{}}} \\\\", st.name.replace('_', "\\_"));
+            let rate = graphsim_symbolic::latex_name(&format!("dot_{}", st.name));
+            let _ = writeln!(s, "  {rate} \\\\");
         }
         let _ = writeln!(s, "\\end{{bmatrix}}\n=\n\\begin{{bmatrix}}");
         for f in &m.latex_rhs {

@@ -180,7 +180,7 @@ fn figures(
                 scale_p / largest
             };
             curves.push((
-                format!("{state}: (|{parameter}|/max|{state}|) d{state}/d{parameter}"),
+                format!("{state}: (|{parameter}|/max|{state}|) d({state})/d({parameter})"),
                 dx.iter().map(|v| v * scale).collect(),
             ));
         }

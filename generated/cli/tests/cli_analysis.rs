@@ -323,3 +323,96 @@ fn family_writes_a_model_file_that_checks() {
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("rc-ladder, msd-chain, rotational-chain"));
 }
+
+/// The analyses of a model of components, every name dotted: the exact sensitivity of
+/// the second disk's final speed to the first disk's inertia is the slope a sweep over
+/// that inertia measures (to 1e-6, where the central difference alone is off by 1e-4), and the second disk's own load drives it, at high frequency,
+/// as a bare inertia does, |H| → 1/(I ω).
+#[test]
+fn the_analyses_take_dotted_names() {
+    let dir = scratch("dotted-analyses");
+    let model = common::root().join("models/components/two_disks.toml");
+    let model = model.to_str().unwrap();
+    let at = |path: &std::path::Path| path.to_str().unwrap().to_owned();
+    let (sens, sweep, bode) = (
+        dir.join("sens.csv"),
+        dir.join("sweep.csv"),
+        dir.join("bode"),
+    );
+    let (sens, sweep, bode) = (at(&sens), at(&sweep), at(&bode));
+    let analyses: [&[&str]; 3] = [
+        &[
+            "sensitivity",
+            model,
+            "--params",
+            "first.I,second.c",
+            "--out",
+            &sens,
+        ],
+        &[
+            "sweep",
+            model,
+            "--param",
+            "first.I=0.399:0.401:5",
+            "--report",
+            "second.omega",
+            "--out",
+            &sweep,
+        ],
+        &[
+            "linearize",
+            model,
+            "--time",
+            "3",
+            "--param",
+            "second.I=1.2",
+            "--bode",
+            "second.tau:second.omega",
+            "--freq",
+            "100:1000:2",
+            "--plot",
+            &bode,
+        ],
+    ];
+    for analysis in analyses {
+        let mut args = analysis.to_vec();
+        args.extend(["--scenario", "spin-up", "--input", "second.tau=0.2"]);
+        let out = run(&args);
+        assert!(out.status.success(), "{args:?}: {}", stderr(&out));
+    }
+    let last_row = |text: &str, column: &str| -> f64 {
+        let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        let k = header.iter().position(|h| *h == column).unwrap();
+        let row = text.lines().rev().find(|l| !l.trim().is_empty()).unwrap();
+        row.split(',').nth(k).unwrap().parse().unwrap()
+    };
+    let exact = last_row(
+        &std::fs::read_to_string(&sens).unwrap(),
+        "d(second.omega)/d(first.I)",
+    );
+    let swept = std::fs::read_to_string(&sweep).unwrap();
+    let finals: Vec<f64> = (swept.lines().skip(1))
+        .map(|l| l.split(',').last().unwrap().parse().unwrap())
+        .collect();
+    // Central differences over 2h and h, Richardson-extrapolated: their h² errors cancel.
+    let (wide, narrow) = (
+        (finals[4] - finals[0]) / 0.002,
+        (finals[3] - finals[1]) / 0.001,
+    );
+    let slope = (4.0 * narrow - wide) / 3.0;
+    assert!(
+        (exact - slope).abs() <= 1e-6 * exact.abs(),
+        "sensitivity {exact} against the sweep's slope {slope}"
+    );
+    let response = std::fs::read_to_string(
+        dir.join("bode")
+            .join("two_disks_bode_second.tau_second.omega.csv"),
+    )
+    .unwrap();
+    let magnitude = last_row(&response, "magnitude");
+    let inertia = 1.0 / (1.2 * 1000.0);
+    assert!(
+        (magnitude - inertia).abs() <= 1e-3 * inertia,
+        "|H(1000 rad/s)| = {magnitude} against 1/(I ω) = {inertia}"
+    );
+}

@@ -174,6 +174,31 @@ fn one_mode_by_its_element_modes_in_text_and_latex() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("22=free,flow=forward"));
 }
 
+/// In LaTeX an instance's name is set upright before its part, the state's dot on the
+/// part: every dot of a dotted name follows a `\mathrm{..}`, none is left to read as
+/// `f·i·r·s·t`, in the matrices and in the vector of rates alike.
+#[test]
+fn dotted_names_in_latex_are_the_instance_then_the_part() {
+    let model = common::root().join("models/components/two_disks.toml");
+    let out = run(&["equations", model.to_str().unwrap(), "--format", "latex"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let latex = String::from_utf8(out.stdout).unwrap();
+    for wanted in [
+        "\\mathrm{first}.\\dot{\\omega}",
+        "\\mathrm{second}.\\tau",
+        "\\mathrm{second}.I",
+    ] {
+        assert!(latex.contains(wanted), "{wanted} in {latex}");
+    }
+    for (k, _) in latex.match_indices('.') {
+        assert!(latex[..k].ends_with('}'), "a bare dot at {k}: {latex}");
+    }
+}
+
 #[test]
 fn a_malformed_or_unknown_expression_names_the_edge_and_the_text() {
     let dir = common::scratch("equations");
