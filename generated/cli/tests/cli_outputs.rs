@@ -63,10 +63,36 @@ fn no_output_replaces_a_file_the_model_was_read_from() {
     copy_model(&dir, "tests/build-script-example/winch.toml", "winch.toml");
     std::os::unix::fs::symlink("m.toml", dir.join("link.toml")).unwrap();
     std::fs::hard_link(dir.join("m.toml"), dir.join("hard.toml")).unwrap();
+    // A model of a component of components: every file of the hierarchy is one it was
+    // read from.
+    let stage = copy_model(&dir, "models/components/disk_stage.toml", "disk_stage.toml");
+    copy_model(&dir, "models/components/two_disks.toml", "two_disks.toml");
+    std::fs::write(
+        dir.join("rig.toml"),
+        "[model]\nname = \"rig\"\n\n[[component]]\nname = \"rig\"\nfile = \"two_disks.toml\"\n\n\
+         [scenarios.run]\ninputs = { \"rig.T\" = 1, \"rig.second.tau\" = 0 }\nstop = { t_end = 1 }\n",
+    )
+    .unwrap();
     let shipped = root().join("models/torque_converter.toml");
     let shipped_text = std::fs::read_to_string(&shipped).unwrap();
     let shipped_arg = shipped.display().to_string();
-    let cases: [&[&str]; 7] = [
+    let cases: [&[&str]; 9] = [
+        &[
+            "simulate",
+            "rig.toml",
+            "--scenario",
+            "run",
+            "--out",
+            "two_disks.toml",
+        ],
+        &[
+            "simulate",
+            "rig.toml",
+            "--scenario",
+            "run",
+            "--out",
+            "disk_stage.toml",
+        ],
         &[
             "simulate",
             "m.toml",
@@ -122,6 +148,10 @@ fn no_output_replaces_a_file_the_model_was_read_from() {
         assert!(out.stdout.is_empty(), "{args:?}: refused before the run");
     }
     assert_eq!(std::fs::read_to_string(dir.join("m.toml")).unwrap(), model);
+    assert_eq!(
+        std::fs::read_to_string(dir.join("disk_stage.toml")).unwrap(),
+        stage
+    );
     assert_eq!(
         std::fs::read_to_string(dir.join("dc_motor.toml")).unwrap(),
         motor
