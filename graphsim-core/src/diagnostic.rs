@@ -154,6 +154,13 @@ pub struct Location {
     pub column: usize,
 }
 
+/// `second (lib/disk.toml:19:1)`.
+impl fmt::Display for Within {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} ({})", self.instance, self.location)
+    }
+}
+
 impl fmt::Display for Location {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}:{}:{}", self.file.display(), self.line, self.column)
@@ -166,6 +173,26 @@ pub struct SourceMap {
     pub file: PathBuf,
     pub text: String,
     spans: HashMap<Place, Range<usize>>,
+    /// For an entry a component brought in, the place it was written in the component's
+    /// own file (its span here is the `[[component]]` entry's).
+    origins: HashMap<Place, Origin>,
+}
+
+/// Where an entry of an instance was written: the instance, and the entry's place in the
+/// component file's own map (which may say in turn where that file's components wrote it).
+#[derive(Debug, Clone)]
+pub struct Origin {
+    pub instance: String,
+    pub source: std::sync::Arc<SourceMap>,
+    pub place: Place,
+}
+
+/// One level of where a diagnostic's entry was written inside components: which
+/// instance, and where in its file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Within {
+    pub instance: String,
+    pub location: Location,
 }
 
 impl SourceMap {
@@ -174,11 +201,61 @@ impl SourceMap {
             file: file.to_owned(),
             text: text.to_owned(),
             spans: HashMap::new(),
+            origins: HashMap::new(),
         }
     }
 
     pub fn insert(&mut self, place: Place, span: Range<usize>) {
         self.spans.entry(place).or_insert(span);
+    }
+
+    /// Records that the entry at `place` (a whole entry) came from a component.
+    pub fn insert_origin(&mut self, place: Place, origin: Origin) {
+        self.origins.insert(place, origin);
+    }
+
+    /// The instances, outermost first, inside which the entry of `diagnostic` was
+    /// written, each with where in its component file; empty for an entry of this file.
+    pub fn within(&self, diagnostic: &Diagnostic) -> Vec<Within> {
+        self.levels(diagnostic)
+            .into_iter()
+            .map(|(w, _)| w)
+            .collect()
+    }
+
+    /// [`SourceMap::within`], each level with its file's map and the entry's span there.
+    fn levels(&self, diagnostic: &Diagnostic) -> Vec<(Within, Option<(&SourceMap, Range<usize>)>)> {
+        let mut levels = Vec::new();
+        let (mut map, mut place) = (self, diagnostic.place.clone());
+        while let Some(at) = place.take()
+            && let Some(origin) = map.origins.get(&whole(&at))
+        {
+            let inner = moved(&at, &origin.place);
+            let span = origin.source.place_span(&inner);
+            let location = span.as_ref().map_or_else(
+                || Location {
+                    file: origin.source.file.clone(),
+                    line: 0,
+                    column: 0,
+                },
+                |s| origin.source.location(s.start),
+            );
+            let within = Within {
+                instance: origin.instance.clone(),
+                location,
+            };
+            levels.push((within, span.map(|s| (origin.source.as_ref(), s))));
+            (map, place) = (origin.source.as_ref(), Some(inner));
+        }
+        levels
+    }
+
+    /// The byte span of the entry, or the field of it, at `place`.
+    fn place_span(&self, place: &Place) -> Option<Range<usize>> {
+        self.spans
+            .get(place)
+            .or_else(|| self.spans.get(&whole(place)))
+            .cloned()
     }
 
     /// The byte span of a diagnostic: its own, its place's (narrowed to the bad token of
@@ -187,12 +264,7 @@ impl SourceMap {
         if let Some(span) = &diagnostic.span {
             return Some(span.clone());
         }
-        let place = diagnostic.place.as_ref()?;
-        let span = self
-            .spans
-            .get(place)
-            .or_else(|| self.spans.get(&whole(place)))?
-            .clone();
+        let span = self.place_span(diagnostic.place.as_ref()?)?;
         match diagnostic.offset {
             Some(offset) => Some(self.inside_string(span, offset)),
             None => Some(span),
@@ -240,6 +312,18 @@ fn floor_boundary(text: &str, byte: usize) -> usize {
         b -= 1;
     }
     b
+}
+
+/// `place`'s field at the entry `to` (the same kind of entry, at another index).
+fn moved(place: &Place, to: &Place) -> Place {
+    match (place, to) {
+        (Place::Edge(_, field), Place::Edge(i, _)) => Place::Edge(*i, *field),
+        (Place::Transducer(_, field), Place::Transducer(i, _)) => Place::Transducer(*i, *field),
+        (Place::Coefficient(_, field), Place::Coefficient(i, _)) => {
+            Place::Coefficient(*i, field.clone())
+        }
+        _ => to.clone(),
+    }
 }
 
 fn whole(place: &Place) -> Place {
@@ -298,6 +382,33 @@ pub fn abbreviated(text: &str) -> std::borrow::Cow<'_, str> {
     std::borrow::Cow::Owned(format!("{head}…{tail} ({length} characters)"))
 }
 
+/// The source line of `span` in `map`'s file with a caret under the span.
+fn snippet(out: &mut String, map: &SourceMap, span: &Range<usize>) {
+    let loc = map.location(span.start);
+    let Some(line) = map.text.lines().nth(loc.line - 1) else {
+        return;
+    };
+    let gutter = loc.line.to_string();
+    let width = map
+        .text
+        .get(floor_boundary(&map.text, span.start)..floor_boundary(&map.text, span.end))
+        .unwrap_or("")
+        .lines()
+        .next()
+        .map_or(1, |l| l.chars().count().max(1))
+        .min(line.chars().count().saturating_sub(loc.column - 1).max(1));
+    let (shown, offset, width) = window(line, loc.column - 1, width);
+    let margin = " ".repeat(gutter.len());
+    let _ = writeln!(out, "{margin} |");
+    let _ = writeln!(out, "{gutter} | {shown}");
+    let _ = writeln!(
+        out,
+        "{margin} | {}{}",
+        " ".repeat(offset),
+        "^".repeat(width)
+    );
+}
+
 pub fn render(diagnostics: &[Diagnostic], source: Option<&SourceMap>) -> String {
     let mut out = String::new();
     for d in diagnostics {
@@ -309,28 +420,13 @@ pub fn render(diagnostics: &[Diagnostic], source: Option<&SourceMap>) -> String 
         if let Some(map) = source
             && let Some(span) = map.span_of(d)
         {
-            let loc = map.location(span.start);
-            let _ = writeln!(out, "  --> {loc}");
-            if let Some(line) = map.text.lines().nth(loc.line - 1) {
-                let gutter = loc.line.to_string();
-                let width = map
-                    .text
-                    .get(floor_boundary(&map.text, span.start)..floor_boundary(&map.text, span.end))
-                    .unwrap_or("")
-                    .lines()
-                    .next()
-                    .map_or(1, |l| l.chars().count().max(1))
-                    .min(line.chars().count().saturating_sub(loc.column - 1).max(1));
-                let (shown, offset, width) = window(line, loc.column - 1, width);
-                let margin = " ".repeat(gutter.len());
-                let _ = writeln!(out, "{margin} |");
-                let _ = writeln!(out, "{gutter} | {shown}");
-                let _ = writeln!(
-                    out,
-                    "{margin} | {}{}",
-                    " ".repeat(offset),
-                    "^".repeat(width)
-                );
+            let _ = writeln!(out, "  --> {}", map.location(span.start));
+            snippet(&mut out, map, &span);
+            for (within, at) in map.levels(d) {
+                let _ = writeln!(out, "  ::: in {within}");
+                if let Some((inner, span)) = at {
+                    snippet(&mut out, inner, &span);
+                }
             }
         }
         if !d.edges.is_empty() {

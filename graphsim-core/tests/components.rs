@@ -38,6 +38,14 @@ value = "tau"
 omega = { edge = "I", variable = "across" }
 "#;
 
+/// A component of a component whose disk is bound to its left port: its spring then
+/// starts and ends at one node, which only the check of the flat model sees.
+const RIG: &str = "[model]\nname = \"rig\"\n[nodes]\n\
+                   base = { domain = \"rotational\", port = true }\n\
+                   gnd = { domain = \"rotational\", datum = true, port = true }\n\
+                   [[component]]\nname = \"inner\"\nfile = \"stage.toml\"\n\
+                   nodes = { ground = \"gnd\", left = \"base\", disk = \"base\" }\n";
+
 fn files(path: &Path) -> std::io::Result<String> {
     let text = |body: &str| Ok(format!("[model]\nname = \"x\"\n{body}"));
     match path.file_name().and_then(|n| n.to_str()) {
@@ -45,6 +53,7 @@ fn files(path: &Path) -> std::io::Result<String> {
         Some("a.toml") => text("[[component]]\nname = \"b\"\nfile = \"b.toml\"\n"),
         Some("b.toml") => text("[[component]]\nname = \"a\"\nfile = \"a.toml\"\n"),
         Some("broken.toml") => text("[[edge]]\nid = 3\n"),
+        Some("rig.toml") => Ok(RIG.to_owned()),
         _ => Err(std::io::Error::new(
             std::io::ErrorKind::NotFound,
             "no such file",
@@ -199,4 +208,61 @@ fn components_nest_within_their_limit() {
         .map(|d| d.message.clone())
         .collect();
     assert!(message.contains("--limit component_depth=N"), "{message}");
+}
+
+/// A problem the check finds with an entry an instance brought in is placed at the
+/// `[[component]]` line of the parent, and says, instance by instance down the
+/// hierarchy, where each component file wrote it.
+#[test]
+fn an_error_inside_an_instance_names_the_instances_and_their_lines() {
+    let text = parent(
+        "[[component]]\nname = \"outer\"\nfile = \"rig.toml\"\n\
+         nodes = { gnd = \"g\", base = \"g\" }\ninputs = { \"inner.tau\" = \"T\" }\n",
+    );
+    let loaded = parse_model_with(
+        &PathBuf::from("dir/parent.toml"),
+        &text,
+        &files,
+        &Limits::default(),
+    );
+    assert!(loaded.diagnostics.is_empty(), "{:#?}", loaded.diagnostics);
+    let report = check(loaded.model.as_ref().unwrap());
+    let found = (report.diagnostics.iter())
+        .find(|d| d.code == "self-loop")
+        .expect("the spring's self-loop");
+    assert!(found.message.contains("outer.inner.k"), "{}", found.message);
+    let entry = text.lines().position(|l| l == "[[component]]").unwrap() + 1;
+    assert_eq!(loaded.source.locate(found).map(|l| l.line), Some(entry));
+    let line_of = |text: &str, wanted: &str| text.lines().position(|l| l == wanted).unwrap() + 1;
+    let within: Vec<(String, String, usize)> = (loaded.source.within(found).into_iter())
+        .map(|w| {
+            (
+                w.instance,
+                w.location.file.display().to_string(),
+                w.location.line,
+            )
+        })
+        .collect();
+    assert_eq!(
+        within,
+        [
+            (
+                "outer".to_owned(),
+                "dir/rig.toml".to_owned(),
+                line_of(RIG, "[[component]]")
+            ),
+            (
+                "inner".to_owned(),
+                "dir/stage.toml".to_owned(),
+                line_of(STAGE, "[[edge]]")
+            ),
+        ]
+    );
+    let rendered =
+        graphsim_core::diagnostic::render(std::slice::from_ref(found), Some(&loaded.source));
+    assert!(
+        rendered.contains("::: in outer (dir/rig.toml:")
+            && rendered.contains("::: in inner (dir/stage.toml:"),
+        "{rendered}"
+    );
 }

@@ -42,6 +42,7 @@ import numpy as np
 from . import _graphsim
 from ._errors import (
     Diagnostic,
+    Within,
     GraphsimError,
     LockTimeout,
     ModelError,
@@ -69,6 +70,7 @@ __all__ = [
     "Characteristic",
     "CheckReport",
     "Diagnostic",
+    "Within",
     "Event",
     "GraphsimError",
     "Input",
@@ -303,19 +305,7 @@ class CheckReport:
     def __init__(self, raw: Dict[str, Any]) -> None:
         self.raw = raw
         self.valid: bool = raw["valid"]
-        self.diagnostics: List[Diagnostic] = [
-            Diagnostic(
-                code=d["code"],
-                severity=d["severity"],
-                message=d["message"],
-                file=d["file"],
-                line=d["line"],
-                column=d["column"],
-                edges=d["edges"],
-                help=d["help"],
-            )
-            for d in raw["diagnostics"]
-        ]
+        self.diagnostics: List[Diagnostic] = [Diagnostic.from_json(d) for d in raw["diagnostics"]]
         self.tree: List[str] = raw.get("tree", [])
         """The ids of the tree's branches."""
         self.cotree: List[str] = raw.get("cotree", [])

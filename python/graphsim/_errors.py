@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, NamedTuple, Optional, Sequence
+from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 
 class Diagnostic(NamedTuple):
@@ -19,6 +19,25 @@ class Diagnostic(NamedTuple):
     edges: List[str]
     """The ids of the edges involved."""
     help: Optional[str]
+    within: Tuple["Within", ...] = ()
+    """For an entry a component brought in: each instance it is inside, outermost
+    first, with where that instance's file wrote it (``file``, ``line`` and ``column``
+    are then the ``[[component]]`` entry's)."""
+
+    @classmethod
+    def from_json(cls, d: Dict[str, Any]) -> "Diagnostic":
+        """One diagnostic as ``graphsim check --json`` writes it."""
+        within = tuple(Within(**w) for w in d.get("within", ()))
+        return cls(**{**d, "within": within})
+
+
+class Within(NamedTuple):
+    """An instance a diagnostic's entry is inside, and where its component file wrote it."""
+
+    instance: str
+    file: str
+    line: int
+    column: int
 
 
 class GraphsimError(Exception):
@@ -36,7 +55,7 @@ class ModelError(GraphsimError):
 
     def __init__(self, message: str, *, diagnostics: Sequence[Dict[str, Any]] = ()) -> None:
         super().__init__(message)
-        self.diagnostics: List[Diagnostic] = [Diagnostic(**d) for d in diagnostics]
+        self.diagnostics: List[Diagnostic] = [Diagnostic.from_json(d) for d in diagnostics]
 
 
 class SimulationError(GraphsimError):

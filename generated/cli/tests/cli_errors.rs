@@ -98,6 +98,8 @@ fn rows() -> Vec<Row> {
         ("component array index out of range", Ok(stages("count = 2\n").replace("left = \"g\"", "left = \"one[i-1].disk\"")), vec![], 2, "`[i-1]` is 0: instances are numbered from 1"),
         ("component file outside the folder", Ok(stages("").replace("file = \"disk_stage.toml\"", "file = \"../disk_stage.toml\"")), vec![], 2, "component file `../disk_stage.toml` must be a path inside the model's folder"),
         ("component that instantiates itself", Ok(stages("").replace("disk_stage.toml", "loop.toml")), vec![], 2, "`loop.toml` instantiates itself"),
+        ("component node bound twice", Ok(stages("").replace("left = \"g\" }", "left = \"g\", ground = \"g\" }")), vec![], 2, "duplicate key"),
+        ("error inside an instance", Ok(stages("").replace("left = \"g\" }", "left = \"g\", disk = \"g\" }")), vec![], 2, "disk_stage.toml:22:1)\n   |\n22 | [[edge]]"),
     ]
 }
 

@@ -4,7 +4,9 @@
 use crate::{Diagnostic, Graph, Severity, SourceMap, VariableKind};
 use serde_json::{Value, json};
 
-/// One diagnostic with its file (null where the text came from no file), line and column.
+/// One diagnostic with its file (null where the text came from no file), line and column,
+/// and, for an entry an instance brought in, `within`: each instance it is inside,
+/// outermost first, with the file, line and column the component's file wrote it at.
 pub fn diagnostic_json(d: &Diagnostic, source: &SourceMap) -> Value {
     let location = source.locate(d);
     let file = source.file.display().to_string();
@@ -17,6 +19,12 @@ pub fn diagnostic_json(d: &Diagnostic, source: &SourceMap) -> Value {
         "line": location.as_ref().map(|l| l.line),
         "column": location.as_ref().map(|l| l.column),
         "help": d.help,
+        "within": source.within(d).iter().map(|w| json!({
+            "instance": w.instance,
+            "file": w.location.file.display().to_string(),
+            "line": w.location.line,
+            "column": w.location.column,
+        })).collect::<Vec<_>>(),
     })
 }
 

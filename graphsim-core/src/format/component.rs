@@ -10,11 +10,12 @@ use super::include::Counts;
 use super::parse_at_depth;
 use super::read::{Reader, span_of};
 use super::schema::{BindingsFile, ComponentFile};
-use crate::diagnostic::Place;
+use crate::diagnostic::{Place, SourceMap};
 use crate::expr::{self, TokenClass};
 use crate::model::{Bound, Model};
 use crate::suggest::did_you_mean;
 use std::collections::{HashMap, HashSet};
+use std::sync::Arc;
 use toml::{Spanned, Value};
 
 /// One instance of a `[[component]]`: its prefix, its index in an array, and what the
@@ -34,7 +35,11 @@ impl Reader<'_> {
         let entry = entry.into_inner();
         let before = Counts::of(model);
         match self.instanced(model, &entry, k) {
-            Ok(()) => self.mark_joined(before, Counts::of(model), &span),
+            Ok((component, source)) => {
+                let after = Counts::of(model);
+                self.mark_joined(before, after, &span);
+                self.mark_origins((before, after), model, &entry.name, (&component, source));
+            }
             Err(problems) => {
                 for problem in problems {
                     let message = format!("component `{}`: {problem}", entry.name);
@@ -49,14 +54,14 @@ impl Reader<'_> {
         model: &mut Model,
         entry: &ComponentFile,
         k: usize,
-    ) -> Result<(), Vec<String>> {
+    ) -> Result<(Model, Arc<SourceMap>), Vec<String>> {
         if !expr::is_identifier(&entry.name) {
             return Err(vec![
                 "its name must be letters, digits and `_`, not starting with a digit".to_owned(),
             ]);
         }
         let instances = self.instances(entry)?;
-        let component = self.read_component(entry, k)?;
+        let (component, source) = self.read_component(entry, k)?;
         let built = (instances.iter())
             .map(|instance| self.instance(&component, instance))
             .collect::<Result<Vec<Model>, Vec<String>>>()?;
@@ -70,7 +75,7 @@ impl Reader<'_> {
         if let Some(count) = entry.count {
             self.arrays.insert(entry.name.clone(), count as u64);
         }
-        Ok(())
+        Ok((component, Arc::new(source)))
     }
 
     /// The instances `count` makes (one without it), each with its own bindings.
@@ -129,7 +134,11 @@ impl Reader<'_> {
     /// The component's model, read once for all its instances (its own components
     /// instanced inside it); its reading's problems are reported at the entry, with
     /// their place in its file.
-    fn read_component(&mut self, entry: &ComponentFile, k: usize) -> Result<Model, Vec<String>> {
+    fn read_component(
+        &mut self,
+        entry: &ComponentFile,
+        k: usize,
+    ) -> Result<(Model, SourceMap), Vec<String>> {
         let limits = self.reading.limits;
         if self.depth >= limits.component_depth {
             return Err(vec![format!(
@@ -175,7 +184,7 @@ impl Reader<'_> {
         self.reading.components.borrow_mut().pop();
         let within = |at: &str| format!("in component `{}` ({at})", entry.name);
         match self.inner_model(loaded, &path, Place::Component(k), within) {
-            Some(model) => Ok(model),
+            Some(read) => Ok(read),
             // Said above, each at its line in the component's file.
             None => Err(Vec::new()),
         }

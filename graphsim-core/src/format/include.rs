@@ -3,10 +3,12 @@
 use super::read::{Reader, span_of};
 use super::schema::IncludeFile;
 use super::{MAX_INCLUDE_DEPTH, parse_at_depth};
-use crate::diagnostic::{EdgeField, Place, TransducerField};
+use crate::diagnostic::{EdgeField, Origin, Place, SourceMap, TransducerField};
 use crate::model::Model;
+use std::collections::HashMap;
 use std::ops::Range;
 use std::path::Path;
+use std::sync::Arc;
 use toml::Spanned;
 
 impl Reader<'_> {
@@ -56,7 +58,7 @@ impl Reader<'_> {
         };
         self.included.push(path.clone());
         let loaded = parse_at_depth(&path, &text, self.reading, self.depth + 1);
-        let Some(other) = self.inner_model(loaded, &path, Place::Include(k), |at| {
+        let Some((other, _)) = self.inner_model(loaded, &path, Place::Include(k), |at| {
             format!("in included {at}")
         }) else {
             return;
@@ -81,7 +83,7 @@ impl Reader<'_> {
         path: &Path,
         place: Place,
         within: impl Fn(&str) -> String,
-    ) -> Option<Model> {
+    ) -> Option<(Model, SourceMap)> {
         self.included.extend(loaded.files);
         let mut failed = false;
         for mut d in loaded.diagnostics {
@@ -95,63 +97,129 @@ impl Reader<'_> {
             (d.span, d.offset) = (None, None);
             self.diagnostics.push(d);
         }
-        loaded.model.filter(|_| !failed)
+        loaded.model.filter(|_| !failed).map(|m| (m, loaded.source))
     }
 
-    /// Everything that came in points at the `[[include]]` entry.
+    /// Everything that came in points at the `[[include]]` (or `[[component]]`) entry.
     pub(super) fn mark_joined(&mut self, before: Counts, after: Counts, span: &Range<usize>) {
-        type Mark = (usize, usize, fn(usize) -> Place);
-        let marks: [Mark; 9] = [
-            (before.edges, after.edges, |i| {
-                Place::Edge(i, EdgeField::Whole)
-            }),
-            (before.transducers, after.transducers, |i| {
-                Place::Transducer(i, TransducerField::Whole)
-            }),
-            (before.coefficients, after.coefficients, |i| {
-                Place::Coefficient(i, None)
-            }),
-            (before.parameters, after.parameters, Place::Parameter),
-            (before.variables, after.variables, Place::Variable),
-            (before.outputs, after.outputs, Place::Output),
-            (before.switches, after.switches, Place::Switch),
-            (before.nodes, after.nodes, Place::Node),
-            (before.figures, after.figures, Place::Figure),
-        ];
-        for (from, to, place) in marks {
-            for i in from..to {
-                self.mark(place(i), span.clone());
+        for (k, kind) in KINDS.iter().enumerate() {
+            for i in before.0[k]..after.0[k] {
+                self.mark((kind.place)(i), span.clone());
+            }
+        }
+    }
+
+    /// Each entry an instance of `component` brought in (named `instance.name` in
+    /// `model`) remembers where the component's file wrote it, so that a problem the
+    /// check finds with it names the instance and that line as well as the entry's.
+    pub(super) fn mark_origins(
+        &mut self,
+        (before, after): (Counts, Counts),
+        model: &Model,
+        entry: &str,
+        (component, source): (&Model, Arc<SourceMap>),
+    ) {
+        for (k, kind) in KINDS.iter().enumerate() {
+            let index: HashMap<&str, usize> = (0..(kind.count)(component))
+                .map(|j| ((kind.name)(component, j), j))
+                .collect();
+            for i in before.0[k]..after.0[k] {
+                let Some((instance, inner)) = split_instance((kind.name)(model, i), entry) else {
+                    continue;
+                };
+                if let Some(&j) = index.get(inner) {
+                    let origin = Origin {
+                        instance: instance.to_owned(),
+                        source: Arc::clone(&source),
+                        place: (kind.place)(j),
+                    };
+                    self.source.insert_origin((kind.place)(i), origin);
+                }
             }
         }
     }
 }
 
-/// How many entries of each kind a model has.
-#[derive(Clone, Copy)]
-pub(super) struct Counts {
-    edges: usize,
-    transducers: usize,
-    coefficients: usize,
-    parameters: usize,
-    variables: usize,
-    outputs: usize,
-    switches: usize,
-    nodes: usize,
-    figures: usize,
+/// `stage[3].u_C` of the array `stage` as (`stage[3]`, `u_C`); `first.omega` of `first`
+/// as (`first`, `omega`).
+fn split_instance<'a>(name: &'a str, entry: &str) -> Option<(&'a str, &'a str)> {
+    let rest = name.strip_prefix(entry)?;
+    let end = if rest.starts_with('[') {
+        rest.find("].")? + 1
+    } else {
+        0
+    };
+    let inner = rest[end..].strip_prefix('.')?;
+    Some((&name[..entry.len() + end], inner))
 }
+
+/// A kind of entry a joined model brings in: how many a model has, the name of each, and
+/// the place of each.
+struct Kind {
+    count: fn(&Model) -> usize,
+    name: fn(&Model, usize) -> &str,
+    place: fn(usize) -> Place,
+}
+
+const KINDS: [Kind; 10] = [
+    Kind {
+        count: |m| m.edges.len(),
+        name: |m, i| &m.edges[i].id,
+        place: |i| Place::Edge(i, EdgeField::Whole),
+    },
+    Kind {
+        count: |m| m.transducers.len(),
+        name: |m, i| &m.transducers[i].id,
+        place: |i| Place::Transducer(i, TransducerField::Whole),
+    },
+    Kind {
+        count: |m| m.coefficients.len(),
+        name: |m, i| &m.coefficients[i].name,
+        place: |i| Place::Coefficient(i, None),
+    },
+    Kind {
+        count: |m| m.parameters.len(),
+        name: |m, i| &m.parameters[i].name,
+        place: Place::Parameter,
+    },
+    Kind {
+        count: |m| m.inputs.len(),
+        name: |m, i| &m.inputs[i].name,
+        place: Place::Input,
+    },
+    Kind {
+        count: |m| m.variables.len(),
+        name: |m, i| &m.variables[i].name,
+        place: Place::Variable,
+    },
+    Kind {
+        count: |m| m.outputs.len(),
+        name: |m, i| &m.outputs[i].name,
+        place: Place::Output,
+    },
+    Kind {
+        count: |m| m.switches.len(),
+        name: |m, i| &m.switches[i].name,
+        place: Place::Switch,
+    },
+    Kind {
+        count: |m| m.nodes.len(),
+        name: |m, i| &m.nodes[i].name,
+        place: Place::Node,
+    },
+    Kind {
+        count: |m| m.figures.len(),
+        name: |m, i| &m.figures[i].name,
+        place: Place::Figure,
+    },
+];
+
+/// How many entries of each kind of [`KINDS`] a model has.
+#[derive(Clone, Copy)]
+pub(super) struct Counts([usize; KINDS.len()]);
 
 impl Counts {
     pub(super) fn of(model: &Model) -> Counts {
-        Counts {
-            edges: model.edges.len(),
-            transducers: model.transducers.len(),
-            coefficients: model.coefficients.len(),
-            parameters: model.parameters.len(),
-            variables: model.variables.len(),
-            outputs: model.outputs.len(),
-            switches: model.switches.len(),
-            nodes: model.nodes.len(),
-            figures: model.figures.len(),
-        }
+        Counts(std::array::from_fn(|k| (KINDS[k].count)(model)))
     }
 }
