@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import graphsim
+from conftest import ROOT
 
 TC = graphsim.load("torque_converter")
 
@@ -75,6 +76,28 @@ def test_an_invalid_model_file_lists_its_diagnostics_with_their_place(tmp_path):
     assert first.severity == "error" and first.file == str(bad)
     assert first.line == 10 and first.edges == ["1"]
     assert "bad.toml:10" in str(caught.value)
+
+
+def test_a_problem_inside_an_instance_names_the_instance_and_its_line(tmp_path):
+    # The disk bound to the left port: the stage's spring then starts and ends at one node.
+    stage = ROOT / "models" / "components" / "disk_stage.toml"
+    (tmp_path / "disk_stage.toml").write_text(stage.read_text())
+    parent = tmp_path / "parent.toml"
+    parent.write_text(
+        '[model]\nname = "parent"\n[inputs]\nT = { unit = "N*m" }\n[nodes]\n'
+        'g = { domain = "rotational", datum = true }\n[[component]]\nname = "one"\n'
+        'file = "disk_stage.toml"\ninputs = { tau = "T" }\n'
+        'nodes = { ground = "g", left = "g", disk = "g" }\n'
+    )
+    with pytest.raises(graphsim.ModelError) as caught:
+        graphsim.load(parent)
+    spring = next(d for d in caught.value.diagnostics if d.edges == ["one.k"])
+    assert spring.code == "self-loop" and spring.line == 7, "at the [[component]] line"
+    (within,) = spring.within
+    spring_line = stage.read_text().splitlines().index('id = "k"')  # the line after [[edge]]
+    assert within.instance == "one" and within.file.endswith("disk_stage.toml")
+    assert within.line == spring_line
+    assert f"::: in one ({within.file}:{within.line}:1)" in str(caught.value)
 
 
 @pytest.mark.parametrize(

@@ -396,13 +396,22 @@ pub fn summary(
     let names = system.output_names();
     let modes = system.modes();
     let mut s = String::new();
+    // A 10,000-stage ladder's line would be 200 kB: the first and last few, the rest
+    // said to be in the table.
+    const SHOWN: usize = 8;
     let show = |values: &[f64]| -> String {
-        names
-            .iter()
-            .zip(values)
+        let pairs: Vec<String> = (names.iter().zip(values))
             .map(|(n, v)| format!("{n} = {}", six_places(*v)))
-            .collect::<Vec<_>>()
-            .join(", ")
+            .collect();
+        if pairs.len() <= 2 * SHOWN {
+            return pairs.join(", ");
+        }
+        let hidden = pairs.len() - 2 * SHOWN;
+        format!(
+            "{}, … {hidden} more (every one in --out's table) …, {}",
+            pairs[..SHOWN].join(", "),
+            pairs[pairs.len() - SHOWN..].join(", ")
+        )
     };
     let _ = writeln!(s, "scenario {scenario} ({path} code)");
     let first = trajectory.samples.first().expect("a run stores its start");

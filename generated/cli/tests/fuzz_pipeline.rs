@@ -1,5 +1,5 @@
 //! Fuzzing the whole pipeline: random models of every edge kind, with transducers,
-//! switches and includes, then mutated toward the bounds (huge numbers, deep nesting,
+//! switches, includes and component hierarchies (instances, arrays, a part of parts), then mutated toward the bounds (huge numbers, deep nesting,
 //! long chains, cycles, too many modes, broken structure, hostile names, numeric faults)
 //! and run through check, derivation with a short interpreted simulation, code
 //! generation and sensitivities, each a process under a time and memory budget.
@@ -12,6 +12,7 @@
 mod common;
 mod pipeline;
 
+use pipeline::component;
 use pipeline::model::{self, Model};
 use pipeline::mutate::{self, Scale};
 use pipeline::rng::Rng;
@@ -36,17 +37,22 @@ struct Tally {
     cases: usize,
     valid: usize,
     simulated: usize,
+    /// Cases with components, and those of them that checked.
+    with_components: usize,
+    valid_with_components: usize,
     by_mutation: BTreeMap<&'static str, usize>,
     by_exit: BTreeMap<i32, usize>,
     largest_edges: usize,
     failures: Vec<String>,
 }
 
-/// The model of one seed, with its included file when it has one.
-fn case(seed: u64, scale: Scale) -> (Model, Option<Model>, Vec<&'static str>, Rng) {
+/// The model of one seed, with the other files it reads (an included file, a component's
+/// part and its leaf), each by its name.
+fn case(seed: u64, scale: Scale) -> (Model, Vec<(String, Model)>, Vec<&'static str>, Rng) {
     let mut rng = Rng::new(seed);
     let mut main = model::random_model(&mut rng, "fuzz", "");
-    let sub = rng.chance(0.25).then(|| {
+    let mut files = Vec::new();
+    if rng.chance(0.25) {
         let sub = model::random_model(&mut rng, "sub", "s_");
         let ours = main.nodes.iter().find(|n| n.2).cloned();
         let theirs = sub
@@ -58,13 +64,30 @@ fn case(seed: u64, scale: Scale) -> (Model, Option<Model>, Vec<&'static str>, Rn
             _ => Vec::new(),
         };
         main.includes.push(("sub.toml".to_owned(), map));
-        sub
-    });
+        files.push(("sub.toml".to_owned(), sub));
+    }
+    if rng.chance(0.3) {
+        let mut part = component::part(&mut rng, "part", &main);
+        let leaf = rng.chance(0.3).then(|| {
+            let leaf = component::part(&mut rng, "leaf", &part);
+            let inner = component::instance(&mut rng, &part, &leaf, "leaf.toml", "inner", false);
+            part.components.push(inner);
+            leaf
+        });
+        for k in 0..1 + rng.below(2) {
+            let array = rng.chance(0.5);
+            let used =
+                component::instance(&mut rng, &main, &part, "part.toml", &format!("c{k}"), array);
+            main.components.push(used);
+        }
+        files.push(("part.toml".to_owned(), part));
+        files.extend(leaf.map(|l| ("leaf.toml".to_owned(), l)));
+    }
     let mut mutations = Vec::new();
     for _ in 0..rng.below(3) {
         mutations.push(mutate::mutate(&mut rng, &mut main, scale));
     }
-    (main, sub, mutations, rng)
+    (main, files, mutations, rng)
 }
 
 /// A scenario for every state the check found, sometimes asking for too much.
@@ -154,8 +177,9 @@ fn run_case(seed: u64, scale: Scale, work: &Path, tally: &mut Tally) {
     let dir = work.join(format!("case-{seed}"));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let (main, sub, mutations, mut rng) = case(seed, scale);
+    let (main, files, mutations, mut rng) = case(seed, scale);
     tally.cases += 1;
+    tally.with_components += usize::from(!main.components.is_empty());
     tally.largest_edges = tally.largest_edges.max(main.edges.len());
     for m in &mutations {
         *tally.by_mutation.entry(m).or_default() += 1;
@@ -164,8 +188,8 @@ fn run_case(seed: u64, scale: Scale, work: &Path, tally: &mut Tally) {
     if rng.chance(0.08) {
         mutate::damage_text(&mut rng, &mut text);
     }
-    if let Some(sub) = &sub {
-        std::fs::write(dir.join("sub.toml"), model::render(sub)).unwrap();
+    for (name, file) in &files {
+        std::fs::write(dir.join(name), model::render(file)).unwrap();
     }
     std::fs::write(dir.join("model.toml"), &text).unwrap();
     let (outcome, states) = run::states(&dir, budget());
@@ -187,8 +211,15 @@ fn run_case(seed: u64, scale: Scale, work: &Path, tally: &mut Tally) {
     );
     if let Some(states) = &states {
         tally.valid += 1;
+        tally.valid_with_components += usize::from(!main.components.is_empty());
         let mut inputs = main.inputs.clone();
-        inputs.extend(sub.iter().flat_map(|s| s.inputs.iter().cloned()));
+        let included = files.iter().filter(|(name, _)| name == "sub.toml");
+        inputs.extend(included.flat_map(|(_, sub)| sub.inputs.iter().cloned()));
+        inputs.extend(
+            main.components
+                .iter()
+                .flat_map(|c| c.open_inputs.iter().cloned()),
+        );
         text.push_str(&scenario(&mut rng, &inputs, states));
         std::fs::write(dir.join("model.toml"), &text).unwrap();
     }
@@ -220,11 +251,13 @@ fn sweep(first_seed: u64, until: impl Fn(usize) -> bool, scale: Scale) -> Tally 
 
 fn report(tally: &Tally, elapsed: Duration) {
     eprintln!(
-        "{} cases in {:.0} s: {} valid, {} simulated; largest {} edges; exits {:?}; mutations {:?}",
+        "{} cases in {:.0} s: {} valid, {} simulated; {} with components, {} of them valid; largest {} edges; exits {:?}; mutations {:?}",
         tally.cases,
         elapsed.as_secs_f64(),
         tally.valid,
         tally.simulated,
+        tally.with_components,
+        tally.valid_with_components,
         tally.largest_edges,
         tally.by_exit,
         tally.by_mutation
@@ -249,8 +282,8 @@ fn the_pipeline_survives_generated_and_mutated_models() {
     report(&tally, started.elapsed());
     assert!(tally.failures.is_empty(), "{:#?}", tally.failures);
     assert!(
-        tally.valid >= 10 && tally.simulated >= 5,
-        "the generator makes models that run: {tally:?}"
+        tally.valid >= 10 && tally.simulated >= 5 && tally.valid_with_components >= 1,
+        "the generator makes models that run, of components too: {tally:?}"
     );
 }
 

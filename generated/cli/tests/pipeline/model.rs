@@ -1,5 +1,6 @@
 //! Random models that mostly hold together: every domain, every edge kind, transducers
-//! between domains, switches with per-mode coefficients, outputs and an included file.
+//! between domains, switches with per-mode coefficients, outputs, an included file and
+//! components (`component.rs`).
 //! Built as a structure (so that mutations can aim at its parts) and written as TOML.
 
 use super::rng::Rng;
@@ -84,6 +85,9 @@ pub struct Model {
     pub outputs: Vec<(String, String)>,
     /// An included file's name and its node map (its node → ours).
     pub includes: Vec<(String, Vec<(String, String)>)>,
+    /// The nodes a component's user must bind.
+    pub ports: Vec<String>,
+    pub components: Vec<super::component::Use>,
     /// Extra TOML appended as it is (mutations put syntax here).
     pub extra: String,
 }
@@ -348,8 +352,13 @@ pub fn render(m: &Model) -> String {
     s += "\n[nodes]\n";
     for (name, d, datum) in &m.nodes {
         let domain = DOMAINS[*d].0;
-        s += &if *datum {
-            format!("{name} = {{ domain = \"{domain}\", datum = true }}\n")
+        let port = if m.ports.contains(name) {
+            ", port = true"
+        } else {
+            ""
+        };
+        s += &if *datum || !port.is_empty() {
+            format!("{name} = {{ domain = \"{domain}\", datum = {datum}{port} }}\n")
         } else {
             format!("{name} = \"{domain}\"\n")
         };
@@ -363,6 +372,9 @@ pub fn render(m: &Model) -> String {
             "\n[[include]]\nfile = \"{file}\"\nnodes = {{ {} }}\n",
             map.join(", ")
         );
+    }
+    for used in &m.components {
+        s += &super::component::render(used);
     }
     for e in &m.edges {
         s += &format!(
