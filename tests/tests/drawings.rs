@@ -268,3 +268,60 @@ fn instances_are_boxed_with_their_nodes() {
         assert!(groups(&draw::svg(&self::graph(name), None), "instance").is_empty());
     }
 }
+
+/// An array of more than `draw::EXPANDED` instances is drawn as its first and last
+/// instances with one box between them; the box stands for the rest, every edge
+/// between it and one node drawn once with their count, none inside it. `svg_whole`
+/// draws all of them, and so does the default drawing of a short array.
+#[test]
+fn a_long_array_is_drawn_collapsed_between_its_ends() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/components/stiff_rc_ladder.toml");
+    let loaded = graphsim_core::read_model_file(&path);
+    let graph = check(loaded.model.as_ref().unwrap()).graph.unwrap();
+    let svg = draw::svg(&graph, None);
+    let names = |svg: &str, class: &str| -> Vec<String> {
+        groups(svg, class).into_iter().map(|(id, _)| id).collect()
+    };
+    assert_eq!(names(&svg, "instance"), ["stage[1]", "stage[12]"]);
+    let collapsed = groups(&svg, "collapsed");
+    assert_eq!(collapsed.len(), 1);
+    assert_eq!(collapsed[0].0, "stage");
+    assert!(
+        collapsed[0].1.contains("stage[2] … stage[11]") && collapsed[0].1.contains("10 instances")
+    );
+    // Drawn: the source, stage 1's and stage 12's two edges each (stage 12's resistor
+    // from the box), and from the box stage 2's resistor to stage 1 and the ten
+    // capacitors to ground, drawn once.
+    let edges = names(&svg, "edge");
+    assert_eq!(edges.len(), 1 + 2 + 2 + 2, "{edges:?}");
+    assert_eq!(draw::edges_drawn(&graph, false), edges.len());
+    let capacitors = groups(&svg, "edge")
+        .into_iter()
+        .find(|(id, _)| id == "stage[2].C")
+        .unwrap()
+        .1;
+    assert!(
+        capacitors.contains("stage[2].C capacitor ×10"),
+        "{capacitors}"
+    );
+    assert!(
+        names(&svg, "node")
+            .iter()
+            .all(|n| !n.starts_with("stage[5]"))
+    );
+    let whole = draw::svg_whole(&graph, None);
+    assert_eq!(names(&whole, "instance").len(), 12);
+    assert_eq!(names(&whole, "edge").len(), 25);
+    assert!(groups(&whole, "collapsed").is_empty());
+    let short = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/components/rc_ladder.toml");
+    let short = check(
+        graphsim_core::read_model_file(&short)
+            .model
+            .as_ref()
+            .unwrap(),
+    )
+    .graph
+    .unwrap();
+    assert_eq!(draw::svg(&short, None), draw::svg_whole(&short, None));
+}

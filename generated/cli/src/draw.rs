@@ -23,6 +23,11 @@ pub struct DrawArgs {
     /// DOT rather than SVG on standard output (a `.dot` file name implies it).
     #[arg(long)]
     pub dot: bool,
+    /// Draw every instance of a component array; by default an array of more than three
+    /// is drawn as its first and last instances and one box for those between (DOT always
+    /// has every one).
+    #[arg(long)]
+    pub expand: bool,
 }
 
 pub fn run(args: &DrawArgs, context: &Context) -> anyhow::Result<ExitCode> {
@@ -58,7 +63,8 @@ pub fn run(args: &DrawArgs, context: &Context) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::from(EXIT_BAD_INPUT));
     };
     let limits = context.limits();
-    let edges = graph.model().edges.len() as u64;
+    let whole = dot || args.expand;
+    let edges = graphsim_core::draw::edges_drawn(&graph, whole) as u64;
     if let Err(over) = limits.check("drawn_edges", "the edges to draw", edges) {
         return Ok(Refused::input(over.to_string()).report());
     }
@@ -71,6 +77,8 @@ pub fn run(args: &DrawArgs, context: &Context) -> anyhow::Result<ExitCode> {
     };
     let drawing = if dot {
         graphsim_core::draw::dot(&graph, mode.as_ref())
+    } else if whole {
+        graphsim_core::draw::svg_whole(&graph, mode.as_ref())
     } else {
         graphsim_core::draw::svg(&graph, mode.as_ref())
     };

@@ -61,6 +61,40 @@ fn draws_a_model_file_and_a_large_family() {
     assert!(text.matches("<g class=\"node\"").count() > 600);
 }
 
+/// A long component array is drawn collapsed, within a bound on drawn edges its whole
+/// drawing (`--expand`) would pass.
+#[test]
+fn draws_a_long_array_collapsed_unless_asked_to_expand() {
+    let dir = scratch("draw-array");
+    let components = common::root().join("models/components");
+    std::fs::copy(components.join("rc_stage.toml"), dir.join("rc_stage.toml")).unwrap();
+    let ladder = std::fs::read_to_string(components.join("rc_ladder.toml"))
+        .unwrap()
+        .replace("count = 3", "count = 2000");
+    let model = dir.join("ladder.toml");
+    std::fs::write(&model, ladder).unwrap();
+    let svg = dir.join("ladder.svg");
+    let args = [
+        "draw",
+        model.to_str().unwrap(),
+        "--out",
+        svg.to_str().unwrap(),
+    ];
+    let limit = ["--limit", "drawn_edges=1000"];
+    let out = run(&[&args[..], &limit].concat());
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("stage[2] … stage[1999]") && text.contains("1998 instances, collapsed"));
+    assert_eq!(text.matches("<g class=\"instance\"").count(), 2);
+    let out = run(&[&args[..], &limit, &["--expand"]].concat());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("the edges to draw is 4001, more than the limit of 1000"),
+        "{}",
+        stderr(&out)
+    );
+}
+
 #[test]
 fn refuses_what_it_cannot_draw() {
     let dir = scratch("draw-refused");

@@ -7,6 +7,7 @@
 //! same on every run. Above [`FORCE_NODES`] nodes the quadratic repulsion is too slow and
 //! the nodes go on a grid in their subgraphs' order instead.
 
+use super::collapse::Collapsed;
 use crate::graph::Graph;
 
 /// The most nodes the force-directed layout takes.
@@ -16,6 +17,9 @@ pub const FORCE_NODES: usize = 400;
 const SPACING: f64 = 90.0;
 
 const ITERATIONS: usize = 400;
+
+/// How many nodes' room a collapsed group's box takes.
+const GROUP_SIZE: f64 = 2.0;
 
 /// A position on the page.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -56,13 +60,13 @@ struct Spring {
 /// Pairs of nodes that pull together: the two ends of edges (once per pair of nodes, a
 /// bundle of parallel edges resting longer so its arcs have room), and each transducer's
 /// two port edges, end to end, at half the strength.
-fn springs(graph: &Graph) -> Vec<Spring> {
+fn springs(graph: &Graph, slot: &[usize], size: &[f64]) -> Vec<Spring> {
     let model = graph.model();
     let ends = |e: usize| {
         let edge = graph.edge(e);
         (
-            graph.node_index(&edge.from).unwrap_or(0),
-            graph.node_index(&edge.to).unwrap_or(0),
+            slot[graph.node_index(&edge.from).unwrap_or(0)],
+            slot[graph.node_index(&edge.to).unwrap_or(0)],
         )
     };
     let mut bundles: std::collections::BTreeMap<(usize, usize), usize> = Default::default();
@@ -76,7 +80,7 @@ fn springs(graph: &Graph) -> Vec<Spring> {
             a,
             b,
             strength: 1.0,
-            rest: SPACING * (1.0 + 0.4 * (count as f64 - 1.0)),
+            rest: SPACING * (1.0 + 0.4 * (count as f64 - 1.0)) * size[a].max(size[b]),
         })
         .collect();
     for t in &model.transducers {
@@ -100,14 +104,27 @@ fn springs(graph: &Graph) -> Vec<Spring> {
     out
 }
 
-/// The starting positions: each connected subgraph on a circle, side by side.
-fn start(graph: &Graph, n: usize) -> Vec<Point> {
+/// Each connected subgraph's slots, each once, in the order of its nodes.
+fn subgraph_slots(graph: &Graph, collapsed: &Collapsed) -> Vec<Vec<usize>> {
+    let mut seen = vec![false; collapsed.slots];
+    (graph.components().iter())
+        .map(|component| {
+            (component.nodes.iter())
+                .map(|&n| collapsed.slot[n])
+                .filter(|&s| !std::mem::replace(&mut seen[s], true))
+                .collect()
+        })
+        .collect()
+}
+
+/// The starting positions of the slots: each connected subgraph on a circle, side by side.
+fn start(subgraphs: &[Vec<usize>], n: usize) -> Vec<Point> {
     let mut positions = vec![Point { x: 0.0, y: 0.0 }; n];
     let mut left = 0.0;
-    for component in graph.components() {
-        let count = component.nodes.len().max(1) as f64;
+    for slots in subgraphs {
+        let count = slots.len().max(1) as f64;
         let radius = SPACING * count / std::f64::consts::TAU + SPACING / 2.0;
-        for (k, &node) in component.nodes.iter().enumerate() {
+        for (k, &node) in slots.iter().enumerate() {
             let angle = std::f64::consts::TAU * k as f64 / count;
             positions[node] = Point {
                 x: left + radius * (1.0 + angle.cos()),
@@ -119,8 +136,9 @@ fn start(graph: &Graph, n: usize) -> Vec<Point> {
     positions
 }
 
-/// Fruchterman–Reingold from `positions`, cooling linearly.
-fn relax(positions: &mut [Point], springs: &[Spring]) {
+/// Fruchterman–Reingold from `positions`, cooling linearly; a slot of `size` s pushes
+/// as s nodes would.
+fn relax(positions: &mut [Point], springs: &[Spring], size: &[f64]) {
     let n = positions.len();
     let mut shift = vec![Point { x: 0.0, y: 0.0 }; n];
     for step in 0..ITERATIONS {
@@ -130,7 +148,7 @@ fn relax(positions: &mut [Point], springs: &[Spring]) {
             for j in i + 1..n {
                 let d = positions[i].minus(positions[j]);
                 let distance = d.length().max(1.0);
-                let push = SPACING * SPACING / distance / distance;
+                let push = SPACING * SPACING / distance / distance * size[i] * size[j];
                 shift[i].x += d.x * push;
                 shift[i].y += d.y * push;
                 shift[j].x -= d.x * push;
@@ -168,42 +186,57 @@ fn relax(positions: &mut [Point], springs: &[Spring]) {
 
 /// Large graphs: each subgraph's nodes in rows of a square grid, subgraphs one below the
 /// other.
-fn grid(graph: &Graph, n: usize) -> Vec<Point> {
+fn grid(subgraphs: &[Vec<usize>], n: usize) -> Vec<Point> {
     let mut positions = vec![Point { x: 0.0, y: 0.0 }; n];
     let mut top = 0.0;
-    for component in graph.components() {
-        let columns = (component.nodes.len() as f64).sqrt().ceil().max(1.0) as usize;
-        for (k, &node) in component.nodes.iter().enumerate() {
+    for slots in subgraphs {
+        let columns = (slots.len() as f64).sqrt().ceil().max(1.0) as usize;
+        for (k, &node) in slots.iter().enumerate() {
             positions[node] = Point {
                 x: (k % columns) as f64 * SPACING,
                 y: top + (k / columns) as f64 * SPACING,
             };
         }
-        top += (component.nodes.len().div_ceil(columns) as f64 + 1.0) * SPACING;
+        top += (slots.len().div_ceil(columns) as f64 + 1.0) * SPACING;
     }
     positions
 }
 
 /// The layout of `graph`'s nodes with `margin` around them.
 pub fn layout(graph: &Graph, margin: f64) -> Layout {
-    let n = graph.model().nodes.len();
-    let mut positions = if n <= FORCE_NODES {
-        let mut positions = start(graph, n);
-        relax(&mut positions, &springs(graph));
+    layout_collapsed(graph, &Collapsed::none(graph), margin)
+}
+
+/// The layout with each collapsed group of nodes at one place, its group's.
+pub(crate) fn layout_collapsed(graph: &Graph, collapsed: &Collapsed, margin: f64) -> Layout {
+    let n = collapsed.slots;
+    let subgraphs = subgraph_slots(graph, collapsed);
+    // A collapsed group's box is wider than a node: it keeps its neighbours further off.
+    let mut size = vec![1.0; n];
+    for (slot, _) in &collapsed.groups {
+        size[*slot] = GROUP_SIZE;
+    }
+    let mut at = if n <= FORCE_NODES {
+        let mut positions = start(&subgraphs, n);
+        relax(
+            &mut positions,
+            &springs(graph, &collapsed.slot, &size),
+            &size,
+        );
         positions
     } else {
-        grid(graph, n)
+        grid(&subgraphs, n)
     };
-    let min_x = positions.iter().map(|p| p.x).fold(f64::INFINITY, f64::min);
-    let min_y = positions.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
-    for p in &mut positions {
+    let min_x = at.iter().map(|p| p.x).fold(f64::INFINITY, f64::min);
+    let min_y = at.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
+    for p in &mut at {
         p.x += margin - min_x;
         p.y += margin - min_y;
     }
-    let width = positions.iter().map(|p| p.x).fold(0.0, f64::max) + margin;
-    let height = positions.iter().map(|p| p.y).fold(0.0, f64::max) + margin;
+    let width = at.iter().map(|p| p.x).fold(0.0, f64::max) + margin;
+    let height = at.iter().map(|p| p.y).fold(0.0, f64::max) + margin;
     Layout {
-        positions,
+        positions: collapsed.slot.iter().map(|&s| at[s]).collect(),
         width,
         height,
     }

@@ -4,13 +4,16 @@
 //! Both say the same things: every node labelled and coloured by its domain, the datum of
 //! each connected subgraph marked, every edge an arrow from `from` to `to` with its id and
 //! type, tree branches solid and heavy, chords dashed, each transducer's two port edges
-//! paired, and, when a mode is given, each two-mode element in its mode there.
+//! paired, and, when a mode is given, each two-mode element in its mode there. The SVG
+//! boxes each component instance, and draws a long array's middle instances as one box.
 
+mod collapse;
 mod layout;
 mod svg;
 
+pub use collapse::EXPANDED;
 pub use layout::{FORCE_NODES, Layout, Point, layout};
-pub use svg::svg;
+pub use svg::{svg, svg_whole};
 
 use crate::graph::Graph;
 use crate::model::ElementMode;
@@ -44,6 +47,20 @@ pub(crate) fn element_mode(graph: &Graph, mode: Option<&Mode>, e: usize) -> Opti
     (!graph.kind(e).modes().is_empty())
         .then(|| graph.element_mode(mode, e))
         .flatten()
+}
+
+/// How many edges a drawing draws: every one when `whole`, else those [`svg`] draws
+/// with long arrays collapsed (each edge that stands for several counted once).
+pub fn edges_drawn(graph: &Graph, whole: bool) -> usize {
+    if whole {
+        return graph.model().edges.len();
+    }
+    let collapsed = collapse::Collapsed::arrays(graph);
+    collapsed
+        .drawn_edges(graph)
+        .iter()
+        .filter(|&&k| k > 0)
+        .count()
 }
 
 /// Text for XML, HTML and DOT: `&`, `<`, `>` and quotes escaped.

@@ -2,7 +2,9 @@
 //! transducers as dotted links between their ports, a legend, and a `<title>` on every
 //! part for the hover text.
 
-use super::{Point, domain_colour, edge_tooltip, element_mode, escape, layout, port_names};
+use super::collapse::{Collapsed, Group};
+use super::layout::layout_collapsed;
+use super::{Point, domain_colour, edge_tooltip, element_mode, escape, port_names};
 use crate::graph::Graph;
 use crate::model::ElementMode;
 use crate::states::Mode;
@@ -63,7 +65,7 @@ fn toward(from: Point, to: Point, by: f64) -> Point {
 
 /// Each edge's curve: edges between the same two nodes bow apart symmetrically, and every
 /// curve stops at the circles of its nodes.
-fn curves(graph: &Graph, at: &[Point]) -> Vec<Curve> {
+fn curves(graph: &Graph, at: &[Point], view: &View) -> Vec<Curve> {
     let model = graph.model();
     let ends: Vec<(usize, usize)> = model
         .edges
@@ -77,7 +79,10 @@ fn curves(graph: &Graph, at: &[Point]) -> Vec<Curve> {
         .collect();
     let mut bundles: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
     for (e, &(a, b)) in ends.iter().enumerate() {
-        bundles.entry((a.min(b), a.max(b))).or_default().push(e);
+        if view.drawn[e] > 0 {
+            let (a, b) = (view.collapsed.slot[a], view.collapsed.slot[b]);
+            bundles.entry((a.min(b), a.max(b))).or_default().push(e);
+        }
     }
     let mut offset = vec![(0.0, 0.5); ends.len()];
     for members in bundles.values() {
@@ -109,7 +114,7 @@ fn curves(graph: &Graph, at: &[Point]) -> Vec<Curve> {
 }
 
 /// The corners of the box that holds every node, every curve and every edge label.
-fn bounds(graph: &Graph, at: &[Point], curves: &[Curve]) -> (Point, Point) {
+fn bounds(graph: &Graph, at: &[Point], curves: &[Curve], view: &View) -> (Point, Point) {
     let mut low = Point {
         x: f64::INFINITY,
         y: f64::INFINITY,
@@ -125,10 +130,16 @@ fn bounds(graph: &Graph, at: &[Point], curves: &[Curve]) -> (Point, Point) {
         high.y = high.y.max(p.y + reach_y);
     };
     for (n, p) in at.iter().enumerate() {
-        let (across, down) = node_reach(&graph.model().nodes[n].name);
+        let (across, down) = match view.collapsed.group_of(n) {
+            Some(_) => (GROUP_WIDTH / 2.0 + 4.0, GROUP_HEIGHT / 2.0 + 4.0),
+            None => node_reach(&graph.model().nodes[n].name),
+        };
         take(*p, across, down);
     }
     for (e, c) in curves.iter().enumerate() {
+        if view.drawn[e] == 0 {
+            continue;
+        }
         for k in 0..=8 {
             let on = Curve {
                 label_at: f64::from(k) / 8.0,
@@ -184,10 +195,13 @@ fn header(out: &mut String, graph: &Graph, width: f64, height: f64) {
     );
 }
 
-fn edges(out: &mut String, graph: &Graph, mode: Option<&Mode>, curves: &[Curve]) {
+fn edges(out: &mut String, graph: &Graph, mode: Option<&Mode>, curves: &[Curve], view: &View) {
     let model = graph.model();
     let ports = port_names(graph);
     for (e, edge) in model.edges.iter().enumerate() {
+        if view.drawn[e] == 0 {
+            continue;
+        }
         let domain = &graph.domain_of_edge(e).name;
         let colour = domain_colour(graph, domain);
         let c = &curves[e];
@@ -205,6 +219,9 @@ fn edges(out: &mut String, graph: &Graph, mode: Option<&Mode>, curves: &[Curve])
         let mut text = format!("{} {}", edge.id, edge.type_name);
         if let Some(m) = state {
             text.push_str(&format!(" ({})", m.name()));
+        }
+        if view.drawn[e] > 1 {
+            text.push_str(&format!(" ×{}", view.drawn[e]));
         }
         let mut tip = edge_tooltip(graph, e);
         if let Some(port) = &ports[e] {
@@ -255,12 +272,13 @@ fn lock_bars(c: &Curve, colour: &str) -> String {
 }
 
 /// Each transducer as a dotted link between the labels of its two port edges.
-fn transducers(out: &mut String, graph: &Graph, curves: &[Curve]) {
+fn transducers(out: &mut String, graph: &Graph, curves: &[Curve], view: &View) {
     for t in &graph.model().transducers {
         let ports: Vec<usize> = t
             .edges
             .iter()
             .filter_map(|id| graph.edge_index(id))
+            .filter(|&e| view.drawn[e] > 0)
             .collect();
         let [a, b] = ports[..] else {
             continue;
@@ -302,12 +320,15 @@ fn transducers(out: &mut String, graph: &Graph, curves: &[Curve]) {
 /// Each component instance's nodes in a labelled box, behind the graph: the instance a
 /// node is in is its name's first part (`first` of `first.disk`, `stage[3]` of
 /// `stage[3].right`).
-fn instances(out: &mut String, graph: &Graph, at: &[Point]) {
+fn instances(out: &mut String, graph: &Graph, at: &[Point], view: &View) {
     let mut boxes: Vec<(&str, Point, Point)> = Vec::new();
     for (n, node) in graph.model().nodes.iter().enumerate() {
         let Some((instance, _)) = node.name.split_once('.') else {
             continue;
         };
+        if view.collapsed.group_of(n).is_some() {
+            continue;
+        }
         let (across, down) = node_reach(&node.name);
         let (low, high) = (
             Point {
@@ -342,10 +363,18 @@ fn instances(out: &mut String, graph: &Graph, at: &[Point]) {
     }
 }
 
-fn nodes(out: &mut String, graph: &Graph, at: &[Point]) {
+fn nodes(out: &mut String, graph: &Graph, at: &[Point], view: &View) {
     let model = graph.model();
     let datums: Vec<usize> = graph.components().iter().map(|c| c.datum).collect();
+    let mut boxed = Vec::new();
     for (n, node) in model.nodes.iter().enumerate() {
+        if let Some(group) = view.collapsed.group_of(n) {
+            if !boxed.contains(&group) {
+                boxed.push(group);
+                collapsed_box(out, group, at[n]);
+            }
+            continue;
+        }
         let colour = domain_colour(graph, &node.domain);
         let p = at[n];
         let datum = datums.contains(&n);
@@ -455,26 +484,71 @@ fn legend(out: &mut String, graph: &Graph, top: f64) {
     );
 }
 
+/// The size of the box a collapsed array's middle instances are drawn as.
+const GROUP_WIDTH: f64 = 150.0;
+const GROUP_HEIGHT: f64 = 46.0;
+
+/// A collapsed array's middle instances: a box naming them and how many they are.
+fn collapsed_box(out: &mut String, group: &Group, p: Point) {
+    let array = escape(&group.array);
+    let (first, last) = (group.first, group.last);
+    let count = last - first + 1;
+    let _ = writeln!(
+        out,
+        "<g class=\"collapsed\" id=\"collapsed-{array}\"><title>instances {array}[{first}] to {array}[{last}] of the array {array}, collapsed (graphsim draw --expand draws every one)</title><rect x=\"{:.1}\" y=\"{:.1}\" width=\"{GROUP_WIDTH}\" height=\"{GROUP_HEIGHT}\" rx=\"8\" fill=\"#eef1f4\" stroke=\"#5a6470\" stroke-width=\"1.5\"/><rect x=\"{:.1}\" y=\"{:.1}\" width=\"{GROUP_WIDTH}\" height=\"{GROUP_HEIGHT}\" rx=\"8\" fill=\"#f4f6f8\" stroke=\"#5a6470\" stroke-width=\"1.5\"/><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"12\" font-weight=\"bold\" text-anchor=\"middle\" fill=\"#3a4450\">{array}[{first}] … {array}[{last}]</text><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\" font-style=\"italic\" text-anchor=\"middle\" fill=\"#5a6470\">{count} instances, collapsed</text></g>",
+        p.x - GROUP_WIDTH / 2.0 + 4.0,
+        p.y - GROUP_HEIGHT / 2.0 + 4.0,
+        p.x - GROUP_WIDTH / 2.0,
+        p.y - GROUP_HEIGHT / 2.0,
+        p.x,
+        p.y - 3.0,
+        p.x,
+        p.y + 13.0,
+    );
+}
+
+/// What a drawing shows: where each node goes, and how many edges each drawn edge
+/// stands for.
+struct View {
+    collapsed: Collapsed,
+    drawn: Vec<usize>,
+}
+
 /// The graph as a self-contained SVG document; with `mode`, its two-mode elements drawn in
-/// that mode (a locked clutch barred, a free one faded).
+/// that mode (a locked clutch barred, a free one faded). An array of more than
+/// [`super::EXPANDED`] instances is drawn as its first and last instances with one box
+/// between them for the rest.
 pub fn svg(graph: &Graph, mode: Option<&Mode>) -> String {
-    let mut at = layout(graph, 0.0).positions;
+    drawing(graph, mode, Collapsed::arrays(graph))
+}
+
+/// [`svg`] with every instance of every array drawn.
+pub fn svg_whole(graph: &Graph, mode: Option<&Mode>) -> String {
+    drawing(graph, mode, Collapsed::none(graph))
+}
+
+fn drawing(graph: &Graph, mode: Option<&Mode>, collapsed: Collapsed) -> String {
+    let view = View {
+        drawn: collapsed.drawn_edges(graph),
+        collapsed,
+    };
+    let mut at = layout_collapsed(graph, &view.collapsed, 0.0).positions;
     // The arcs and labels reach beyond the nodes: the page is fitted to all of them.
-    let (low, high) = bounds(graph, &at, &curves(graph, &at));
+    let (low, high) = bounds(graph, &at, &curves(graph, &at, &view), &view);
     for p in &mut at {
         p.x += MARGIN / 2.0 - low.x;
         p.y += TITLE_HEIGHT - low.y;
     }
-    let curves = curves(graph, &at);
+    let curves = curves(graph, &at, &view);
     let drawing_height = TITLE_HEIGHT + high.y - low.y;
     let width = (MARGIN + high.x - low.x).max(480.0);
     let height = drawing_height + LEGEND_HEIGHT;
     let mut out = String::new();
     header(&mut out, graph, width, height);
-    instances(&mut out, graph, &at);
-    edges(&mut out, graph, mode, &curves);
-    transducers(&mut out, graph, &curves);
-    nodes(&mut out, graph, &at);
+    instances(&mut out, graph, &at, &view);
+    edges(&mut out, graph, mode, &curves, &view);
+    transducers(&mut out, graph, &curves, &view);
+    nodes(&mut out, graph, &at, &view);
     legend(&mut out, graph, drawing_height);
     out.push_str("</svg>\n");
     out
