@@ -115,9 +115,28 @@ fn nodes(s: &mut String, graph: &Graph) {
 fn edges(s: &mut String, graph: &Graph) {
     let model = graph.model();
     let _ = writeln!(s, "\nedges: {}", model.edges.len());
+    let ends = |edge: &graphsim_core::model::Edge| format!("{}->{}", edge.from, edge.to);
+    // Columns as wide as their longest entry (an instance's `stage[10].R` and
+    // `stage[9].right->stage[10].right` too), at least as wide as their heading.
+    let width = |longest: Option<usize>, least: usize| longest.unwrap_or(0).max(least);
+    let id = width(model.edges.iter().map(|e| e.id.chars().count()).max(), 6);
+    let kind = width(
+        model
+            .edges
+            .iter()
+            .map(|e| e.type_name.chars().count())
+            .max(),
+        22,
+    );
+    let between = width(
+        model.edges.iter().map(|e| ends(e).chars().count()).max(),
+        10,
+    );
+    let domains = (0..model.edges.len()).map(|e| graph.domain_of_edge(e).name.chars().count());
+    let domain = width(domains.max(), 14);
     let _ = writeln!(
         s,
-        "  {:<6} {:<22} {:<14} {:<10} {:<6} name",
+        "  {:<id$} {:<kind$} {:<domain$} {:<between$} {:<6} name",
         "id", "type", "domain", "from->to", "tree"
     );
     for (e, edge) in model.edges.iter().enumerate() {
@@ -128,11 +147,11 @@ fn edges(s: &mut String, graph: &Graph) {
         };
         let _ = writeln!(
             s,
-            "  {:<6} {:<22} {:<14} {:<10} {:<6} {}",
+            "  {:<id$} {:<kind$} {:<domain$} {:<between$} {:<6} {}",
             edge.id,
             edge.type_name,
             graph.domain_of_edge(e).name,
-            format!("{}->{}", edge.from, edge.to),
+            ends(edge),
             place,
             edge.name
         );

@@ -284,3 +284,33 @@ fn every_shipped_model_passes_strict_units() {
         assert!(!stderr.contains("warning"), "{name}: {stderr}");
     }
 }
+
+/// The edge table's columns are as wide as their longest entry: with an array's
+/// `stage[10].R` and `stage[9].right->stage[10].right` every column still starts where its
+/// heading does.
+#[test]
+fn the_edge_table_aligns_long_instance_names() {
+    let model = common::root().join("models/components/stiff_rc_ladder.toml");
+    let out = run(&["check", model.to_str().unwrap()]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let mut table = text
+        .lines()
+        .skip_while(|l| !l.starts_with("edges:"))
+        .skip(1);
+    let header = table.next().unwrap();
+    let starts: Vec<usize> = ["type", "domain", "from->to", "tree"]
+        .iter()
+        .map(|h| header.find(h).unwrap())
+        .collect();
+    let rows: Vec<&str> = table.take_while(|l| !l.is_empty()).collect();
+    assert_eq!(rows.len(), 25);
+    for row in rows {
+        for &at in &starts {
+            assert!(
+                row.as_bytes()[at - 1] == b' ' && row.as_bytes()[at] != b' ',
+                "a column of `{row}` does not start at {at}"
+            );
+        }
+    }
+}
