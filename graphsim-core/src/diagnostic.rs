@@ -187,6 +187,10 @@ pub struct Origin {
     pub place: Place,
 }
 
+/// A level of [`SourceMap::within`] with the component file's map and the entry's span
+/// there, to show its line.
+type Level<'a> = (Within, Option<(&'a SourceMap, Range<usize>)>);
+
 /// One level of where a diagnostic's entry was written inside components: which
 /// instance, and where in its file.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -224,7 +228,7 @@ impl SourceMap {
     }
 
     /// [`SourceMap::within`], each level with its file's map and the entry's span there.
-    fn levels(&self, diagnostic: &Diagnostic) -> Vec<(Within, Option<(&SourceMap, Range<usize>)>)> {
+    fn levels(&self, diagnostic: &Diagnostic) -> Vec<Level<'_>> {
         let mut levels = Vec::new();
         let (mut map, mut place) = (self, diagnostic.place.clone());
         while let Some(at) = place.take()

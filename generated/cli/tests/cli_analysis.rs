@@ -392,7 +392,7 @@ fn the_analyses_take_dotted_names() {
     );
     let swept = std::fs::read_to_string(&sweep).unwrap();
     let finals: Vec<f64> = (swept.lines().skip(1))
-        .map(|l| l.split(',').last().unwrap().parse().unwrap())
+        .map(|l| l.split(',').next_back().unwrap().parse().unwrap())
         .collect();
     // Central differences over 2h and h, Richardson-extrapolated: their h² errors cancel.
     let (wide, narrow) = (
