@@ -180,11 +180,12 @@ fn the_arrays_derive_the_family_files_equations() {
     );
 }
 
-#[test]
-fn the_stiff_array_runs_as_the_family_file() {
-    let array = run(read(&components("stiff_rc_ladder.toml")), "step");
-    let family = run(graphsim_core::families::stiff_rc_ladder(12), "step");
-    let pairs: Vec<(String, String)> = (1..=12)
+/// A ladder array's file and its family's model of `stages` stages run alike: every
+/// capacitor's voltage, `stage[k].u_C` against `u_C{k}`.
+fn assert_ladder_runs_as_family(file: &str, family: graphsim_core::Model, stages: usize) {
+    let array = run(read(&components(file)), "step");
+    let family = run(family, "step");
+    let pairs: Vec<(String, String)> = (1..=stages)
         .map(|k| (format!("stage[{k}].u_C"), format!("u_C{k}")))
         .collect();
     let pairs: Vec<(&str, &str)> = pairs
@@ -195,17 +196,14 @@ fn the_stiff_array_runs_as_the_family_file() {
 }
 
 #[test]
+fn the_stiff_array_runs_as_the_family_file() {
+    let family = graphsim_core::families::stiff_rc_ladder(12);
+    assert_ladder_runs_as_family("stiff_rc_ladder.toml", family, 12);
+}
+
+#[test]
 fn an_array_of_stages_runs_as_the_family_file() {
-    let array = run(read(&components("rc_ladder.toml")), "step");
-    let family = run(graphsim_core::families::rc_ladder(3), "step");
-    let pairs: Vec<(String, String)> = (1..=3)
-        .map(|k| (format!("stage[{k}].u_C"), format!("u_C{k}")))
-        .collect();
-    let pairs: Vec<(&str, &str)> = pairs
-        .iter()
-        .map(|(a, b)| (a.as_str(), b.as_str()))
-        .collect();
-    assert_same_run(&array, &family, &pairs, 1e-12);
+    assert_ladder_runs_as_family("rc_ladder.toml", graphsim_core::families::rc_ladder(3), 3);
 }
 
 #[test]
