@@ -53,12 +53,8 @@ impl Deriver<'_> {
         let edges = self.graph.model().edges.len();
         let mut powers = Vec::with_capacity(edges);
         for e in 0..edges {
-            let text = format!(
-                "{}*{}",
-                self.variable(e, graphsim_core::VariableKind::Across),
-                self.variable(e, graphsim_core::VariableKind::Through)
-            );
-            let power = self.parse(&text).map_err(|m| d.fail("symbolica", m))?;
+            let power = self.variable_atom(e, graphsim_core::VariableKind::Across, false)
+                * self.variable_atom(e, graphsim_core::VariableKind::Through, false);
             powers.push(d.in_states(&power)?);
         }
         let values = tape::build(&powers, &frame.atoms, &frame.probe)

@@ -27,8 +27,14 @@ impl Deriver<'_> {
             .map(|(&s, p)| (s, p.value))
             .collect();
         let mut found = Vec::new();
+        // A verdict depends on the text alone: a 10,000-stage ladder's 20,000 values are
+        // three texts, read once each.
+        let mut verdicts: HashMap<String, Option<String>> = HashMap::new();
         let mut check = |what: String, source: &str, place: Place, edges: Vec<String>| {
-            if let Some(problem) = self.fault_in(source, &values) {
+            let verdict = verdicts
+                .entry(source.to_owned())
+                .or_insert_with(|| self.fault_in(source, &values));
+            if let Some(problem) = verdict.clone() {
                 found.push(
                     error(
                         "numeric-fault",

@@ -1,10 +1,11 @@
 //! Every terminal equation as a residual in the primaries, from each kind's [`Law`].
 
-use super::symbols::{error, special_functions};
+use super::symbols::{error, special_functions, var};
 use super::{Deriver, ModeDerivation};
 use graphsim_core::diagnostic::abbreviated;
 use graphsim_core::diagnostic::{Diagnostic, EdgeField, Place};
 use graphsim_core::{Law, PortLaw, Quantity, ValueRule, VariableKind};
+use std::collections::HashMap;
 use symbolica::atom::Atom;
 
 impl Deriver<'_> {
@@ -39,6 +40,27 @@ impl Deriver<'_> {
         self.variable_text(e, variable, false)
     }
 
+    /// [`Self::quantity`] as an atom, made from the primaries' symbols (no text for
+    /// symbolica to read).
+    fn quantity_atom(&self, e: usize, q: Quantity) -> Atom {
+        self.variable_atom(e, q.variable, q.rate)
+    }
+
+    /// An edge variable (or its rate) as the signed sum of primaries.
+    pub(super) fn variable_atom(&self, e: usize, kind: VariableKind, rate: bool) -> Atom {
+        let symbols = if rate {
+            &self.symbols.derivative
+        } else {
+            &self.symbols.primary
+        };
+        let mut sum = Atom::num(0);
+        for (p, sign) in self.graph.in_primary_terms(e, kind) {
+            let term = var(symbols[p]);
+            sum = if sign < 0 { sum - term } else { sum + term };
+        }
+        sum
+    }
+
     /// The law an edge follows in this mode: its kind's, or for a two-mode element the
     /// law of the mode it is in.
     fn law_in(&self, d: &ModeDerivation<'_>, e: usize) -> Result<Law, Box<Diagnostic>> {
@@ -59,24 +81,35 @@ impl Deriver<'_> {
     }
 
     /// The residual of one edge's terminal equation (none for a port: its transducer's
-    /// laws give it).
+    /// laws give it), its value read once per distinct text (`values`).
     fn edge_residual(
         &self,
         d: &ModeDerivation<'_>,
         e: usize,
-    ) -> Result<Option<String>, Box<Diagnostic>> {
-        let value = match self.graph.kind(e).value() {
-            ValueRule::Forbidden => String::new(),
-            ValueRule::Required(_) | ValueRule::Optional(_) => self.edge_value(d, e)?,
+        values: &mut HashMap<String, Atom>,
+    ) -> Result<Option<Atom>, Box<Diagnostic>> {
+        let mut read_value = || -> Result<Atom, Box<Diagnostic>> {
+            let text = self.edge_value(d, e)?;
+            if let Some(atom) = values.get(&text) {
+                return Ok(atom.clone());
+            }
+            let atom = self
+                .parse(&text)
+                .map_err(|m| Box::new(error("symbolica", m)))?;
+            values.insert(text, atom.clone());
+            Ok(atom)
         };
+        let value = match self.graph.kind(e).value() {
+            ValueRule::Forbidden => None,
+            ValueRule::Required(_) | ValueRule::Optional(_) => Some(read_value()?),
+        };
+        let value = || value.clone().unwrap_or_else(|| Atom::num(0));
         Ok(match self.law_in(d, e)? {
-            Law::Scaled { left, right } => Some(format!(
-                "{} - {value}*{}",
-                self.quantity(e, left),
-                self.quantity(e, right)
-            )),
-            Law::Given(v) => Some(format!("{} - {value}", self.variable(e, v))),
-            Law::Zero(v) => Some(self.variable(e, v)),
+            Law::Scaled { left, right } => {
+                Some(self.quantity_atom(e, left) - value() * self.quantity_atom(e, right))
+            }
+            Law::Given(v) => Some(self.variable_atom(e, v, false) - value()),
+            Law::Zero(v) => Some(self.variable_atom(e, v, false)),
             Law::Transducer | Law::PerMode => None,
         })
     }
@@ -102,18 +135,19 @@ impl Deriver<'_> {
         let model = graph.model();
         let mut residuals: Vec<(Atom, usize)> = Vec::new();
         let mut problems = Vec::new();
+        let mut values = HashMap::new();
+        for e in 0..model.edges.len() {
+            match self.edge_residual(d, e, &mut values) {
+                Ok(Some(atom)) => residuals.push((atom, e)),
+                Ok(None) => {}
+                Err(problem) => problems.push(*problem),
+            }
+        }
         let mut push =
             |text: String, owner: usize, problems: &mut Vec<Diagnostic>| match self.parse(&text) {
                 Ok(atom) => residuals.push((atom, owner)),
                 Err(m) => problems.push(error("symbolica", m)),
             };
-        for e in 0..model.edges.len() {
-            match self.edge_residual(d, e) {
-                Ok(Some(text)) => push(text, e, &mut problems),
-                Ok(None) => {}
-                Err(problem) => problems.push(*problem),
-            }
-        }
         for tr in &model.transducers {
             let edges = [0, 1].map(|k| graph.edge_index(&tr.edges[k]).expect("checked"));
             let value = match self.text(&tr.value, &d.coefficients) {
