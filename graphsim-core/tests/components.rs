@@ -266,3 +266,33 @@ fn an_error_inside_an_instance_names_the_instances_and_their_lines() {
         "{rendered}"
     );
 }
+
+/// A component file is a model of its own: checked alone, a port touched by one edge is
+/// open (a warning: nothing is bound to it yet), where any other such node is an error.
+#[test]
+fn a_component_file_checks_on_its_own_with_its_ports_open() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/components/rc_stage.toml");
+    let loaded = graphsim_core::read_model_file(&path);
+    let report = check(loaded.model.as_ref().unwrap());
+    assert!(report.is_ok(), "{:#?}", report.diagnostics);
+    let open: Vec<&str> = (report.diagnostics.iter())
+        .filter(|d| d.code == "open-port")
+        .map(|d| d.message.split('`').nth(1).unwrap())
+        .collect();
+    assert_eq!(open, ["ground", "left"]);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let unflagged = text.replace(
+        "left = { domain = \"electrical\", port = true,",
+        "left = { domain = \"electrical\",",
+    );
+    let loaded = parse_model_with(&path, &unflagged, &files, &Limits::default());
+    let report = check(loaded.model.as_ref().unwrap());
+    assert!(
+        report
+            .diagnostics
+            .iter()
+            .any(|d| d.is_error() && d.code == "dangling-node"),
+        "{:#?}",
+        report.diagnostics
+    );
+}
