@@ -30,7 +30,12 @@ fn read(path: &Path) -> graphsim_core::Model {
 
 /// The two runs take the same steps, and each `(instanced, flat)` pair of outputs agrees
 /// at every one, times and values to `tolerance` of their largest.
-fn assert_same_run(instanced: &Run, flat: &Run, names: &[(&str, &str)], tolerance: f64) {
+fn assert_same_run<A: AsRef<str>, B: AsRef<str>>(
+    instanced: &Run,
+    flat: &Run,
+    names: &[(A, B)],
+    tolerance: f64,
+) {
     let (t, u) = (instanced.time(), flat.time());
     assert_eq!(t.len(), u.len(), "the same number of steps");
     let end = u.last().copied().unwrap_or(1.0);
@@ -44,14 +49,22 @@ fn assert_same_run(instanced: &Run, flat: &Run, names: &[(&str, &str)], toleranc
         "the steps' times differ by {worst_t:e}"
     );
     for (a, b) in names {
-        let (x, y) = (instanced.output(a).unwrap(), flat.output(b).unwrap());
+        let (x, y) = (
+            instanced.output(a.as_ref()).unwrap(),
+            flat.output(b.as_ref()).unwrap(),
+        );
         let worst = x
             .iter()
             .zip(y)
             .map(|(p, q)| (p - q).abs())
             .fold(0.0, f64::max);
         let scale = y.iter().map(|q| q.abs()).fold(1e-300, f64::max);
-        assert!(worst <= tolerance * scale, "{a} against {b}: {worst:e}");
+        assert!(
+            worst <= tolerance * scale,
+            "{} against {}: {worst:e}",
+            a.as_ref(),
+            b.as_ref()
+        );
     }
 }
 
@@ -188,10 +201,6 @@ fn assert_ladder_runs_as_family(file: &str, family: graphsim_core::Model, stages
     let pairs: Vec<(String, String)> = (1..=stages)
         .map(|k| (format!("stage[{k}].u_C"), format!("u_C{k}")))
         .collect();
-    let pairs: Vec<(&str, &str)> = pairs
-        .iter()
-        .map(|(a, b)| (a.as_str(), b.as_str()))
-        .collect();
     assert_same_run(&array, &family, &pairs, 1e-12);
 }
 
@@ -220,10 +229,6 @@ fn an_array_of_bodies_runs_as_the_family_chain() {
                 (format!("body[{k}].F_k"), format!("F_k{k}")),
             ]
         })
-        .collect();
-    let pairs: Vec<(&str, &str)> = pairs
-        .iter()
-        .map(|(a, b)| (a.as_str(), b.as_str()))
         .collect();
     // The load's edge comes before the bodies' in the array's file and after them in the
     // family's: the same equations, their terms summed in another order, so the runs

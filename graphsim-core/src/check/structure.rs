@@ -238,37 +238,37 @@ impl<'m> Checker<'m> {
                         .filter(|e| e.from == node.name || e.to == node.name)
                         .map(|e| e.id.as_str())
                         .collect();
-                    if let [only] = edges_here[..]
-                        && node.port
-                    {
-                        // A component file checked on its own: a port's other side is
-                        // whatever the file is used in, here nothing.
-                        self.push(
-                            Diagnostic::warning(
-                                "open-port",
-                                format!(
-                                    "port `{}` is open, touched by edge {only} alone: on its own the file carries no \
-                                     through variable at it (bind it where the file is used as a component)",
-                                    node.name
-                                ),
-                            )
-                            .edges([only])
-                            .at(Place::Node(n)),
-                        );
-                    } else if let [only] = edges_here[..] {
-                        self.push(
-                            Diagnostic::error(
-                                "dangling-node",
-                                format!(
-                                    "node `{}` is touched by edge {only} alone: the through balance would force that edge's \
-                                     through variable to zero",
-                                    node.name
-                                ),
-                            )
-                            .edges([only])
-                            .at(Place::Node(n))
-                            .help("connect the node to the rest of its subgraph, or check the edge's `from`/`to`"),
-                        );
+                    if let [only] = edges_here[..] {
+                        if node.port {
+                            // A component file checked on its own: a port's other side is
+                            // whatever the file is used in, here nothing.
+                            self.push(
+                                Diagnostic::warning(
+                                    "open-port",
+                                    format!(
+                                        "port `{}` is open, touched by edge {only} alone: on its own the file carries no \
+                                         through variable at it (bind it where the file is used as a component)",
+                                        node.name
+                                    ),
+                                )
+                                .edges([only])
+                                .at(Place::Node(n)),
+                            );
+                        } else {
+                            self.push(
+                                Diagnostic::error(
+                                    "dangling-node",
+                                    format!(
+                                        "node `{}` is touched by edge {only} alone: the through balance would force that edge's \
+                                         through variable to zero",
+                                        node.name
+                                    ),
+                                )
+                                .edges([only])
+                                .at(Place::Node(n))
+                                .help("connect the node to the rest of its subgraph, or check the edge's `from`/`to`"),
+                            );
+                        }
                     }
                 }
                 _ => {}

@@ -1,6 +1,6 @@
 //! Every terminal equation as a residual in the primaries, from each kind's [`Law`].
 
-use super::symbols::{error, special_functions, var};
+use super::symbols::{error, special_functions};
 use super::{Deriver, ModeDerivation};
 use graphsim_core::diagnostic::abbreviated;
 use graphsim_core::diagnostic::{Diagnostic, EdgeField, Place};
@@ -46,21 +46,6 @@ impl Deriver<'_> {
         self.variable_atom(e, q.variable, q.rate)
     }
 
-    /// An edge variable (or its rate) as the signed sum of primaries.
-    pub(super) fn variable_atom(&self, e: usize, kind: VariableKind, rate: bool) -> Atom {
-        let symbols = if rate {
-            &self.symbols.derivative
-        } else {
-            &self.symbols.primary
-        };
-        let mut sum = Atom::num(0);
-        for (p, sign) in self.graph.in_primary_terms(e, kind) {
-            let term = var(symbols[p]);
-            sum = if sign < 0 { sum - term } else { sum + term };
-        }
-        sum
-    }
-
     /// The law an edge follows in this mode: its kind's, or for a two-mode element the
     /// law of the mode it is in.
     fn law_in(&self, d: &ModeDerivation<'_>, e: usize) -> Result<Law, Box<Diagnostic>> {
@@ -100,15 +85,14 @@ impl Deriver<'_> {
             Ok(atom)
         };
         let value = match self.graph.kind(e).value() {
-            ValueRule::Forbidden => None,
-            ValueRule::Required(_) | ValueRule::Optional(_) => Some(read_value()?),
+            ValueRule::Forbidden => Atom::num(0),
+            ValueRule::Required(_) | ValueRule::Optional(_) => read_value()?,
         };
-        let value = || value.clone().unwrap_or_else(|| Atom::num(0));
         Ok(match self.law_in(d, e)? {
             Law::Scaled { left, right } => {
-                Some(self.quantity_atom(e, left) - value() * self.quantity_atom(e, right))
+                Some(self.quantity_atom(e, left) - value * self.quantity_atom(e, right))
             }
-            Law::Given(v) => Some(self.variable_atom(e, v, false) - value()),
+            Law::Given(v) => Some(self.variable_atom(e, v, false) - value),
             Law::Zero(v) => Some(self.variable_atom(e, v, false)),
             Law::Transducer | Law::PerMode => None,
         })

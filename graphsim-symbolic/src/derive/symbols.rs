@@ -194,6 +194,23 @@ impl Deriver<'_> {
         text
     }
 
+    /// [`Self::variable_text`] as an atom, made from the primaries' symbols: for the
+    /// residuals and powers the derivation writes itself, which need no text for
+    /// symbolica to read (the text stays for user expressions, rewritten then read).
+    pub(super) fn variable_atom(&self, e: usize, kind: VariableKind, rate: bool) -> Atom {
+        let symbols = if rate {
+            &self.symbols.derivative
+        } else {
+            &self.symbols.primary
+        };
+        let mut sum = Atom::num(0);
+        for (p, sign) in self.graph.in_primary_terms(e, kind) {
+            let term = var(symbols[p]);
+            sum = if sign < 0 { sum - term } else { sum + term };
+        }
+        sum
+    }
+
     /// The internal text of a user expression in a mode: every name replaced, numbers exact.
     pub(super) fn text(
         &self,
